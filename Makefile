@@ -1,0 +1,21 @@
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+MODES ?= 1 2 3
+
+.PHONY: venv derive test
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+derive: venv
+	$(PY) -m slosh.derive --out generated $(MODES)
+
+test: venv
+	$(PY) -m pytest -q

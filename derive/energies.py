@@ -1,0 +1,82 @@
+"""Kinetic, potential and dissipation energies of the rigid part plus n slosh masses.
+
+These are the paper's eqs. (2), (4) and (5) in the form of
+``shared/CONVENTIONS.md``: slosh mass *i* is a point mass at
+``rho_i = [x_si, e_yi, e_zi]`` in the body frame, free to move in the body y-z
+plane, with springs ``k = m_s omega^2`` and dampers ``c = 2 m_s zeta omega``.
+"""
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+__all__ = ["SloshMode", "slosh_modes", "kinetic", "potential", "dissipation"]
+
+
+@dataclass(frozen=True)
+class SloshMode:
+    """Symbols of one slosh mode."""
+
+    m_s: sp.Symbol
+    x_s: sp.Symbol
+    omega_y: sp.Symbol
+    omega_z: sp.Symbol
+    zeta_y: sp.Symbol
+    zeta_z: sp.Symbol
+    e: sp.Matrix  # [e_y, e_z]
+    de: sp.Matrix  # [de_y, de_z]
+
+    @property
+    def position(self):
+        """``rho_i``: body-frame position of the slosh mass relative to O."""
+        return sp.Matrix([self.x_s, self.e[0], self.e[1]])
+
+    @property
+    def velocity(self):
+        """Body-frame rate of ``rho_i`` seen in the body frame."""
+        return sp.Matrix([0, self.de[0], self.de[1]])
+
+    @property
+    def stiffness(self):
+        """``(k_y, k_z)``."""
+        return self.m_s * self.omega_y**2, self.m_s * self.omega_z**2
+
+
+def slosh_modes(n):
+    """Create the symbols of ``n`` slosh modes, named as in the conventions."""
+    sym = lambda name: sp.Symbol(name, real=True)  # noqa: E731
+    return tuple(
+        SloshMode(
+            *(sym(f"{name}{i}") for name in ("m_s", "x_s", "omega_y", "omega_z", "zeta_y", "zeta_z")),
+            e=sp.Matrix([sym(f"e_y{i}"), sym(f"e_z{i}")]),
+            de=sp.Matrix([sym(f"de_y{i}"), sym(f"de_z{i}")]),
+        )
+        for i in range(1, n + 1)
+    )
+
+
+def kinetic(m, inertia, V, omega, modes):
+    """``T = 1/2 m V.V + 1/2 w.I w + sum 1/2 m_s |V + w x rho + de|^2`` (eq. 2)."""
+    V, omega = sp.Matrix(V), sp.Matrix(omega)
+    T = sp.Rational(1, 2) * m * V.dot(V) + sp.Rational(1, 2) * omega.dot(inertia * omega)
+    for mode in modes:
+        v = V + omega.cross(mode.position) + mode.velocity
+        T += sp.Rational(1, 2) * mode.m_s * v.dot(v)
+    return sp.expand(T)
+
+
+def potential(modes):
+    """``U = sum 1/2 (k_y e_y^2 + k_z e_z^2)`` (eq. 4)."""
+    U = sp.S.Zero
+    for mode in modes:
+        k_y, k_z = mode.stiffness
+        U += sp.Rational(1, 2) * (k_y * mode.e[0] ** 2 + k_z * mode.e[1] ** 2)
+    return U
+
+
+def dissipation(modes):
+    """``D = sum m_s (zeta_y omega_y de_y^2 + zeta_z omega_z de_z^2)`` (eq. 5)."""
+    D = sp.S.Zero
+    for mode in modes:
+        D += mode.m_s * (mode.zeta_y * mode.omega_y * mode.de[0] ** 2 + mode.zeta_z * mode.omega_z * mode.de[1] ** 2)
+    return D

@@ -1,0 +1,35 @@
+"""State, input and parameter names: the contract of ``shared/CONVENTIONS.md``.
+
+The tuples fix the order used by every generated function.
+"""
+
+__all__ = ["state_names", "input_names", "param_names", "RIGID_PARAMS", "MODE_PARAMS"]
+
+RIGID_PARAMS = (
+    "m", "I_xx", "I_yy", "I_zz",
+    "T", "x_g",
+    "S_ref", "C_A", "C_N_alpha", "x_cp",
+    "rho", "wind_x", "wind_y", "wind_z",
+    "g0", "R_e",
+)
+MODE_PARAMS = ("m_s", "x_s", "omega_y", "omega_z", "zeta_y", "zeta_z")
+
+
+def state_names(modes):
+    """State names for a model with ``modes`` slosh modes (13 + 4n entries)."""
+    e = [f"e_{axis}{i}" for i in range(1, modes + 1) for axis in "yz"]
+    return (
+        ("x_I", "y_I", "z_I", "q_w", "q_x", "q_y", "q_z", "u", "v", "w", "p", "q", "r")
+        + tuple(e)
+        + tuple("d" + name for name in e)
+    )
+
+
+def input_names():
+    """TVC gimbal angles, pitch then yaw."""
+    return ("delta_p", "delta_y")
+
+
+def param_names(modes):
+    """Parameter names: the rigid set, then six per slosh mode."""
+    return RIGID_PARAMS + tuple(f"{name}{i}" for i in range(1, modes + 1) for name in MODE_PARAMS)

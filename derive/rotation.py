@@ -1,0 +1,34 @@
+"""Rotation algebra: skew matrices, the quaternion DCM and quaternion kinematics."""
+
+import sympy as sp
+
+__all__ = ["skew", "dcm", "quaternion_rate"]
+
+
+def skew(a):
+    """Cross-product matrix: ``skew(a) @ b == a x b``."""
+    return sp.Matrix([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+
+
+def dcm(qw, qx, qy, qz):
+    """``C(q)`` rotating body components into inertial ones (Hamilton, scalar first).
+
+    Written for a unit quaternion; the runtime keeps the norm near one.
+    """
+    return sp.Matrix([
+        [1 - 2 * (qy**2 + qz**2), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)],
+        [2 * (qx * qy + qw * qz), 1 - 2 * (qx**2 + qz**2), 2 * (qy * qz - qw * qx)],
+        [2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx**2 + qy**2)],
+    ])
+
+
+def quaternion_rate(qw, qx, qy, qz, omega):
+    """``q_dot = 1/2 q (x) (0, omega)`` with body rates ``omega``."""
+    p, q, r = omega
+    half = sp.Rational(1, 2)
+    return sp.Matrix([
+        -half * (qx * p + qy * q + qz * r),
+        half * (qw * p + qy * r - qz * q),
+        half * (qw * q + qz * p - qx * r),
+        half * (qw * r + qx * q - qy * p),
+    ])
