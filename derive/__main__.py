@@ -1,0 +1,35 @@
+"""``python -m slosh.derive [--out DIR] MODES...``: regenerate ``generated/``."""
+
+import argparse
+import sys
+
+from .generate import generate, write
+
+
+def _mode_count(text):
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1 or str(n) != text.strip():
+        raise ValueError(f"make derive: MODES = {text!r}: each mode count must be an integer >= 1")
+    return n
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="python -m slosh.derive", description=__doc__)
+    parser.add_argument("--out", default="generated", help="output folder (replaced as a whole)")
+    parser.add_argument("modes", nargs="+", help="slosh mode counts, e.g. 1 2 3")
+    args = parser.parse_args(argv)
+    try:
+        modes = sorted({_mode_count(m) for m in args.modes})
+    except ValueError as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    write(generate(modes), args.out)
+    print(f"wrote {args.out}/ for modes {' '.join(map(str, modes))}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

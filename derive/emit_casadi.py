@@ -1,0 +1,62 @@
+"""CasADi backend: Python that builds the plant as ``casadi.Function`` objects on SX."""
+
+from .emitter import Emitter, header_lines, print_expr
+
+__all__ = ["CasadiEmitter"]
+
+
+def _body(block, eom):
+    index = {s: (arg, vec.index(s)) for arg, vec in (("x", eom.x), ("u", eom.u), ("p", eom.p)) for s in vec}
+    # underscored arguments: the state names u, p and q would shadow them
+    lines = [f"    {s.name} = _{index[s][0]}[{index[s][1]}]" for s in block.free_symbols()]
+    lines += [f"    {s.name} = {print_expr(e)}" for s, e in block.replacements]
+    for name, mat in block.outputs.items():
+        lines.append(f"    {name} = ca.SX({mat.rows}, {mat.cols})")
+        for i in range(mat.rows):
+            for j in range(mat.cols):
+                if mat[i, j] != 0:
+                    lines.append(f"    {name}[{i}, {j}] = {print_expr(mat[i, j])}")
+    lines.append(f"    return {', '.join(block.outputs)}")
+    return lines
+
+
+class CasadiEmitter(Emitter):
+    """Emit ``casadi_plant_<n>.py`` whose ``functions()`` returns rhs, mass matrix and forcing."""
+
+    def filename(self, modes):
+        return f"casadi_plant_{modes}.py"
+
+    def render(self, eom, blocks, digest):
+        n = eom.modes
+        n_x, n_u, n_p = len(eom.x), len(eom.u), len(eom.p)
+        out = [f"# {line}" for line in header_lines(digest, {b.name: b.ops for b in blocks})]
+        out += [
+            f'"""Launch vehicle with {n} slosh mode(s): CasADi backend (SX graph)."""',
+            "",
+            "import casadi as ca",
+            "from casadi import cos, sin, sqrt  # noqa: F401",
+            "",
+            '__all__ = ["functions"]',
+        ]
+        for block in blocks:
+            out += ["", "", f"def _{block.name}({', '.join('_' + a for a in block.args)}):"]
+            out += _body(block, eom)
+        out += [
+            "",
+            "",
+            "def functions():",
+            '    """``{"rhs", "mass_matrix", "forcing"}``: ``casadi.Function`` objects on SX."""',
+            f"    x = ca.SX.sym('x', {n_x})",
+            f"    u = ca.SX.sym('u', {n_u})",
+            f"    p = ca.SX.sym('p', {n_p})",
+            "    M, f, kinematics = _dynamics(x, u, p)",
+            "    nu_dot = ca.solve(M, f)",
+            f"    xdot = ca.vertcat(kinematics, nu_dot[:6], x[{13 + 2 * n}:], nu_dot[6:])",
+            "    return {",
+            f"        'rhs': ca.Function('rhs_{n}', [x, u, p], [xdot], ['x', 'u', 'p'], ['xdot']),",
+            f"        'mass_matrix': ca.Function('mass_matrix_{n}', [x, p], [_mass_matrix(x, p)], ['x', 'p'], ['M']),",
+            f"        'forcing': ca.Function('forcing_{n}', [x, u, p], [_forcing(x, u, p)], ['x', 'u', 'p'], ['f']),",
+            "    }",
+            "",
+        ]
+        return "\n".join(out)

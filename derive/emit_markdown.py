@@ -1,0 +1,138 @@
+"""The equations document: Markdown with LaTeX, to be read next to the paper."""
+
+import sympy as sp
+
+from .emitter import Emitter, header_lines
+
+__all__ = ["EquationsEmitter"]
+
+_MEANING = {
+    "x_I": "position of O in I, downrange (m)", "y_I": "cross-range (m)", "z_I": "down (m); altitude h = -z_I",
+    "q_w": "attitude quaternion, scalar part", "q_x": "quaternion, x", "q_y": "quaternion, y",
+    "q_z": "quaternion, z", "u": "velocity of O, body x (m/s)", "v": "velocity of O, body y (m/s)",
+    "w": "velocity of O, body z (m/s)", "p": "roll rate (rad/s)", "q": "pitch rate (rad/s)", "r": "yaw rate (rad/s)",
+    "delta_p": "TVC pitch gimbal angle (rad)", "delta_y": "TVC yaw gimbal angle (rad)",
+    "m": "rigid-part mass (kg)", "I_xx": "rigid-part roll inertia about O (kg m^2)",
+    "I_yy": "rigid-part pitch inertia about O (kg m^2)", "I_zz": "rigid-part yaw inertia about O (kg m^2)",
+    "T": "thrust (N)", "x_g": "gimbal station rel. O, + forward (m)", "S_ref": "reference area (m^2)",
+    "C_A": "axial-force coefficient", "C_N_alpha": "normal-force slope (1/rad)",
+    "x_cp": "centre of pressure rel. O, + forward (m)", "rho": "air density (kg/m^3)",
+    "wind_x": "wind, inertial x (m/s)", "wind_y": "wind, inertial y (m/s)", "wind_z": "wind, inertial z (m/s)",
+    "g0": "surface gravity (m/s^2)", "R_e": "Earth radius (m)",
+}
+_MODE_MEANING = {
+    "e_y": "slosh displacement, body y (m)", "e_z": "slosh displacement, body z (m)",
+    "de_y": "slosh rate, body y (m/s)", "de_z": "slosh rate, body z (m/s)",
+    "m_s": "slosh mass (kg)", "x_s": "slosh station rel. O, + forward (m)",
+    "omega_y": "slosh natural frequency, y (rad/s)", "omega_z": "slosh natural frequency, z (rad/s)",
+    "zeta_y": "slosh damping ratio, y", "zeta_z": "slosh damping ratio, z",
+}
+
+
+def _meaning(name):
+    if name in _MEANING:
+        return _MEANING[name]
+    return _MODE_MEANING[name.rstrip("0123456789")] + f", mode {name[len(name.rstrip('0123456789')):]}"
+
+
+def _symbol_names(eom):
+    names = {}
+    for s in eom.x + eom.u + eom.p:
+        if s.name.startswith("de_"):
+            names[s] = rf"\dot{{e}}_{{{s.name[3:]}}}"
+    for s, a in zip(eom.x[7:13] + eom.x[13 + 2 * eom.modes:], eom.accelerations):
+        names[a] = rf"\ddot{{e}}_{{{s.name[3:]}}}" if s.name.startswith("de_") else rf"\dot{{{s.name}}}"
+    names.update({sp.Symbol("C_N_alpha", real=True): r"C_{N\alpha}"})
+    return names
+
+
+class EquationsEmitter(Emitter):
+    """Emit ``equations_<n>.md``."""
+
+    def filename(self, modes):
+        return f"equations_{modes}.md"
+
+    def render(self, eom, blocks, digest):
+        names = _symbol_names(eom)
+        tex = lambda e: sp.latex(e, symbol_names=names)  # noqa: E731
+        n = eom.modes
+        nu = list(eom.x[7:13]) + list(eom.x[13 + 2 * n:])
+        out = [f"<!-- {line} -->" for line in header_lines(digest, {b.name: b.ops for b in blocks})]
+        out += [
+            f"# Equations of motion: launch vehicle with {n} slosh mode(s)",
+            "",
+            "Derived by SymPy from the energies with the quasi-coordinate Lagrange equations",
+            "(Jafari, Khoshnood & Roshanian, eqs. 2-9). Frames, signs and names follow",
+            "`CONVENTIONS.md`. Nothing here was typed by hand.",
+            "",
+            "## Symbols",
+            "",
+            "| symbol | code name | meaning |",
+            "| --- | --- | --- |",
+        ]
+        out += [f"| ${tex(s)}$ | `{s.name}` | {_meaning(s.name)} |" for s in eom.x + eom.u + eom.p]
+        out += [
+            "",
+            "Generalized loads: $F$ (force), $M$ (moment about O) and $Q_{e}$ (on the slosh",
+            "coordinates); $g_B$ is gravity in body axes and $F_a$ the aerodynamic force.",
+            "",
+            "### The paper's matrices",
+            "",
+            "With $r_{0i} = [x_{si}, 0, 0]$ the neutral point of slosh mass *i* and",
+            "$e_i = [0, e_{yi}, e_{zi}]$ its displacement, $\\rho_i = r_{0i} + e_i$:",
+            "",
+            "- $S = \\tilde r_{0}\\tilde r_{0}^T$: the slosh mass's inertia at its neutral point,",
+            "  $m_s S$ adds $m_s x_s^2$ to the pitch and yaw entries of M.",
+            "- $G = \\tilde e\\,\\tilde e^T$: the inertia of the displacement, the $m_s e^2$ terms of M.",
+            "- $D$: the $r_0$-$e$ cross products, the $-m_s x_s e_y$ and $-m_s x_s e_z$ entries",
+            "  of M (the rows of $\\omega$ with $\\omega$).",
+            "- $\\Omega = \\mathrm{diag}(2 m_s \\zeta \\omega)$: the damping, $\\partial \\mathcal{D}/\\partial \\dot e$.",
+            "- $K = \\mathrm{diag}(m_s \\omega^2)$: the stiffness, $\\partial U/\\partial e$.",
+            "",
+            "## Energies (paper eqs. 2, 4, 5)",
+            "",
+            f"$$T = {tex(eom.T)}$$",
+            "",
+            f"$$U = {tex(eom.U)}$$",
+            "",
+            f"$$\\mathcal{{D}} = {tex(eom.D)}$$",
+            "",
+        ]
+        groups = (
+            ("Translation (paper eq. 8)", eom.translation, eom.F_sym),
+            ("Rotation (paper eq. 9)", eom.rotation, eom.M_sym),
+            ("Slosh (paper eq. 7)", eom.slosh, eom.Q_sym),
+        )
+        for title, residual, loads in groups:
+            out += [f"## {title}", ""]
+            for k in range(residual.rows):
+                out += [f"$${tex(sp.expand(residual[k] + loads[k]))} = {tex(loads[k])}$$", ""]
+        out += ["## Generalized loads", ""]
+        for sym, expr in zip(list(eom.F_sym) + list(eom.M_sym) + list(eom.Q_sym), eom.loads):
+            out += [f"$${tex(sym)} = {tex(expr)}$$", ""]
+        out += ["with", ""]
+        for sym, expr in eom.load_terms.items():
+            out += [f"$${tex(sym)} = {tex(expr)}$$", ""]
+        out += [
+            "## Mass-matrix form",
+            "",
+            "$M(e)\\,\\dot\\nu = f(x, u, p)$ with $\\nu = [" + ", ".join(tex(s) for s in nu) + "]$",
+            "and $f = f_{inertial} + [F, M, Q_e]$.",
+            "",
+            "### M (upper triangle; M is symmetric)",
+            "",
+        ]
+        for i in range(eom.M.rows):
+            for j in range(i, eom.M.cols):
+                out += [f"$$M_{{{i + 1},{j + 1}}} = {tex(eom.M[i, j])}$$", ""]
+        out += ["### f_inertial", ""]
+        for i in range(eom.f_inertial.rows):
+            out += [f"$$f_{{{i + 1}}} = {tex(sp.expand(eom.f_inertial[i]))}$$", ""]
+        out += ["## Kinematics", ""]
+        rates = ["x_I", "y_I", "z_I", "q_w", "q_x", "q_y", "q_z"]
+        for name, expr in zip(rates, eom.kinematics):
+            out += [f"$$\\dot{{{tex(sp.Symbol(name, real=True))}}} = {tex(expr)}$$", ""]
+        out += ["## Operation counts after CSE", "", "| function | ops |", "| --- | --- |"]
+        out += [f"| `{b.name}` | {b.ops} |" for b in blocks]
+        out.append("")
+        return "\n".join(out)

@@ -1,0 +1,84 @@
+"""NumPy backend: a plain module per mode count, vectorized over columns."""
+
+from .emitter import Emitter, header_lines, print_expr
+
+__all__ = ["NumpyEmitter"]
+
+def _unpack(block, eom):
+    index = {s: (arg, eom_vec.index(s)) for arg, eom_vec in (("x", eom.x), ("u", eom.u), ("p", eom.p))
+             for s in eom_vec}
+    return [f"    {s.name} = _{index[s][0]}[{index[s][1]}]" for s in block.free_symbols()]
+
+
+def _body(block, eom):
+    # underscored copies: the state names u, p and q would shadow the arguments
+    lines = [f"    _{a} = np.asarray({a}, dtype=float)" for a in block.args]
+    lines.append(f"    shape = np.broadcast_shapes({', '.join(f'_{a}.shape[1:]' for a in block.args)})")
+    lines += _unpack(block, eom)
+    lines += [f"    {s.name} = {print_expr(e)}" for s, e in block.replacements]
+    for name, mat in block.outputs.items():
+        dims = f"({mat.rows}, {mat.cols})" if mat.cols > 1 else f"({mat.rows},)"
+        lines.append(f"    {name} = np.zeros({dims} + shape)")
+        for i in range(mat.rows):
+            for j in range(mat.cols):
+                if mat[i, j] != 0:
+                    key = f"{i}, {j}" if mat.cols > 1 else f"{i}"
+                    lines.append(f"    {name}[{key}] = {print_expr(mat[i, j])}")
+    lines.append(f"    return {', '.join(block.outputs)}")
+    return lines
+
+
+_DOCS = {
+    "mass_matrix": "Mass matrix ``M`` for ``nu = [V, omega, de]``, shape ``(n_nu, n_nu[, N])``.",
+    "forcing": "Forcing ``f`` of ``M nu_dot = f``, shape ``(n_nu[, N])``.",
+    "dynamics": "``M``, ``f`` and the kinematics ``[r_I_dot, q_dot]`` under one CSE.",
+}
+
+
+class NumpyEmitter(Emitter):
+    """Emit ``plant_<n>.py``: ``mass_matrix``, ``forcing``, ``dynamics`` and ``rhs``."""
+
+    def filename(self, modes):
+        return f"plant_{modes}.py"
+
+    def render(self, eom, blocks, digest):
+        n = eom.modes
+        out = [f"# {line}" for line in header_lines(digest, {b.name: b.ops for b in blocks})]
+        out += [
+            f'"""Launch vehicle with {n} slosh mode(s): NumPy backend.',
+            "",
+            "Every function takes ``x`` of shape ``(n_x,)`` or ``(n_x, N)``, and likewise",
+            "``u`` and ``p``; columns are independent evaluations and broadcast together.",
+            '"""',
+            "",
+            "import numpy as np",
+            "from numpy import cos, sin, sqrt  # noqa: F401",
+            "",
+            '__all__ = ["MODES", "STATE_NAMES", "INPUT_NAMES", "PARAM_NAMES",'
+            ' "mass_matrix", "forcing", "dynamics", "rhs"]',
+            "",
+            f"MODES = {n}",
+            f"STATE_NAMES = {tuple(s.name for s in eom.x)!r}",
+            f"INPUT_NAMES = {tuple(s.name for s in eom.u)!r}",
+            f"PARAM_NAMES = {tuple(s.name for s in eom.p)!r}",
+        ]
+        for block in blocks:
+            out += ["", "", f"def {block.name}({', '.join(block.args)}):", f'    """{_DOCS[block.name]}"""']
+            out += _body(block, eom)
+        n_e = 2 * n
+        out += [
+            "",
+            "",
+            "def rhs(x, u, p):",
+            '    """State derivative ``x_dot``, same shape as the broadcast of ``x``, ``u``, ``p``."""',
+            "    M, f, kinematics = dynamics(x, u, p)",
+            "    x = np.asarray(x, dtype=float)",
+            "    # batch axis first for np.linalg.solve, then back to columns",
+            "    nu_dot = np.linalg.solve(np.moveaxis(M, (0, 1), (-2, -1)), np.moveaxis(f, 0, -1)[..., None])",
+            "    nu_dot = np.moveaxis(nu_dot[..., 0], -1, 0)",
+            "    # transposes make broadcasting align the batch axes, not the state axis",
+            f"    de = np.broadcast_to(x[{13 + n_e}:].T, f.shape[:0:-1] + ({n_e},)).T",
+            "    return np.concatenate([kinematics, nu_dot[:6], de, nu_dot[6:]])",
+            "",
+        ]
+        return "\n".join(out)

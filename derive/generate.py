@@ -1,0 +1,60 @@
+"""Write every backend for a set of mode counts, atomically, with a manifest."""
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from .emit_casadi import CasadiEmitter
+from .emit_markdown import EquationsEmitter
+from .emit_numpy import NumpyEmitter
+from .emitter import header_lines, plant_blocks, source_hash
+from .equations_of_motion import derive
+
+__all__ = ["EMITTERS", "generate", "write"]
+
+EMITTERS = (NumpyEmitter(), CasadiEmitter(), EquationsEmitter())
+
+
+def generate(modes):
+    """Render every file for ``modes`` (a sequence of mode counts).
+
+    Returns
+    -------
+    dict of str to str
+        File name to text, the manifest included.
+    """
+    digest = source_hash()
+    files, manifest = {}, {"source_sha256": digest, "options": {"modes": list(modes)}, "files": {}}
+    for n in modes:
+        eom = derive(n)
+        blocks = plant_blocks(eom)
+        for emitter in EMITTERS:
+            name = emitter.filename(n)
+            files[name] = emitter.render(eom, blocks, digest)
+            manifest["files"][name] = {"modes": n, "ops": {b.name: b.ops for b in blocks}}
+    files["__init__.py"] = "\n".join(f"# {line}" for line in header_lines(digest, {})) + (
+        '\n"""Code generated from ``derive/``; see ``manifest.json``."""\n')
+    files["manifest.json"] = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
+    return files
+
+
+def write(files, out):
+    """Replace directory ``out`` by ``files``; on failure ``out`` is left as it was."""
+    out = Path(out).resolve()
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
+    tmp.chmod(0o755)  # mkdtemp makes it private
+    try:
+        for name, text in files.items():
+            (tmp / name).write_text(text, encoding="utf-8")
+        old = None
+        if out.exists():
+            old = out.with_name(f".{out.name}-old-{os.getpid()}")
+            out.rename(old)
+        tmp.rename(out)
+        if old is not None:
+            shutil.rmtree(old)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp)
