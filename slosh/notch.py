@@ -323,3 +323,140 @@ def notch_function(settings, name="adaptive_notch"):
     new, y = notch_update(state, u, y_m, settings, CASADI_OPS)
     return ca.Function(name, [state, u, y_m], [new, y], ["state", "u", "y_m"],
                        ["state_next", "y"])
+
+
+class AdaptiveNotch:
+    """The paper's adaptive notch: filter (11) tuned by the estimator (12)-(16).
+
+    Parameters
+    ----------
+    dt : float
+        Sample time, s.
+    f_init : float
+        Initial frequency estimate, Hz (e.g. the lift-off slosh frequency).
+    **options
+        ``rho``, ``lam``, ``f_min``, ``f_max``, ``decimate``, ``freeze_ratio``,
+        ``peak_time``; see :func:`notch_settings` for their meaning and defaults.
+
+    Attributes
+    ----------
+    settings : NotchSettings
+    state : numpy.ndarray
+        State vector, laid out as :func:`state_names`.
+
+    Examples
+    --------
+    >>> f = AdaptiveNotch(dt=0.01, f_init=0.5)
+    >>> y = f.step(0.0, 0.0)
+    >>> round(f.frequency, 12)
+    0.5
+    """
+
+    def __init__(self, dt, f_init, **options):
+        self.settings = notch_settings(dt, **options)
+        self.state = initial_state(self.settings, f_init)
+        self._index = {k: i for i, k in enumerate(state_names(self.settings))}
+
+    def step(self, u, y_m=0.0):
+        """Filter one sample of ``u`` (measured rate) against ``y_m`` (reference rate).
+
+        Returns the notch output as a float.
+        """
+        with np.errstate(invalid="ignore", over="ignore"):
+            self.state, y = notch_update(self.state, u, y_m, self.settings)
+        return float(y)
+
+    def _get(self, name):
+        return float(self.state[self._index[name]])
+
+    @property
+    def k0(self):
+        """Current full-rate notch coefficient ``K0``."""
+        return self._get("k0")
+
+    @property
+    def frequency(self):
+        """Current frequency estimate, Hz."""
+        s = self.settings
+        if s.decimate == 1:
+            return math.acos(-self.k0) / (2 * math.pi * s.dt)
+        return math.acos(-self._get("kd")) / (2 * math.pi * s.dt * s.decimate)
+
+    @property
+    def rejected(self):
+        """Number of samples rejected as non-finite so far."""
+        return int(self._get("rejected"))
+
+    @property
+    def last_rejected(self):
+        """Whether the latest sample was rejected."""
+        return bool(self._get("last_rejected"))
+
+
+class FixedNotch:
+    """Notch (11) at a fixed frequency, e.g. the lift-off slosh frequency.
+
+    Parameters
+    ----------
+    dt : float
+        Sample time, s.
+    f : float
+        Notch frequency, Hz, in (0, 1 / (2 dt)).
+    rho : float
+        Width parameter in (0, 1), as for :class:`AdaptiveNotch`.
+    """
+
+    def __init__(self, dt, f, rho=0.98):
+        if not (0 < f < 0.5 / dt and 0 < rho < 1):
+            raise ValueError("need 0 < f < 1 / (2 dt) and 0 < rho < 1")
+        self.dt, self.rho, self.frequency = float(dt), float(rho), float(f)
+        self.k0 = -math.cos(2 * math.pi * f * dt)
+        self._x1 = self._x2 = self._y = 0.0
+        self.rejected = 0
+        self.last_rejected = False
+
+    def coefficients(self):
+        """Numerator and denominator of (11) in powers of ``z^-1``."""
+        return ([1.0, 2 * self.k0, 1.0], [1.0, self.k0 * (1 + self.rho), self.rho])
+
+    def step(self, u, y_m=None):
+        """Filter one sample; ``y_m`` is accepted and ignored, for interchangeability.
+
+        A non-finite sample is rejected: the state is held and the last good
+        output returned.
+        """
+        x = u - self.k0 * (1 + self.rho) * self._x1 - self.rho * self._x2
+        y = x + 2 * self.k0 * self._x1 + self._x2
+        self.last_rejected = not math.isfinite(y)
+        if self.last_rejected:
+            self.rejected += 1
+        else:
+            self._x1, self._x2, self._y = x, self._x1, y
+        return self._y
+
+
+class NotchBank:
+    """Notches in series, one per slosh mode (the paper's "one or more filters").
+
+    Each stage filters the previous stage's output and every adaptive stage is
+    tuned against the same reference ``y_m``. Give the stages disjoint bands
+    (``f_min``, ``f_max``), or they all lock onto the strongest mode.
+
+    Parameters
+    ----------
+    notches : sequence of AdaptiveNotch or FixedNotch
+    """
+
+    def __init__(self, notches):
+        self.notches = tuple(notches)
+
+    def step(self, u, y_m=0.0):
+        """Filter one sample through every stage; returns the last stage's output."""
+        for f in self.notches:
+            u = f.step(u, y_m)
+        return u
+
+    @property
+    def frequency(self):
+        """Current frequency of each stage, Hz."""
+        return tuple(f.frequency for f in self.notches)
