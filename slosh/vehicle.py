@@ -1,0 +1,556 @@
+"""Vehicle description files: loading and validation.
+
+A vehicle is a TOML file in ``vehicles/`` (a name such as ``default``) or any
+path. Two forms exist, told apart by the top-level key ``form``:
+
+- ``"physical"``: structure, cylindrical propellant tanks, engine, aerodynamics;
+  mass properties and slosh parameters are computed from them.
+- ``"lumped"``: tables against flight time of the CONVENTIONS parameters, for
+  engineers who already have mass-property tables.
+
+Every field is checked for type, unit and range and unknown keys are rejected.
+The first violation raises :class:`VehicleError`, whose one-line message names
+the file, the field, the value and the rule, e.g.
+``vehicles/x.toml: tanks[1].radius = -1.5: must be > 0``. Array indices are
+zero-based. ``docs/vehicles.md`` lists every key.
+"""
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "VEHICLE_DIR",
+    "VehicleError",
+    "RigidItem",
+    "Tank",
+    "Engine",
+    "Actuator",
+    "Aero",
+    "Sensors",
+    "PitchProgram",
+    "Gust",
+    "Wind",
+    "LumpedMode",
+    "Lumped",
+    "Vehicle",
+    "resolve",
+    "load",
+    "loads",
+]
+
+VEHICLE_DIR = Path(__file__).resolve().parent.parent / "vehicles"
+G0 = 9.80665
+_MISSING = object()
+
+
+class VehicleError(ValueError):
+    """A vehicle file breaks a rule: ``file: field = value: rule``.
+
+    Attributes
+    ----------
+    source, field, value, rule
+        The parts of the message.
+    """
+
+    def __init__(self, source, field, value, rule):
+        self.source, self.field, self.value, self.rule = source, field, value, rule
+        super().__init__(f"{source}: {field} = {_show(value)}: {rule}")
+
+
+def _show(value):
+    if value is _MISSING:
+        return "<missing>"
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+@dataclass(frozen=True)
+class RigidItem:
+    """A rigid structural item: mass (kg), CG station (m), inertias about its CG (kg m^2)."""
+
+    name: str
+    mass: float
+    x_cg: float
+    I_xx: float
+    I_yy: float
+    I_zz: float
+
+
+@dataclass(frozen=True)
+class Tank:
+    """Upright cylindrical tank with a flat bottom at station ``bottom`` (m)."""
+
+    name: str
+    radius: float
+    bottom: float
+    length: float
+    density: float
+    mass: float
+    damping: float
+    modes: int
+
+    @property
+    def volume(self):
+        """Tank volume, m^3."""
+        return math.pi * self.radius**2 * self.length
+
+
+@dataclass(frozen=True)
+class Engine:
+    """Constant thrust (N) and mass flow (kg/s), gimbal station (m)."""
+
+    thrust: float
+    mass_flow: float
+    gimbal_station: float
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """TVC actuator: limits in rad and rad/s, second-order natural frequency (rad/s) and damping."""
+
+    gimbal_limit: float
+    rate_limit: float
+    natural_frequency: float
+    damping: float
+
+
+@dataclass(frozen=True)
+class Aero:
+    """Reference area (m^2) and tables against Mach; ``x_cp`` is a station (m)."""
+
+    S_ref: float
+    mach: np.ndarray
+    C_A: np.ndarray
+    C_N_alpha: np.ndarray
+    x_cp: np.ndarray
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """Rate gyro: noise density (rad/s/sqrt(Hz)), bias (rad/s), sample period (s)."""
+
+    gyro_noise_density: float
+    gyro_bias: float
+    sample_period: float
+
+
+@dataclass(frozen=True)
+class PitchProgram:
+    """Vertical rise, linear pitch kick, then a commanded-pitch table (s, rad)."""
+
+    vertical_rise: float
+    kick: float
+    kick_duration: float
+    time: np.ndarray
+    pitch: np.ndarray
+
+
+@dataclass(frozen=True)
+class Gust:
+    """1-cosine gust along ``x_I``: amplitude (m/s), start altitude (m), length (m)."""
+
+    amplitude: float
+    start: float
+    length: float
+
+
+@dataclass(frozen=True)
+class Wind:
+    """Wind velocity in I (m/s) against altitude (m), plus an optional gust."""
+
+    altitude: np.ndarray
+    wind_x: np.ndarray
+    wind_y: np.ndarray
+    gust: Gust | None
+
+
+@dataclass(frozen=True)
+class LumpedMode:
+    """Tables of one slosh mode against ``Lumped.time``."""
+
+    m_s: np.ndarray
+    x_s: np.ndarray
+    omega: np.ndarray
+    zeta: np.ndarray
+
+
+@dataclass(frozen=True)
+class Lumped:
+    """Tables of the CONVENTIONS parameters against flight time (s)."""
+
+    time: np.ndarray
+    m: np.ndarray
+    I_xx: np.ndarray
+    I_yy: np.ndarray
+    I_zz: np.ndarray
+    T: np.ndarray
+    x_g: np.ndarray
+    modes: tuple
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """A validated vehicle. Form-specific sections of the other form are ``None``."""
+
+    name: str
+    source: str
+    form: str
+    description: str
+    actuator: Actuator
+    sensors: Sensors
+    pitch_program: PitchProgram | None
+    wind: Wind | None
+    length: float | None = None
+    diameter: float | None = None
+    structure: tuple = ()
+    tanks: tuple = ()
+    engine: Engine | None = None
+    aero: Aero | None = None
+    lumped: Lumped | None = None
+
+    @property
+    def propellant(self):
+        """Initial propellant mass, kg (0 for a lumped vehicle)."""
+        return sum(tank.mass for tank in self.tanks)
+
+    @property
+    def burn_time(self):
+        """Time at which the tanks are empty, s (physical form)."""
+        return self.propellant / self.engine.mass_flow
+
+
+class _Reader:
+    """Typed, range-checked access to one TOML table, naming fields for errors."""
+
+    def __init__(self, source, prefix, table, required, optional=()):
+        self.source, self.prefix = source, prefix
+        if not isinstance(table, dict):
+            raise VehicleError(source, prefix, table, "must be a table")
+        for key in table:
+            if key not in required and key not in optional:
+                raise VehicleError(source, self.name(key), table[key], "unknown key")
+        for key in required:
+            if key not in table:
+                raise VehicleError(source, self.name(key), _MISSING, "required")
+        self.table = table
+
+    def name(self, key):
+        return f"{self.prefix}.{key}" if self.prefix else key
+
+    def fail(self, key, rule):
+        raise VehicleError(self.source, self.name(key), self.table.get(key, _MISSING), rule)
+
+    def has(self, key):
+        return key in self.table
+
+    def child(self, key, required, optional=()):
+        return _Reader(self.source, self.name(key), self.table[key], required, optional)
+
+    def children(self, key, required, optional=()):
+        items = self.table[key]
+        if not isinstance(items, list) or not items:
+            self.fail(key, "must be a non-empty array of tables")
+        return [_Reader(self.source, f"{self.name(key)}[{i}]", item, required, optional) for i, item in enumerate(items)]
+
+    def string(self, key):
+        value = self.table[key]
+        if not isinstance(value, str):
+            self.fail(key, "must be a string")
+        return value
+
+    def number(self, key, **bounds):
+        return _number(self.source, self.name(key), self.table[key], bounds)
+
+    def integer(self, key, minimum):
+        value = self.table[key]
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.fail(key, "must be an integer")
+        if value < minimum:
+            self.fail(key, f"must be >= {minimum}")
+        return value
+
+    def array(self, key, length=None, increasing=False, **bounds):
+        values = self.table[key]
+        field = self.name(key)
+        if not isinstance(values, list) or not values:
+            self.fail(key, "must be a non-empty array of numbers")
+        if length is not None and len(values) != length:
+            self.fail(key, f"must have {length} entries, has {len(values)}")
+        out = np.array([_number(self.source, f"{field}[{i}]", v, bounds) for i, v in enumerate(values)])
+        for i in range(1, len(out)):
+            if increasing and not out[i] > out[i - 1]:
+                raise VehicleError(self.source, f"{field}[{i}]", values[i], "must be strictly increasing")
+        out.setflags(write=False)
+        return out
+
+
+_RULES = {"gt": (">", float.__gt__), "ge": (">=", float.__ge__), "lt": ("<", float.__lt__), "le": ("<=", float.__le__)}
+
+
+def _number(source, field, value, bounds):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise VehicleError(source, field, value, "must be a number")
+    try:
+        number = float(value)
+    except OverflowError:
+        raise VehicleError(source, field, value, "must be finite") from None
+    if not math.isfinite(number):
+        raise VehicleError(source, field, value, "must be finite")
+    for rule, limit in bounds.items():
+        symbol, test = _RULES[rule]
+        if not test(number, float(limit)):
+            raise VehicleError(source, field, value, f"must be {symbol} {limit:g}")
+    return number
+
+
+def resolve(vehicle):
+    """Path and display label of a vehicle name or path.
+
+    Parameters
+    ----------
+    vehicle : str or os.PathLike
+        A bare name (letters, digits, ``-``, ``_``) means ``vehicles/<name>.toml``
+        in the repository; anything else is a path.
+
+    Returns
+    -------
+    (pathlib.Path, str)
+    """
+    text = str(vehicle)
+    if re.fullmatch(r"[A-Za-z0-9_-]+", text):
+        return VEHICLE_DIR / f"{text}.toml", f"vehicles/{text}.toml"
+    return Path(text), text
+
+
+def load(vehicle):
+    """Load and validate a vehicle by name or path.
+
+    Parameters
+    ----------
+    vehicle : str or os.PathLike
+
+    Returns
+    -------
+    Vehicle
+
+    Raises
+    ------
+    VehicleError
+        If the file is missing, unreadable, not TOML or breaks a rule.
+    """
+    path, label = resolve(vehicle)
+    try:
+        data = path.read_bytes()
+    except OSError as error:
+        raise VehicleError(label, "file", str(path), f"cannot be read ({error.strerror})") from None
+    return loads(data, source=label, name=path.stem)
+
+
+def loads(text, source="<string>", name="vehicle"):
+    """Validate a vehicle given as TOML text.
+
+    Parameters
+    ----------
+    text : str or bytes
+        TOML document; bytes must be UTF-8.
+    source : str
+        File label used in error messages.
+    name : str
+        Vehicle name.
+
+    Returns
+    -------
+    Vehicle
+
+    Raises
+    ------
+    VehicleError
+    """
+    if isinstance(text, bytes):
+        try:
+            text = text.decode("utf-8")
+        except UnicodeDecodeError as error:
+            raise VehicleError(source, "file", error.object[error.start : error.end], "must be UTF-8") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise VehicleError(source, "file", "<unparsable>", f"invalid TOML: {error}") from None
+    form = data.get("form", _MISSING)
+    if form == "physical":
+        return _physical(source, name, data)
+    if form == "lumped":
+        return _lumped(source, name, data)
+    raise VehicleError(source, "form", form, "must be 'physical' or 'lumped'")
+
+
+_COMMON = ("actuator", "sensors")
+_OPTIONAL = ("description", "pitch_program", "wind")
+
+
+def _common(top):
+    actuator = top.child("actuator", ("gimbal_limit_deg", "rate_limit_deg_s", "natural_frequency", "damping"))
+    sensors = top.child("sensors", ("gyro_noise_density", "gyro_bias", "sample_period"))
+    return dict(
+        description=top.string("description") if top.has("description") else "",
+        actuator=Actuator(
+            gimbal_limit=math.radians(actuator.number("gimbal_limit_deg", gt=0, lt=90)),
+            rate_limit=math.radians(actuator.number("rate_limit_deg_s", gt=0)),
+            natural_frequency=actuator.number("natural_frequency", gt=0),
+            damping=actuator.number("damping", gt=0),
+        ),
+        sensors=Sensors(
+            gyro_noise_density=sensors.number("gyro_noise_density", ge=0),
+            gyro_bias=sensors.number("gyro_bias"),
+            sample_period=sensors.number("sample_period", gt=0),
+        ),
+        pitch_program=_pitch_program(top) if top.has("pitch_program") else None,
+        wind=_wind(top) if top.has("wind") else None,
+    )
+
+
+def _pitch_program(top):
+    prog = top.child("pitch_program", ("vertical_rise", "kick_deg", "kick_duration", "time", "pitch_deg"))
+    rise = prog.number("vertical_rise", ge=0)
+    duration = prog.number("kick_duration", gt=0)
+    time = prog.array("time", increasing=True, gt=rise + duration)
+    return PitchProgram(
+        vertical_rise=rise,
+        kick=math.radians(prog.number("kick_deg", ge=0, lt=90)),
+        kick_duration=duration,
+        time=time,
+        pitch=np.radians(prog.array("pitch_deg", length=len(time), ge=-90, le=90)),
+    )
+
+
+def _wind(top):
+    wind = top.child("wind", ("altitude", "wind_x", "wind_y"), ("gust",))
+    altitude = wind.array("altitude", increasing=True)
+    gust = None
+    if wind.has("gust"):
+        g = wind.child("gust", ("amplitude", "start", "length"))
+        gust = Gust(amplitude=g.number("amplitude"), start=g.number("start", ge=0), length=g.number("length", gt=0))
+    return Wind(
+        altitude=altitude,
+        wind_x=wind.array("wind_x", length=len(altitude)),
+        wind_y=wind.array("wind_y", length=len(altitude)),
+        gust=gust,
+    )
+
+
+def _physical(source, name, data):
+    top = _Reader(source, "", data, ("form", "vehicle", "structure", "tanks", "engine", "aero") + _COMMON, _OPTIONAL)
+    body = top.child("vehicle", ("length", "diameter"))
+    length = body.number("length", gt=0)
+    diameter = body.number("diameter", gt=0)
+
+    structure = []
+    for item in top.children("structure", ("name", "mass", "x_cg", "I_xx", "I_yy", "I_zz")):
+        structure.append(
+            RigidItem(
+                name=item.string("name"),
+                mass=item.number("mass", gt=0),
+                x_cg=item.number("x_cg", ge=0, le=length),
+                **{key: item.number(key, gt=0) for key in ("I_xx", "I_yy", "I_zz")},
+            )
+        )
+
+    tanks = []
+    keys = ("name", "radius", "bottom", "length", "density", "mass", "damping")
+    for tank in top.children("tanks", keys, ("modes",)):
+        radius = tank.number("radius", gt=0, le=diameter / 2)
+        bottom = tank.number("bottom", ge=0, lt=length)
+        tank_length = tank.number("length", gt=0, le=length - bottom)
+        density = tank.number("density", gt=0)
+        capacity = density * math.pi * radius**2 * tank_length
+        new = Tank(
+            name=tank.string("name"),
+            radius=radius,
+            bottom=bottom,
+            length=tank_length,
+            density=density,
+            mass=tank.number("mass", gt=0, le=capacity),
+            damping=tank.number("damping", ge=0, lt=1),
+            modes=tank.integer("modes", 1) if tank.has("modes") else 1,
+        )
+        for i, other in enumerate(tanks):
+            if new.bottom < other.bottom + other.length and other.bottom < new.bottom + new.length:
+                tank.fail("bottom", f"must not overlap tanks[{i}]")
+        tanks.append(new)
+
+    engine = top.child("engine", ("thrust", "gimbal_station"), ("mass_flow", "isp"))
+    thrust = engine.number("thrust", gt=0)
+    if engine.has("mass_flow") == engine.has("isp"):
+        engine.fail("mass_flow", "give exactly one of mass_flow (kg/s) and isp (s)")
+    if engine.has("mass_flow"):
+        mass_flow = engine.number("mass_flow", gt=0)
+    else:
+        mass_flow = thrust / (engine.number("isp", gt=0) * G0)
+    weight = G0 * (sum(i.mass for i in structure) + sum(t.mass for t in tanks))
+    if thrust <= weight:
+        engine.fail("thrust", f"must exceed the lift-off weight {weight:.6g} N")
+
+    aero = top.child("aero", ("S_ref", "mach", "C_A", "C_N_alpha", "x_cp"))
+    mach = aero.array("mach", increasing=True, ge=0)
+    n = len(mach)
+    return Vehicle(
+        name=name,
+        source=source,
+        form="physical",
+        length=length,
+        diameter=diameter,
+        structure=tuple(structure),
+        tanks=tuple(tanks),
+        engine=Engine(thrust=thrust, mass_flow=mass_flow, gimbal_station=engine.number("gimbal_station", ge=0, le=length)),
+        aero=Aero(
+            S_ref=aero.number("S_ref", gt=0),
+            mach=mach,
+            C_A=aero.array("C_A", length=n, ge=0),
+            C_N_alpha=aero.array("C_N_alpha", length=n, ge=0),
+            x_cp=aero.array("x_cp", length=n, ge=0, le=length),
+        ),
+        **_common(top),
+    )
+
+
+def _lumped(source, name, data):
+    top = _Reader(source, "", data, ("form", "lumped") + _COMMON, _OPTIONAL)
+    tables = top.child("lumped", ("time", "m", "I_xx", "I_yy", "I_zz", "T", "x_g", "modes"))
+    time = tables.array("time", increasing=True, ge=0)
+    n = len(time)
+    if n < 2:
+        tables.fail("time", "must have at least 2 entries")
+    modes = tuple(
+        LumpedMode(
+            m_s=mode.array("m_s", length=n, gt=0),
+            x_s=mode.array("x_s", length=n),
+            omega=mode.array("omega", length=n, gt=0),
+            zeta=mode.array("zeta", length=n, ge=0, lt=1),
+        )
+        for mode in tables.children("modes", ("m_s", "x_s", "omega", "zeta"))
+    )
+    m = tables.array("m", length=n, gt=0)
+    thrust = tables.array("T", length=n, gt=0)
+    weight = G0 * (m[0] + sum(mode.m_s[0] for mode in modes))
+    if thrust[0] <= weight:
+        raise VehicleError(source, "lumped.T[0]", data["lumped"]["T"][0], f"must exceed the lift-off weight {weight:.6g} N")
+    return Vehicle(
+        name=name,
+        source=source,
+        form="lumped",
+        lumped=Lumped(
+            time=time,
+            m=m,
+            I_xx=tables.array("I_xx", length=n, gt=0),
+            I_yy=tables.array("I_yy", length=n, gt=0),
+            I_zz=tables.array("I_zz", length=n, gt=0),
+            T=thrust,
+            x_g=tables.array("x_g", length=n, lt=0),
+            modes=modes,
+        ),
+        **_common(top),
+    )
