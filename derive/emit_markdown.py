@@ -42,6 +42,7 @@ def _symbol_names(eom):
             names[s] = rf"\dot{{e}}_{{{s.name[3:]}}}"
     for s, a in zip(eom.x[7:13] + eom.x[13 + 2 * eom.modes:], eom.accelerations):
         names[a] = rf"\ddot{{e}}_{{{s.name[3:]}}}" if s.name.startswith("de_") else rf"\dot{{{s.name}}}"
+    names.update({q: rf"Q_{{e_{{{q.name[4:]}}}}}" for q in eom.Q_sym})
     names.update({sp.Symbol("C_N_alpha", real=True): r"C_{N\alpha}"})
     return names
 

@@ -1,0 +1,38 @@
+import numpy as np
+import pytest
+
+from slosh.plant import Plant
+
+
+def random_case(rng, plant):
+    """A random state, input and parameter set with every load active."""
+    n = plant.modes
+    quat = rng.normal(size=4)
+    x = np.concatenate([
+        [rng.uniform(-1e4, 1e4), rng.uniform(-1e3, 1e3), rng.uniform(-4e4, 0)],
+        quat / np.linalg.norm(quat),
+        rng.uniform(-300, 300, 3),
+        rng.uniform(-0.5, 0.5, 3),
+        rng.uniform(-0.3, 0.3, 2 * n),
+        rng.uniform(-1, 1, 2 * n),
+    ])
+    u = rng.uniform(-0.1, 0.1, 2)
+    values = dict(
+        m=rng.uniform(1e4, 1e5), I_xx=rng.uniform(1e4, 1e5), I_yy=rng.uniform(1e5, 1e6),
+        I_zz=rng.uniform(1e5, 1e6), T=rng.uniform(1e5, 2e6), x_g=rng.uniform(-15, -2),
+        S_ref=rng.uniform(1, 10), C_A=rng.uniform(0.1, 0.5), C_N_alpha=rng.uniform(1, 4),
+        x_cp=rng.uniform(-5, 15), rho=rng.uniform(0.01, 1.2), wind_x=rng.uniform(-20, 20),
+        wind_y=rng.uniform(-20, 20), wind_z=rng.uniform(-5, 5), g0=9.80665, R_e=6.371e6,
+    )
+    for i in range(1, n + 1):
+        values.update({
+            f"m_s{i}": rng.uniform(100, 5000), f"x_s{i}": rng.uniform(-10, 10),
+            f"omega_y{i}": rng.uniform(1, 8), f"omega_z{i}": rng.uniform(1, 8),
+            f"zeta_y{i}": rng.uniform(0, 0.1), f"zeta_z{i}": rng.uniform(0, 0.1),
+        })
+    return x, u, plant.params(**values)
+
+
+@pytest.fixture(scope="session", params=[1, 2], ids=["1mode", "2modes"])
+def plant(request):
+    return Plant(modes=request.param)

@@ -1,0 +1,118 @@
+"""An independent Newton-Euler formulation of the vehicle-slosh model, in NumPy.
+
+Written from first principles, not from the derivation: the rigid part and each
+slosh mass get their own momentum balances, the x-direction constraint force
+that keeps each mass in the body y-z plane is an unknown, and the attitude
+matrix comes from SciPy's quaternion rotation.
+"""
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+
+def dcm(quat):
+    qw, qx, qy, qz = quat
+    return Rotation.from_quat([qx, qy, qz, qw]).as_matrix()
+
+
+def unpack(x, p, modes):
+    s = dict(r=x[0:3], quat=x[3:7], V=x[7:10], w=x[10:13])
+    s["e"] = x[13:13 + 2 * modes].reshape(modes, 2)
+    s["de"] = x[13 + 2 * modes:].reshape(modes, 2)
+    names = ("m", "I_xx", "I_yy", "I_zz", "T", "x_g", "S_ref", "C_A", "C_N_alpha", "x_cp",
+             "rho", "wind_x", "wind_y", "wind_z", "g0", "R_e")
+    s.update(zip(names, p[:16]))
+    s["modes"] = p[16:].reshape(modes, 6)  # m_s, x_s, omega_y, omega_z, zeta_y, zeta_z
+    return s
+
+
+def external_loads(x, u, p, modes):
+    """Body-frame loads: (force and moment on the rigid part about O, gravity accel)."""
+    s = unpack(x, p, modes)
+    C = dcm(s["quat"])
+    h = -s["r"][2]
+    g_B = C.T @ np.array([0.0, 0.0, s["g0"] * (s["R_e"] / (s["R_e"] + h)) ** 2])
+    dp, dy = u
+    F_T = s["T"] * np.array([np.cos(dp) * np.cos(dy), -np.sin(dy), np.sin(dp) * np.cos(dy)])
+    v_a = s["V"] - C.T @ np.array([s["wind_x"], s["wind_y"], s["wind_z"]])
+    q_S = 0.5 * s["rho"] * s["S_ref"] * np.linalg.norm(v_a)
+    F_a = -q_S * np.array([s["C_A"], s["C_N_alpha"], s["C_N_alpha"]]) * v_a
+    force = F_T + F_a + s["m"] * g_B
+    moment = np.cross([s["x_g"], 0, 0], F_T) + np.cross([s["x_cp"], 0, 0], F_a)
+    return force, moment, g_B
+
+
+def accelerations(x, u, p, modes):
+    """``[V_dot, omega_dot, dde]`` from momentum balances of every body."""
+    s = unpack(x, p, modes)
+    V, w = s["V"], s["w"]
+    inertia = np.diag([s["I_xx"], s["I_yy"], s["I_zz"]])
+    force, moment, g_B = external_loads(x, u, p, modes)
+    n_z = 6 + 3 * modes  # V_dot, omega_dot, then per mass (e_y'', e_z'', N)
+
+    def residual(z):
+        Vd, wd = z[0:3], z[3:6]
+        res_rigid_f = s["m"] * (Vd + np.cross(w, V)) - force
+        res_rigid_m = inertia @ wd + np.cross(w, inertia @ w) - moment
+        res_masses = []
+        for i in range(modes):
+            m_s, x_s, om_y, om_z, ze_y, ze_z = s["modes"][i]
+            ey, ez = s["e"][i]
+            dey, dez = s["de"][i]
+            ddey, ddez, N = z[6 + 3 * i: 9 + 3 * i]
+            rho = np.array([x_s, ey, ez])
+            rel_v = np.array([0.0, dey, dez])
+            rel_a = np.array([0.0, ddey, ddez])
+            acc = Vd + np.cross(w, V) + np.cross(wd, rho) + np.cross(w, np.cross(w, rho)) \
+                + 2 * np.cross(w, rel_v) + rel_a
+            spring = np.array([N,
+                               -m_s * om_y**2 * ey - 2 * m_s * ze_y * om_y * dey,
+                               -m_s * om_z**2 * ez - 2 * m_s * ze_z * om_z * dez])
+            res_masses.append(m_s * acc - m_s * g_B - spring)
+            # reaction on the rigid part, along the same line through the mass
+            res_rigid_f = res_rigid_f + spring
+            res_rigid_m = res_rigid_m + np.cross(rho, spring)
+        return np.concatenate([res_rigid_f, res_rigid_m, *res_masses])
+
+    r0 = residual(np.zeros(n_z))
+    A = np.column_stack([residual(col) - r0 for col in np.eye(n_z)])
+    z = np.linalg.solve(A, -r0)
+    dde = np.concatenate([z[6 + 3 * i: 8 + 3 * i] for i in range(modes)])
+    return np.concatenate([z[0:6], dde])
+
+
+def kinematics(x):
+    """``[r_I_dot, q_dot]`` via the Hamilton product written out by components."""
+    quat, V, w = x[3:7], x[7:10], x[10:13]
+    qw, qv = quat[0], quat[1:]
+    q_dot = 0.5 * np.concatenate([[-qv @ w], qw * w + np.cross(qv, w)])
+    return np.concatenate([dcm(quat) @ V, q_dot])
+
+
+def energy(x, p, modes):
+    """Kinetic plus elastic energy."""
+    s = unpack(x, p, modes)
+    V, w = s["V"], s["w"]
+    E = 0.5 * s["m"] * V @ V + 0.5 * w @ np.diag([s["I_xx"], s["I_yy"], s["I_zz"]]) @ w
+    for i in range(modes):
+        m_s, x_s, om_y, om_z, _, _ = s["modes"][i]
+        rho = np.array([x_s, *s["e"][i]])
+        v = V + np.cross(w, rho) + np.array([0.0, *s["de"][i]])
+        E += 0.5 * m_s * v @ v + 0.5 * m_s * (om_y**2 * s["e"][i][0] ** 2 + om_z**2 * s["e"][i][1] ** 2)
+    return E
+
+
+def momenta(x, p, modes):
+    """Inertial linear momentum and angular momentum about the inertial origin."""
+    s = unpack(x, p, modes)
+    C = dcm(s["quat"])
+    R, V, w = s["r"], s["V"], s["w"]
+    P = C @ (s["m"] * V)
+    H = np.cross(R, P) + C @ (np.diag([s["I_xx"], s["I_yy"], s["I_zz"]]) @ w)
+    for i in range(modes):
+        m_s, x_s = s["modes"][i][:2]
+        rho = np.array([x_s, *s["e"][i]])
+        p_i = C @ (m_s * (V + np.cross(w, rho) + np.array([0.0, *s["de"][i]])))
+        P = P + p_i
+        H = H + np.cross(R + C @ rho, p_i)
+    return P, H
