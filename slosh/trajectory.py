@@ -158,7 +158,7 @@ def fly(plant, params, program, wind, t_start, t_end, dt=0.1):
     y = np.zeros(4)  # x_I, z_I, u, w
     rows = []
     for k, t in enumerate(times):
-        h = -y[1]
+        h = 0.0 - y[1]  # not -0.0 on the pad
         theta = pitch_command(knots, t)[0]
         rho, sound = air(h)
         w_i = wind_velocity(wind, h)
