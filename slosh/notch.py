@@ -73,10 +73,9 @@ NUMPY_OPS = SimpleNamespace(
     sqrt=np.sqrt,
     cos=np.cos,
     acos=np.arccos,
-    logic_and=np.logical_and,
     # |x| < inf is False for nan and +-inf; the same test works on SX below.
     isfinite=lambda x: np.abs(x) < np.inf,
-    stack=lambda items: np.array(np.broadcast_arrays(*items), dtype=float),
+    stack=lambda items: np.array(items, dtype=float),
 )
 """Operations for numpy floats or arrays (element-wise over a batch of filters)."""
 
@@ -87,7 +86,6 @@ CASADI_OPS = SimpleNamespace(
     sqrt=ca.sqrt,
     cos=ca.cos,
     acos=ca.acos,
-    logic_and=ca.logic_and,
     # SX simplifies x - x to 0 and x == x to 1, so test against inf instead.
     isfinite=lambda x: ca.fabs(x) < ca.inf,
     stack=lambda items: ca.vertcat(*items),
@@ -138,7 +136,7 @@ class NotchSettings:
     sos: tuple
 
 
-def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=10,
+def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2,
                    freeze_ratio=0.05, peak_time=30.0):
     """Validate the options and derive the constant settings.
 
@@ -266,7 +264,7 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS):
     ----------
     state : sequence
         State vector laid out as :func:`state_names` (numpy array, optionally with
-        a trailing batch axis, or ``casadi.SX``/``MX`` column).
+        a trailing batch axis, or a ``casadi.SX`` column).
     u : float or array or casadi.SX
         Measured pitch rate, rad/s.
     y_m : float or array or casadi.SX
@@ -300,19 +298,18 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS):
         run = phase >= s.decimate - 1
         # Same frequency at the full rate: w T_s = acos(-kd) / M.
         k0_c = -ops.cos(ops.acos(-kd_c) / s.decimate)
-        k0_new, n, d, d_peak, kd, xd1, xd2 = (
-            ops.where(run, new, cur) for new, cur in
-            ((k0_c, k0), (n_c, n), (d_c, d), (dp_c, d_peak), (kd_c, kd), (xd, xd1),
-             (xd1, xd2)))
-        est = [kd, xd1, xd2, ops.where(run, 0 * phase, phase + 1)] + zu + zm
+        # One where() over stacked values: cheap on numpy scalars and on SX alike.
+        picked = ops.where(run, ops.stack([k0_c, n_c, d_c, dp_c, kd_c, xd, xd1, 0 * phase]),
+                           ops.stack([k0, n, d, d_peak, kd, xd1, xd2, phase + 1]))
+        k0_new, n, d, d_peak, kd, xd1, xd2, phase = (picked[i] for i in range(8))
+        est = [kd, xd1, xd2, phase] + zu + zm
     cand = [x, x1, k0_new, y, n, d, d_peak] + est
-    ok = ops.logic_and(ops.isfinite(u), ops.isfinite(y_m))
-    for v in cand:
-        ok = ops.logic_and(ok, ops.isfinite(v))
-    new = [ops.where(ok, c, o) for c, o in zip(cand[:7], old[:7])]
-    new += [rejected + 1 - ok, 1 - ok]
-    new += [ops.where(ok, c, o) for c, o in zip(cand[7:], old[9:])]
-    return ops.stack(new), new[3]
+    # A sum is finite iff every term is (or it overflows, which deserves rejection too).
+    ok = ops.isfinite(u + y_m + sum(cand))
+    # Accepted: the candidate; rejected: the old state with the counter advanced.
+    new = ops.where(ok, ops.stack(cand[:7] + [rejected, 0 * rejected] + cand[7:]),
+                    ops.stack(old[:7] + [rejected + 1, 0 * rejected + 1] + old[9:]))
+    return new, new[3]
 
 
 def notch_function(settings, name="adaptive_notch"):
