@@ -15,12 +15,14 @@ Scenarios (unit-amplitude slosh tone, white noise, ``f_init`` 0.5 Hz):
 * ``SNR 0 dB``: the 0.8 Hz tone at SNR 0 dB.
 * ``chirp``: 0.7 -> 1 Hz linear chirp over 100 s, SNR 10 dB.
 * ``decay``: 0.8 Hz tone for 30 s, then noise alone for 60 s (the notched slosh).
-* ``step``: 0.8 Hz tone whose amplitude drops by 10x at 30 s, SNR 10 dB before.
+* ``step down`` / ``step up``: 0.8 Hz tone at SNR 10 dB whose amplitude (and
+  noise) drops or jumps by 10x at 30 s, for 60 s more.
 
 Columns: ``t3%`` the median time after which the estimate stays within 3 % (s,
-"-" if never); ``bias`` and ``rms`` the mean and RMS relative error over the last
-half of the run (chirp: after 10 s, relative to the instantaneous frequency);
-``worst`` the largest relative error of any seed over that window.
+"-" if never); ``bias`` and ``rms`` the mean and RMS relative error, and ``worst``
+the largest of any seed, over the evaluation window: the last 30 s of the steady
+scenarios, after 10 s for the chirp (relative to the instantaneous frequency),
+and the 60 s after the change for ``decay`` and the steps.
 """
 
 import math
@@ -66,9 +68,10 @@ def scenarios():
     t = np.arange(0, 90, DT)[:, None]
     tone = np.sin(2 * np.pi * 0.8 * t) * (t < 30)
     yield "decay", tone + _noise(rng, t.shape[0]), 0 * tone, 0.8 + 0 * t, t[:, 0] >= 30
-    amp = np.where(t < 30, 1.0, 0.1)
-    u = amp * np.sin(2 * np.pi * 0.8 * t) + _noise(rng, t.shape[0]) * amp
-    yield "step", u, 0 * u, 0.8 + 0 * t, t[:, 0] >= 30
+    for name, gain in (("step down", 0.1), ("step up", 10.0)):
+        amp = np.where(t < 30, 1.0, gain)
+        u = amp * (np.sin(2 * np.pi * 0.8 * t) + _noise(rng, t.shape[0]))
+        yield name, u, 0 * u, 0.8 + 0 * t, t[:, 0] >= 30
 
 
 def run(decimate, u, y_m):
