@@ -28,7 +28,7 @@ from slosh.environment import G0, R_E, density, wind_velocity
 from slosh.mass_properties import mass_properties, tank_slosh
 from slosh.plant import Plant
 from slosh.trajectory import fly
-from slosh.vehicle import Vehicle, load
+from slosh.vehicle import Vehicle, VehicleError, load
 
 __all__ = ["Schedule"]
 
@@ -42,6 +42,11 @@ class Schedule:
         A loaded vehicle, or a name or path for :func:`slosh.vehicle.load`.
     dt : float
         Trajectory integration step, s.
+
+    Raises
+    ------
+    slosh.vehicle.VehicleError
+        If the vehicle is invalid or no plant was generated for its mode count.
 
     Attributes
     ----------
@@ -68,7 +73,10 @@ class Schedule:
             self.t_start, self.t_end = float(v.lumped.time[0]), float(v.lumped.time[-1])
         self.modes = len(self.mode_labels)
         self.param_names = param_names(self.modes)
-        self.plant = Plant(self.modes)
+        try:
+            self.plant = Plant(self.modes)
+        except ValueError as error:  # valid file, but no plant generated for its mode count
+            raise VehicleError(v.source, "modes", self.modes, str(error)) from None
         # Mass properties do not depend on the flight condition: tabulate them once.
         grid = np.linspace(self.t_start, self.t_end, int(np.ceil((self.t_end - self.t_start) / dt)) + 1)
         structural = self._structural(grid)
