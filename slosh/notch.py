@@ -28,15 +28,18 @@ Additions to the paper, all documented in ``docs/notch.md``:
   constant ``peak_time``. When the slosh has been notched away (or the input is
   zero) ``D`` decays by ``lam`` per step, falls below the threshold and the
   estimate holds instead of following noise or round-off.
-* **Decimated estimator** (``decimate = M > 1``, the default). At 100 Hz a
+* **Decimated estimator** (``decimate = M > 1``; default 2). At 100 Hz a
   sub-hertz slosh puts ``K0`` within 1e-3 of -1, where ``dw/dK0 = 1/(T_s sin w T_s)``
   is large. The estimator then runs every ``M``-th sample on ``u`` and ``y_m``
-  passed through the same Butterworth band-pass ``[f_min, f_max]`` (the
-  anti-alias filter), with its own ``(rho_est, lam_est)`` chosen to keep the
-  notch width in hertz and the memory in seconds. The notch still filters every
-  sample, with ``K0 = -cos(w T_s)`` recomputed from the estimated frequency.
-  ``decimate = 1`` is the paper's plain form, the estimator sharing the notch's
-  own ``x``. ``benchmarks/notch_estimator.py`` measures both.
+  passed through the same 4th-order Butterworth band-pass ``[f_min, f_max]``
+  (also the anti-alias filter), with its own ``(rho_est, lam_est)`` chosen to
+  keep the notch width in hertz and the memory in seconds. The notch still
+  filters every sample, with ``K0 = -cos(w T_s)`` recomputed from the estimated
+  frequency. ``decimate = 1`` is the paper's plain form, the estimator sharing
+  the notch's own ``x``. ``benchmarks/notch_estimator.py`` measures both: they
+  tie on tones in white noise, but the band-pass keeps the estimate unbiased
+  when the reference model is wrong (-0.2 % against -3.8 % for a 10 % gain
+  error) or a bending mode is present, and ``M = 2`` measured best.
 
 The one-sample update :func:`notch_update` is a pure function of (state, u, y_m,
 settings) written with a small operation namespace, so the same code runs on numpy
