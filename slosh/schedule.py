@@ -23,7 +23,6 @@ file order). Times outside the span hold the end values.
 
 import numpy as np
 
-from slosh.derive.names import param_names
 from slosh.environment import G0, R_E, density, wind_velocity
 from slosh.mass_properties import mass_properties, tank_slosh
 from slosh.plant import Plant
@@ -59,6 +58,8 @@ class Schedule:
         Equal to ``Plant(modes).param_names``.
     t_start, t_end : float
         Time span, s: lift-off to burnout, or the lumped table's span.
+    plant : slosh.plant.Plant
+        The plant the trajectory was flown with.
     trajectory : slosh.trajectory.Trajectory
     """
 
@@ -66,17 +67,20 @@ class Schedule:
         self.vehicle = vehicle if isinstance(vehicle, Vehicle) else load(vehicle)
         v = self.vehicle
         if v.form == "physical":
-            self.mode_labels = tuple(f"{tank.name} mode {k}" for tank in v.tanks for k in range(1, tank.modes + 1))
+            self.modes = sum(tank.modes for tank in v.tanks)
             self.t_start, self.t_end = 0.0, v.burn_time
         else:
-            self.mode_labels = tuple(f"mode {k}" for k in range(1, len(v.lumped.modes) + 1))
+            self.modes = len(v.lumped.modes)
             self.t_start, self.t_end = float(v.lumped.time[0]), float(v.lumped.time[-1])
-        self.modes = len(self.mode_labels)
-        self.param_names = param_names(self.modes)
         try:
             self.plant = Plant(self.modes)
         except ValueError as error:  # valid file, but no plant generated for its mode count
             raise VehicleError(v.source, "modes", self.modes, str(error)) from None
+        self.param_names = self.plant.param_names
+        if v.form == "physical":
+            self.mode_labels = tuple(f"{tank.name} mode {k}" for tank in v.tanks for k in range(1, tank.modes + 1))
+        else:
+            self.mode_labels = tuple(f"mode {k}" for k in range(1, self.modes + 1))
         # Mass properties do not depend on the flight condition: tabulate them once.
         grid = np.linspace(self.t_start, self.t_end, int(np.ceil((self.t_end - self.t_start) / dt)) + 1)
         structural = self._structural(grid)

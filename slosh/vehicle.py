@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from slosh.environment import G0
+
 __all__ = [
     "VEHICLE_DIR",
     "VehicleError",
@@ -44,7 +46,6 @@ __all__ = [
 ]
 
 VEHICLE_DIR = Path(__file__).resolve().parent.parent / "vehicles"
-G0 = 9.80665
 _MISSING = object()
 
 
@@ -93,11 +94,6 @@ class Tank:
     mass: float
     damping: float
     modes: int
-
-    @property
-    def volume(self):
-        """Tank volume, m^3."""
-        return math.pi * self.radius**2 * self.length
 
 
 @dataclass(frozen=True)
