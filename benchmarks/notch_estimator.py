@@ -50,7 +50,7 @@ def scenarios():
         u = np.sin(2 * np.pi * f0 * t + rng.uniform(0, 2 * np.pi, SEEDS))
         yield name, u + _noise(rng, t.shape[0]), 0 * u, f0 + 0 * t, t[:, 0] >= 30
     t = np.arange(0, 60, DT)[:, None]
-    rigid = 2 * np.sin(2 * np.pi * 0.05 * t) + 0 * rng.uniform(size=SEEDS)
+    rigid = np.repeat(2 * np.sin(2 * np.pi * 0.05 * t), SEEDS, axis=1)
     u = rigid + np.sin(2 * np.pi * 0.8 * t) + _noise(rng, t.shape[0])
     yield "rigid", u, rigid, 0.8 + 0 * t, t[:, 0] >= 30
     yield "rigid 10%", u, 0.9 * rigid, 0.8 + 0 * t, t[:, 0] >= 30
