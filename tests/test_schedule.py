@@ -97,6 +97,7 @@ def test_pitch_plane_flight_matches_an_inertial_point_mass(default):
     sol = solve_ivp(rhs, (0, 150), [0, 0, 0, 0], max_step=1.0, rtol=1e-7, dense_output=True)
     t = np.array([30.0, 60.0, 100.0, 150.0])
     x, h, vx, vh = sol.sol(t)
+    # Measured 1e-3: parameters held over 0.1 s steps (first order; 2.5e-4 at 0.025 s).
     np.testing.assert_allclose(default.altitude(t), h, rtol=3e-3)
     np.testing.assert_allclose(default.speed(t), np.hypot(vx, vh), rtol=3e-3)
     np.testing.assert_allclose(default.trajectory.downrange[np.searchsorted(default.trajectory.t, t)], x, rtol=1e-2)
