@@ -73,7 +73,6 @@ NUMPY_OPS = SimpleNamespace(
     where=np.where,
     fmin=np.fmin,
     fmax=np.fmax,
-    sqrt=np.sqrt,
     cos=np.cos,
     acos=np.arccos,
     # |x| < inf is False for nan and +-inf; the same test works on SX below.
@@ -86,7 +85,6 @@ CASADI_OPS = SimpleNamespace(
     where=ca.if_else,
     fmin=ca.fmin,
     fmax=ca.fmax,
-    sqrt=ca.sqrt,
     cos=ca.cos,
     acos=ca.acos,
     # SX simplifies x - x to 0 and x == x to 1, so test against inf instead.
@@ -172,9 +170,9 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2,
     if not (dt > 0 and 0 < rho < 1 and 0 < lam <= 1 and decimate >= 1):
         raise ValueError("need dt > 0, 0 < rho < 1, 0 < lam <= 1, decimate >= 1")
     t_est = decimate * dt
-    if not 0 < f_min < f_max < (0.5 if decimate == 1 else 0.4) / t_est:
-        raise ValueError(f"need 0 < f_min < f_max < {0.4 if decimate > 1 else 0.5}"
-                         f" / (decimate * dt) = {0.5 / t_est:g} Hz")
+    f_top = (0.5 if decimate == 1 else 0.4) / t_est
+    if not 0 < f_min < f_max < f_top:
+        raise ValueError(f"need 0 < f_min < f_max < {f_top:g} Hz")
     if not (0 <= freeze_ratio < 1 and peak_time > 0):
         raise ValueError("need 0 <= freeze_ratio < 1 and peak_time > 0")
     # Same -3 dB width in hertz at the estimator rate: tan(B/2) = (1-rho)/(1+rho).
@@ -218,16 +216,12 @@ def state_names(settings):
     return tuple(names)
 
 
-def _k0(settings, f):
-    return -math.cos(2 * math.pi * f * settings.dt)
-
-
 def initial_state(settings, f_init):
     """State vector at rest with the estimate at ``f_init`` Hz (inside the band)."""
     if not settings.f_min <= f_init <= settings.f_max:
         raise ValueError(f"f_init={f_init} outside [{settings.f_min}, {settings.f_max}]")
     s = dict.fromkeys(state_names(settings), 0.0)
-    s["k0"] = _k0(settings, f_init)
+    s["k0"] = -math.cos(2 * math.pi * f_init * settings.dt)
     if settings.decimate > 1:
         s["kd"] = -math.cos(2 * math.pi * f_init * settings.dt * settings.decimate)
     return np.array(list(s.values()))
