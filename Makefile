@@ -19,3 +19,7 @@ derive: venv
 
 test: venv
 	$(PY) -m pytest -q
+
+.PHONY: bench
+bench: venv
+	$(PY) benchmarks/run.py
