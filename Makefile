@@ -21,5 +21,11 @@ test: venv
 	$(PY) -m pytest -q
 
 .PHONY: bench
-bench: venv
+BENCH_STAMP := $(VENV)/.installed-bench
+
+$(BENCH_STAMP): pyproject.toml $(STAMP)
+	$(PY) -m pip install --quiet -e '.[dev,bench]'
+	touch $(BENCH_STAMP)
+
+bench: venv $(BENCH_STAMP)
 	$(PY) benchmarks/run.py
