@@ -1,14 +1,14 @@
 """CasADi backend: Python that builds the plant as ``casadi.Function`` objects on SX."""
 
-from .emitter import Emitter, header_lines, print_expr
+from .emitter import Emitter, header_lines, print_expr, read_arguments
 
 __all__ = ["CasadiEmitter"]
 
+_PLANT = ("mass_matrix", "forcing", "dynamics")
+
 
 def _body(block, eom):
-    index = {s: (arg, vec.index(s)) for arg, vec in (("x", eom.x), ("u", eom.u), ("p", eom.p)) for s in vec}
-    # underscored arguments: the state names u, p and q would shadow them
-    lines = [f"    {s.name} = _{index[s][0]}[{index[s][1]}]" for s in block.free_symbols()]
+    lines = read_arguments(block, eom)
     lines += [f"    {s.name} = {print_expr(e)}" for s, e in block.replacements]
     for name, mat in block.outputs.items():
         lines.append(f"    {name} = ca.SX({mat.rows}, {mat.cols})")
@@ -26,10 +26,11 @@ class CasadiEmitter(Emitter):
     def filename(self, modes):
         return f"casadi_plant_{modes}.py"
 
-    def render(self, eom, blocks, digest):
+    def render(self, model, digest):
+        eom = model.eom
         n = eom.modes
         n_x, n_u, n_p = len(eom.x), len(eom.u), len(eom.p)
-        out = [f"# {line}" for line in header_lines(digest, {b.name: b.ops for b in blocks})]
+        out = [f"# {line}" for line in header_lines(digest, {k: model.ops[k] for k in _PLANT})]
         out += [
             f'"""Launch vehicle with {n} slosh mode(s): CasADi backend (SX graph)."""',
             "",
@@ -38,7 +39,8 @@ class CasadiEmitter(Emitter):
             "",
             '__all__ = ["functions"]',
         ]
-        for block in blocks:
+        for name in _PLANT:
+            block = model.blocks[name]
             out += ["", "", f"def _{block.name}({', '.join('_' + a for a in block.args)}):"]
             out += _body(block, eom)
         out += [

@@ -53,12 +53,13 @@ class EquationsEmitter(Emitter):
     def filename(self, modes):
         return f"equations_{modes}.md"
 
-    def render(self, eom, blocks, digest):
+    def render(self, model, digest):
+        eom, pitch = model.eom, model.pitch
         names = _symbol_names(eom)
         tex = lambda e: sp.latex(e, symbol_names=names)  # noqa: E731
         n = eom.modes
         nu = list(eom.x[7:13]) + list(eom.x[13 + 2 * n:])
-        out = [f"<!-- {line} -->" for line in header_lines(digest, {b.name: b.ops for b in blocks})]
+        out = [f"<!-- {line} -->" for line in header_lines(digest, model.ops)]
         out += [
             f"# Equations of motion: launch vehicle with {n} slosh mode(s)",
             "",
@@ -133,7 +134,44 @@ class EquationsEmitter(Emitter):
         rates = ["x_I", "y_I", "z_I", "q_w", "q_x", "q_y", "q_z"]
         for name, expr in zip(rates, eom.kinematics):
             out += [f"$$\\dot{{{tex(sp.Symbol(name, real=True))}}} = {tex(expr)}$$", ""]
+        out += _pitch_section(pitch, tex)
         out += ["## Operation counts after CSE", "", "| function | ops |", "| --- | --- |"]
-        out += [f"| `{b.name}` | {b.ops} |" for b in blocks]
+        out += [f"| `{name}` | {ops} |" for name, ops in model.ops.items()]
         out.append("")
         return "\n".join(out)
+
+
+def _pitch_section(pitch, tex):
+    n = (len(pitch.states) - 2) // 2
+    out = [
+        "## Pitch-plane linearization (paper eq. 10)",
+        "",
+        "About $u = u_0$ with every other velocity, rate and slosh coordinate zero and",
+        "$\\delta = 0$; thrust and drag act, gravity-attitude coupling is neglected. The",
+        "reference accelerates along the axis at",
+        "",
+        f"$$a_x = {tex(pitch.a_x_definition)}$$",
+        "",
+        "and $E\\,\\dot x = A x + B \\delta_p$, $q = C x$, with $x = ["
+        + ", ".join(tex(s) for s in pitch.states) + "]$.",
+        "",
+    ]
+    for label, mat in (("E", pitch.E), ("A", pitch.A), ("B", pitch.B)):
+        out += [f"$${label} = {tex(mat)}$$", ""]
+    if pitch.num is None:
+        out += [
+            f"$$\\frac{{q}}{{\\delta_p}} = \\frac{{C\\,\\mathrm{{adj}}(sE - A)\\,B}}{{\\det(sE - A)}}$$",
+            "",
+            f"a ratio of degree {2 * n + 1} over degree {2 * n + 2} in $s$. Its coefficients are formed",
+            "numerically from E, A and B (`slosh.linear`); expanding them symbolically swells.",
+            "",
+        ]
+        return out
+    out += [
+        "$$\\frac{q}{\\delta_p} = \\frac{a_{n1} s^3 + a_{n2} s^2 + a_{n3} s + a_{n4}}"
+        "{a_{d1} s^4 + a_{d2} s^3 + a_{d3} s^2 + a_{d4} s + a_{d5}}$$",
+        "",
+    ]
+    out += [f"$$a_{{n{k + 1}}} = {tex(c)}$$\n" for k, c in enumerate(pitch.num)]
+    out += [f"$$a_{{d{k + 1}}} = {tex(c)}$$\n" for k, c in enumerate(pitch.den)]
+    return out

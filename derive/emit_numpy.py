@@ -1,20 +1,23 @@
 """NumPy backend: a plain module per mode count, vectorized over columns."""
 
-from .emitter import Emitter, header_lines, print_expr
+from .emitter import Emitter, header_lines, print_expr, read_arguments
 
 __all__ = ["NumpyEmitter"]
 
-def _unpack(block, eom):
-    index = {s: (arg, eom_vec.index(s)) for arg, eom_vec in (("x", eom.x), ("u", eom.u), ("p", eom.p))
-             for s in eom_vec}
-    return [f"    {s.name} = _{index[s][0]}[{index[s][1]}]" for s in block.free_symbols()]
+_DOCS = {
+    "mass_matrix": "Mass matrix ``M`` for ``nu = [V, omega, de]``, shape ``(n_nu, n_nu[, N])``.",
+    "forcing": "Forcing ``f`` of ``M nu_dot = f``, shape ``(n_nu[, N])``.",
+    "dynamics": "``M``, ``f`` and the kinematics ``[r_I_dot, q_dot]`` under one CSE.",
+    "pitch_state_space": "Pitch plane ``E x_dot = A x + B delta_p`` about ``u = u0``, ``x = [w, q, e_z.., de_z..]``.",
+    "pitch_tf": "Coefficients of ``q/delta_p``, highest power of ``s`` first: ``num``, ``den``.",
+}
 
 
 def _body(block, eom):
-    # underscored copies: the state names u, p and q would shadow the arguments
     lines = [f"    _{a} = np.asarray({a}, dtype=float)" for a in block.args]
-    lines.append(f"    shape = np.broadcast_shapes({', '.join(f'_{a}.shape[1:]' for a in block.args)})")
-    lines += _unpack(block, eom)
+    axes = ", ".join(f"_{a}.shape" if a == "u0" else f"_{a}.shape[1:]" for a in block.args)
+    lines.append(f"    shape = np.broadcast_shapes({axes})")
+    lines += read_arguments(block, eom)
     lines += [f"    {s.name} = {print_expr(e)}" for s, e in block.replacements]
     for name, mat in block.outputs.items():
         dims = f"({mat.rows}, {mat.cols})" if mat.cols > 1 else f"({mat.rows},)"
@@ -28,41 +31,35 @@ def _body(block, eom):
     return lines
 
 
-_DOCS = {
-    "mass_matrix": "Mass matrix ``M`` for ``nu = [V, omega, de]``, shape ``(n_nu, n_nu[, N])``.",
-    "forcing": "Forcing ``f`` of ``M nu_dot = f``, shape ``(n_nu[, N])``.",
-    "dynamics": "``M``, ``f`` and the kinematics ``[r_I_dot, q_dot]`` under one CSE.",
-}
-
-
 class NumpyEmitter(Emitter):
-    """Emit ``plant_<n>.py``: ``mass_matrix``, ``forcing``, ``dynamics`` and ``rhs``."""
+    """Emit ``plant_<n>.py``: the plant functions, ``rhs`` and the pitch linearization."""
 
     def filename(self, modes):
         return f"plant_{modes}.py"
 
-    def render(self, eom, blocks, digest):
+    def render(self, model, digest):
+        eom = model.eom
         n = eom.modes
-        out = [f"# {line}" for line in header_lines(digest, {b.name: b.ops for b in blocks})]
+        out = [f"# {line}" for line in header_lines(digest, model.ops)]
         out += [
             f'"""Launch vehicle with {n} slosh mode(s): NumPy backend.',
             "",
             "Every function takes ``x`` of shape ``(n_x,)`` or ``(n_x, N)``, and likewise",
-            "``u`` and ``p``; columns are independent evaluations and broadcast together.",
+            "``u``, ``p`` and the scalar ``u0``; columns are independent evaluations and",
+            "broadcast together.",
             '"""',
             "",
             "import numpy as np",
             "from numpy import cos, sin, sqrt  # noqa: F401",
             "",
-            '__all__ = ["MODES", "STATE_NAMES", "INPUT_NAMES", "PARAM_NAMES",'
-            ' "mass_matrix", "forcing", "dynamics", "rhs"]',
+            f"__all__ = {['MODES', 'STATE_NAMES', 'INPUT_NAMES', 'PARAM_NAMES', *model.blocks, 'rhs']!r}",
             "",
             f"MODES = {n}",
             f"STATE_NAMES = {tuple(s.name for s in eom.x)!r}",
             f"INPUT_NAMES = {tuple(s.name for s in eom.u)!r}",
             f"PARAM_NAMES = {tuple(s.name for s in eom.p)!r}",
         ]
-        for block in blocks:
+        for block in model.blocks.values():
             out += ["", "", f"def {block.name}({', '.join(block.args)}):", f'    """{_DOCS[block.name]}"""']
             out += _body(block, eom)
         n_e = 2 * n

@@ -12,7 +12,11 @@ from pathlib import Path
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
-__all__ = ["Emitter", "CseBlock", "cse_block", "plant_blocks", "source_hash", "header_lines", "print_expr"]
+from .equations_of_motion import derive
+from .pitch_linear import a_x_symbol, linearize_pitch, u0_symbol
+
+__all__ = ["Emitter", "Model", "CseBlock", "cse_block", "build_model", "source_hash", "header_lines", "print_expr",
+           "read_arguments"]
 
 _PRINTER = PythonCodePrinter({"fully_qualified_modules": False})
 
@@ -25,6 +29,17 @@ def print_expr(expr):
     return _PRINTER.doprint(expr)
 
 
+def read_arguments(block, eom):
+    """Lines binding each symbol the block reads to its argument element.
+
+    Arguments arrive as ``_x``, ``_u``, ``_p`` and ``_u0``: the state names
+    ``u``, ``p`` and ``q`` would shadow undecorated ones.
+    """
+    where = {s: f"_{arg}[{k}]" for arg, vec in (("x", eom.x), ("u", eom.u), ("p", eom.p)) for k, s in enumerate(vec)}
+    where[u0_symbol] = "_u0"
+    return [f"    {s.name} = {where[s]}" for s in block.free_symbols()]
+
+
 @dataclass(frozen=True)
 class CseBlock:
     """Common subexpressions shared by a group of outputs.
@@ -34,7 +49,7 @@ class CseBlock:
     name : str
         Function name.
     args : tuple of str
-        Argument names among ``"x"``, ``"u"``, ``"p"``.
+        Argument names: the vectors ``"x"``, ``"u"``, ``"p"`` and the scalar ``"u0"``.
     replacements : list of (sympy.Symbol, sympy.Expr)
     outputs : dict of str to sympy.Matrix
         Outputs after substitution of the replacements.
@@ -67,17 +82,47 @@ def cse_block(name, args, outputs):
     return CseBlock(name, args, replacements, dict(zip(outputs, reduced)), int(ops))
 
 
-def plant_blocks(eom):
-    """The three plant functions: ``mass_matrix``, ``forcing`` and ``dynamics``.
+@dataclass(frozen=True)
+class Model:
+    """What the emitters render for one mode count.
 
-    ``dynamics`` holds M, f and the kinematics under one CSE, as the rhs uses them.
+    Attributes
+    ----------
+    eom : EquationsOfMotion
+    pitch : PitchLinearization
+    blocks : dict of str to CseBlock
+        ``mass_matrix``, ``forcing``, ``dynamics`` (M, f and the kinematics under
+        one CSE, as the rhs uses them), ``pitch_state_space`` and, for one mode,
+        ``pitch_tf``.
     """
+
+    eom: object
+    pitch: object
+    blocks: dict
+
+    @property
+    def ops(self):
+        """Operation count of each block."""
+        return {name: b.ops for name, b in self.blocks.items()}
+
+
+def build_model(modes):
+    """Derive, linearize and CSE everything for ``modes`` slosh modes."""
+    eom = derive(modes)
+    pitch = linearize_pitch(eom)
     f = eom.f
-    return (
+    a_x = {a_x_symbol: pitch.a_x_definition}
+    blocks = [
         cse_block("mass_matrix", ("x", "p"), {"M": eom.M}),
         cse_block("forcing", ("x", "u", "p"), {"f": f}),
         cse_block("dynamics", ("x", "u", "p"), {"M": eom.M, "f": f, "kinematics": eom.kinematics}),
-    )
+        cse_block("pitch_state_space", ("p", "u0"),
+                  {"E": pitch.E, "A": pitch.A.xreplace(a_x), "B": pitch.B}),
+    ]
+    if pitch.num is not None:
+        blocks.append(cse_block("pitch_tf", ("p", "u0"), {
+            "num": sp.Matrix(pitch.num).xreplace(a_x), "den": sp.Matrix(pitch.den).xreplace(a_x)}))
+    return Model(eom, pitch, {b.name: b for b in blocks})
 
 
 def source_hash():
@@ -107,14 +152,13 @@ class Emitter:
         """Name of the file written for ``modes`` slosh modes."""
         raise NotImplementedError
 
-    def render(self, eom, blocks, digest):
+    def render(self, model, digest):
         """Text of the file.
 
         Parameters
         ----------
-        eom : EquationsOfMotion
-        blocks : tuple of CseBlock
-            From :func:`plant_blocks`.
+        model : Model
+            From :func:`build_model`.
         digest : str
             From :func:`source_hash`.
         """

@@ -9,8 +9,7 @@ from pathlib import Path
 from .emit_casadi import CasadiEmitter
 from .emit_markdown import EquationsEmitter
 from .emit_numpy import NumpyEmitter
-from .emitter import header_lines, plant_blocks, source_hash
-from .equations_of_motion import derive
+from .emitter import build_model, header_lines, source_hash
 
 __all__ = ["EMITTERS", "generate", "write"]
 
@@ -26,14 +25,13 @@ def generate(modes):
         File name to text, the manifest included.
     """
     digest = source_hash()
-    files, manifest = {}, {"source_sha256": digest, "options": {"modes": list(modes)}, "files": {}}
+    files, manifest = {}, {"source_sha256": digest, "options": {"modes": list(modes)}, "models": {}}
     for n in modes:
-        eom = derive(n)
-        blocks = plant_blocks(eom)
+        model = build_model(n)
         for emitter in EMITTERS:
             name = emitter.filename(n)
-            files[name] = emitter.render(eom, blocks, digest)
-            manifest["files"][name] = {"modes": n, "ops": {b.name: b.ops for b in blocks}}
+            files[name] = emitter.render(model, digest)
+        manifest["models"][str(n)] = {"ops": model.ops}
     files["__init__.py"] = "\n".join(f"# {line}" for line in header_lines(digest, {})) + (
         '\n"""Code generated from ``derive/``; see ``manifest.json``."""\n')
     files["manifest.json"] = json.dumps(manifest, indent=2, sort_keys=True) + "\n"

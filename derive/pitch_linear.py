@@ -1,0 +1,106 @@
+"""Frozen-time pitch-plane linearization of the derived equations (paper eq. 10).
+
+The reference motion of ``shared/CONVENTIONS.md``: ``u = u0 > 0``, every other
+velocity, rate and slosh coordinate zero, ``delta = 0``, thrust and drag acting,
+the attitude-gravity coupling neglected (``g0 = 0``, no wind, so no attitude
+state is needed).  The reference is not an equilibrium: the vehicle
+accelerates along its axis at
+
+    a_x = (T - 1/2 rho u0^2 S_ref C_A) / (m + sum m_s),
+
+so the perturbation of ``M(e) nu_dot`` around ``nu_dot_ref = [a_x, 0, ...]``
+contributes ``(dM/de delta_e) nu_dot_ref``: the ``m_s a_x e_z`` pendulum moment.
+
+With ``x = [w, q, e_z1..e_zn, de_z1..de_zn]`` the result is
+``E x_dot = A x + B delta_p``, output ``q``.  The transfer function is
+``q/delta_p = num(s)/den(s)`` with ``den = det(sE - A)`` and ``num`` the same
+determinant with the ``q`` column replaced by ``B`` (Cramer's rule).  Its
+coefficients are expanded symbolically for one mode, the paper's
+``a_n1..a_n4`` and ``a_d1..a_d5``; for more modes the expansion swells (two
+modes take minutes), so the generated code gives ``E, A, B`` and the runtime
+forms the polynomials numerically.
+"""
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+__all__ = ["PitchLinearization", "linearize_pitch", "a_x_symbol", "u0_symbol", "s_symbol"]
+
+a_x_symbol = sp.Symbol("a_x", real=True)
+u0_symbol = sp.Symbol("u0", positive=True)
+s_symbol = sp.Symbol("s")
+
+
+@dataclass(frozen=True)
+class PitchLinearization:
+    """``E x_dot = A x + B delta_p``, ``q = C x``, and for one mode the coefficients.
+
+    Attributes
+    ----------
+    states : tuple of sympy.Symbol
+    E, A, B, C : sympy.Matrix
+        Written with ``a_x`` as a symbol; ``a_x_definition`` gives it.
+    a_x_definition : sympy.Expr
+    num, den : tuple of sympy.Expr or None
+        Coefficients of ``q/delta_p``, highest power of ``s`` first; ``None``
+        for more than one mode.
+    """
+
+    states: tuple
+    E: sp.Matrix
+    A: sp.Matrix
+    B: sp.Matrix
+    C: sp.Matrix
+    a_x_definition: sp.Expr
+    num: tuple | None
+    den: tuple | None
+
+
+def linearize_pitch(eom):
+    """Linearize an :class:`~.equations_of_motion.EquationsOfMotion` in pitch."""
+    n = eom.modes
+    x = {s.name: s for s in eom.x}
+    p = {s.name: s for s in eom.p}
+    reference = {s: 0 for s in eom.x + eom.u}
+    reference.update({x["u"]: u0_symbol, x["q_w"]: 1})
+    no_gravity_no_wind = {p["g0"]: 0, p["wind_x"]: 0, p["wind_y"]: 0, p["wind_z"]: 0}
+    f = eom.f.xreplace(no_gravity_no_wind)
+
+    nu_dot_ref = sp.Matrix([a_x_symbol] + [0] * (eom.M.rows - 1))
+    m_total = p["m"] + sum(p[f"m_s{i}"] for i in range(1, n + 1))
+    a_x = (f[0] / m_total).xreplace(reference)
+
+    states = (x["w"], x["q"]) + tuple(x[f"e_z{i}"] for i in range(1, n + 1)) + tuple(
+        x[f"de_z{i}"] for i in range(1, n + 1))
+    rows = [2, 4] + [6 + 2 * i + 1 for i in range(n)]  # w, q, de_z rows of nu
+    dynamic = [0, 1] + [2 + n + i for i in range(n)]  # their places in the pitch state
+    stiffness = (f - eom.M * nu_dot_ref).jacobian(states).xreplace(reference)
+    forcing = f.jacobian([eom.u[0]]).xreplace(reference)
+    M0 = eom.M.xreplace(reference)
+
+    size = 2 + 2 * n
+    E, A, B = sp.zeros(size, size), sp.zeros(size, size), sp.zeros(size, 1)
+    for r, i in zip(rows, dynamic):
+        for r2, j in zip(rows, dynamic):
+            E[i, j] = M0[r, r2]
+        A[i, :] = stiffness[r, :]
+        B[i] = forcing[r]
+    for i in range(n):
+        E[2 + i, 2 + i] = 1
+        A[2 + i, 2 + n + i] = 1
+    A = A.applyfunc(sp.expand)  # entries are small; expand cancels terms like u0 (m + m_s) - m u0 - m_s u0
+    C = sp.zeros(1, size)
+    C[1] = 1
+
+    num = den = None
+    if n == 1:
+        pencil = s_symbol * E - A
+        den = _coefficients(pencil.det(method="berkowitz"))
+        pencil[:, 1] = B
+        num = _coefficients(pencil.det(method="berkowitz"))
+    return PitchLinearization(states, E, A, B, C, a_x, num, den)
+
+
+def _coefficients(poly_in_s):
+    return tuple(sp.Poly(sp.expand(poly_in_s), s_symbol).all_coeffs())
