@@ -40,6 +40,7 @@ class NumpyEmitter(Emitter):
     def render(self, model, digest):
         eom = model.eom
         n = eom.modes
+        pitch_reads = set(model.blocks["pitch_state_space"].free_symbols())
         out = [f"# {line}" for line in header_lines(digest, model.ops)]
         out += [
             f'"""Launch vehicle with {n} slosh mode(s): NumPy backend.',
@@ -52,12 +53,14 @@ class NumpyEmitter(Emitter):
             "import numpy as np",
             "from numpy import cos, sin, sqrt  # noqa: F401",
             "",
-            f"__all__ = {['MODES', 'STATE_NAMES', 'INPUT_NAMES', 'PARAM_NAMES', *model.blocks, 'rhs']!r}",
+            f"__all__ = {['MODES', 'STATE_NAMES', 'INPUT_NAMES', 'PARAM_NAMES', 'PITCH_PARAM_NAMES', *model.blocks, 'rhs']!r}",
             "",
             f"MODES = {n}",
             f"STATE_NAMES = {tuple(s.name for s in eom.x)!r}",
             f"INPUT_NAMES = {tuple(s.name for s in eom.u)!r}",
             f"PARAM_NAMES = {tuple(s.name for s in eom.p)!r}",
+            "# the parameters the pitch linearization reads",
+            f"PITCH_PARAM_NAMES = {tuple(s.name for s in eom.p if s in pitch_reads)!r}",
         ]
         for block in model.blocks.values():
             out += ["", "", f"def {block.name}({', '.join(block.args)}):", f'    """{_DOCS[block.name]}"""']

@@ -18,7 +18,9 @@ determinant with the ``q`` column replaced by ``B`` (Cramer's rule).  Its
 coefficients are expanded symbolically for one mode, the paper's
 ``a_n1..a_n4`` and ``a_d1..a_d5``; for more modes the expansion swells (two
 modes take minutes), so the generated code gives ``E, A, B`` and the runtime
-forms the polynomials numerically.
+forms the polynomials numerically.  The slosh rows are written per unit slosh
+mass, so the model stays regular as a tank empties (``m_s -> 0``): the mode then
+decouples and its pole cancels against a zero.
 """
 
 from dataclasses import dataclass
@@ -89,7 +91,12 @@ def linearize_pitch(eom):
     for i in range(n):
         E[2 + i, 2 + i] = 1
         A[2 + i, 2 + n + i] = 1
-    A = A.applyfunc(sp.expand)  # entries are small; expand cancels terms like u0 (m + m_s) - m u0 - m_s u0
+        # per unit slosh mass, so an emptied tank (m_s -> 0) leaves E regular
+        row = 2 + n + i
+        for mat in (E, A, B):
+            mat[row, :] = mat[row, :] / p[f"m_s{i + 1}"]
+    # entries are small: expansion cancels m_s / m_s and u0 (m + m_s) - m u0 - m_s u0
+    E, A, B = (mat.applyfunc(sp.expand) for mat in (E, A, B))
     C = sp.zeros(1, size)
     C[1] = 1
 
