@@ -1,10 +1,15 @@
-"""Command-line interface: ``python -m slosh vehicle show NAME|FILE [--plot PNG]``.
+"""Command-line interface of ``python -m slosh``.
 
-Exit status 0 on success, 2 on a usage error or an invalid vehicle file (one
-line on stderr, nothing on stdout).
+- ``vehicle show NAME|FILE [--plot PNG]``: the schedule of a vehicle;
+- ``linearize --vehicle NAME|FILE --t T [--json] [--plot PNG]``: the pitch
+  transfer function, its poles and zeros, and the slosh modes at time ``T``.
+
+Exit status 0 on success, 2 on a usage error or invalid input (one line on
+stderr, nothing on stdout, no file written).
 """
 
 import argparse
+import json
 import sys
 
 import numpy as np
@@ -22,6 +27,11 @@ def _parser():
     show = actions.add_parser("show", help="print the schedule of a vehicle at a few times")
     show.add_argument("vehicle", metavar="NAME|FILE", help="name in vehicles/ or path to a TOML file")
     show.add_argument("--plot", metavar="PNG", help="also save mass, CG, slosh frequencies and masses against time")
+    lin = commands.add_parser("linearize", help="pitch transfer function q/delta_p at a flight time")
+    lin.add_argument("--vehicle", default="default", metavar="NAME|FILE")
+    lin.add_argument("--t", type=float, required=True, metavar="T", help="flight time, s")
+    lin.add_argument("--json", action="store_true", help="print JSON instead of text")
+    lin.add_argument("--plot", metavar="PNG", help="save Bode and pole-zero maps with and without slosh")
     return parser
 
 
@@ -93,6 +103,86 @@ def _vehicle_show(args):
     return 0
 
 
+def _complex_pairs(values):
+    return [[float(z.real), float(z.imag)] for z in values]
+
+
+def _linear_report(lin, schedule):
+    tf, rigid = lin.pitch_tf, lin.pitch_tf_rigid
+    return {
+        "vehicle": schedule.vehicle.name, "t": lin.t, "u0": float(lin.u0),
+        "num": [float(c) for c in tf.num[0][0]], "den": [float(c) for c in tf.den[0][0]],
+        "poles": _complex_pairs(lin.poles), "zeros": _complex_pairs(lin.zeros),
+        "rigid": {"num": [float(c) for c in rigid.num[0][0]], "den": [float(c) for c in rigid.den[0][0]],
+                  "poles": _complex_pairs(rigid.poles())},
+        "slosh_modes": [{"label": label, "frequency_hz": float(f), "damping": float(z)}
+                        for label, f, z in zip(schedule.mode_labels, lin.slosh_frequency, lin.slosh_damping)],
+    }
+
+
+def _linear_text(report):
+    fmt = lambda zs: ", ".join(f"{re:.4g}{im:+.4g}j" for re, im in zs)  # noqa: E731
+    poly = lambda cs: " ".join(f"{c:+.6g}" for c in cs)  # noqa: E731
+    lines = [f"vehicle {report['vehicle']}, t = {report['t']:g} s, u0 = {report['u0']:.4g} m/s",
+             "q/delta_p, coefficients highest power of s first:",
+             f"  num: {poly(report['num'])}", f"  den: {poly(report['den'])}",
+             f"poles: {fmt(report['poles'])}", f"zeros: {fmt(report['zeros'])}",
+             f"rigid poles: {fmt(report['rigid']['poles'])}"]
+    lines += [f"slosh {m['label']}: {m['frequency_hz']:.4f} Hz, damping {m['damping']:.4g}"
+              for m in report["slosh_modes"]]
+    return lines
+
+
+def _linear_plot(lin, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import control
+    import matplotlib.pyplot as plt
+
+    omega = np.logspace(-1, 2, 2000)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7))
+    for sys_, label in ((lin.pitch_tf, "with slosh"), (lin.pitch_tf_rigid, "rigid")):
+        mag, phase, w = control.frequency_response(sys_, omega)
+        axes[0, 0].semilogx(w / (2 * np.pi), 20 * np.log10(np.abs(mag)), label=label)
+        axes[1, 0].semilogx(w / (2 * np.pi), np.degrees(np.unwrap(phase)), label=label)
+    axes[0, 0].set(ylabel="|q/delta_p| (dB)", title=f"Bode, t = {lin.t:g} s")
+    axes[1, 0].set(xlabel="frequency (Hz)", ylabel="phase (deg)")
+    axes[0, 0].legend()
+    for ax, sys_, title in ((axes[0, 1], lin.pitch_tf, "poles and zeros, with slosh"),
+                            (axes[1, 1], lin.pitch_tf_rigid, "poles and zeros, rigid")):
+        p, z = sys_.poles(), sys_.zeros()
+        ax.plot(p.real, p.imag, "x", ms=9, label="poles")
+        ax.plot(z.real, z.imag, "o", mfc="none", ms=9, label="zeros")
+        ax.axvline(0, color="0.6", lw=0.8)
+        ax.set(xlabel="Re (1/s)", ylabel="Im (rad/s)", title=title)
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _linearize(args):
+    from slosh.linear import linearize
+    from slosh.schedule import Schedule
+
+    try:
+        schedule = Schedule(args.vehicle)
+        lin = linearize(schedule, args.t)
+    except ValueError as error:  # VehicleError is one
+        print(error, file=sys.stderr)
+        return 2
+    report = _linear_report(lin, schedule)
+    if args.plot:
+        try:
+            _linear_plot(lin, args.plot)
+        except OSError as error:
+            print(f"{args.plot}: cannot write the plot ({error.strerror})", file=sys.stderr)
+            return 2
+    print(json.dumps(report, indent=2) if args.json else "\n".join(_linear_text(report)))
+    return 0
+
+
 def main(argv=None):
     """Run the command line.
 
@@ -107,4 +197,4 @@ def main(argv=None):
         Exit status.
     """
     args = _parser().parse_args(argv)
-    return _vehicle_show(args)
+    return {"vehicle": _vehicle_show, "linearize": _linearize}[args.command](args)

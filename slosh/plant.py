@@ -91,6 +91,27 @@ class Plant:
         """Forcing ``f`` of ``M nu_dot = f``."""
         return self._numpy.forcing(x, u, p)
 
+    @property
+    def pitch_param_names(self):
+        """The parameters the pitch linearization reads."""
+        return self._numpy.PITCH_PARAM_NAMES
+
+    def pitch_state_space(self, p, u0):
+        """Pitch plane ``E x_dot = A x + B delta_p`` about ``u = u0``; see ``slosh.linear``.
+
+        Returns
+        -------
+        E, A : ndarray, shape ``(k, k[, N])``
+        B : ndarray, shape ``(k[, N])``
+            With ``x = [w, q, e_z1.., de_z1..]``, ``k = 2 + 2 modes``.
+        """
+        return self._numpy.pitch_state_space(p, u0)
+
+    @property
+    def pitch_tf_closed_form(self):
+        """Generated ``(p, u0) -> (num, den)`` of ``q/delta_p``, or ``None`` past one mode."""
+        return getattr(self._numpy, "pitch_tf", None)
+
     @cached_property
     def _casadi(self):
         return self._casadi_module.functions()

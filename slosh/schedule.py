@@ -29,7 +29,9 @@ from slosh.plant import Plant
 from slosh.trajectory import fly
 from slosh.vehicle import Vehicle, VehicleError, load
 
-__all__ = ["Schedule"]
+__all__ = ["Schedule", "SLOSH_MASS_FLOOR"]
+
+SLOSH_MASS_FLOOR = 1e-6  # fraction of a tank's initial load
 
 
 class Schedule:
@@ -122,6 +124,14 @@ class Schedule:
         """Commanded pitch angle, rad."""
         return self._along("theta", t)
 
+    def pitch_rate(self, t):
+        """Rate of the commanded pitch angle, rad/s (finite differences of the trajectory)."""
+        return np.interp(t, self.trajectory.t, np.gradient(self.trajectory.theta, self.trajectory.t))
+
+    def body_velocity(self, t):
+        """Nominal body velocity components ``(u, w)``, m/s."""
+        return self._along("u", t), self._along("w", t)
+
     def params(self, t):
         """Plant parameter vector(s) at time ``t``.
 
@@ -155,8 +165,11 @@ class Schedule:
             values.update(m=mp.m, I_xx=mp.I_xx, I_yy=mp.I_yy, I_zz=mp.I_zz, T=v.engine.thrust,
                           x_g=v.engine.gimbal_station - mp.x_cg, S_ref=v.aero.S_ref, _x_cg=mp.x_cg)
             zeta = [tank.damping for tank in v.tanks for _ in range(tank.modes)]
-            for i, (m_s, station, z) in enumerate(zip(mp.slosh_mass, mp.slosh_station, zeta), start=1):
-                values.update({f"m_s{i}": m_s, f"x_s{i}": station - mp.x_cg, f"zeta_y{i}": z, f"zeta_z{i}": z})
+            # an empty tank has m_s = 0, which makes the plant's mass matrix singular at
+            # burnout: keep a floor of 1e-6 of the tank's load, far below any physical effect
+            floor = [SLOSH_MASS_FLOOR * tank.mass for tank in v.tanks for _ in range(tank.modes)]
+            for i, (m_s, station, z, lo) in enumerate(zip(mp.slosh_mass, mp.slosh_station, zeta, floor), start=1):
+                values.update({f"m_s{i}": np.maximum(m_s, lo), f"x_s{i}": station - mp.x_cg, f"zeta_y{i}": z, f"zeta_z{i}": z})
             return values
         tab = v.lumped
         for key in ("m", "I_xx", "I_yy", "I_zz", "T", "x_g"):

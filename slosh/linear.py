@@ -1,0 +1,363 @@
+"""Linear analysis: the pitch transfer function (paper eq. 10), full linearization, trim.
+
+The pitch model is the generated frozen-time linearization of the derived
+equations (``derive/pitch_linear.py``): states ``[w, q, e_z.., de_z..]``, input
+``delta_p``, output ``q``, about ``u = u0`` with thrust and drag acting and the
+attitude-gravity coupling neglected.  For one mode the transfer-function
+coefficients are the generated closed forms (the paper's ``a_n1..a_n4``,
+``a_d1..a_d5``); for more modes they are formed numerically from the generated
+``E, A, B``.  The full linearization ``.ss`` is CasADi's Jacobian of the
+generated nonlinear plant about the nominal flight, attitude and gravity
+included.  Results are python-control ``TransferFunction`` and ``StateSpace``
+objects.
+"""
+
+from dataclasses import dataclass
+
+import casadi as ca
+import control
+import numpy as np
+
+from slosh.plant import Plant
+
+__all__ = ["pitch_coefficients", "pitch_tf", "Linearization", "linearize", "Trim", "TrimError", "trim",
+           "reference_state"]
+
+
+def _pitch_vector(plant, params):
+    """Parameter vector from a name mapping; names the pitch model ignores may be omitted."""
+    unknown = sorted(set(params) - set(plant.param_names))
+    missing = [n for n in plant.pitch_param_names if n not in params]
+    if unknown or missing:
+        parts = (["missing " + ", ".join(missing)] if missing else []) + (
+            ["unknown " + ", ".join(unknown)] if unknown else [])
+        raise ValueError(f"pitch_tf(modes={plant.modes}): " + "; ".join(parts))
+    ignored = dict.fromkeys(plant.param_names, 0.0)
+    return plant.params(**(ignored | dict(params)))
+
+
+def _poly_from_roots(roots):
+    """Monic polynomial coefficients, highest power first, for each row of ``roots``."""
+    c = np.ones(roots.shape[:-1] + (1,), dtype=complex)
+    for k in range(roots.shape[-1]):
+        r = roots[..., k:k + 1]
+        c = np.concatenate([c, np.zeros_like(r)], axis=-1) - r * np.concatenate([np.zeros_like(r), c], axis=-1)
+    return c.real
+
+
+def _numeric_coefficients(E, A, B):
+    """``num, den`` of ``q/delta_p`` from ``E x_dot = A x + B delta``, scaled as ``det(sE - A)``.
+
+    ``num = det(E) [det(sI - A~ + B~ C) - det(sI - A~)]`` with ``A~ = E^-1 A``,
+    ``B~ = E^-1 B`` and ``C`` picking ``q``: the SISO identity
+    ``det(sI - A + BC) = det(sI - A) (1 + C (sI - A)^-1 B)``.
+    """
+    # batch axes first for numpy.linalg
+    E, A = (np.moveaxis(a, (0, 1), (-2, -1)) for a in (E, A))
+    At = np.linalg.solve(E, A)
+    Bt = np.linalg.solve(E, np.moveaxis(B, 0, -1)[..., None])
+    closed = At.copy()
+    closed[..., :, 1] -= Bt[..., :, 0]
+    detE = np.linalg.det(E)[..., None]
+    den = _poly_from_roots(np.linalg.eigvals(At)) * detE
+    num = (_poly_from_roots(np.linalg.eigvals(closed)) - den / detE)[..., 1:] * detE
+    return np.moveaxis(num, -1, 0), np.moveaxis(den, -1, 0)
+
+
+def pitch_coefficients(p, u0, modes):
+    """Coefficients of ``q/delta_p`` for parameter vector(s) ``p`` and speed(s) ``u0``.
+
+    Parameters
+    ----------
+    p : array_like, shape ``(n_p,)`` or ``(n_p, N)``
+        In ``Plant(modes).param_names`` order.
+    u0 : float or array_like, shape ``(N,)``
+        Reference axial speed, m/s.
+    modes : int
+
+    Returns
+    -------
+    num : ndarray, shape ``(2 modes + 2[, N])``
+    den : ndarray, shape ``(2 modes + 3[, N])``
+        Highest power of ``s`` first; ``den[0] = det(E)``.
+    """
+    plant = Plant(modes)
+    if plant.pitch_tf_closed_form is not None:
+        return plant.pitch_tf_closed_form(p, u0)
+    return _numeric_coefficients(*plant.pitch_state_space(p, u0))
+
+
+def _tf(num, den):
+    """TransferFunction without leading zero numerator coefficients or common roots at s = 0."""
+    num = np.trim_zeros(np.where(np.abs(num) <= 1e-14 * np.abs(num).max(initial=0.0), 0.0, num), "f")
+    den = np.asarray(den, dtype=float)
+    # without aerodynamics both polynomials carry exact factors of s: cancel them
+    while num.size > 1 and num[-1] == 0.0 and den[-1] == 0.0:
+        num, den = num[:-1], den[:-1]
+    return control.tf(num if num.size else [0.0], den)
+
+
+def pitch_tf(params, u0, modes=1):
+    """The pitch transfer function ``q/delta_p`` as a ``control.TransferFunction``.
+
+    Parameters
+    ----------
+    params : mapping of str to float
+        CONVENTIONS names to values; names the pitch model does not read may be omitted.
+    u0 : float
+        Reference axial speed, m/s.
+    modes : int
+
+    Raises
+    ------
+    ValueError
+        Naming missing and unknown parameters.
+    """
+    plant = Plant(modes)
+    num, den = pitch_coefficients(_pitch_vector(plant, params), u0, modes)
+    return _tf(num, den)
+
+
+def _rigid(p, modes):
+    """The same parameters with every slosh mass removed."""
+    p = np.array(p, dtype=float, copy=True)
+    p[16::6] = 0.0
+    return p
+
+
+def reference_state(schedule, t, modes):
+    """Nominal state at time(s) ``t``: trajectory position, attitude and velocity, slosh at rest."""
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    theta = schedule.theta(t)
+    u, w = schedule.body_velocity(t)
+    x = np.zeros((13 + 4 * modes, t.size))
+    x[0] = np.interp(t, schedule.trajectory.t, schedule.trajectory.downrange)
+    x[2] = -schedule.altitude(t)
+    x[3], x[5] = np.cos(theta / 2), np.sin(theta / 2)  # rotation about y_I by theta
+    x[7], x[9] = u, w
+    x[11] = schedule.pitch_rate(t)  # q = theta_dot for a rotation about y_I
+    return x
+
+
+@dataclass(frozen=True)
+class Linearization:
+    """Linear models of a vehicle at flight time(s) ``t``.
+
+    Array-valued attributes have a leading axis over ``t`` when ``t`` was an
+    array; the model attributes are then lists.
+
+    Attributes
+    ----------
+    t : float or ndarray
+    u0 : float or ndarray
+        Reference speed, m/s.
+    pitch_tf, pitch_tf_rigid : control.TransferFunction or list
+        ``q/delta_p`` with and without slosh.
+    ss : control.StateSpace or list
+        Jacobian of the full nonlinear plant about the nominal flight
+        (states ``Plant.state_names``, inputs ``delta_p, delta_y``, all states out).
+    poles, zeros : ndarray
+        Of ``pitch_tf``, sorted by real part.
+    coefficients : dict of str to ndarray
+        ``a_n1..`` and ``a_d1..`` of ``pitch_tf`` (``den[0] = det(E)`` scaling).
+    slosh_frequency : ndarray, shape ``([len(t),] modes)``
+        Natural frequency of each slosh pole pair, Hz.
+    slosh_damping : ndarray, shape ``([len(t),] modes)``
+        Its damping ratio.
+    """
+
+    t: object
+    u0: object
+    pitch_tf: object
+    pitch_tf_rigid: object
+    ss: object
+    poles: np.ndarray
+    zeros: np.ndarray
+    coefficients: dict
+    slosh_frequency: np.ndarray
+    slosh_damping: np.ndarray
+
+
+def _as_schedule(vehicle):
+    from slosh.schedule import Schedule
+
+    return vehicle if isinstance(vehicle, Schedule) else Schedule(vehicle)
+
+
+def _check_times(schedule, t):
+    t = np.asarray(t, dtype=float)
+    bad = t[(t < schedule.t_start) | (t > schedule.t_end) | ~np.isfinite(t)]
+    if bad.size:
+        raise ValueError(f"t = {bad.flat[0]:g}: must lie in the schedule span "
+                         f"{schedule.t_start:g} .. {schedule.t_end:g} s of vehicle {schedule.vehicle.name}")
+    return t
+
+
+def _slosh_poles(poles, omegas):
+    """Assign to each mode, lowest frequency first, the nearest unused upper-half-plane pole.
+
+    The rigid poles of a launch vehicle are real or well below the slosh band,
+    so the oscillatory poles nearest the tank frequencies are the slosh ones.
+    """
+    freq, damp = np.full(omegas.shape, np.nan), np.full(omegas.shape, np.nan)
+    for k in range(omegas.shape[0]):
+        upper = sorted(poles[k][poles[k].imag > 0], key=abs)
+        for i in np.argsort(omegas[k]):
+            if not upper:
+                break
+            lam = min(upper, key=lambda z: abs(abs(z) - omegas[k][i]))
+            upper.remove(lam)
+            freq[k, i] = np.abs(lam) / (2 * np.pi)
+            damp[k, i] = -lam.real / np.abs(lam)
+    return freq, damp
+
+
+def linearize(vehicle, t):
+    """Linearize a vehicle about its nominal flight at time(s) ``t``.
+
+    Parameters
+    ----------
+    vehicle : slosh.schedule.Schedule or slosh.vehicle.Vehicle or str
+        A schedule, or anything ``Schedule`` accepts.
+    t : float or array_like
+        Flight time(s), s, inside the schedule span.
+
+    Returns
+    -------
+    Linearization
+
+    Raises
+    ------
+    ValueError
+        If a time lies outside the schedule span.
+    """
+    schedule = _as_schedule(vehicle)
+    t = _check_times(schedule, t)
+    scalar = t.ndim == 0
+    tt = np.atleast_1d(t)
+    modes = schedule.modes
+    p = schedule.params(tt).reshape(len(schedule.param_names), tt.size)
+    u0 = schedule.speed(tt)
+    num, den = pitch_coefficients(p, u0, modes)
+    num_r, den_r = _numeric_coefficients(*(a[:2, :2] if a.ndim == 3 else a[:2]
+                                           for a in Plant(modes).pitch_state_space(_rigid(p, modes), u0)))
+    tfs = [_tf(num[:, k], den[:, k]) for k in range(tt.size)]
+    rigid = [_tf(num_r[:, k], den_r[:, k]) for k in range(tt.size)]
+    poles = np.array([np.sort_complex(np.roots(den[:, k])) for k in range(tt.size)])
+    zeros = np.array([np.sort_complex(np.roots(np.trim_zeros(num[:, k], "f"))) for k in range(tt.size)])
+    omegas = p[[schedule.param_names.index(f"omega_z{i}") for i in range(1, modes + 1)]].T
+    freq, damp = _slosh_poles(poles, omegas)
+
+    plant = schedule.plant
+    x, u, pp = ca.SX.sym("x", len(plant.state_names)), ca.SX.sym("u", 2), ca.SX.sym("p", len(plant.param_names))
+    xdot = plant.casadi_rhs(x, u, pp)
+    jac = ca.Function("plant_jacobian", [x, u, pp], [ca.jacobian(xdot, x), ca.jacobian(xdot, u)])
+    xref = reference_state(schedule, tt, modes)
+    n_x = len(plant.state_names)
+    ss = []
+    for k in range(tt.size):
+        A, B = (np.asarray(m) for m in jac(xref[:, k], np.zeros(2), p[:, k]))
+        ss.append(control.ss(A, B, np.eye(n_x), np.zeros((n_x, 2)),
+                             states=list(plant.state_names), inputs=list(plant.input_names),
+                             outputs=list(plant.state_names)))
+
+    names = [f"a_n{k + 1}" for k in range(num.shape[0])] + [f"a_d{k + 1}" for k in range(den.shape[0])]
+    coeffs = dict(zip(names, np.concatenate([num, den])))
+    pick = (lambda a: a[0]) if scalar else (lambda a: a)
+    return Linearization(
+        t=float(t) if scalar else tt, u0=pick(u0), pitch_tf=pick(tfs), pitch_tf_rigid=pick(rigid), ss=pick(ss),
+        poles=pick(poles), zeros=pick(zeros), coefficients={k: pick(v) for k, v in coeffs.items()},
+        slosh_frequency=pick(freq), slosh_damping=pick(damp))
+
+
+class TrimError(ValueError):
+    """No trim exists (inside the gimbal limit, or at all)."""
+
+
+@dataclass(frozen=True)
+class Trim:
+    """Frozen-time pitch trim at time ``t``.
+
+    Attributes
+    ----------
+    t : float
+    delta_p : float
+        Gimbal angle, rad.
+    alpha : float
+        Angle between ``x_B`` and the inertial velocity, rad.
+    alpha_air : float
+        Aerodynamic angle of attack (air-relative), rad.
+    e_z : ndarray
+        Static slosh displacements, m.
+    state : ndarray
+        The trimmed state.
+    residual : float
+        Largest ``|w_dot|, |q_dot|, |dde_z|`` at the trim.
+    """
+
+    t: float
+    delta_p: float
+    alpha: float
+    alpha_air: float
+    e_z: np.ndarray
+    state: np.ndarray
+    residual: float
+
+
+def trim(vehicle, t):
+    """Gimbal angle, angle of attack and static slosh that balance the pitch plane.
+
+    Along the nominal flight at time ``t`` (its attitude, speed and commanded
+    pitch rate), solve with a CasADi Newton rootfinder for ``(alpha, delta_p,
+    e_z..)`` such that the generated plant (thrust, aerodynamics and gravity)
+    has no pitch acceleration, ``q_dot = 0``, no slosh acceleration,
+    ``dde_z = 0``, and the normal acceleration of the nominal trajectory,
+    ``w_dot = w_dot_nominal``.  The nominal trajectory was flown with the
+    attitude prescribed and no gimbal, so this asks what gimbal angle holds that
+    attitude and how much the angle of attack must change to keep the flight
+    path.  Pitch plane only: the yaw-plane states and ``delta_y`` stay zero.
+
+    Raises
+    ------
+    TrimError
+        If Newton fails or the trim gimbal angle exceeds the vehicle's limit.
+    """
+    schedule = _as_schedule(vehicle)
+    t = float(_check_times(schedule, t))
+    plant, n = schedule.plant, schedule.modes
+    p = schedule.params(t)
+    x0 = reference_state(schedule, t, n)[:, 0]
+    traj = schedule.trajectory
+    w_dot_nominal = float(np.interp(t, traj.t, np.gradient(traj.w, traj.t)))
+    speed = float(np.hypot(x0[7], x0[9]))
+    if speed < 1.0:
+        raise TrimError(f"trim at t = {t:g} s of vehicle {schedule.vehicle.name}: speed {speed:.3g} m/s, "
+                        "the angle of attack is undefined below 1 m/s")
+    z = ca.SX.sym("z", 2 + n)  # alpha, delta_p, e_z1..
+    x = ca.vertcat(ca.DM(x0[:7]), speed * ca.cos(z[0]), 0, speed * ca.sin(z[0]), ca.DM(x0[10:13]),
+                   *[v for i in range(n) for v in (0, z[2 + i])], ca.DM.zeros(2 * n))
+    xdot = plant.casadi_rhs(x, ca.vertcat(z[1], 0), p)
+    rows = [9, 11] + [13 + 2 * n + 2 * i + 1 for i in range(n)]
+    residual = ca.Function("trim_residual", [z], [xdot[rows] - ca.vertcat(w_dot_nominal, ca.DM.zeros(1 + n))])
+    solver = ca.rootfinder("trim", "newton", residual, {"abstol": 1e-12, "max_iter": 50, "error_on_fail": False})
+    guess = np.concatenate([[np.arctan2(x0[9], x0[7]), 0.0], np.zeros(n)])
+    sol = np.asarray(solver(guess)).ravel()
+    res = float(np.max(np.abs(np.asarray(residual(sol)))))
+    stiffness = p[[schedule.param_names.index(f"omega_z{i}") for i in range(1, n + 1)]]
+    if np.any(stiffness <= 0):
+        raise TrimError(f"trim at t = {t:g} s of vehicle {schedule.vehicle.name}: a slosh mode has no restoring "
+                        "stiffness (omega_z = 0: empty tank), so its static displacement is undefined")
+    if not np.all(np.isfinite(sol)) or res > 1e-8 or abs(sol[0] - guess[0]) > 0.5:
+        raise TrimError(f"trim at t = {t:g} s of vehicle {schedule.vehicle.name}: no trim near the nominal "
+                        f"flight (Newton residual {res:.3g})")
+    limit = schedule.vehicle.actuator.gimbal_limit
+    if abs(sol[1]) > limit:
+        raise TrimError(f"trim at t = {t:g} s of vehicle {schedule.vehicle.name}: needs delta_p = "
+                        f"{np.degrees(sol[1]):.2f} deg, outside the gimbal limit of +-{np.degrees(limit):.2f} deg")
+    state = np.asarray(ca.Function("trim_state", [z], [x])(sol)).ravel()
+    wind = np.array([p[schedule.param_names.index(k)] for k in ("wind_x", "wind_y", "wind_z")])
+    qw, qy = state[3], state[5]
+    C = np.array([[1 - 2 * qy**2, 0, 2 * qw * qy], [0, 1, 0], [-2 * qw * qy, 0, 1 - 2 * qy**2]])
+    v_air = state[7:10] - C.T @ wind
+    return Trim(t=t, delta_p=float(sol[1]), alpha=float(sol[0]), alpha_air=float(np.arctan2(v_air[2], v_air[0])),
+                e_z=sol[2:], state=state, residual=res)

@@ -1,0 +1,201 @@
+"""Pitch transfer function, full linearization and trim (slosh.linear)."""
+
+import json
+import subprocess
+import sys
+
+import casadi as ca
+import control
+import numpy as np
+import pytest
+
+from slosh.linear import TrimError, linearize, pitch_coefficients, pitch_tf, trim
+from slosh.plant import Plant
+from slosh.schedule import Schedule
+
+
+@pytest.fixture(scope="module")
+def default():
+    return Schedule("default")
+
+
+@pytest.fixture(scope="module")
+def textbook():
+    return Schedule("textbook")
+
+
+def random_pitch_params(rng, modes):
+    values = dict(m=rng.uniform(2e4, 1e5), I_yy=rng.uniform(1e6, 1e7), T=rng.uniform(5e5, 2e6),
+                  x_g=rng.uniform(-20, -5), S_ref=rng.uniform(3, 10), C_A=rng.uniform(0.2, 0.5),
+                  C_N_alpha=rng.uniform(1.5, 3.5), x_cp=rng.uniform(-3, 10), rho=rng.uniform(0.05, 1.2))
+    for i in range(1, modes + 1):
+        values.update({f"m_s{i}": rng.uniform(500, 8000), f"x_s{i}": rng.uniform(-10, 8),
+                       f"omega_z{i}": rng.uniform(3, 8), f"zeta_z{i}": rng.uniform(0.001, 0.05)})
+    return values, rng.uniform(50, 800)
+
+
+def pitch_jacobian_eigenvalues(values, u0, modes):
+    """Eigenvalues of CasADi's Jacobian of the nonlinear plant, pitch block, at the reference."""
+    plant = Plant(modes)
+    full = dict.fromkeys(plant.param_names, 0.0) | values | {"I_xx": 1e4, "I_zz": values["I_yy"], "R_e": 6.371e6}
+    for i in range(1, modes + 1):
+        full[f"omega_y{i}"], full[f"zeta_y{i}"] = values[f"omega_z{i}"], values[f"zeta_z{i}"]
+    p = plant.params(**full)
+    x = ca.SX.sym("x", len(plant.state_names))
+    J = ca.Function("J", [x], [ca.jacobian(plant.casadi_rhs(x, ca.DM.zeros(2), p), x)])
+    x0 = np.zeros(len(plant.state_names))
+    x0[3], x0[7] = 1.0, u0
+    names = plant.state_names
+    idx = [names.index(n) for n in ["w", "q"] + [f"e_z{i}" for i in range(1, modes + 1)]
+           + [f"de_z{i}" for i in range(1, modes + 1)]]
+    return np.linalg.eigvals(np.asarray(J(x0))[np.ix_(idx, idx)]), J, x0, plant, p
+
+
+@pytest.mark.parametrize("modes", [1, 2])
+def test_transfer_function_poles_equal_eigenvalues_of_the_casadi_jacobian(modes):
+    rng = np.random.default_rng(11 + modes)
+    for _ in range(20):
+        values, u0 = random_pitch_params(rng, modes)
+        eig = np.sort_complex(pitch_jacobian_eigenvalues(values, u0, modes)[0])
+        poles = np.sort_complex(pitch_tf(values, u0, modes).poles())
+        assert np.max(np.abs(poles - eig)) <= 1e-8 * np.max(np.abs(eig))
+
+
+def test_closed_form_coefficients_equal_the_numeric_route():
+    """One mode: the generated a_n, a_d against det(sE - A) formed numerically."""
+    from slosh.linear import _numeric_coefficients
+
+    rng = np.random.default_rng(2)
+    plant = Plant(1)
+    for _ in range(20):
+        values, u0 = random_pitch_params(rng, 1)
+        p = plant.params(**(dict.fromkeys(plant.param_names, 0.0) | values))
+        num, den = pitch_coefficients(p, u0, 1)
+        num2, den2 = _numeric_coefficients(*plant.pitch_state_space(p, u0))
+        np.testing.assert_allclose(den2, den, rtol=1e-9, atol=1e-11 * np.abs(den).max())
+        np.testing.assert_allclose(num2, num, rtol=1e-8, atol=1e-10 * np.abs(num).max())
+
+
+def test_jacobian_agrees_with_finite_differences():
+    rng = np.random.default_rng(3)
+    values, u0 = random_pitch_params(rng, 2)
+    _, J, x0, plant, p = pitch_jacobian_eigenvalues(values, u0, 2)
+    x0 = x0 + rng.normal(scale=0.01, size=x0.size)
+    x0[3:7] /= np.linalg.norm(x0[3:7])
+    A = np.asarray(J(x0))
+    h = 1e-6 * np.maximum(1.0, np.abs(x0))
+    fd = np.column_stack([(plant.rhs(x0 + hk * e, [0, 0], p) - plant.rhs(x0 - hk * e, [0, 0], p)) / (2 * hk)
+                          for hk, e in zip(h, np.eye(x0.size))])
+    np.testing.assert_allclose(A, fd, rtol=1e-5, atol=1e-6 * np.abs(A).max())
+
+
+def rigid_closed_form(v, u0):
+    """q/delta of the rigid vehicle, written out by hand from m w' = Z_w w + m u0 q + T d, I q' = M_w w - T x_g d."""
+    Z_w = -0.5 * v["rho"] * u0 * v["S_ref"] * v["C_N_alpha"]
+    M_w = -Z_w * v["x_cp"]
+    m, I, T, x_g = v["m"], v["I_yy"], v["T"], v["x_g"]
+    return control.tf([-T * x_g * m, T * (M_w + x_g * Z_w)], [I * m, -I * Z_w, -M_w * m * u0])
+
+
+def test_vanishing_slosh_mass_recovers_the_rigid_transfer_function():
+    rng = np.random.default_rng(4)
+    w = np.logspace(-1, 1.5, 200)
+    for _ in range(10):
+        values, u0 = random_pitch_params(rng, 1)
+        values["m_s1"] = 1e-9
+        full = control.frequency_response(pitch_tf(values, u0, 1), w).complex
+        rigid = control.frequency_response(rigid_closed_form(values, u0), w).complex
+        np.testing.assert_allclose(full, rigid, rtol=1e-6)
+
+
+def test_textbook_slosh_pole_zero_pair_and_high_frequency_gain(textbook):
+    lin = linearize(textbook, 50.0)
+    poles = lin.poles[np.abs(lin.poles.imag) > 0.1]
+    zeros = lin.zeros[np.abs(lin.zeros.imag) > 0.1]
+    pole, zero = poles[poles.imag > 0][0], zeros[zeros.imag > 0][0]
+    assert abs(abs(pole) - 2.0) < 0.15  # near omega_s = 2 rad/s
+    assert abs(pole) < abs(zero) < abs(pole) * 1.1  # the zero just above it
+    num, den = lin.pitch_tf.num[0][0], lin.pitch_tf.den[0][0]
+    assert num[0] / den[0] == pytest.approx(9e5 * 6.0 / 9e5, rel=1e-12)  # T |x_g| / I_yy
+    assert lin.slosh_damping[0] == pytest.approx(0.005, rel=0.1)
+
+
+def test_vectorized_linearize_equals_scalar_calls(default):
+    times = np.array([10.0, 60.0, 120.0])
+    many = linearize(default, times)
+    for k, t in enumerate(times):
+        one = linearize(default, t)
+        np.testing.assert_allclose(many.poles[k], one.poles, rtol=1e-12)
+        np.testing.assert_allclose(many.slosh_frequency[k], one.slosh_frequency, rtol=1e-12)
+        assert many.coefficients["a_d1"][k] == one.coefficients["a_d1"]
+    assert many.slosh_frequency.shape == (3, default.modes)
+
+
+def test_default_slosh_modes_stay_lightly_damped_near_the_tank_frequencies(default):
+    times = np.linspace(5, 140, 10)
+    lin = linearize(default, times)
+    p = default.params(times)
+    tank = np.array([p[default.param_names.index(f"omega_z{i}")] for i in (1, 2)]).T / (2 * np.pi)
+    assert np.all(np.abs(lin.slosh_frequency / tank - 1) < 0.35)
+    assert np.all((lin.slosh_damping > 0) & (lin.slosh_damping < 0.02))
+
+
+def test_full_state_space_is_the_plant_jacobian_at_the_nominal_flight(default):
+    lin = linearize(default, 60.0)
+    assert lin.ss.nstates == len(default.plant.state_names)
+    assert lin.ss.input_labels == ["delta_p", "delta_y"]
+    # the delta_p column moves q_dot by T |x_g| / I_yy (thrust moment arm)
+    p = dict(zip(default.param_names, default.params(60.0)))
+    assert lin.ss.B[11, 0] == pytest.approx(p["T"] * -p["x_g"] / p["I_yy"], rel=0.05)
+
+
+def test_trim_balances_the_pitch_plane(default):
+    tr = trim(default, 60.0)
+    assert tr.residual <= 1e-10
+    assert abs(tr.delta_p) < default.vehicle.actuator.gimbal_limit
+    # independent check: the pitch moment of the trimmed state vanishes in the plant
+    xdot = default.plant.rhs(tr.state, [tr.delta_p, 0.0], default.params(60.0))
+    assert abs(xdot[11]) <= 1e-10
+
+
+def test_trim_outside_the_gimbal_limit_says_so(tmp_path):
+    text = open(Schedule("default").vehicle.source).read().replace("gimbal_limit_deg = 6.0", "gimbal_limit_deg = 0.01")
+    path = tmp_path / "tight.toml"
+    path.write_text(text)
+    with pytest.raises(TrimError, match="outside the gimbal limit"):
+        trim(Schedule(path), 60.0)
+
+
+def test_pitch_tf_names_missing_and_unknown_parameters():
+    values, u0 = random_pitch_params(np.random.default_rng(0), 1)
+    del values["x_cp"]
+    values["x_cpp"] = 1.0
+    with pytest.raises(ValueError, match="missing x_cp; unknown x_cpp"):
+        pitch_tf(values, u0, 1)
+
+
+def test_linearize_rejects_times_outside_the_schedule(default):
+    with pytest.raises(ValueError, match="t = 200: must lie in the schedule span 0 .. 150 s"):
+        linearize(default, [10.0, 200.0])
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "slosh", *args], capture_output=True, text=True)
+
+
+def test_cli_prints_json_and_plots(tmp_path):
+    png = tmp_path / "lin.png"
+    run = run_cli("linearize", "--vehicle", "textbook", "--t", "10", "--json", "--plot", str(png))
+    assert run.returncode == 0, run.stderr
+    report = json.loads(run.stdout)
+    assert len(report["num"]) == 3 and len(report["den"]) == 4  # the s = 0 root cancelled
+    assert report["slosh_modes"][0]["frequency_hz"] == pytest.approx(2.12 / (2 * np.pi), rel=0.02)
+    assert png.stat().st_size > 10_000
+
+
+def test_cli_time_outside_schedule_is_a_one_line_error(tmp_path):
+    png = tmp_path / "lin.png"
+    run = run_cli("linearize", "--vehicle", "textbook", "--t", "1000", "--plot", str(png))
+    assert run.returncode == 2 and run.stdout == ""
+    assert run.stderr.count("\n") == 1 and "t = 1000" in run.stderr
+    assert not png.exists()
