@@ -5,6 +5,7 @@ spread (min-max), so ratios are measured side by side on the same machine.
 """
 
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -15,47 +16,42 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from common import REPEATS, typical_point
+from common import timed as timed_with_result
 from slosh.plant import Plant
 
 ROOT = Path(__file__).resolve().parent.parent
-REPEATS = 5
+#: Whole plant-only runs in the thread-parallel batch; 1 000 would take about
+#: 5 minutes of the budget here, so the default is 500 (override: BENCH_BATCH_RUNS).
+BATCH_RUNS = int(os.environ.get("BENCH_BATCH_RUNS", "500"))
 
 
 def timed(fn, repeats=REPEATS):
     """Median and spread of ``fn()`` wall times, in seconds."""
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return {"median": float(np.median(times)), "min": float(min(times)), "max": float(max(times))}
+    return timed_with_result(fn, repeats)[0]
 
 
-def derive_times():
-    """``python -m slosh.derive N`` wall time, process start included, and op counts."""
+def manifest_ops(manifest, n):
+    """Op counts of the ``n``-mode model from ``manifest.json`` (both layouts the generator has used)."""
+    if "models" in manifest:
+        return manifest["models"][str(n)]["ops"]
+    return manifest["files"][f"plant_{n}.py"]["ops"]
+
+
+def derive_times(tmp):
+    """``python -m slosh.derive N`` wall time, process start included, and op counts.
+
+    The plants are generated into ``tmp/g<N>``, where the 4-mode one is reused.
+    """
     rows = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        for n in (1, 2, 3, 4):
-            out = Path(tmp) / f"g{n}"
-            cmd = [sys.executable, "-m", "slosh.derive", "--out", str(out), str(n)]
-            stats = timed(lambda: subprocess.run(cmd, check=True, capture_output=True))
-            manifest = json.loads((out / "manifest.json").read_text())
-            stats["ops"] = manifest["files"][f"plant_{n}.py"]["ops"]
-            rows[n] = stats
+    for n in (1, 2, 3, 4):
+        out = Path(tmp) / f"g{n}"
+        cmd = [sys.executable, "-m", "slosh.derive", "--out", str(out), str(n)]
+        stats = timed(lambda: subprocess.run(cmd, check=True, capture_output=True))
+        manifest = json.loads((out / "manifest.json").read_text())
+        stats["ops"] = manifest_ops(manifest, n)
+        rows[n] = stats
     return rows
-
-
-def typical_point(plant):
-    """A flight-like state and parameter set."""
-    values = dict(m=6.0e4, I_xx=5e4, I_yy=5e6, I_zz=5e6, T=1.8e6, x_g=-12.0, S_ref=7.07, C_A=0.3,
-                  C_N_alpha=2.5, x_cp=8.0, rho=0.4, wind_x=10.0, wind_y=0.0, wind_z=0.0, g0=9.80665, R_e=6.371e6)
-    for i in range(1, plant.modes + 1):
-        values.update({f"m_s{i}": 4000.0, f"x_s{i}": 3.0, f"omega_y{i}": 5.0, f"omega_z{i}": 5.0,
-                       f"zeta_y{i}": 0.005, f"zeta_z{i}": 0.005})
-    x = np.zeros(len(plant.state_names))
-    x[2], x[3], x[5], x[7], x[9], x[11] = -8000.0, np.cos(0.5), np.sin(0.5), 400.0, 5.0, -0.02
-    x[13:13 + 2 * plant.modes] = 0.01
-    return x, np.array([0.01, 0.0]), plant.params(**values)
 
 
 def rhs_times():
@@ -80,28 +76,156 @@ def rhs_times():
 
 
 def machine():
+    """Machine, interpreter and library versions, and the C compiler of :mod:`slosh.compiled`."""
+    from importlib.metadata import version
+
+    from slosh.compiled import FLAGS, find_compiler
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        cpu = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                   if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    cc = find_compiler()
+    cc_version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()[0] if cc else None
     return {
-        "python": platform.python_version(),
+        "cpu": cpu,
+        "cpus": os.cpu_count(),
         "platform": platform.platform(),
-        "processor": platform.processor() or platform.machine(),
+        "python": platform.python_version(),
         "numpy": np.__version__,
         "casadi": ca.__version__,
-        "sympy": __import__("sympy").__version__,
+        "sympy": version("sympy"),
+        "pydy": version("pydy"),
+        "cython": version("cython"),
+        "c_compiler": f"{cc_version} ({cc} {' '.join(FLAGS)})" if cc else "none (CasADi VM fallback)",
     }
 
 
+def load():
+    """The 1-minute load average: other work on the machine skews the 2-thread figure."""
+    try:
+        return os.getloadavg()[0]
+    except OSError:
+        return None
+
+
+TARGETS = [
+    ("speedup_vs_pydy_cython", ">= 20", "closed loop per step, PyDy cython peer / ours compiled"),
+    ("parallel_speedup_2_workers", ">= 1.6", "batch throughput, 2 threads / 1 thread"),
+    ("make derive, 1 mode", "<= 15 s", "wall time of `python -m slosh.derive --out DIR 1`"),
+]
+
+
+def fmt_check(r):
+    return "reference" if "check" not in r else f"{r['check']:.1e} ({'ok' if r['check'] <= 1e-6 else 'MISMATCH'})"
+
+
 def report(results):
+    rk4 = results["plant_rk4"]
+    setup = results["plant_rk4_setup"]
+    batch = results["plant_batch"]
+    limit = rk4["casadi_compiled_mapaccum"]["median"]
+    derive_1 = results["derive"][1]["median"]
+    par = results["parallel_speedup_2_workers_plant"]
+    spd = results["speedup_plant_vs_pydy_cython"]
     lines = [
         "# Benchmarks",
         "",
-        "Written by `make bench` (`python benchmarks/run.py`); medians over "
-        f"{REPEATS} repeats in one run, spread as min-max.",
+        f"Written by `make bench` (`.venv/bin/python benchmarks/run.py`) on {results['date']}, "
+        f"in {results['total_s'] / 60:.1f} min; "
+        f"every figure is the median of {REPEATS} repeats in that one run, with the spread as min-max. "
+        "The machine's figures are in `benchmarks/results.json`.",
         "",
         "## Machine",
         "",
     ]
     lines += [f"- {k}: {v}" for k, v in results["machine"].items()]
+    lines += [f"- 1-minute load average at the start / before the batch / at the end: "
+              + " / ".join("n/a" if v is None else f"{v:.2f}" for v in results["load"].values())]
     lines += [
+        "",
+        "## Targets",
+        "",
+        "| target | goal | measured | status |",
+        "| --- | --- | --- | --- |",
+        f"| `speedup_vs_pydy_cython` ({TARGETS[0][2]}) | {TARGETS[0][1]} | no closed loop yet; plant alone: "
+        f"{spd:.1f} (`speedup_plant_vs_pydy_cython`) | not measured yet (plant-only proxy "
+        f"{'meets' if spd >= 20 else 'misses'} it) |",
+        f"| `parallel_speedup_2_workers` ({TARGETS[1][2]}) | {TARGETS[1][1]} | plant-only batch: {par:.2f} "
+        f"(`parallel_speedup_2_workers_plant`) | plant-only {'met' if par >= 1.6 else 'MISSED'}; closed loop not yet |",
+        f"| {TARGETS[2][0]} ({TARGETS[2][2]}) | {TARGETS[2][1]} | {derive_1:.2f} s | "
+        f"{'met' if derive_1 <= 15 else 'MISSED'} |",
+        "",
+        f"## Plant alone: RK4, {setup['steps']} steps of {setup['h']} s, {setup['modes']} mode",
+        "",
+        "The same initial value problem for every implementation: `flight_point` in `benchmarks/rk4.py`, "
+        f"8 km up at {setup['x0']['u']:.0f} m/s and {setup['x0']['w']:.0f} m/s of `w`, pitched 57 deg up, "
+        f"thrust {setup['p']['T'] / 1e6:.1f} MN with `delta_p` = {setup['u']['delta_p']}, gravity, "
+        f"aerodynamics with {setup['p']['wind_x']:.0f} m/s of wind, the input and parameters held constant; "
+        f"150 s later the vehicle is at {-setup['final_state']['z_I'] / 1e3:.0f} km and "
+        f"{setup['final_state']['u']:.0f} m/s. The centre of pressure is aft of O (`x_cp` = "
+        f"{setup['p']['x_cp']} m): with it forward the uncontrolled vehicle tumbles within seconds and the "
+        "trajectories of different (correct) implementations part after rounding, so they could not be "
+        "compared. The code is branch-free, so the cost per step does not depend on the values.",
+        "",
+        "Check: the largest difference in the final state from the compiled run, each state scaled by its "
+        "largest magnitude over the run; `ok` is <= 1e-6.",
+        "",
+        "| implementation | median s | min-max s | per step us | x the limit | check |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in rk4.values():
+        lines.append(f"| {r['label']} | {r['median']:.3f} | {r['min']:.3f}-{r['max']:.3f} | "
+                     f"{r['per_step_us']:.2f} | {r['median'] / limit:.1f} | {fmt_check(r)} |")
+    ops = setup["kane_ops"]
+    lines += [
+        "",
+        f"`speedup_plant_vs_pydy_cython` = PyDy cython loop / compiled mapaccum = **{spd:.1f}**.",
+        "",
+        "- The limit is the compiled `mapaccum` called through `casadi.Function.buffer()`, straight into "
+        "NumPy arrays; the plain call adds the conversion of the 17 x 15 000 output to `casadi.DM` and NumPy.",
+        "- Compiled with `slosh.compiled.compiled` (CasADi C code generator, the system C compiler, "
+        "cached by a hash of the C).",
+        "- The Python loops are one shared RK4 loop (`python_rk4`) around each `rhs`.",
+        f"- Peers: the same model written with `sympy.physics.mechanics.KanesMethod` "
+        f"(`benchmarks/peer_kane.py`, body rates as generalized speeds, quaternion coordinates; built in "
+        f"{setup['kane_build_s']:.1f} s; count_ops mass matrix {ops['mass_matrix']}, forcing {ops['forcing']}, "
+        f"kinematics {ops['coordinate_derivatives']}), through PyDy's `generate_ode_function(..., generator="
+        f"'cython')` (generated and compiled in {rk4['pydy_cython_python_loop']['generate_s']:.1f} s) and through "
+        "`sympy.lambdify(..., cse=True)` NumPy of that Kane model's M, F and kinematics, with "
+        "`numpy.linalg.solve`.",
+        f"- Ours: CasADi rhs {setup['casadi_rhs_instructions']} instructions, one RK4 step "
+        f"{setup['casadi_step_instructions']}.",
+        "",
+        "## Compiled RK4 step against the number of slosh modes",
+        "",
+        "The 4-mode plant is generated into a temporary folder (`python -m slosh.derive --out DIR 4`).",
+        "",
+        "| modes | states | CasADi rhs instructions | per step us (median) | min-max us |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for n, r in results["rk4_step_scaling"].items():
+        steps = setup["steps"]
+        lines.append(f"| {n} | {r['states']} | {r['rhs_instructions']} | {r['per_step_us']:.2f} | "
+                     f"{r['min'] / steps * 1e6:.2f}-{r['max'] / steps * 1e6:.2f} |")
+    w1, w2 = batch["workers"]["1"], batch["workers"]["2"]
+    lines += [
+        "",
+        f"## Batch: {batch['runs']} whole plant-only runs through `map({batch['runs']}, 'thread', w)`",
+        "",
+        f"Each run is the compiled RK4 `fold` over {batch['steps']} steps (final state only), initial `w` spread "
+        f"over +-2 m/s. {batch['runs']} runs rather than 1 000 keep `make bench` within its 10-minute budget on "
+        "this machine (`BENCH_BATCH_RUNS=1000 make bench` for the full batch). Results of 1 and 2 threads "
+        f"agree bitwise: {batch['threads_agree_bitwise']}.",
+        "",
+        "| threads | median s | min-max s | runs/s |",
+        "| --- | --- | --- | --- |",
+        f"| 1 | {w1['median']:.2f} | {w1['min']:.2f}-{w1['max']:.2f} | {w1['runs_per_s']:.1f} |",
+        f"| 2 | {w2['median']:.2f} | {w2['min']:.2f}-{w2['max']:.2f} | {w2['runs_per_s']:.1f} |",
+        "",
+        f"`parallel_speedup_2_workers_plant` = **{par:.2f}**.",
         "",
         "## `make derive` (one mode count per process, all emitters)",
         "",
@@ -114,8 +238,6 @@ def report(results):
                      f"{ops['forcing']} | {ops['dynamics']} |")
     lines += [
         "",
-        "Target: 1 mode in <= 15 s.",
-        "",
         "## One rhs evaluation (microseconds)",
         "",
         "| modes | NumPy single | NumPy batch, per column | CasADi VM call | CasADi VM map, per column | CasADi instructions |",
@@ -125,16 +247,25 @@ def report(results):
         lines.append(f"| {n} | {r['numpy_single_us']:.1f} | {r['numpy_batch_per_column_us']:.2f} | "
                      f"{r['casadi_vm_call_us']:.1f} | {r['casadi_vm_map_per_column_us']:.2f} | "
                      f"{r['casadi_instructions']} |")
-    lines.append("")
+    lines += ["", *results.get("notes", []), ""]
     return "\n".join(lines)
 
 
 def main():
-    results = {"machine": machine()}
-    print("timing make derive for 1-4 modes ...", flush=True)
-    results["derive"] = derive_times()
-    print("timing rhs evaluations ...", flush=True)
-    results["rhs"] = rhs_times()
+    import rk4
+
+    t_start = time.perf_counter()
+    results = {"machine": machine(), "date": time.strftime("%Y-%m-%d %H:%M %Z"), "load": {"start": load()}}
+    with tempfile.TemporaryDirectory() as tmp:
+        print("timing make derive for 1-4 modes ...", flush=True)
+        results["derive"] = derive_times(tmp)
+        print("timing rhs evaluations ...", flush=True)
+        results["rhs"] = rhs_times()
+        print("timing plant RK4 loops ...", flush=True)
+        results.update(rk4.run_all(REPEATS, BATCH_RUNS, Path(tmp) / "g4", on_batch=lambda: results["load"]
+                                   .__setitem__("before_batch", load())))
+    results["load"]["end"] = load()
+    results["total_s"] = time.perf_counter() - t_start
     (ROOT / "benchmarks" / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     (ROOT / "BENCHMARKS.md").write_text(report(results))
     print(report(results))
