@@ -1,0 +1,437 @@
+"""Rigid-body pitch autopilot: rate filters, PID and its gain schedule.
+
+The loop (pitch; yaw is the same with ``delta_y``, ``r``, ``psi``) runs at
+``dt`` and is, in signal order (``docs/autopilot.md``):
+
+1. rate gyro: second-order low-pass ``(gyro_omega, gyro_zeta)`` on the sampled
+   body rate (the simulation adds the gyro noise and bias to its input);
+2. structural-bending low-pass ``(bending_omega, bending_zeta)`` on the gyro
+   output;
+3. the notch (adaptive, fixed or none; :mod:`slosh.notch`), inserted by the
+   simulation, on the bending-filtered rate;
+4. PID: ``delta_cmd = Kp e + Ki dt sum(e) - Kd r_f`` with ``e = theta_cmd -
+   theta_nav``; the integral term is kept in gimbal units and clamped to the
+   gimbal limit (anti-windup), and so is ``delta_cmd``;
+5. ``delay_steps`` samples of computation delay before the actuator.
+
+Both low-passes are discretized by Tustin's rule prewarped at their natural
+frequency, so the discrete filter has exactly the continuous gain and phase at
+``omega`` and at 0; :func:`second_order_lowpass` is the one source of the
+coefficients, used by :func:`rate_filter_update` and by the linear models of
+:mod:`slosh.stability`.
+
+The pure one-sample updates follow :mod:`slosh.notch`: they take an ``ops``
+namespace (:data:`slosh.notch.NUMPY_OPS` or :data:`slosh.notch.CASADI_OPS`) so
+the same code runs on numpy floats or arrays and on ``casadi.SX``.
+
+:func:`design` places the poles of the rigid attitude loop (rigid pitch model
+``linearize(...).pitch_tf_rigid`` with ``theta = q / s``, continuous PID, no
+lags) at ``s^2 + 2 zeta_c omega_c s + omega_c^2`` and ``s + integral_fraction
+omega_c``, then checks the margins of the sampled loop with every lag in it.
+"""
+
+import math
+from dataclasses import dataclass, fields
+from functools import lru_cache
+
+import numpy as np
+
+from slosh.linear import linearize
+from slosh.notch import NUMPY_OPS
+
+__all__ = [
+    "LoopConfig",
+    "GainSchedule",
+    "second_order_lowpass",
+    "rate_filter_state_names",
+    "initial_rate_filter_state",
+    "rate_filter_update",
+    "initial_pid_state",
+    "pid_update",
+    "place_gains",
+    "design",
+    "DesignError",
+]
+
+_INT_KEYS = ("delay_steps",)
+
+
+def _violation(values):
+    """First ``(key, rule)`` that ``values`` (a full field mapping) breaks, or None."""
+    dt = values["dt"]
+    if not (isinstance(dt, (int, float)) and not isinstance(dt, bool) and 0 < dt <= 1):
+        return "dt", "must be a number in (0, 1] s"
+    for key, value in values.items():
+        if key in _INT_KEYS:
+            if not (isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 10):
+                return key, "must be an integer in 0 .. 10"
+        elif isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            return key, "must be a finite number"
+    nyquist = math.pi / dt
+    for key in ("gyro_omega", "bending_omega"):
+        if not 0 < values[key] < 0.9 * nyquist:
+            return key, f"must be in (0, {0.9 * nyquist:.4g}) rad/s (0.9 of the Nyquist frequency pi/dt)"
+    for key in ("gyro_zeta", "bending_zeta"):
+        if not 0 < values[key] <= 2:
+            return key, "must be in (0, 2]"
+    if not 0 < values["omega_c"] < values["bending_omega"]:
+        return "omega_c", f"must be in (0, bending_omega = {values['bending_omega']:g}) rad/s"
+    if not 0.3 <= values["zeta_c"] <= 1.5:
+        return "zeta_c", "must be in [0.3, 1.5]"
+    if not 0 <= values["integral_fraction"] < 1:
+        return "integral_fraction", "must be in [0, 1)"
+    if not 0 < values["gm_min_db"] <= 20:
+        return "gm_min_db", "must be in (0, 20] dB"
+    if not 0 < values["pm_min_deg"] < 90:
+        return "pm_min_deg", "must be in (0, 90) deg"
+    return None
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """Autopilot loop structure and design targets.
+
+    Attributes
+    ----------
+    dt : float
+        Sample time of the loop, s.
+    gyro_omega, gyro_zeta : float
+        Rate-gyro low-pass natural frequency (rad/s) and damping.
+    bending_omega, bending_zeta : float
+        Structural-bending low-pass natural frequency (rad/s) and damping.
+        0.6 keeps the filter's gain below 1 + 1e-3 up to ``bending_omega``
+        (no resonant peak) with less phase lag than 0.7 below it.
+    delay_steps : int
+        Computation delay, samples.
+    omega_c, zeta_c : float
+        Target rigid closed-loop attitude pair, rad/s and damping. 1.5 rad/s is
+        a third of the ``default`` vehicle's lowest slosh frequency (4.4 rad/s)
+        and twice its largest aerodynamic divergence rate (0.75 rad/s); 1.8
+        rad/s already misses the 6 dB upper gain margin behind the 10 rad/s
+        bending filter.
+    integral_fraction : float
+        The integral pole sits at ``-integral_fraction * omega_c``.
+    gm_min_db, pm_min_deg : float
+        Margins :func:`design` requires of the sampled loop with every lag.
+
+    Raises
+    ------
+    ValueError
+        ``"LoopConfig: autopilot.<key> = <value>: <rule>"`` on a bad value.
+    """
+
+    dt: float = 0.01
+    gyro_omega: float = 2 * math.pi * 25.0
+    gyro_zeta: float = 0.7
+    bending_omega: float = 10.0
+    bending_zeta: float = 0.6
+    delay_steps: int = 1
+    omega_c: float = 1.5
+    zeta_c: float = 0.7
+    integral_fraction: float = 0.2
+    gm_min_db: float = 6.0
+    pm_min_deg: float = 30.0
+
+    def __post_init__(self):
+        _raise_on_violation(self.__dict__, "LoopConfig")
+
+    @classmethod
+    def from_mapping(cls, mapping, source):
+        """Build from a mapping (e.g. a scenario's ``[autopilot]`` table); omitted keys keep defaults.
+
+        Parameters
+        ----------
+        mapping : mapping of str to number
+        source : str
+            Named first in error messages (e.g. the scenario file).
+
+        Raises
+        ------
+        ValueError
+            One line, ``"<source>: autopilot.<key> = <value>: <rule>"``, for the
+            first unknown key or broken rule.
+        """
+        names = [f.name for f in fields(cls)]
+        for key, value in mapping.items():
+            if key not in names:
+                raise ValueError(f"{source}: autopilot.{key} = {value!r}: unknown key; known: {', '.join(names)}")
+        values = {name: getattr(cls, name) for name in names} | dict(mapping)
+        _raise_on_violation(values, source)
+        return cls(**values)
+
+
+def _raise_on_violation(values, source):
+    found = _violation(values)
+    if found is not None:
+        key, rule = found
+        raise ValueError(f"{source}: autopilot.{key} = {values[key]!r}: {rule}")
+
+
+@lru_cache(maxsize=64)
+def second_order_lowpass(omega, zeta, dt):
+    """Discrete ``omega^2 / (s^2 + 2 zeta omega s + omega^2)`` by Tustin prewarped at ``omega``.
+
+    ``s = c (1 - z^-1) / (1 + z^-1)`` with ``c = omega / tan(omega dt / 2)``,
+    so the response at ``omega`` and at 0 is the continuous one exactly.
+
+    Parameters
+    ----------
+    omega : float
+        Natural frequency, rad/s, below ``pi / dt``.
+    zeta : float
+        Damping ratio.
+    dt : float
+        Sample time, s.
+
+    Returns
+    -------
+    b, a : tuple of float
+        Numerator and denominator in powers of ``z^-1``, ``a[0] = 1``.
+    """
+    c = omega / math.tan(omega * dt / 2)
+    w2 = omega * omega
+    a0 = c * c + 2 * zeta * omega * c + w2
+    b = (w2 / a0, 2 * w2 / a0, w2 / a0)
+    a = (1.0, (2 * w2 - 2 * c * c) / a0, (c * c - 2 * zeta * omega * c + w2) / a0)
+    return b, a
+
+
+def rate_filter_state_names():
+    """Names of the rate-filter state: transposed direct form II states of the two sections."""
+    return ("gyro_1", "gyro_2", "bending_1", "bending_2")
+
+
+def initial_rate_filter_state(config, rate=0.0):
+    """Rate-filter state of ``config`` in steady state at a constant body rate ``rate`` (rad/s)."""
+    state = []
+    for b, a in _sections(config):
+        # steady state of transposed DF II with unit DC gain: output = input = rate
+        z2 = (b[2] - a[2]) * rate
+        state += [(b[1] - a[1]) * rate + z2, z2]
+    return np.array(state, dtype=float)
+
+
+def _sections(config):
+    return (second_order_lowpass(config.gyro_omega, config.gyro_zeta, config.dt),
+            second_order_lowpass(config.bending_omega, config.bending_zeta, config.dt))
+
+
+def rate_filter_update(state, rate, config, ops=NUMPY_OPS):
+    """Advance the gyro and bending low-passes by one sample.
+
+    Parameters
+    ----------
+    state : sequence
+        Laid out as :func:`rate_filter_state_names` (numpy array, optionally
+        with a trailing batch axis, or a ``casadi.SX`` column).
+    rate : float or array or casadi.SX
+        Gyro input: sampled body rate plus noise and bias, rad/s.
+    config : LoopConfig
+    ops : SimpleNamespace
+        :data:`slosh.notch.NUMPY_OPS` or :data:`slosh.notch.CASADI_OPS`.
+
+    Returns
+    -------
+    new_state : same kind as ``state``
+    filtered : bending-filtered rate, rad/s (the notch's input).
+    """
+    v, new = rate, []
+    for i, (b, a) in enumerate(_sections(config)):
+        z1, z2 = state[2 * i], state[2 * i + 1]
+        out = b[0] * v + z1
+        new += [b[1] * v - a[1] * out + z2, b[2] * v - a[2] * out]
+        v = out
+    return ops.stack(new), v
+
+
+def initial_pid_state(integral=0.0):
+    """PID state: the integral term in gimbal units, rad (e.g. a trim gimbal angle)."""
+    return np.array([integral], dtype=float)
+
+
+def pid_update(state, theta_cmd, theta_nav, rate_filtered, gains, limit, ops=NUMPY_OPS):
+    """One sample of ``delta_cmd = Kp e + Ki dt sum(e) - Kd r_f``, ``e = theta_cmd - theta_nav``.
+
+    The integral term ``i`` includes the current sample, ``i(k) = clamp(i(k-1)
+    + Ki dt e(k))``; it and ``delta_cmd`` are clamped to ``+-limit``. Keeping
+    ``i`` in gimbal units (not ``sum(e)``) makes a change of scheduled ``Ki``
+    bumpless.
+
+    Parameters
+    ----------
+    state : sequence
+        ``[i]`` as from :func:`initial_pid_state`.
+    theta_cmd, theta_nav : float or array or casadi.SX
+        Commanded and navigation attitude, rad.
+    rate_filtered : float or array or casadi.SX
+        Notch output, rad/s.
+    gains : tuple
+        ``(kp, ki_dt, kd)``: ``Kp`` (rad/rad), ``Ki dt`` (rad/rad per sample)
+        and ``Kd`` (rad per rad/s), e.g. from :meth:`GainSchedule.pid_gains`.
+    limit : float
+        Gimbal limit, rad.
+    ops : SimpleNamespace
+
+    Returns
+    -------
+    new_state, delta_cmd
+    """
+    kp, ki_dt, kd = gains
+    e = theta_cmd - theta_nav
+    integral = ops.fmin(ops.fmax(state[0] + ki_dt * e, -limit), limit)
+    delta = ops.fmin(ops.fmax(kp * e + integral - kd * rate_filtered, -limit), limit)
+    return ops.stack([integral]), delta
+
+
+class DesignError(ValueError):
+    """The designed gains miss the margin targets with the lags at some schedule point."""
+
+
+@dataclass(frozen=True)
+class GainSchedule:
+    """PID gains at schedule points, interpolated linearly in time.
+
+    Attributes
+    ----------
+    t : ndarray
+        Design times, s (degenerate points skipped).
+    kp, ki, kd : ndarray
+        Gains: rad/rad, rad/(rad s), rad/(rad/s).
+    mu_c, mu_alpha : ndarray
+        Control power and aerodynamic instability of the rigid model
+        (``q/delta = (mu_c s + ...) / (s^2 + ... - mu_alpha)``), 1/s^2.
+    dt : float
+        Loop sample time the schedule is for, s.
+    skipped : tuple of float
+        Requested times with a degenerate rigid model.
+    """
+
+    t: np.ndarray
+    kp: np.ndarray
+    ki: np.ndarray
+    kd: np.ndarray
+    mu_c: np.ndarray
+    mu_alpha: np.ndarray
+    dt: float
+    skipped: tuple = ()
+
+    def at(self, t):
+        """``(kp, ki, kd)`` at time(s) ``t`` (held outside the design span)."""
+        return tuple(np.interp(t, self.t, g) for g in (self.kp, self.ki, self.kd))
+
+    def pid_gains(self, t):
+        """``(kp, ki * dt, kd)`` at time ``t``, the ``gains`` of :func:`pid_update`."""
+        kp, ki, kd = self.at(t)
+        return kp, ki * self.dt, kd
+
+
+def place_gains(num, den, omega_c, zeta_c, integral_fraction):
+    """PID gains placing three poles of the rigid attitude loop, continuous, no lags.
+
+    With ``q/delta = N(s)/D(s)``, ``theta = q/s`` and ``delta = -(Kp + Ki/s)
+    theta - Kd q``, the closed loop is ``s^2 D + (Kd s^2 + Kp s + Ki) N``.  Set
+    it equal to ``(s^2 + 2 zeta_c omega_c s + omega_c^2)(s + f omega_c) R(s)``
+    with ``R`` monic of degree ``deg D - 1``: the equations are linear in the
+    gains and the coefficients of ``R``. For the two-state rigid model ``R``
+    is one real pole, which lands on the numerator's zero (the normal-force
+    lag) and nearly cancels it.
+
+    Parameters
+    ----------
+    num, den : array_like
+        ``N`` and ``D``, highest power first, ``deg N < deg D``.
+    omega_c, zeta_c, integral_fraction : float
+
+    Returns
+    -------
+    kp, ki, kd : float
+    extra_poles : ndarray
+        Roots of ``R``.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If the placement equations are singular.
+    """
+    num = np.atleast_1d(np.trim_zeros(np.asarray(num, float), "f"))
+    den = np.asarray(den, float)
+    num, den = num / den[0], den / den[0]
+    n = den.size - 1
+    target = np.polymul([1, 2 * zeta_c * omega_c, omega_c**2], [1, integral_fraction * omega_c])
+
+    def padded(p):
+        return np.concatenate([np.zeros(n + 3 - len(p)), p])
+
+    columns = [padded(np.polymul(num, [1, 0, 0])), padded(np.polymul(num, [1, 0])), padded(num)]
+    columns += [-padded(np.polymul(target, np.eye(n)[j])) for j in range(1, n)]
+    rhs = padded(np.polymul(target, np.eye(n)[0])) - padded(np.polymul(den, [1, 0, 0]))
+    x = np.linalg.solve(np.array(columns).T[1:], rhs[1:])  # leading coefficients cancel
+    kd, kp, ki = x[:3]
+    return float(kp), float(ki), float(kd), np.roots(np.concatenate([[1.0], x[3:]]))
+
+
+def _default_times(schedule, spacing=5.0, end_margin=1.0):
+    """Every ~``spacing`` s from lift-off to ``end_margin`` before burnout (empty tanks)."""
+    t1 = schedule.t_end - end_margin
+    return np.linspace(schedule.t_start, t1, int(math.ceil((t1 - schedule.t_start) / spacing)) + 1)
+
+
+def design(schedule, config=LoopConfig(), times=None):
+    """Gain schedule of the rigid PID by pole placement, checked with the lags.
+
+    At each time, :func:`place_gains` on ``linearize(schedule, t).pitch_tf_rigid``
+    with the targets of ``config``; then
+    :func:`slosh.stability.rigid_margins` of the sampled loop with actuator,
+    gyro, bending filter and delay must meet ``gm_min_db`` (upper gain margin),
+    ``pm_min_deg`` and a gain-reduction margin of ``gm_min_db`` where the
+    vehicle is aerodynamically unstable.
+
+    Parameters
+    ----------
+    schedule : slosh.schedule.Schedule
+    config : LoopConfig
+    times : array_like, optional
+        Design times, s; default every ~5 s from ``t_start`` to ``t_end - 1``.
+
+    Returns
+    -------
+    GainSchedule
+
+    Raises
+    ------
+    DesignError
+        Naming the first time where a margin target is missed.
+    """
+    from slosh.stability import rigid_margins  # stability builds on this module's filters
+
+    times = _default_times(schedule) if times is None else np.atleast_1d(np.asarray(times, float))
+    rigid = linearize(schedule, times).pitch_tf_rigid
+    kept, rows, skipped = [], [], []
+    for t, g in zip(times, rigid):
+        num, den = (np.asarray(c, float).ravel() for c in (g.num[0][0], g.den[0][0]))
+        try:
+            kp, ki, kd, _ = place_gains(num, den, config.omega_c, config.zeta_c, config.integral_fraction)
+        except np.linalg.LinAlgError:
+            skipped.append(float(t))
+            continue
+        if not np.isfinite([kp, ki, kd]).all():
+            skipped.append(float(t))
+            continue
+        num_n, den_n = np.trim_zeros(num, "f") / den[0], den / den[0]
+        mu_alpha = -den_n[-1] if den_n.size > 2 else 0.0
+        kept.append(float(t))
+        rows.append((kp, ki, kd, num_n[0], mu_alpha))
+    rows = np.array(rows)
+    gains = GainSchedule(t=np.array(kept), kp=rows[:, 0], ki=rows[:, 1], kd=rows[:, 2], mu_c=rows[:, 3],
+                         mu_alpha=rows[:, 4], dt=config.dt, skipped=tuple(skipped))
+    m = rigid_margins(schedule, gains, config, gains.t)
+    low_needed = gains.mu_alpha > 0
+    bad = (~m.stable) | (m.gm_db < config.gm_min_db) | (m.pm_deg < config.pm_min_deg) | (
+        low_needed & (m.gm_low_db < config.gm_min_db))
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise DesignError(f"design for vehicle {schedule.vehicle.name} at t = {gains.t[k]:g} s: GM {m.gm_db[k]:.2f} dB, "
+                          f"PM {m.pm_deg[k]:.1f} deg, gain-reduction margin {m.gm_low_db[k]:.2f} dB, "
+                          f"stable {bool(m.stable[k])}; targets {config.gm_min_db:g} dB, {config.pm_min_deg:g} deg "
+                          f"(lower omega_c or raise the filter frequencies)")
+    return gains

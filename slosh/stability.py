@@ -1,0 +1,340 @@
+"""Frozen-time stability of the sampled autopilot loop: rigid margins and slosh damping.
+
+The linear loop is the one :mod:`slosh.autopilot` implements (``docs/autopilot.md``):
+
+* continuous TVC actuator ``omega_a^2 / (s^2 + 2 zeta_a omega_a s + omega_a^2)``
+  (vehicle file), pitch plant ``q/delta_p`` (:func:`slosh.linear.linearize`:
+  ``pitch_tf`` with slosh or ``pitch_tf_rigid``) and ``theta = q/s``, sampled
+  together by zero-order hold (``control.sample_system(..., method='zoh')``);
+* on ``q``: the discrete gyro and bending low-passes
+  (:func:`slosh.autopilot.second_order_lowpass`), then zero or more notches (11)
+  (:meth:`slosh.notch.FixedNotch.coefficients`), then ``Kd``;
+* on ``theta``: ``Kp + Ki dt z / (z - 1)`` (the integral includes the current sample);
+* ``delay_steps`` samples of computation delay.
+
+``L(z) = z^-d [Kd F(z) P_q(z) + (Kp + Ki dt z/(z-1)) P_theta(z)]`` is the loop
+broken at the actuator input; the closed loop is ``L / (1 + L)``.
+"""
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from slosh.autopilot import LoopConfig, second_order_lowpass
+from slosh.linear import linearize
+from slosh.notch import FixedNotch
+
+__all__ = ["plant_zoh", "open_loop", "closed_loop_poles", "Margins", "rigid_margins", "SloshDamping",
+           "slosh_damping", "plot_stability"]
+
+
+def _tfdata(g):
+    num, den = (np.asarray(c, float).ravel() for c in (g.num[0][0], g.den[0][0]))
+    return np.trim_zeros(num, "f") / den[0], den / den[0]
+
+
+def plant_zoh(pitch_tf, actuator, dt):
+    """Actuator, pitch plant and ``theta = q/s`` sampled by zero-order hold.
+
+    Parameters
+    ----------
+    pitch_tf : control.TransferFunction
+        Continuous ``q/delta_p``.
+    actuator : slosh.vehicle.Actuator
+    dt : float
+
+    Returns
+    -------
+    control.StateSpace
+        Discrete; input applied gimbal command, outputs ``[q, theta]``.
+    """
+    wa, za = actuator.natural_frequency, actuator.damping
+    g = control.ss(control.tf(*_tfdata(pitch_tf))) * control.ss(control.tf([wa**2], [1, 2 * za * wa, wa**2]))
+    n = g.nstates
+    A = np.block([[g.A, np.zeros((n, 1))], [g.C, np.zeros((1, 1))]])
+    B = np.vstack([g.B, g.D])
+    C = np.block([[g.C, np.zeros((1, 1))], [np.zeros((1, n)), np.ones((1, 1))]])
+    D = np.vstack([g.D, np.zeros((1, 1))])
+    return control.sample_system(control.ss(A, B, C, D), dt, method="zoh")
+
+
+def _notch_frequencies(notch, slosh_hz):
+    """Notch frequencies (Hz) for ``notch``: None, a frequency, a sequence, or "tracking"."""
+    if notch is None:
+        return ()
+    if isinstance(notch, str):
+        if notch != "tracking":
+            raise ValueError(f"notch = {notch!r}: must be None, a frequency in Hz, a sequence of them, or 'tracking'")
+        return tuple(slosh_hz)
+    return tuple(np.atleast_1d(np.asarray(notch, float)))
+
+
+def open_loop(pitch_tf, actuator, gains, config=LoopConfig(), notch_hz=(), rho=0.98):
+    """The sampled loop broken at the actuator input, ``L(z)``, as a state space.
+
+    Parameters
+    ----------
+    pitch_tf : control.TransferFunction
+        Continuous ``q/delta_p`` (rigid or with slosh).
+    actuator : slosh.vehicle.Actuator
+    gains : tuple of float
+        ``(kp, ki, kd)`` (``ki`` per second).
+    config : slosh.autopilot.LoopConfig
+    notch_hz : sequence of float
+        Frequencies of fixed notches (11) in series in the rate path, Hz.
+    rho : float
+        Notch width parameter.
+
+    Returns
+    -------
+    control.StateSpace
+        SISO, discrete at ``config.dt``; the closed loop is ``feedback(L, 1)``.
+    """
+    dt = config.dt
+    kp, ki, kd = gains
+    rate_path = control.tf([kd], [1], dt)
+    sections = [second_order_lowpass(config.gyro_omega, config.gyro_zeta, dt),
+                second_order_lowpass(config.bending_omega, config.bending_zeta, dt)]
+    sections += [FixedNotch(dt, f, rho).coefficients() for f in notch_hz]
+    for b, a in sections:
+        rate_path = rate_path * control.tf(b, a, dt)  # b, a of equal length: z^-1 powers = z powers
+    attitude_path = control.tf([kp + ki * dt, -kp], [1, -1], dt)
+    add = control.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), [[1.0, 1.0]], dt)
+    controller = add * control.append(control.ss(rate_path), control.ss(attitude_path))
+    loop = controller * plant_zoh(pitch_tf, actuator, dt)
+    if config.delay_steps:
+        loop = control.ss(control.tf([1], [1] + [0] * config.delay_steps, dt)) * loop
+    return loop
+
+
+def closed_loop_poles(pitch_tf, actuator, gains, config=LoopConfig(), notch_hz=(), rho=0.98):
+    """Discrete closed-loop poles of :func:`open_loop` under unit negative feedback."""
+    return control.feedback(open_loop(pitch_tf, actuator, gains, config, notch_hz, rho), 1).poles()
+
+
+@dataclass(frozen=True)
+class Margins:
+    """Rigid-loop margins per time point.
+
+    Attributes
+    ----------
+    t : ndarray
+    gm_db : ndarray
+        Smallest upper gain margin (gain increase to instability), dB; inf if none.
+    pm_deg : ndarray
+        Smallest phase margin over all gain crossovers, deg.
+    gm_low_db : ndarray
+        Gain-reduction margin (gain decrease to instability, from the
+        aerodynamic divergence), dB, positive; inf if none.
+    w_pm : ndarray
+        Crossover frequency of the smallest phase margin, rad/s.
+    stable : ndarray of bool
+        Closed loop stable (all poles inside the unit circle).
+    """
+
+    t: np.ndarray
+    gm_db: np.ndarray
+    pm_deg: np.ndarray
+    gm_low_db: np.ndarray
+    w_pm: np.ndarray
+    stable: np.ndarray
+
+
+def _margins(loop):
+    """``(gm_db, pm_deg, gm_low_db, w_pm)`` of a discrete SISO loop from all its crossings."""
+    # Frequency response of the state space on a dense grid: the polynomial method
+    # in z loses accuracy with poles clustered at z = 1 (0.01 s sampling).
+    omega = np.geomspace(1e-3, 0.999 * np.pi / loop.dt, 800)
+    gm, pm, _, wpc, wgc, _ = control.stability_margins(control.frd(loop, omega), returnall=True)
+    gm, pm, wgc = (np.asarray(v, float) for v in (gm, pm, wgc))
+    upper, lower = gm[gm > 1], gm[gm < 1]
+    gm_db = 20 * np.log10(upper.min()) if upper.size else np.inf
+    gm_low_db = -20 * np.log10(lower.max()) if lower.size else np.inf
+    if pm.size:
+        k = int(np.argmin(pm))
+        return gm_db, float(pm[k]), gm_low_db, float(wgc[k])
+    return gm_db, np.inf, gm_low_db, np.nan
+
+
+def _times(schedule, gains, times):
+    return gains.t if times is None else np.atleast_1d(np.asarray(times, float))
+
+
+def rigid_margins(schedule, gains, config=LoopConfig(), times=None):
+    """Margins of the sampled rigid loop (``pitch_tf_rigid``) with every lag.
+
+    Parameters
+    ----------
+    schedule : slosh.schedule.Schedule
+    gains : slosh.autopilot.GainSchedule
+    config : slosh.autopilot.LoopConfig
+    times : array_like, optional
+        Default: the design times ``gains.t``.
+
+    Returns
+    -------
+    Margins
+        Targets: ``gm_db >= 6``, ``pm_deg >= 30``, ``gm_low_db >= 6`` where the
+        vehicle is aerodynamically unstable.
+    """
+    times = _times(schedule, gains, times)
+    lin = linearize(schedule, times)
+    actuator = schedule.vehicle.actuator
+    rows = []
+    for t, g in zip(times, lin.pitch_tf_rigid):
+        loop = open_loop(g, actuator, gains.at(t), config)
+        stable = bool(np.all(np.abs(control.feedback(loop, 1).poles()) < 1))
+        rows.append(_margins(loop) + (stable,))
+    gm, pm, low, w, stable = (np.array(c) for c in zip(*rows))
+    return Margins(t=times, gm_db=gm, pm_deg=pm, gm_low_db=low, w_pm=w, stable=stable.astype(bool))
+
+
+@dataclass(frozen=True)
+class SloshDamping:
+    """Closed-loop slosh poles per time point and mode.
+
+    Attributes
+    ----------
+    t : ndarray, shape ``(N,)``
+    damping : ndarray, shape ``(N, modes)``
+        Damping ratio of each mode's closed-loop pole (negative: unstable).
+    frequency : ndarray, shape ``(N, modes)``
+        Its natural frequency, Hz.
+    open_loop_frequency, open_loop_damping : ndarray, shape ``(N, modes)``
+        The plant's slosh poles (``linearize(...).slosh_frequency``, ``.slosh_damping``).
+    notch_hz : tuple of tuple of float
+        Notch frequencies used at each point.
+    """
+
+    t: np.ndarray
+    damping: np.ndarray
+    frequency: np.ndarray
+    open_loop_frequency: np.ndarray
+    open_loop_damping: np.ndarray
+    notch_hz: tuple
+
+
+def _track(loop, start, steps=200):
+    """Follow the closed-loop poles that start at ``start`` as the loop gain goes 0 -> 1.
+
+    At gain 0 the closed-loop poles are the open-loop ones, so each slosh pole
+    is known exactly; stepping the gain and matching eigenvalues by minimum
+    total distance follows its root-locus branch, which "nearest pole to the
+    open-loop slosh pole" cannot do once a notch or filter pole is close by.
+    """
+    A, B, C, D = (np.asarray(m, float) for m in (loop.A, loop.B, loop.C, loop.D))
+    eig = np.linalg.eigvals(A)
+    rows, cols = linear_sum_assignment(np.abs(start[:, None] - eig[None, :]))
+    current = eig[cols[np.argsort(rows)]]
+    for k in np.linspace(0, 1, steps + 1)[1:]:
+        eig = np.linalg.eigvals(A - B @ (k / (1 + k * D)) @ C)
+        eig = eig[eig.imag >= 0]
+        rows, cols = linear_sum_assignment(np.abs(current[:, None] - eig[None, :]))
+        current = eig[cols[np.argsort(rows)]]
+    return current
+
+
+def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, rho=0.98):
+    """Closed-loop damping and frequency of each slosh mode under the PID (and notch).
+
+    Parameters
+    ----------
+    schedule : slosh.schedule.Schedule
+    gains : slosh.autopilot.GainSchedule
+    config : slosh.autopilot.LoopConfig
+    times : array_like, optional
+        Default: the design times ``gains.t``.
+    notch : None or float or sequence of float or "tracking"
+        None: PID alone. A frequency (or several, in series), Hz: fixed notches
+        (e.g. the lift-off slosh frequency). ``"tracking"``: one notch per mode
+        at that point's open-loop slosh frequency (an adaptive notch converged).
+    rho : float
+        Notch width parameter.
+
+    Returns
+    -------
+    SloshDamping
+        Poles ``z`` of the sampled closed loop with ``pitch_tf`` mapped by
+        ``s = ln(z) / dt``; each mode's pole is the end of the root-locus
+        branch from its open-loop slosh pole.
+    """
+    times = _times(schedule, gains, times)
+    lin = linearize(schedule, np.atleast_1d(times))
+    actuator, dt = schedule.vehicle.actuator, config.dt
+    damp, freq, used = [], [], []
+    for k, t in enumerate(times):
+        f_ol, z_ol = lin.slosh_frequency[k], lin.slosh_damping[k]
+        lam = 2 * np.pi * f_ol * (-z_ol + 1j * np.sqrt(1 - z_ol**2))
+        notch_hz = _notch_frequencies(notch, f_ol)
+        loop = open_loop(lin.pitch_tf[k], actuator, gains.at(t), config, notch_hz, rho)
+        s = np.log(_track(loop, np.exp(lam * dt))) / dt
+        damp.append(-s.real / np.abs(s))
+        freq.append(np.abs(s) / (2 * np.pi))
+        used.append(notch_hz)
+    return SloshDamping(t=times, damping=np.array(damp), frequency=np.array(freq),
+                        open_loop_frequency=np.asarray(lin.slosh_frequency), open_loop_damping=np.asarray(lin.slosh_damping),
+                        notch_hz=tuple(used))
+
+
+def plot_stability(schedule, gains, config=LoopConfig(), times=None, fixed_hz=None, path=None):
+    """Figure: rigid margins and slosh closed-loop damping against flight time.
+
+    Parameters
+    ----------
+    schedule, gains, config, times
+        As for :func:`slosh_damping`.
+    fixed_hz : float, optional
+        Fixed-notch frequency, Hz; default the lowest open-loop slosh frequency
+        at the first time (lift-off).
+    path : str or os.PathLike, optional
+        Where to save the figure (format from the suffix).
+
+    Returns
+    -------
+    figure : matplotlib.figure.Figure
+    results : dict
+        ``"margins"`` (:class:`Margins`) and ``"pid"``, ``"fixed"``,
+        ``"tracking"`` (:class:`SloshDamping`).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    times = _times(schedule, gains, times)
+    margins = rigid_margins(schedule, gains, config, times)
+    pid = slosh_damping(schedule, gains, config, times)
+    if fixed_hz is None:
+        fixed_hz = float(np.min(pid.open_loop_frequency[0]))
+    results = {"margins": margins, "pid": pid,
+               "fixed": slosh_damping(schedule, gains, config, times, notch=fixed_hz),
+               "tracking": slosh_damping(schedule, gains, config, times, notch="tracking")}
+
+    fig = Figure(figsize=(9, 9), layout="constrained")
+    ax_gm, ax_pm, ax_d = fig.subplots(3, 1, sharex=True)
+    ax_gm.plot(times, margins.gm_db, "o-", label="upper gain margin")
+    ax_gm.plot(times, np.minimum(margins.gm_low_db, 60), "s-", label="gain-reduction margin (aero)")
+    ax_gm.axhline(config.gm_min_db, color="k", ls=":", label=f"target {config.gm_min_db:g} dB")
+    ax_gm.set_ylabel("dB")
+    ax_gm.legend(fontsize="small")
+    ax_gm.set_title(f"{schedule.vehicle.name}: rigid loop with actuator, gyro, bending filter and "
+                    f"{config.delay_steps}-sample delay")
+    ax_pm.plot(times, margins.pm_deg, "o-")
+    ax_pm.axhline(config.pm_min_deg, color="k", ls=":")
+    ax_pm.set_ylabel("phase margin, deg")
+    cases = (("pid", "PID alone", "C3"), ("fixed", f"fixed notch {fixed_hz:.3f} Hz", "C0"),
+             ("tracking", "notch at slosh frequency", "C2"))
+    styles = ("-", "--", "-.", ":")
+    for key, label, color in cases:
+        for i, mode in enumerate(schedule.mode_labels):
+            ax_d.plot(times, results[key].damping[:, i], color=color, ls=styles[i % 4], label=f"{label}, {mode}")
+    ax_d.plot(times, pid.open_loop_damping[:, 0], color="0.5", lw=0.8, label="open loop (tank)")
+    ax_d.axhline(0, color="k", lw=0.8)
+    ax_d.set_ylabel("slosh closed-loop damping ratio")
+    ax_d.set_xlabel("flight time, s")
+    ax_d.legend(fontsize="x-small", ncol=2)
+    if path is not None:
+        fig.savefig(path, dpi=120)
+    return fig, results
