@@ -216,7 +216,7 @@ class SloshDamping:
     notch_hz: tuple
 
 
-def _track(loop, start, steps=200):
+def _track(loop, start, steps=100):
     """Follow the closed-loop poles that start at ``start`` as the loop gain goes 0 -> 1.
 
     At gain 0 the closed-loop poles are the open-loop ones, so each slosh pole
