@@ -17,14 +17,20 @@ FILTERS = [pytest.param(2 * math.pi * 25, 0.7, id="gyro"), pytest.param(10.0, 0.
 
 
 @pytest.mark.parametrize("omega, zeta", FILTERS)
-def test_lowpass_matches_continuous_at_natural_frequency_and_low_frequency(omega, zeta):
-    """freqz of the coefficients equals freqs of w^2/(s^2+2 z w s+w^2): exactly at w and 0, to 1e-3 at w/10."""
+def test_lowpass_matches_continuous_at_natural_frequency_and_zero(omega, zeta):
+    """freqz of the coefficients equals freqs of w^2/(s^2+2 z w s+w^2) at 0 and w (1e-12).
+
+    In between, H_d(e^(j v dt)) = H_c(j c tan(v dt / 2)) with c = w / tan(w dt / 2):
+    the prewarped Tustin map, checked at the loop band's frequencies to 1e-12.
+    """
     b, a = second_order_lowpass(omega, zeta, DT)
-    w = np.array([0.0, omega / 10, omega])
-    _, h_d = signal.freqz(b, a, worN=w * DT)
-    _, h_c = signal.freqs([omega**2], [1, 2 * zeta * omega, omega**2], worN=w)
-    np.testing.assert_allclose(h_d[[0, 2]], h_c[[0, 2]], rtol=1e-10)
-    np.testing.assert_allclose(h_d[1], h_c[1], rtol=1e-3)
+    v = np.array([0.0, omega, 0.5, 3.0, 10.0])
+    warped = np.concatenate([[0.0, omega], omega / math.tan(omega * DT / 2) * np.tan(v[2:] * DT / 2)])
+    _, h_d = signal.freqz(b, a, worN=v * DT)
+    _, h_c = signal.freqs([omega**2], [1, 2 * zeta * omega, omega**2], worN=warped)
+    np.testing.assert_allclose(h_d, h_c, rtol=1e-12)
+    _, exact = signal.freqs([omega**2], [1, 2 * zeta * omega, omega**2], worN=v[:2])
+    np.testing.assert_allclose(h_d[:2], exact, rtol=1e-12)
 
 
 @pytest.mark.parametrize("omega, zeta", FILTERS)
