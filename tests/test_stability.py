@@ -1,0 +1,144 @@
+"""Tests of the sampled-loop analysis: margins, pole placement with negligible lags, slosh damping."""
+
+import dataclasses
+from functools import cache
+
+import control
+import numpy as np
+import pytest
+from scipy.optimize import linear_sum_assignment
+
+from slosh.autopilot import LoopConfig, design, second_order_lowpass
+from slosh.linear import linearize
+from slosh.notch import FixedNotch
+from slosh.schedule import Schedule
+from slosh.stability import closed_loop_poles, open_loop, plot_stability, rigid_margins, slosh_damping
+
+CONFIG = LoopConfig()
+TIMES = {"default": np.linspace(0.0, 149.0, 7), "textbook": np.array([0.0, 50.0, 100.0])}
+
+
+@cache
+def schedule_of(name):
+    """One shared Schedule per vehicle (flying the trajectory is the slow part); not to be modified."""
+    return Schedule(name)
+
+
+@pytest.fixture(scope="module", params=["default", "textbook"])
+def designed(request):
+    schedule = schedule_of(request.param)
+    return schedule, design(schedule, CONFIG, TIMES[request.param])
+
+
+def test_rigid_loop_meets_margins_at_every_point(designed):
+    """GM >= 6 dB, PM >= 30 deg, gain-reduction margin >= 6 dB where aero-unstable, closed loop stable."""
+    schedule, gains = designed
+    m = rigid_margins(schedule, gains, CONFIG)
+    assert m.stable.all()
+    assert (m.gm_db >= 6).all() and (m.pm_deg >= 30).all()
+    assert (m.gm_low_db[gains.mu_alpha > 0] >= 6).all()
+
+
+def test_gain_margins_put_a_closed_loop_pole_on_the_unit_circle():
+    """Scaling the loop by the reported upper (or reduction) margin makes max |z| = 1 (1e-3)."""
+    schedule = schedule_of("default")
+    gains = design(schedule, CONFIG, [50.0])
+    m = rigid_margins(schedule, gains, CONFIG)
+    loop = open_loop(linearize(schedule, 50.0).pitch_tf_rigid, schedule.vehicle.actuator, gains.at(50.0), CONFIG)
+    for db in (m.gm_db[0], -m.gm_low_db[0]):
+        radius = np.abs(control.feedback(10 ** (db / 20) * loop, 1).poles()).max()
+        assert radius == pytest.approx(1.0, abs=1e-3)
+
+
+def test_textbook_poles_on_target_with_negligible_lags():
+    """dt = 1 ms, no delay, filters and actuator at 2000 rad/s: rigid poles within 1 % of the target."""
+    schedule = Schedule("textbook")
+    fast = dataclasses.replace(schedule.vehicle.actuator, natural_frequency=2000.0)
+    schedule.vehicle = dataclasses.replace(schedule.vehicle, actuator=fast)
+    cfg = LoopConfig(dt=1e-3, gyro_omega=2000.0, bending_omega=2000.0, delay_steps=0)
+    gains = design(schedule, cfg, [10.0])
+    z = closed_loop_poles(linearize(schedule, 10.0).pitch_tf_rigid, fast, gains.at(10.0), cfg)
+    s = np.log(z.astype(complex)) / cfg.dt
+    wc, zc = cfg.omega_c, cfg.zeta_c
+    for target in (wc * (-zc + 1j * np.sqrt(1 - zc**2)), -cfg.integral_fraction * wc):
+        assert np.min(np.abs(s - target)) < 0.01 * abs(target)
+
+
+def _interconnected_poles(pitch_tf, actuator, gains, cfg, notch_hz):
+    """Closed-loop poles of the same loop assembled by control.interconnect from named blocks."""
+    dt, (kp, ki, kd) = cfg.dt, gains
+    wa, za = actuator.natural_frequency, actuator.damping
+    act = control.ss(control.tf([wa**2], [1, 2 * za * wa, wa**2]), inputs="u", outputs="d", name="act")
+    body = control.ss(pitch_tf, inputs="d", outputs="q", name="body")
+    integ = control.ss(control.tf([1], [1, 0]), inputs="q", outputs="theta", name="integ")
+    plant = control.sample_system(control.interconnect([act, body, integ], inputs="u", outputs=["q", "theta"]),
+                                  dt, method="zoh")
+    plant = control.ss(plant, inputs="u", outputs=["q", "theta"], name="plant")
+    blocks, signal_in = [plant], "q"
+    stages = [second_order_lowpass(cfg.gyro_omega, cfg.gyro_zeta, dt),
+              second_order_lowpass(cfg.bending_omega, cfg.bending_zeta, dt)]
+    stages += [FixedNotch(dt, f).coefficients() for f in notch_hz]
+    for i, (b, a) in enumerate(stages):
+        blocks.append(control.tf(b, a, dt, inputs=signal_in, outputs=f"r{i}", name=f"filter{i}"))
+        signal_in = f"r{i}"
+    blocks.append(control.tf([kd], [1], dt, inputs=signal_in, outputs="d_rate", name="kd"))
+    blocks.append(control.tf([kp + ki * dt, -kp], [1, -1], dt, inputs="theta", outputs="d_att", name="pi"))
+    blocks.append(control.summing_junction(inputs=["ref", "-d_rate", "-d_att"], output="cmd", dt=dt))
+    blocks.append(control.tf([1], [1, 0], dt, inputs="cmd", outputs="u", name="delay"))
+    return control.interconnect(blocks, inputs="ref", outputs="q").poles()
+
+
+@pytest.mark.parametrize("slosh, notch_hz", [(False, ()), (True, ()), (True, (0.7, 0.9))])
+def test_closed_loop_poles_equal_interconnect(slosh, notch_hz):
+    """The assembly's poles equal those of control.interconnect of the blocks.
+
+    2e-6 in z: the filter, integrator and rigid poles cluster within 0.01 of
+    z = 1 at 100 Hz, where eigenvalues of two different realizations differ
+    by about 1e-7 (5e-7 on the slosh poles, i.e. 1e-5 in damping ratio).
+    """
+    schedule = schedule_of("default")
+    lin = linearize(schedule, 60.0)
+    g = lin.pitch_tf if slosh else lin.pitch_tf_rigid
+    gains = (0.85, 0.16, 0.59)
+    mine = closed_loop_poles(g, schedule.vehicle.actuator, gains, CONFIG, notch_hz)
+    ref = _interconnected_poles(g, schedule.vehicle.actuator, gains, CONFIG, notch_hz)
+    assert mine.size == ref.size
+    rows, cols = linear_sum_assignment(np.abs(mine[:, None] - ref[None, :]))
+    assert np.abs(mine[rows] - ref[cols]).max() < 2e-6
+
+
+def test_tracking_notch_beats_pid_alone_where_pid_alone_is_unstable(designed):
+    """Where a slosh mode's closed-loop damping under PID alone is negative, the tracking notch's is higher."""
+    schedule, gains = designed
+    times = {"default": [110.0, 125.0], "textbook": [0.0]}[schedule.vehicle.name]
+    pid = slosh_damping(schedule, gains, CONFIG, times)
+    tracking = slosh_damping(schedule, gains, CONFIG, times, notch="tracking")
+    unstable = pid.damping < 0
+    assert unstable.any()
+    assert (tracking.damping[unstable] > pid.damping[unstable]).all()
+    assert (tracking.damping > 0).all()
+
+
+def test_open_loop_slosh_poles_are_the_start_of_tracking(designed):
+    """With zero gains the 'closed-loop' slosh poles are the plant's (linearize's frequency and damping)."""
+    schedule, gains = designed
+    zero = dataclasses.replace(gains, kp=0 * gains.kp, ki=0 * gains.ki, kd=0 * gains.kd)
+    d = slosh_damping(schedule, zero, CONFIG, gains.t[:2])
+    np.testing.assert_allclose(d.frequency, d.open_loop_frequency, rtol=1e-9)
+    np.testing.assert_allclose(d.damping, d.open_loop_damping, rtol=1e-6)
+
+
+def test_bad_notch_argument():
+    schedule = schedule_of("textbook")
+    gains = design(schedule, CONFIG, [0.0])
+    with pytest.raises(ValueError, match="notch = 'adaptive'"):
+        slosh_damping(schedule, gains, CONFIG, notch="adaptive")
+
+
+def test_plot_stability_writes_figure(tmp_path):
+    schedule = schedule_of("textbook")
+    gains = design(schedule, CONFIG, [0.0, 100.0])
+    fig, results = plot_stability(schedule, gains, CONFIG, path=tmp_path / "stability.png")
+    assert (tmp_path / "stability.png").stat().st_size > 10_000
+    assert set(results) == {"margins", "pid", "fixed", "tracking"}
+    assert len(fig.axes) == 3
