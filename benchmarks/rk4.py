@@ -6,6 +6,7 @@ checked against the compiled one so that the work compared is the same.
 """
 
 import importlib.util
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -167,12 +168,15 @@ def plant_rk4(plant, repeats, tmp):
 
     for r in rows.values():
         r["per_step_us"] = r["median"] / STEPS * 1e6
+    zero = np.zeros_like(x0)
+    overhead, _ = timed(lambda: python_rk4(lambda x: zero, x0), repeats)
     info = {
         "steps": STEPS, "h": H, "modes": n, "repeats": repeats,
         "x0": dict(zip(plant.state_names, map(float, x0))),
         "u": dict(zip(plant.input_names, map(float, u))),
         "p": dict(zip(plant.param_names, map(float, p))),
         "final_state": dict(zip(plant.state_names, map(float, reference[-1]))),
+        "python_loop_overhead_per_step_us": overhead["median"] / STEPS * 1e6,
         "kane_build_s": build_s, "kane_ops": kane.count_ops(),
         "casadi_rhs_instructions": plant.casadi_rhs.n_instructions(),
         "casadi_step_instructions": rk4_step_function(plant.casadi_rhs, "s").n_instructions(),
@@ -221,24 +225,42 @@ def scaling(plants, repeats):
 
 
 def batch(plant, runs, repeats, workers=(1, 2)):
-    """Throughput of ``runs`` whole plant-only RK4 runs through ``map(runs, 'thread', w)``."""
+    """Throughput of ``runs`` whole plant-only RK4 runs through ``map(runs, 'thread', w)``.
+
+    The thread counts alternate within each repeat, so that load from other
+    processes falls on both alike; each repeat also records the process CPU time
+    over the wall time (2.0 = both threads ran all the time) and the load average.
+    """
     x0, u, p = flight_point(plant)
     X0 = np.repeat(x0[:, None], runs, axis=1)
     X0[plant.state_names.index("w")] += np.linspace(-2.0, 2.0, runs)  # a spread of angles of attack
     c = np.concatenate([u, p])
     C = np.repeat(c[:, None], runs, axis=1)
     final = compiled(final_state_function(plant.casadi_rhs))
-    rows, outputs = {}, {}
+    calls = {w: BufferCall(final.map(runs, "thread", w), X0.T, C.T) for w in workers}
+    wall = {w: [] for w in workers}
+    cpu = {w: [] for w in workers}
+    loads = []
+    for _ in range(repeats):
+        for w in workers:
+            c0, t0 = time.process_time(), time.perf_counter()
+            calls[w]()
+            wall[w].append(time.perf_counter() - t0)
+            cpu[w].append(time.process_time() - c0)
+        loads.append(os.getloadavg()[0])
+    rows = {}
     for w in workers:
-        mapped = final.map(runs, "thread", w)
-        stats, out = timed(BufferCall(mapped, X0.T, C.T), repeats)
-        outputs[w] = out.copy()
-        rows[w] = dict(stats, runs_per_s=runs / stats["median"])
+        med = float(np.median(wall[w]))
+        rows[w] = {"median": med, "min": min(wall[w]), "max": max(wall[w]), "runs_per_s": runs / med,
+                   "cpu_per_wall": float(np.median(np.array(cpu[w]) / np.array(wall[w]))), "wall_s": wall[w]}
+    paired = np.array(wall[workers[0]]) / np.array(wall[workers[-1]])
     single = np.array(final(X0[:, -1], c)).ravel()
-    same = all(np.array_equal(outputs[w], outputs[workers[0]]) for w in workers)
+    outputs = [calls[w].res[0] for w in workers]
     return rows, {"runs": runs, "steps": STEPS, "h": H, "repeats": repeats,
-                  "threads_agree_bitwise": bool(same),
-                  "last_run_equals_single_call": bool(np.array_equal(outputs[workers[0]][-1], single))}
+                  "paired_speedup_median": float(np.median(paired)), "paired_speedups": paired.tolist(),
+                  "load_1min_per_repeat": loads,
+                  "threads_agree_bitwise": bool(all(np.array_equal(o, outputs[0]) for o in outputs)),
+                  "last_run_equals_single_call": bool(np.array_equal(outputs[0][-1], single))}
 
 
 def run_all(repeats, batch_runs, generated_dir, on_batch=None):

@@ -21,9 +21,10 @@ from common import timed as timed_with_result
 from slosh.plant import Plant
 
 ROOT = Path(__file__).resolve().parent.parent
-#: Whole plant-only runs in the thread-parallel batch; 1 000 would take about
-#: 5 minutes of the budget here, so the default is 500 (override: BENCH_BATCH_RUNS).
-BATCH_RUNS = int(os.environ.get("BENCH_BATCH_RUNS", "500"))
+#: Whole plant-only runs in the thread-parallel batch. 1 000 runs x 15 000 steps
+#: x 5 repeats x (1 + 2 threads) take about 5 minutes here, half of the budget of
+#: ``make bench``, so the default is 200 (override: BENCH_BATCH_RUNS).
+BATCH_RUNS = int(os.environ.get("BENCH_BATCH_RUNS", "200"))
 
 
 def timed(fn, repeats=REPEATS):
@@ -122,6 +123,17 @@ def fmt_check(r):
     return "reference" if "check" not in r else f"{r['check']:.1e} ({'ok' if r['check'] <= 1e-6 else 'MISMATCH'})"
 
 
+def parallel_status(batch, par):
+    """Met or missed, and when missed whether the threads were starved of CPU."""
+    if par >= 1.6:
+        return "plant-only met"
+    cpus = batch["workers"]["2"]["cpu_per_wall"]
+    if cpus < 1.6:
+        return (f"plant-only MISSED in this run: the 2 threads got {cpus:.2f} CPUs on average, the rest "
+                "went to other processes (see the batch section)")
+    return f"plant-only MISSED with {cpus:.2f} CPUs busy: the threads were not starved; profile the map"
+
+
 def report(results):
     rk4 = results["plant_rk4"]
     setup = results["plant_rk4_setup"]
@@ -154,7 +166,7 @@ def report(results):
         f"{spd:.1f} (`speedup_plant_vs_pydy_cython`) | not measured yet (plant-only proxy "
         f"{'meets' if spd >= 20 else 'misses'} it) |",
         f"| `parallel_speedup_2_workers` ({TARGETS[1][2]}) | {TARGETS[1][1]} | plant-only batch: {par:.2f} "
-        f"(`parallel_speedup_2_workers_plant`) | plant-only {'met' if par >= 1.6 else 'MISSED'}; closed loop not yet |",
+        f"(`parallel_speedup_2_workers_plant`) | {parallel_status(batch, par)}; closed loop not yet |",
         f"| {TARGETS[2][0]} ({TARGETS[2][2]}) | {TARGETS[2][1]} | {derive_1:.2f} s | "
         f"{'met' if derive_1 <= 15 else 'MISSED'} |",
         "",
@@ -188,7 +200,9 @@ def report(results):
         "NumPy arrays; the plain call adds the conversion of the 17 x 15 000 output to `casadi.DM` and NumPy.",
         "- Compiled with `slosh.compiled.compiled` (CasADi C code generator, the system C compiler, "
         "cached by a hash of the C).",
-        "- The Python loops are one shared RK4 loop (`python_rk4`) around each `rhs`.",
+        "- The Python loops are one shared RK4 loop (`python_rk4`) around each `rhs`; the loop alone, with an "
+        f"rhs that returns a constant array, costs {setup['python_loop_overhead_per_step_us']:.1f} us per step, "
+        "the rest is four rhs calls.",
         f"- Peers: the same model written with `sympy.physics.mechanics.KanesMethod` "
         f"(`benchmarks/peer_kane.py`, body rates as generalized speeds, quaternion coordinates; built in "
         f"{setup['kane_build_s']:.1f} s; count_ops mass matrix {ops['mass_matrix']}, forcing {ops['forcing']}, "
@@ -220,12 +234,20 @@ def report(results):
         "this machine (`BENCH_BATCH_RUNS=1000 make bench` for the full batch). Results of 1 and 2 threads "
         f"agree bitwise: {batch['threads_agree_bitwise']}.",
         "",
-        "| threads | median s | min-max s | runs/s |",
-        "| --- | --- | --- | --- |",
-        f"| 1 | {w1['median']:.2f} | {w1['min']:.2f}-{w1['max']:.2f} | {w1['runs_per_s']:.1f} |",
-        f"| 2 | {w2['median']:.2f} | {w2['min']:.2f}-{w2['max']:.2f} | {w2['runs_per_s']:.1f} |",
+        "The two thread counts alternate within each repeat; CPU/wall is the process CPU time over the "
+        "wall time (2.0 = both threads busy all the time; less = the threads waited for the CPUs, which "
+        "other processes on this shared machine were using).",
         "",
-        f"`parallel_speedup_2_workers_plant` = **{par:.2f}**.",
+        "| threads | median s | min-max s | runs/s | CPU/wall |",
+        "| --- | --- | --- | --- | --- |",
+        f"| 1 | {w1['median']:.2f} | {w1['min']:.2f}-{w1['max']:.2f} | {w1['runs_per_s']:.1f} | "
+        f"{w1['cpu_per_wall']:.2f} |",
+        f"| 2 | {w2['median']:.2f} | {w2['min']:.2f}-{w2['max']:.2f} | {w2['runs_per_s']:.1f} | "
+        f"{w2['cpu_per_wall']:.2f} |",
+        "",
+        f"`parallel_speedup_2_workers_plant` = **{par:.2f}** (median of the repeat-by-repeat ratios: "
+        f"{batch['paired_speedup_median']:.2f}; 1-minute load average after each repeat: "
+        + ", ".join(f"{v:.1f}" for v in batch["load_1min_per_repeat"]) + ").",
         "",
         "## `make derive` (one mode count per process, all emitters)",
         "",
