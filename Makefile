@@ -4,7 +4,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 MODES ?= 1 2 3
 
-.PHONY: venv derive test
+.PHONY: venv derive test sim
 
 venv: $(STAMP)
 
@@ -19,6 +19,9 @@ derive: venv
 
 test: venv
 	$(PY) -m pytest -q
+
+sim: venv
+	$(PY) -m slosh sim --scenario default
 
 .PHONY: bench
 BENCH_STAMP := $(VENV)/.installed-bench

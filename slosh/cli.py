@@ -2,7 +2,9 @@
 
 - ``vehicle show NAME|FILE [--plot PNG]``: the schedule of a vehicle;
 - ``linearize --vehicle NAME|FILE --t T [--json] [--plot PNG]``: the pitch
-  transfer function, its poles and zeros, and the slosh modes at time ``T``.
+  transfer function, its poles and zeros, and the slosh modes at time ``T``;
+- ``sim --scenario NAME|FILE [--backend compiled|numpy] [--out DIR]``: the four
+  closed-loop cases, written to ``results/<scenario>/`` (see :mod:`slosh.simulation`).
 
 Exit status 0 on success, 2 on a usage error or invalid input (one line on
 stderr, nothing on stdout, no file written).
@@ -32,6 +34,10 @@ def _parser():
     lin.add_argument("--t", type=float, required=True, metavar="T", help="flight time, s")
     lin.add_argument("--json", action="store_true", help="print JSON instead of text")
     lin.add_argument("--plot", metavar="PNG", help="save Bode and pole-zero maps with and without slosh")
+    sim = commands.add_parser("sim", help="closed-loop flight of a scenario, four cases")
+    sim.add_argument("--scenario", default="default", metavar="NAME|FILE")
+    sim.add_argument("--backend", choices=("compiled", "numpy"), default="compiled")
+    sim.add_argument("--out", metavar="DIR", help="results folder (default results/<scenario>)")
     return parser
 
 
@@ -183,6 +189,33 @@ def _linearize(args):
     return 0
 
 
+def _sim(args):
+    from slosh.scenario import load_scenario
+    from slosh.simulation import simulate, write
+
+    try:
+        scenario = load_scenario(args.scenario)
+        out = args.out or f"results/{scenario.name}"
+
+        def progress(case, fraction):
+            print(f"\r  {case:>8}: {100 * fraction:5.1f} %", end="" if fraction < 1 else "\n",
+                  file=sys.stderr, flush=True)
+
+        sim = simulate(scenario, backend=args.backend, progress=progress)
+    except ValueError as error:  # VehicleError and the loop's configuration errors
+        print(error, file=sys.stderr)
+        return 2
+    data = write(sim, out)
+    for case, fl in sim.flights.items():
+        if fl.divergence:
+            print(f"{case}: {fl.divergence}; results kept up to there", file=sys.stderr)
+    r = data["reduction_db"]
+    print(f"wrote {out}/: actuator slosh band, adaptive vs PID {r['actuator_adaptive_vs_pid']:.1f} dB, "
+          f"vs fixed notch {r['actuator_adaptive_vs_fixed']:.1f} dB; frequency error "
+          f"{data['frequency_error_pct_median']:.2f} %, convergence {data['convergence_time_s']:.2f} s")
+    return 0
+
+
 def main(argv=None):
     """Run the command line.
 
@@ -197,4 +230,4 @@ def main(argv=None):
         Exit status.
     """
     args = _parser().parse_args(argv)
-    return {"vehicle": _vehicle_show, "linearize": _linearize}[args.command](args)
+    return {"vehicle": _vehicle_show, "linearize": _linearize, "sim": _sim}[args.command](args)

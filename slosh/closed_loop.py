@@ -1,0 +1,497 @@
+"""The closed-loop flight: 6-DOF + slosh plant, TVC actuator, sensors, autopilot, notch.
+
+One sample of the loop (``dt``, 0.01 s by default) is a pure function of
+``(state, inputs)`` written with an operations namespace, so the very same code
+runs on NumPy (the transparent reference path) and on CasADi SX (the compiled
+path: the step becomes one ``casadi.Function``, looped over the flight with
+``mapaccum`` and compiled to C by :func:`slosh.compiled.compiled`).
+
+Everything that varies with time but not with the state is precomputed per step
+and fed as inputs: the plant parameters from the schedule (frozen-time, held
+over the step), the attitude command, the scheduled PID gains, the seeded gyro
+and navigation noise, and the reference model's discretized matrices.
+
+In signal order at step ``k`` (``docs/simulation.md``):
+
+1. gyro input: true body rates ``q, r`` plus noise and bias; rate filters
+   (gyro and bending low-passes, :mod:`slosh.autopilot`);
+2. reference model (the rigid vehicle flown by the same autopilot on the same
+   command, online): its filtered pitch rate is ``y_m``;
+3. notch on each filtered rate: none, fixed, or adaptive (:mod:`slosh.notch`),
+   the pitch one tuned against ``y_m``, the yaw one against 0;
+4. attitude error from the quaternion against the commanded attitude (no Euler
+   singularity at the vertical lift-off), plus navigation noise; PID;
+5. one sample of computation delay, then RK4 over the step of the plant and the
+   second-order TVC actuator with its rate and position limits.
+"""
+
+from dataclasses import dataclass
+from types import SimpleNamespace
+
+import casadi as ca
+import numpy as np
+from scipy.linalg import expm
+
+from slosh import notch as notch_mod
+from slosh.autopilot import (
+    initial_pid_state,
+    initial_rate_filter_state,
+    pid_update,
+    rate_filter_update,
+)
+
+__all__ = ["CASES", "Loop", "Flight", "FlightInputs", "Divergence", "make_loop", "flight_inputs", "initial_state",
+           "reference_matrices", "step", "compiled_flight", "run", "lift_off_frequency", "slosh_pole_frequency"]
+
+CASES = ("rigid", "pid", "fixed", "adaptive")
+"""rigid: no slosh; pid: slosh, PID alone; fixed: PID + notch at the lift-off frequency;
+adaptive: PID + the model-reference adaptive notch."""
+
+
+def _numpy_ops(plant):
+    return SimpleNamespace(**vars(notch_mod.NUMPY_OPS), rhs=plant.rhs, concat=np.concatenate,
+                           sin=np.sin, sqrt=np.sqrt)
+
+
+def _casadi_ops(plant):
+    return SimpleNamespace(**vars(notch_mod.CASADI_OPS), rhs=plant.casadi_rhs,
+                           concat=lambda parts: ca.vertcat(*parts), sin=ca.sin, sqrt=ca.sqrt)
+
+
+@dataclass(frozen=True)
+class Loop:
+    """The constant structure of one case's loop and the layout of its vectors.
+
+    Attributes
+    ----------
+    case : str
+        One of :data:`CASES`.
+    n_x, n_p : int
+        Plant state and parameter sizes.
+    config : slosh.autopilot.LoopConfig
+    notch_settings : slosh.notch.NotchSettings or None
+        Adaptive notch settings (``adaptive`` case).
+    fixed_k0, rho : float
+        Fixed-notch coefficient and the notch width parameter.
+    gimbal_limit, rate_limit, omega_a, zeta_a : float
+        TVC actuator: limits (rad, rad/s), natural frequency and damping.
+    dt : float
+    """
+
+    case: str
+    n_x: int
+    n_p: int
+    config: object
+    notch_settings: object
+    fixed_k0: float
+    rho: float
+    gimbal_limit: float
+    rate_limit: float
+    omega_a: float
+    zeta_a: float
+    dt: float
+
+    @property
+    def n_notch(self):
+        if self.case == "adaptive":
+            return len(notch_mod.state_names(self.notch_settings))
+        return 2 if self.case == "fixed" else 0
+
+    @property
+    def state_layout(self):
+        """Name and size of each part of the loop state, in order."""
+        return (("x", self.n_x), ("act", 4), ("rf_p", 4), ("rf_y", 4), ("notch_p", self.n_notch),
+                ("notch_y", self.n_notch), ("pid_p", 1), ("pid_y", 1), ("cmd", 2),
+                ("ref", 5), ("rf_r", 4), ("pid_r", 1), ("cmd_r", 1))
+
+    @property
+    def input_layout(self):
+        """Name and size of each part of one step's inputs."""
+        return (("p", self.n_p), ("theta_cmd", 1), ("gains", 3), ("gyro", 2), ("nav", 2),
+                ("phi", 25), ("gamma", 10), ("q_nom", 1))
+
+    OUTPUTS = ("delta_cmd_p", "delta_cmd_y", "y", "y_m", "e", "k0", "f_est")
+
+
+def _split(vec, layout):
+    parts, k = {}, 0
+    for name, size in layout:
+        parts[name] = vec[k:k + size]
+        k += size
+    return parts
+
+
+def _size(layout):
+    return sum(size for _, size in layout)
+
+
+def _fixed_notch(state, u, k0, rho, ops):
+    x1, x2 = state[0], state[1]
+    x = u - k0 * (1 + rho) * x1 - rho * x2
+    return ops.stack([x, x1]), x + 2 * k0 * x1 + x2
+
+
+def _notch(loop, state, u, y_m, ops):
+    """Returns (new state, output, K0)."""
+    if loop.case == "adaptive":
+        new, y = notch_mod.notch_update(state, u, y_m, loop.notch_settings, ops)
+        return new, y, new[2]
+    if loop.case == "fixed":
+        new, y = _fixed_notch(state, u, loop.fixed_k0, loop.rho, ops)
+        return new, y, loop.fixed_k0 + 0 * u
+    return state, u, 0 * u
+
+
+def _attitude_error(quat, theta_cmd, ops):
+    """Small-angle rotation from the commanded attitude to the body, body axes: (pitch, yaw).
+
+    The command is a rotation by ``theta_cmd`` about ``y_I``; ``q = q_cmd (x) q_err``.
+    """
+    c, s = ops.cos(theta_cmd / 2), ops.sin(theta_cmd / 2)
+    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
+    # conj(q_cmd) (x) q with q_cmd = (c, 0, s, 0)
+    ew, ey, ez = c * w + s * y, c * y - s * w, c * z + s * x
+    sign = ops.where(ew >= 0, 1.0, -1.0)
+    # theta_cmd - theta is minus the rotation about y; likewise for yaw
+    return -2 * sign * ey, -2 * sign * ez
+
+
+def _actuator_rates(loop, act, cmd, ops):
+    """Second-order TVC actuator; acceleration cut when the rate limit is reached."""
+    out = []
+    for k in range(2):
+        d, v = act[2 * k], act[2 * k + 1]
+        a = loop.omega_a**2 * (cmd[k] - d) - 2 * loop.zeta_a * loop.omega_a * v
+        at_limit = (v >= loop.rate_limit) * (a > 0) + (v <= -loop.rate_limit) * (a < 0)
+        out += [v, ops.where(at_limit, 0 * a, a)]
+    return ops.stack(out)
+
+
+def _clip_actuator(loop, act, ops):
+    out = []
+    for k in range(2):
+        d = ops.fmin(ops.fmax(act[2 * k], -loop.gimbal_limit), loop.gimbal_limit)
+        v = ops.fmin(ops.fmax(act[2 * k + 1], -loop.rate_limit), loop.rate_limit)
+        pushing = (d >= loop.gimbal_limit) * (v > 0) + (d <= -loop.gimbal_limit) * (v < 0)
+        out += [d, ops.where(pushing, 0 * v, v)]
+    return ops.stack(out)
+
+
+def step(loop, state, inputs, ops):
+    """Advance the loop by one sample; returns ``(new_state, outputs)`` (see ``Loop.OUTPUTS``)."""
+    s = _split(state, loop.state_layout)
+    i = _split(inputs, loop.input_layout)
+    x, p, dt = s["x"], i["p"], loop.dt
+    gains = (i["gains"][0], i["gains"][1], i["gains"][2])
+    theta_cmd = i["theta_cmd"][0]
+
+    rf_p, q_f = rate_filter_update(s["rf_p"], x[11] + i["gyro"][0], loop.config, ops)
+    rf_y, r_f = rate_filter_update(s["rf_y"], x[12] + i["gyro"][1], loop.config, ops)
+    rf_r, y_m = rate_filter_update(s["rf_r"], s["ref"][1], loop.config, ops)
+    notch_p, y, k0 = _notch(loop, s["notch_p"], q_f, y_m, ops)
+    notch_y, r_n, _ = _notch(loop, s["notch_y"], r_f, 0 * y_m, ops)
+
+    e_pitch, e_yaw = _attitude_error(x[3:7], theta_cmd, ops)
+    limit = loop.gimbal_limit
+    pid_p, d_p = pid_update(s["pid_p"], e_pitch + i["nav"][0], 0 * theta_cmd, y, gains, limit, ops)
+    pid_y, d_y = pid_update(s["pid_y"], e_yaw + i["nav"][1], 0 * theta_cmd, r_n, gains, limit, ops)
+    cmd = s["cmd"]  # computed last step: one sample of delay
+
+    xa = ops.concat([x, s["act"]])
+
+    def f(z):
+        return ops.concat([ops.rhs(z[:loop.n_x], ops.stack([z[loop.n_x], z[loop.n_x + 2]]), p),
+                           _actuator_rates(loop, z[loop.n_x:], cmd, ops)])
+
+    k1 = f(xa)
+    k2 = f(xa + dt / 2 * k1)
+    k3 = f(xa + dt / 2 * k2)
+    k4 = f(xa + dt * k3)
+    xa = xa + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    act = _clip_actuator(loop, xa[loop.n_x:], ops)
+
+    # reference model: the rigid vehicle in pitch under the same PID, no noise, no notch
+    ref = s["ref"]
+    pid_r, d_r = pid_update(s["pid_r"], theta_cmd, ref[2], y_m, gains, limit, ops)
+    phi, gamma = i["phi"], i["gamma"]
+    u_r = [s["cmd_r"][0], i["q_nom"][0]]
+    ref_new = ops.stack([sum(phi[5 * r + c] * ref[c] for c in range(5))
+                         + sum(gamma[2 * r + c] * u_r[c] for c in range(2)) for r in range(5)])
+
+    new = ops.concat([xa[:loop.n_x], act, rf_p, rf_y, notch_p, notch_y, pid_p, pid_y,
+                      ops.stack([d_p, d_y]), ref_new, rf_r, pid_r, ops.stack([d_r])])
+    f_est = ops.acos(ops.fmin(ops.fmax(-k0, -1.0), 1.0)) / (2 * np.pi * dt)
+    outputs = ops.stack([cmd[0], cmd[1], y, y_m, y - y_m, k0, f_est])
+    return new, outputs
+
+
+@dataclass(frozen=True)
+class FlightInputs:
+    """Per-step inputs of a flight (columns) and what is logged beside them.
+
+    Attributes
+    ----------
+    t : ndarray, shape ``(N,)``
+    inputs : ndarray, shape ``(n_in, N)``
+    slosh_frequency : ndarray, shape ``(modes, N)``
+        True slosh frequency of each mode: the slosh pole of the pitch model, Hz.
+    """
+
+    t: np.ndarray
+    inputs: np.ndarray
+    slosh_frequency: np.ndarray
+
+
+def reference_matrices(schedule, t, loop):
+    """ZOH matrices ``(phi, gamma)`` of the reference model at each time ``t``.
+
+    States ``[w, q, theta, delta, delta_dot]``, inputs ``[delta_cmd, q_nom]``:
+    the rigid pitch dynamics of ``Plant.pitch_state_space`` with the slosh
+    masses removed, about the nominal speed, plus the linear TVC actuator.
+    ``w`` is driven by ``q - q_nom`` so the nominal turn of the trajectory does
+    not count as angle of attack.
+
+    Returns
+    -------
+    phi : ndarray, shape ``(N, 5, 5)``
+    gamma : ndarray, shape ``(N, 5, 2)``
+    """
+    p = schedule.params(t).copy()
+    p[16::6] = 0.0
+    E, A, B = schedule.plant.pitch_state_space(p, schedule.speed(t))
+    E_inv = np.linalg.inv(np.moveaxis(E[:2, :2], -1, 0))
+    Ar = np.einsum("nij,jkn->nik", E_inv, A[:2, :2])
+    Br = np.einsum("nij,jn->ni", E_inv, B[:2])
+    M = np.zeros((t.size, 7, 7))  # [w, q, theta, delta, delta_dot | delta_cmd, q_nom]
+    M[:, 0:2, 0:2] = Ar
+    M[:, 0:2, 3] = Br
+    M[:, 0, 6] = -Ar[:, 0, 1]
+    M[:, 2, 1] = 1.0
+    M[:, 3, 4] = 1.0
+    M[:, 4, 3] = -loop.omega_a**2
+    M[:, 4, 4] = -2 * loop.zeta_a * loop.omega_a
+    M[:, 4, 5] = loop.omega_a**2
+    Z = expm(M * loop.dt)  # batched over the leading axis
+    return Z[:, :5, :5], Z[:, :5, 5:]
+
+
+def make_loop(case, schedule, scenario, config):
+    """The loop of one case for a scenario."""
+    if case not in CASES:
+        raise ValueError(f"case = {case!r}: must be one of {', '.join(CASES)}")
+    v, opts = scenario.vehicle, scenario.notch
+    lift_off = lift_off_frequency(schedule)
+    settings = None
+    if case == "adaptive":
+        settings = notch_mod.notch_settings(scenario.dt, rho=opts.rho, lam=opts.lam, f_min=opts.f_min,
+                                            f_max=opts.f_max, decimate=opts.decimate)
+    fixed = opts.fixed if opts.fixed is not None else lift_off
+    return Loop(case=case, n_x=len(schedule.plant.state_names), n_p=len(schedule.param_names), config=config,
+                notch_settings=settings, fixed_k0=-float(np.cos(2 * np.pi * fixed * scenario.dt)), rho=opts.rho,
+                gimbal_limit=v.actuator.gimbal_limit, rate_limit=v.actuator.rate_limit,
+                omega_a=v.actuator.natural_frequency, zeta_a=v.actuator.damping, dt=scenario.dt)
+
+
+def lift_off_frequency(schedule):
+    """Lowest tank slosh frequency at lift-off, Hz."""
+    p = schedule.params(schedule.t_start)
+    return float(min(p[schedule.param_names.index(f"omega_z{i}")] for i in range(1, schedule.modes + 1))
+                 / (2 * np.pi))
+
+
+def slosh_pole_frequency(schedule, t):
+    """Frequency of each slosh pole of the pitch model along ``t``, Hz, shape ``(modes, len(t))``."""
+    from slosh.linear import linearize
+
+    grid = np.linspace(t[0], t[-1], max(2, int((t[-1] - t[0]) / 2.0) + 1))
+    f = linearize(schedule, grid).slosh_frequency
+    return np.array([np.interp(t, grid, f[:, i]) for i in range(schedule.modes)])
+
+
+def flight_inputs(schedule, scenario, loop, gains, t_end):
+    """Per-step inputs from the schedule, the command, the gains and the seeded noise."""
+    dt = scenario.dt
+    t = np.arange(0, int(round((t_end - schedule.t_start) / dt))) * dt + schedule.t_start
+    p = schedule.params(t)
+    if loop.case == "rigid":
+        p[16::6] *= 1e-6  # slosh masses removed
+    theta = schedule.theta(t)
+    kp, ki_dt, kd = gains.pid_gains(t)
+    rng = np.random.default_rng(scenario.seed)
+    sens = scenario.vehicle.sensors
+    gyro = rng.normal(scale=sens.gyro_noise_density / np.sqrt(dt), size=(2, t.size)) + sens.gyro_bias
+    nav = rng.normal(scale=scenario.nav_noise, size=(2, t.size))
+    phi, gamma = reference_matrices(schedule, t, loop)
+    q_nom = schedule.pitch_rate(t)
+    inputs = np.vstack([p, theta, kp, ki_dt, kd, gyro, nav, phi.reshape(t.size, 25).T,
+                        gamma.reshape(t.size, 10).T, q_nom])
+    return FlightInputs(t=t, inputs=inputs, slosh_frequency=slosh_pole_frequency(schedule, t))
+
+
+def initial_state(loop, schedule, scenario):
+    """The loop state at lift-off: on the pad, vertical, everything at rest."""
+    theta0 = float(schedule.theta(schedule.t_start))
+    x = np.zeros(loop.n_x)
+    x[3], x[5] = np.cos(theta0 / 2), np.sin(theta0 / 2)
+    if loop.case == "adaptive":
+        f0 = scenario.notch.f_init if scenario.notch.f_init is not None else lift_off_frequency(schedule)
+        notch0 = notch_mod.initial_state(loop.notch_settings, float(np.clip(f0, loop.notch_settings.f_min,
+                                                                              loop.notch_settings.f_max)))
+    else:
+        notch0 = np.zeros(loop.n_notch)
+    parts = [x, np.zeros(4), initial_rate_filter_state(loop.config), initial_rate_filter_state(loop.config),
+             notch0, notch0, initial_pid_state(), initial_pid_state(), np.zeros(2),
+             np.array([0.0, 0.0, theta0, 0.0, 0.0]), initial_rate_filter_state(loop.config),
+             initial_pid_state(), np.zeros(1)]
+    return np.concatenate(parts)
+
+
+@dataclass(frozen=True)
+class Divergence:
+    """Where a flight left the physical envelope."""
+
+    t: float
+    state: str
+    value: float
+    rule: str
+
+    def __str__(self):
+        return f"diverged at t = {self.t:.2f} s: {self.state} = {self.value:.4g} ({self.rule})"
+
+
+@dataclass(frozen=True)
+class Flight:
+    """One case flown: states and outputs at the start of each step.
+
+    Attributes
+    ----------
+    case : str
+    t : ndarray, shape ``(N,)``
+    states : ndarray, shape ``(n_state, N)``
+        Loop state at ``t``; rows laid out by ``Loop.state_layout``.
+    outputs : ndarray, shape ``(len(Loop.OUTPUTS), N)``
+        Signals computed at ``t``.
+    slosh_frequency : ndarray, shape ``(modes, N)``
+        True slosh frequency of each mode, Hz.
+    loop : Loop
+    divergence : Divergence or None
+        Set when the flight left the envelope; the arrays stop there.
+    """
+
+    case: str
+    t: np.ndarray
+    states: np.ndarray
+    outputs: np.ndarray
+    slosh_frequency: np.ndarray
+    loop: Loop
+    divergence: Divergence | None = None
+
+    def part(self, name):
+        """Rows of one part of the loop state (``"x"``, ``"act"``, ...)."""
+        return _split(self.states, self.loop.state_layout)[name]
+
+    def output(self, name):
+        return self.outputs[Loop.OUTPUTS.index(name)]
+
+
+CHUNK = 100  # steps per compiled call: the C does not depend on the flight's length
+
+
+def compiled_flight(loop, plant):
+    """``casadi.Function`` running :data:`CHUNK` steps, compiled to C (VM without a compiler)."""
+    from slosh.compiled import compiled
+
+    state = ca.SX.sym("state", _size(loop.state_layout))
+    inputs = ca.SX.sym("inputs", _size(loop.input_layout))
+    new, out = step(loop, state, inputs, _casadi_ops(plant))
+    one = ca.Function(f"closed_loop_{loop.case}", [state, inputs], [new, out])
+    return compiled(one.mapaccum(f"closed_loop_{loop.case}_chunk", CHUNK))
+
+
+def _envelope(flight_states, loop, plant, t):
+    """First violation of the physical envelope, or None."""
+    x = flight_states[:loop.n_x]
+    names = plant.state_names
+    bad = ~np.all(np.isfinite(flight_states), axis=0)
+    checks = [(slice(10, 13), 2.0, "body rate beyond 2 rad/s")]
+    n = (loop.n_x - 13) // 4
+    checks.append((slice(13, 13 + 2 * n), 5.0, "slosh displacement beyond 5 m"))
+    first = np.argmax(bad) if bad.any() else None
+    hits = []
+    if first is not None:
+        row = int(np.argmax(~np.isfinite(flight_states[:, first])))
+        label = names[row] if row < loop.n_x else f"loop state {row}"
+        hits.append((first, Divergence(float(t[first]), label, float(flight_states[row, first]), "not finite")))
+    for rows, bound, rule in checks:
+        over = np.abs(np.nan_to_num(x[rows], nan=0.0)) > bound
+        if over.any():
+            k = int(np.argmax(over.any(axis=0)))
+            row = rows.start + int(np.argmax(over[:, k]))
+            hits.append((k, Divergence(float(t[k]), names[row], float(x[row, k]), rule)))
+    return min(hits, key=lambda h: h[0]) if hits else None
+
+
+def run(schedule, scenario, case, gains, config, backend="compiled", t_end=None, progress=None):
+    """Fly one case.
+
+    Parameters
+    ----------
+    schedule : slosh.schedule.Schedule
+    scenario : slosh.scenario.Scenario
+    case : str
+        One of :data:`CASES`.
+    gains : slosh.autopilot.GainSchedule
+    config : slosh.autopilot.LoopConfig
+    backend : {"compiled", "numpy"}
+    t_end : float, optional
+        End time, s; the scenario's, else burnout.
+    progress : callable, optional
+        Called with the fraction done.
+
+    Returns
+    -------
+    Flight
+    """
+    loop = make_loop(case, schedule, scenario, config)
+    t_end = t_end or scenario.t_end or schedule.t_end
+    fi = flight_inputs(schedule, scenario, loop, gains, t_end)
+    n = fi.t.size
+    state = initial_state(loop, schedule, scenario)
+    states = np.empty((state.size, n))
+    outputs = np.empty((len(Loop.OUTPUTS), n))
+    if backend == "compiled":
+        fn = compiled_flight(loop, schedule.plant)
+        pad = (-n) % CHUNK
+        inputs = np.hstack([fi.inputs, np.repeat(fi.inputs[:, -1:], pad, axis=1)])
+        for k in range(0, n, CHUNK):
+            xs, outs = fn(state, inputs[:, k:k + CHUNK])
+            xs, outs = np.asarray(xs), np.asarray(outs)
+            m = min(CHUNK, n - k)
+            states[:, k] = state
+            states[:, k + 1:k + m] = xs[:, :m - 1]
+            outputs[:, k:k + m] = outs[:, :m]
+            state = xs[:, m - 1]
+            if progress:
+                progress((k + m) / n)
+            if not np.all(np.isfinite(state)):
+                states[:, k + m:] = np.nan
+                outputs[:, k + m:] = np.nan
+                break
+    elif backend == "numpy":
+        ops = _numpy_ops(schedule.plant)
+        for k in range(n):
+            states[:, k] = state
+            state, out = step(loop, state, fi.inputs[:, k], ops)
+            outputs[:, k] = out
+            if progress and k % CHUNK == 0:
+                progress((k + 1) / n)
+            if not np.all(np.isfinite(state)):
+                states[:, k + 1:] = np.nan
+                outputs[:, k + 1:] = np.nan
+                break
+    else:
+        raise ValueError(f"backend = {backend!r}: must be 'compiled' or 'numpy'")
+    hit = _envelope(states, loop, schedule.plant, fi.t)
+    end = n if hit is None else hit[0] + 1
+    return Flight(case=case, t=fi.t[:end], states=states[:, :end], outputs=outputs[:, :end],
+                  slosh_frequency=fi.slosh_frequency[:, :end], loop=loop, divergence=None if hit is None else hit[1])

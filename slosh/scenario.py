@@ -1,0 +1,119 @@
+"""Simulation scenarios: a vehicle plus the pitch program, wind, noise and loop settings.
+
+A scenario file (``scenarios/*.toml``) names a vehicle and may override its
+``[pitch_program]`` and ``[wind]`` tables (same keys as in a vehicle file).
+``[simulation]`` sets the step, the end time and the noise seed; ``[autopilot]``
+the loop of :mod:`slosh.autopilot`; ``[notch]`` the adaptive and fixed notches
+of :mod:`slosh.notch`.  Errors read ``file: field = value: rule``.
+"""
+
+import dataclasses
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from slosh.vehicle import VehicleError, _pitch_program, _Reader, _wind, load
+
+__all__ = ["Scenario", "NotchOptions", "load_scenario", "SCENARIO_DIR"]
+
+SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
+
+
+@dataclass(frozen=True)
+class NotchOptions:
+    """Notch settings: width, forgetting, band, decimation, initial and fixed frequency (Hz).
+
+    ``f_init`` and ``fixed`` of ``None`` mean the lift-off slosh frequency.
+    """
+
+    rho: float = 0.98
+    lam: float = 0.995
+    f_min: float = 0.3
+    f_max: float = 3.0
+    decimate: int = 2
+    f_init: float | None = None
+    fixed: float | None = None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario.
+
+    Attributes
+    ----------
+    name, source : str
+    vehicle : slosh.vehicle.Vehicle
+        With the scenario's pitch program and wind in place.
+    dt, t_end : float
+        Step and end time, s; ``t_end`` of ``None`` flies to burnout.
+    seed : int
+        Seed of the gyro and navigation noise.
+    nav_noise : float
+        Standard deviation of the navigation attitude error, rad.
+    autopilot : dict
+        Raw ``[autopilot]`` table for ``slosh.autopilot.LoopConfig.from_mapping``.
+    notch : NotchOptions
+    """
+
+    name: str
+    source: str
+    vehicle: object
+    dt: float
+    t_end: float | None
+    seed: int
+    nav_noise: float
+    autopilot: dict
+    notch: NotchOptions
+
+
+def load_scenario(scenario):
+    """Load and validate a scenario by name (``scenarios/<name>.toml``) or path.
+
+    Raises
+    ------
+    slosh.vehicle.VehicleError
+        One line naming the file, the field, the value and the rule.
+    """
+    text = str(scenario)
+    path, label = ((SCENARIO_DIR / f"{text}.toml", f"scenarios/{text}.toml")
+                   if re.fullmatch(r"[A-Za-z0-9_-]+", text) else (Path(text), text))
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as error:
+        raise VehicleError(label, "file", str(path), f"cannot be read ({error.strerror})") from None
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
+        raise VehicleError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
+    top = _Reader(label, "", data, ("vehicle",),
+                  ("description", "simulation", "autopilot", "notch", "pitch_program", "wind"))
+    vehicle = load(top.string("vehicle"))
+    overrides = {}
+    if top.has("pitch_program"):
+        overrides["pitch_program"] = _pitch_program(top)
+    if top.has("wind"):
+        overrides["wind"] = _wind(top)
+    vehicle = dataclasses.replace(vehicle, **overrides)
+
+    sim = top.child("simulation", (), ("dt", "t_end", "seed", "nav_noise_deg")) if top.has("simulation") else None
+    get = lambda reader, key, default, **rule: reader.number(key, **rule) if reader and reader.has(key) else default  # noqa: E731
+    dt = get(sim, "dt", 0.01, gt=0, le=0.05)
+    t_end = get(sim, "t_end", None, gt=10 * dt)
+    seed = sim.integer("seed", 0) if sim and sim.has("seed") else 0
+    nav_noise = get(sim, "nav_noise_deg", 0.01, ge=0) * 3.141592653589793 / 180
+
+    autopilot = data.get("autopilot", {})
+    if not isinstance(autopilot, dict):
+        raise VehicleError(label, "autopilot", autopilot, "must be a table")
+
+    notch = NotchOptions()
+    if top.has("notch"):
+        n = top.child("notch", (), ("rho", "lam", "f_min", "f_max", "decimate", "f_init", "fixed"))
+        notch = NotchOptions(
+            rho=get(n, "rho", notch.rho, gt=0, lt=1), lam=get(n, "lam", notch.lam, gt=0, le=1),
+            f_min=get(n, "f_min", notch.f_min, gt=0), f_max=get(n, "f_max", notch.f_max, gt=0),
+            decimate=n.integer("decimate", 1) if n.has("decimate") else notch.decimate,
+            f_init=get(n, "f_init", None, gt=0), fixed=get(n, "fixed", None, gt=0))
+        if not notch.f_min < notch.f_max:
+            n.fail("f_max", f"must be > notch.f_min = {notch.f_min:g}")
+    return Scenario(name=path.stem, source=label, vehicle=vehicle, dt=dt, t_end=t_end, seed=seed,
+                    nav_noise=nav_noise, autopilot=autopilot, notch=notch)

@@ -1,0 +1,180 @@
+"""``make sim``: fly the four cases of a scenario and measure them.
+
+The cases (:data:`slosh.closed_loop.CASES`) share the schedule, the gains and
+the noise seed, so their differences are the slosh and the notch alone.
+:func:`summary` computes the ``summary.json`` contract; :func:`write` writes a
+results folder atomically (into a temporary folder, then moved into place).
+"""
+
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from slosh.autopilot import LoopConfig, design
+from slosh.closed_loop import CASES, Loop, lift_off_frequency, run
+from slosh.metrics import db, estimator_accuracy, slosh_band_rms
+from slosh.schedule import Schedule
+from slosh.stability import rigid_margins, slosh_damping
+
+__all__ = ["Simulation", "simulate", "summary", "write", "timeseries"]
+
+EXCITATION_M = 1e-3  # slosh displacement that counts as the first excitation
+
+
+@dataclass
+class Simulation:
+    """A scenario flown in every case, with what the analysis needs."""
+
+    scenario: object
+    schedule: Schedule
+    config: LoopConfig
+    gains: object
+    flights: dict
+    backend: str
+
+
+def simulate(scenario, backend="compiled", progress=None):
+    """Design the gains and fly every case.
+
+    Parameters
+    ----------
+    scenario : slosh.scenario.Scenario
+    backend : {"compiled", "numpy"}
+    progress : callable, optional
+        ``progress(case, fraction)``.
+    """
+    config = LoopConfig.from_mapping(scenario.autopilot | {"dt": scenario.dt}, scenario.source)
+    schedule = Schedule(scenario.vehicle)
+    gains = design(schedule, config)
+    flights = {}
+    for case in CASES:
+        report = (lambda f, c=case: progress(c, f)) if progress else None
+        flights[case] = run(schedule, scenario, case, gains, config, backend=backend, progress=report)
+    return Simulation(scenario, schedule, config, gains, flights, backend)
+
+
+def _first_excitation(flight, modes):
+    e = flight.part("x")[13:13 + 2 * modes]
+    hit = np.abs(e).max(axis=0) > EXCITATION_M
+    return float(flight.t[np.argmax(hit)]) if hit.any() else float(flight.t[0])
+
+
+def summary(sim):
+    """The ``summary.json`` contract as a dict (see ``docs/simulation.md``)."""
+    f, modes = sim.flights, sim.schedule.modes
+    # the same span for every case: up to the earliest end (a diverged case ends early)
+    t_end = min(fl.t[-1] for fl in f.values())
+    band = {}
+    for case, fl in f.items():
+        keep = fl.t <= t_end
+        band[case] = {
+            "q": db(slosh_band_rms(fl.t[keep], fl.part("x")[11][keep], fl.slosh_frequency[:, keep])),
+            "delta": db(slosh_band_rms(fl.t[keep], fl.output("delta_cmd_p")[keep], fl.slosh_frequency[:, keep])),
+        }
+    ad = f["adaptive"]
+    t_x = _first_excitation(f["pid"], modes)
+    conv, err = estimator_accuracy(ad.t, ad.output("f_est"), ad.slosh_frequency, t_x)
+    times = sim.gains.t
+    margins = rigid_margins(sim.schedule, sim.gains, sim.config, times)
+    fixed_hz = sim.scenario.notch.fixed or lift_off_frequency(sim.schedule)
+    damping = {
+        "pid": slosh_damping(sim.schedule, sim.gains, sim.config, times, None, sim.scenario.notch.rho),
+        "fixed": slosh_damping(sim.schedule, sim.gains, sim.config, times, fixed_hz, sim.scenario.notch.rho),
+        "adaptive": slosh_damping(sim.schedule, sim.gains, sim.config, times, "tracking", sim.scenario.notch.rho),
+    }
+    per_case = {}
+    for case, fl in f.items():
+        act = fl.part("act")
+        e_slosh = fl.part("x")[13:13 + 2 * modes]
+        per_case[case] = {
+            "max_slosh_displacement_m": float(np.abs(e_slosh).max()) if case != "rigid" else 0.0,
+            "max_delta_deg": float(np.degrees(np.abs(act[[0, 2]]).max())),
+            "max_delta_rate_deg_s": float(np.degrees(np.abs(act[[1, 3]]).max())),
+            "reference_error_rms": float(np.sqrt(np.mean(fl.output("e") ** 2))),
+            "t_end": float(fl.t[-1]),
+            "diverged": str(fl.divergence) if fl.divergence else None,
+        }
+    limits = sim.scenario.vehicle.actuator
+    return {
+        "scenario": sim.scenario.name,
+        "backend": sim.backend,
+        "span_s": [float(f["rigid"].t[0]), float(t_end)],
+        "slosh_band_rms_db": band,
+        "reduction_db": {
+            "actuator_adaptive_vs_pid": band["pid"]["delta"] - band["adaptive"]["delta"],
+            "actuator_adaptive_vs_fixed": band["fixed"]["delta"] - band["adaptive"]["delta"],
+            "q_adaptive_vs_pid": band["pid"]["q"] - band["adaptive"]["q"],
+        },
+        "slosh_damping": {case: float(np.nanmin(d.damping)) for case, d in damping.items()},
+        "slosh_damping_unstable_times_s": {
+            case: [float(t) for t, d in zip(d.t, d.damping) if np.nanmin(d) < 0] for case, d in damping.items()},
+        "frequency_error_pct_median": err,
+        "convergence_time_s": conv,
+        "first_excitation_s": t_x,
+        "max_slosh_displacement_m": {c: v["max_slosh_displacement_m"] for c, v in per_case.items()},
+        "max_delta_deg": {c: v["max_delta_deg"] for c, v in per_case.items()},
+        "max_delta_rate_deg_s": {c: v["max_delta_rate_deg_s"] for c, v in per_case.items()},
+        "reference_error_rms": {c: v["reference_error_rms"] for c, v in per_case.items()},
+        "limits": {"gimbal_deg": float(np.degrees(limits.gimbal_limit)),
+                   "rate_deg_s": float(np.degrees(limits.rate_limit))},
+        "rigid_margins": {"gain_margin_db_min": float(np.nanmin(margins.gm_db)),
+                          "phase_margin_deg_min": float(np.nanmin(margins.pm_deg)),
+                          "aero_gain_margin_db_min": float(np.nanmin(margins.gm_low_db))},
+        "cases": per_case,
+    }, {"margins": margins, "damping": damping}
+
+
+def timeseries(sim):
+    """Header and rows of ``timeseries.csv``: one row per step and case."""
+    names = sim.schedule.plant.state_names
+    modes = sim.schedule.modes
+    header = (["case", "t"] + list(names) + ["delta_p", "delta_p_rate", "delta_y", "delta_y_rate"]
+              + list(Loop.OUTPUTS) + [f"f_true{i}" for i in range(1, modes + 1)])
+    blocks = []
+    for case, fl in sim.flights.items():
+        data = np.vstack([fl.t, fl.part("x"), fl.part("act"), fl.outputs, fl.slosh_frequency]).T
+        blocks.append((case, data))
+    return header, blocks
+
+
+def write(sim, out, figures=True):
+    """Write ``timeseries.csv``, ``summary.json`` and the figures into ``out`` (replaced whole).
+
+    Returns
+    -------
+    dict
+        The summary.
+    """
+    from slosh import figures as fig
+
+    out = Path(out).resolve()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
+    tmp.chmod(0o755)
+    try:
+        data, analysis = summary(sim)
+        (tmp / "summary.json").write_text(json.dumps(data, indent=2) + "\n")
+        header, blocks = timeseries(sim)
+        with open(tmp / "timeseries.csv", "w") as fh:
+            fh.write(",".join(header) + "\n")
+            for case, rows in blocks:
+                for row in rows:
+                    fh.write(case + "," + ",".join(f"{v:.9g}" for v in row) + "\n")
+        if figures:
+            fig.write_all(sim, analysis, tmp)
+        old = None
+        if out.exists():
+            old = out.with_name(f".{out.name}-old-{os.getpid()}")
+            out.rename(old)
+        tmp.rename(out)
+        if old is not None:
+            shutil.rmtree(old)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp)
+    return data
