@@ -99,8 +99,8 @@ class LoopConfig:
         Rate-gyro low-pass natural frequency (rad/s) and damping.
     bending_omega, bending_zeta : float
         Structural-bending low-pass natural frequency (rad/s) and damping.
-        0.6 keeps the filter's gain below 1 + 1e-3 up to ``bending_omega``
-        (no resonant peak) with less phase lag than 0.7 below it.
+        0.6 has less phase lag below ``bending_omega`` than 0.7 (51 against
+        55 deg at 1 Hz) for a resonant peak of +0.35 dB.
     delay_steps : int
         Computation delay, samples.
     omega_c, zeta_c : float
@@ -411,16 +411,15 @@ def design(schedule, config=LoopConfig(), times=None):
         num, den = (np.asarray(c, float).ravel() for c in (g.num[0][0], g.den[0][0]))
         try:
             kp, ki, kd, _ = place_gains(num, den, config.omega_c, config.zeta_c, config.integral_fraction)
-        except np.linalg.LinAlgError:
-            skipped.append(float(t))
-            continue
-        if not np.isfinite([kp, ki, kd]).all():
+        except np.linalg.LinAlgError:  # no control power or a pole-zero cancellation
             skipped.append(float(t))
             continue
         num_n, den_n = np.trim_zeros(num, "f") / den[0], den / den[0]
         mu_alpha = -den_n[-1] if den_n.size > 2 else 0.0
         kept.append(float(t))
         rows.append((kp, ki, kd, num_n[0], mu_alpha))
+    if not rows:
+        raise DesignError(f"design for vehicle {schedule.vehicle.name}: the rigid model is degenerate at every time")
     rows = np.array(rows)
     gains = GainSchedule(t=np.array(kept), kp=rows[:, 0], ki=rows[:, 1], kd=rows[:, 2], mu_c=rows[:, 3],
                          mu_alpha=rows[:, 4], dt=config.dt, skipped=tuple(skipped))

@@ -158,7 +158,7 @@ def _margins(loop):
     return gm_db, np.inf, gm_low_db, np.nan
 
 
-def _times(schedule, gains, times):
+def _times(gains, times):
     return gains.t if times is None else np.atleast_1d(np.asarray(times, float))
 
 
@@ -179,7 +179,7 @@ def rigid_margins(schedule, gains, config=LoopConfig(), times=None):
         Targets: ``gm_db >= 6``, ``pm_deg >= 30``, ``gm_low_db >= 6`` where the
         vehicle is aerodynamically unstable.
     """
-    times = _times(schedule, gains, times)
+    times = _times(gains, times)
     lin = linearize(schedule, times)
     actuator = schedule.vehicle.actuator
     rows = []
@@ -260,7 +260,7 @@ def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, 
         ``s = ln(z) / dt``; each mode's pole is the end of the root-locus
         branch from its open-loop slosh pole.
     """
-    times = _times(schedule, gains, times)
+    times = _times(gains, times)
     lin = linearize(schedule, np.atleast_1d(times))
     actuator, dt = schedule.vehicle.actuator, config.dt
     damp, freq, used = [], [], []
@@ -298,12 +298,9 @@ def plot_stability(schedule, gains, config=LoopConfig(), times=None, fixed_hz=No
         ``"margins"`` (:class:`Margins`) and ``"pid"``, ``"fixed"``,
         ``"tracking"`` (:class:`SloshDamping`).
     """
-    import matplotlib
+    from matplotlib.figure import Figure  # no pyplot: renders with Agg, leaves the global backend alone
 
-    matplotlib.use("Agg")
-    from matplotlib.figure import Figure
-
-    times = _times(schedule, gains, times)
+    times = _times(gains, times)
     margins = rigid_margins(schedule, gains, config, times)
     pid = slosh_damping(schedule, gains, config, times)
     if fixed_hz is None:
