@@ -123,14 +123,27 @@ def fmt_check(r):
     return "reference" if "check" not in r else f"{r['check']:.1e} ({'ok' if r['check'] <= 1e-6 else 'MISMATCH'})"
 
 
-def parallel_status(batch, par):
+def summarize(results):
+    """Add the derived batch figures to ``results`` (from the recorded wall times)."""
+    batch = results["plant_batch"]
+    w1, w2 = batch["workers"]["1"], batch["workers"]["2"]
+    results["parallel_speedup_2_workers_plant_paired_median"] = batch["paired_speedup_median"]
+    results["parallel_speedup_2_workers_plant_best_of_repeats"] = w1["min"] / w2["min"]
+    return results
+
+
+def parallel_status(results):
     """Met or missed, and when missed whether the threads were starved of CPU."""
+    par = results["parallel_speedup_2_workers_plant"]
     if par >= 1.6:
         return "plant-only met"
-    cpus = batch["workers"]["2"]["cpu_per_wall"]
+    cpus = results["plant_batch"]["workers"]["2"]["cpu_per_wall"]
+    paired = results["parallel_speedup_2_workers_plant_paired_median"]
+    best = results["parallel_speedup_2_workers_plant_best_of_repeats"]
     if cpus < 1.6:
-        return (f"plant-only MISSED in this run: the 2 threads got {cpus:.2f} CPUs on average, the rest "
-                "went to other processes (see the batch section)")
+        return (f"plant-only MISSED on median throughputs in this run: the 2 threads got {cpus:.2f} CPUs "
+                f"(median), the rest went to other processes; repeat-by-repeat ratio {paired:.2f}, "
+                f"best of {len(results['plant_batch']['paired_speedups'])} repeats {best:.2f} (see the batch section)")
     return f"plant-only MISSED with {cpus:.2f} CPUs busy: the threads were not starved; profile the map"
 
 
@@ -166,7 +179,7 @@ def report(results):
         f"{spd:.1f} (`speedup_plant_vs_pydy_cython`) | not measured yet (plant-only proxy "
         f"{'meets' if spd >= 20 else 'misses'} it) |",
         f"| `parallel_speedup_2_workers` ({TARGETS[1][2]}) | {TARGETS[1][1]} | plant-only batch: {par:.2f} "
-        f"(`parallel_speedup_2_workers_plant`) | {parallel_status(batch, par)}; closed loop not yet |",
+        f"(`parallel_speedup_2_workers_plant`) | {parallel_status(results)}; closed loop not yet |",
         f"| {TARGETS[2][0]} ({TARGETS[2][2]}) | {TARGETS[2][1]} | {derive_1:.2f} s | "
         f"{'met' if derive_1 <= 15 else 'MISSED'} |",
         "",
@@ -245,9 +258,12 @@ def report(results):
         f"| 2 | {w2['median']:.2f} | {w2['min']:.2f}-{w2['max']:.2f} | {w2['runs_per_s']:.1f} | "
         f"{w2['cpu_per_wall']:.2f} |",
         "",
-        f"`parallel_speedup_2_workers_plant` = **{par:.2f}** (median of the repeat-by-repeat ratios: "
-        f"{batch['paired_speedup_median']:.2f}; 1-minute load average after each repeat: "
-        + ", ".join(f"{v:.1f}" for v in batch["load_1min_per_repeat"]) + ").",
+        f"`parallel_speedup_2_workers_plant` = **{par:.2f}**, the ratio of the median throughputs. "
+        f"Median of the repeat-by-repeat ratios (`_paired_median`): {batch['paired_speedup_median']:.2f} "
+        "(" + ", ".join(f"{v:.2f}" for v in batch["paired_speedups"]) + "); fastest 1-thread over fastest "
+        f"2-thread repeat (`_best_of_repeats`): {results['parallel_speedup_2_workers_plant_best_of_repeats']:.2f}. "
+        "1-minute load average after each repeat: "
+        + ", ".join(f"{v:.1f}" for v in batch["load_1min_per_repeat"]) + ".",
         "",
         "## `make derive` (one mode count per process, all emitters)",
         "",
@@ -288,6 +304,7 @@ def main():
                                    .__setitem__("before_batch", load())))
     results["load"]["end"] = load()
     results["total_s"] = time.perf_counter() - t_start
+    summarize(results)
     (ROOT / "benchmarks" / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     (ROOT / "BENCHMARKS.md").write_text(report(results))
     print(report(results))
