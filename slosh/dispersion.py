@@ -1,0 +1,417 @@
+"""Monte Carlo campaign files: the scenario plus ``[dispersions]`` and ``[montecarlo]``.
+
+A campaign file is a scenario file (:mod:`slosh.scenario`) with two more
+tables. ``[dispersions]`` declares one distribution per dispersed parameter::
+
+    [dispersions]
+    thrust = { distribution = "normal", sigma = 0.01, bounds = [0.97, 1.03] }
+    cg = { distribution = "uniform", bounds = [-0.05, 0.05] }
+    wind = { choices = [0.5, 1.0, 1.5] }
+
+``normal`` takes ``sigma`` (>= 0), an optional ``mean`` (the nominal: 1 for a
+scale, 0 for an offset) and optional ``bounds`` (truncation, drawn by inverse
+CDF); ``uniform`` takes ``bounds``; ``choices`` is a non-empty list, each
+equally likely. See :data:`PARAMETERS` for the names and what each value does
+to a flight's inputs. ``[montecarlo]`` sets the flown case, the chunk size, the
+default seed and the pass/fail limits (:data:`LIMITS`).
+
+Run ``i`` of seed ``s`` draws parameter ``name`` from
+``numpy.random.default_rng([s, i, crc32(name)])``, so a run is reproducible on
+its own and adding a dispersion does not change the draws of the others. The
+sensor noise of run ``i`` comes from ``default_rng([s, i, crc32("noise")])``
+unless ``noise_seed`` is dispersed.
+
+Errors read ``file: field = value: rule`` (:class:`slosh.vehicle.VehicleError`).
+"""
+
+import dataclasses
+import hashlib
+import re
+import tempfile
+import tomllib
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.special import ndtr, ndtri
+
+from slosh.closed_loop import CASES
+from slosh.environment import wind_velocity
+from slosh.scenario import SCENARIO_DIR, load_scenario
+from slosh.vehicle import VehicleError, _number
+
+__all__ = ["PARAMETERS", "PER_MODE", "LIMITS", "Distribution", "Campaign", "base_name", "load_campaign",
+           "loads_campaign", "draw", "noise_rng", "disperse_params"]
+
+#: Dispersible parameters: name -> (kind, unit, what it does to the plant parameters).
+#: A ``scale`` multiplies (nominal 1), an ``offset`` adds (nominal 0).
+PARAMETERS = {
+    "thrust": ("scale", "-", "T"),
+    "mass": ("scale", "-", "m, the rigid-part mass"),
+    "inertia": ("scale", "-", "I_xx, I_yy, I_zz"),
+    "cg": ("offset", "m", "O moves forward: x_g, x_cp and every x_s<i> decrease by it"),
+    "x_g": ("offset", "m", "x_g, the gimbal station"),
+    "x_cp": ("offset", "m", "x_cp, the centre of pressure"),
+    "C_N_alpha": ("scale", "-", "C_N_alpha"),
+    "x_s": ("offset", "m", "every x_s<i> (x_s<i>: mode i only)"),
+    "slosh_mass": ("scale", "-", "every m_s<i> (slosh_mass<i>: mode i only)"),
+    "slosh_frequency": ("scale", "-", "every omega_y<i>, omega_z<i> (slosh_frequency<i>: mode i only)"),
+    "slosh_damping": ("scale", "-", "every zeta_y<i>, zeta_z<i> (slosh_damping<i>: mode i only)"),
+    "wind": ("scale", "-", "wind_x, wind_y, wind_z, gust included"),
+    "gust_start": ("offset", "m", "start altitude of the [wind.gust]"),
+    "noise_seed": ("integer", "-", "seed of the gyro and navigation noise"),
+}
+
+#: Parameters that also exist per mode, as ``<name><i>`` with ``i`` = 1 .. modes.
+PER_MODE = ("x_s", "slosh_mass", "slosh_frequency", "slosh_damping")
+
+#: ``[montecarlo]`` limits: key -> (metric, sense). A run passes when it did not
+#: fail and every limit set holds (a NaN metric fails its limit).
+LIMITS = {
+    "max_delta_deg": ("max_delta_deg", "max"),
+    "max_delta_rate_deg_s": ("max_delta_rate_deg_s", "max"),
+    "max_slosh_m": ("max_slosh_m", "max"),
+    "min_reduction_db": ("delta_band_reduction_db", "min"),
+    "max_frequency_error_pct": ("frequency_error_pct", "max"),
+    "max_convergence_s": ("convergence_time_s", "max"),
+}
+
+# Physical floor of each scale after the draw: a run whose draw breaks it fails with that error.
+_POSITIVE = {"thrust", "mass", "inertia", "slosh_frequency"}
+_NON_NEGATIVE = {"slosh_mass", "slosh_damping", "C_N_alpha"}
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """The distribution of one dispersed parameter.
+
+    Attributes
+    ----------
+    name : str
+        A :data:`PARAMETERS` name, or a per-mode ``<name><i>``.
+    kind : {"normal", "uniform", "choices"}
+    mean, sigma : float
+        ``normal`` only.
+    bounds : tuple of float or None
+        Truncation of ``normal``, range of ``uniform`` (inclusive integers for
+        ``noise_seed``).
+    choices : tuple or None
+    """
+
+    name: str
+    kind: str
+    mean: float = 0.0
+    sigma: float = 0.0
+    bounds: tuple | None = None
+    choices: tuple | None = None
+
+    def sample(self, rng):
+        """One value drawn with ``rng`` (a ``numpy.random.Generator``)."""
+        integer = base_name(self.name) == "noise_seed"
+        if self.kind == "choices":
+            return self.choices[int(rng.integers(len(self.choices)))]
+        if self.kind == "uniform":
+            low, high = self.bounds
+            return int(rng.integers(low, high + 1)) if integer else float(rng.uniform(low, high))
+        if self.bounds is None or self.sigma == 0:
+            return float(self.mean + self.sigma * rng.standard_normal())
+        lo, hi = (ndtr((b - self.mean) / self.sigma) for b in self.bounds)
+        value = self.mean + self.sigma * ndtri(lo + (hi - lo) * rng.uniform())
+        return float(np.clip(value, *self.bounds))
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A validated campaign file.
+
+    Attributes
+    ----------
+    scenario : slosh.scenario.Scenario
+    dispersions : tuple of Distribution
+        In file order.
+    case : str
+        The case every run flies: ``pid``, ``fixed`` or ``adaptive``.
+    chunk : int
+        Runs per chunk (one batch, one Parquet file).
+    seed : int
+        Default campaign seed: ``[montecarlo] seed``, else the scenario's.
+    limits : dict
+        :data:`LIMITS` keys set in the file, with their values.
+    text, label : str
+        The file's text and its name in messages; workers reload from ``text``.
+    digest : str
+        SHA-256 of ``text``: a resumed campaign must have the same.
+    """
+
+    scenario: object
+    dispersions: tuple
+    case: str
+    chunk: int
+    seed: int
+    limits: dict
+    text: str
+    label: str
+    digest: str
+
+
+def base_name(name):
+    """The :data:`PARAMETERS` name of ``name`` (a per-mode name loses its mode number)."""
+    match = re.fullmatch(r"([A-Za-z_]+?)(\d+)", name)
+    return match.group(1) if match and match.group(1) in PER_MODE else name
+
+
+def _resolve(campaign):
+    text = str(campaign)
+    if re.fullmatch(r"[A-Za-z0-9_-]+", text):
+        return SCENARIO_DIR / f"{text}.toml", f"scenarios/{text}.toml"
+    return Path(text), text
+
+
+def load_campaign(campaign):
+    """Load and validate a campaign by name (``scenarios/<name>.toml``) or path.
+
+    Raises
+    ------
+    slosh.vehicle.VehicleError
+        One line, ``file: field = value: rule``.
+    """
+    path, label = _resolve(campaign)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise VehicleError(label, "file", str(path), f"cannot be read ({error.strerror})") from None
+    except UnicodeDecodeError as error:
+        raise VehicleError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
+    return loads_campaign(text, label, path.stem)
+
+
+_OWN = ("dispersions", "montecarlo")
+_HEADER = re.compile(r"\s*\[\[?\s*([A-Za-z0-9_-]+|\"[^\"]*\")")
+
+
+def _scenario_text(text):
+    """``text`` without the ``[dispersions]`` and ``[montecarlo]`` tables (and their sub-tables)."""
+    keep, own = [], False
+    for line in text.splitlines(keepends=True):
+        header = _HEADER.match(line)
+        if header:
+            own = header.group(1).strip('"') in _OWN
+        if not own:
+            keep.append(line)
+    return "".join(keep)
+
+
+def loads_campaign(text, label, name):
+    """Validate a campaign file's text.
+
+    Parameters
+    ----------
+    text : str
+    label : str
+        Named first in error messages.
+    name : str
+        The scenario name (the file's stem).
+
+    Returns
+    -------
+    Campaign
+    """
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise VehicleError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
+    rest = _scenario_text(text)
+    if tomllib.loads(rest) != {k: v for k, v in data.items() if k not in _OWN}:
+        raise VehicleError(label, "dispersions", "<inline>", "[dispersions] and [montecarlo] must be tables of "
+                                                             "their own, after the scenario's keys")
+    # slosh.scenario rejects unknown tables: it reads the scenario part from a copy under the same name
+    with tempfile.TemporaryDirectory(prefix="slosh-mc-") as folder:
+        copy = Path(folder) / f"{name}.toml"
+        copy.write_text(rest, encoding="utf-8")
+        try:
+            scenario = load_scenario(copy)
+        except VehicleError as error:
+            if error.source != str(copy):
+                raise
+            raise VehicleError(label, error.field, error.value, error.rule) from None
+    scenario = dataclasses.replace(scenario, source=label, name=name)
+    v = scenario.vehicle
+    modes = sum(tank.modes for tank in v.tanks) if v.form == "physical" else len(v.lumped.modes)
+    has_gust = v.wind is not None and v.wind.gust is not None
+    dispersions = _dispersions(label, data.get("dispersions", {}), modes, has_gust)
+    case, chunk, seed, limits = _montecarlo(label, data.get("montecarlo", {}), scenario.seed)
+    return Campaign(scenario=scenario, dispersions=dispersions, case=case, chunk=chunk, seed=seed, limits=limits,
+                    text=text, label=label, digest=hashlib.sha256(text.encode()).hexdigest())
+
+
+def _dispersions(label, table, modes, has_gust):
+    if not isinstance(table, dict):
+        raise VehicleError(label, "dispersions", table, "must be a table")
+    out = []
+    for name, spec in table.items():
+        field = f"dispersions.{name}"
+        base = base_name(name)
+        if base not in PARAMETERS:
+            raise VehicleError(label, field, spec, "unknown parameter; known: " + ", ".join(PARAMETERS)
+                               + f" and per mode {', '.join(p + '<i>' for p in PER_MODE)}")
+        if base != name and not 1 <= int(name[len(base):]) <= modes:
+            raise VehicleError(label, field, spec, f"unknown parameter: the vehicle has {modes} slosh mode(s)")
+        if base == "gust_start" and not has_gust:
+            raise VehicleError(label, field, spec, "the scenario's wind has no [wind.gust]")
+        out.append(_distribution(label, name, spec))
+    return tuple(out)
+
+
+def _distribution(label, name, spec):
+    field = f"dispersions.{name}"
+    if not isinstance(spec, dict):
+        raise VehicleError(label, field, spec, "must be a table with distribution = 'normal' or 'uniform', "
+                                               "or with choices")
+    integer = base_name(name) == "noise_seed"
+    kind = spec.get("distribution", "choices" if "choices" in spec else None)
+    allowed = {"normal": ("distribution", "sigma", "mean", "bounds"), "uniform": ("distribution", "bounds"),
+               "choices": ("distribution", "choices")}
+    if kind not in allowed or (integer and kind == "normal"):
+        kinds = "'uniform' or choices" if integer else "'normal', 'uniform' or choices"
+        raise VehicleError(label, f"{field}.distribution", spec.get("distribution"), f"must be {kinds}")
+    for key in spec:
+        if key not in allowed[kind]:
+            raise VehicleError(label, f"{field}.{key}", spec[key], f"unknown key for {kind}")
+    if kind == "choices":
+        choices = spec["choices"]
+        if not isinstance(choices, list) or not choices:
+            raise VehicleError(label, f"{field}.choices", choices, "must be a non-empty array of numbers")
+        values = tuple(_value(label, f"{field}.choices[{k}]", c, integer) for k, c in enumerate(choices))
+        return Distribution(name, kind, choices=values)
+    bounds = None
+    if "bounds" in spec or kind == "uniform":
+        raw = spec.get("bounds")
+        if not isinstance(raw, list) or len(raw) != 2:
+            raise VehicleError(label, f"{field}.bounds", raw, "must be [low, high]")
+        bounds = tuple(_value(label, f"{field}.bounds[{k}]", b, integer) for k, b in enumerate(raw))
+        if not bounds[0] < bounds[1]:
+            raise VehicleError(label, f"{field}.bounds", raw, "must have low < high")
+    if kind == "uniform":
+        return Distribution(name, kind, bounds=bounds)
+    if "sigma" not in spec:
+        raise VehicleError(label, f"{field}.sigma", None, "required for a normal distribution")
+    sigma = _number(label, f"{field}.sigma", spec["sigma"], {"ge": 0})
+    nominal = 1.0 if PARAMETERS[base_name(name)][0] == "scale" else 0.0
+    mean = _number(label, f"{field}.mean", spec["mean"], {}) if "mean" in spec else nominal
+    if bounds is not None:
+        lo, hi = (ndtr((b - mean) / sigma) if sigma > 0 else float(b >= mean) for b in bounds)
+        if not hi - lo > 1e-12 and not (sigma == 0 and bounds[0] <= mean <= bounds[1]):
+            raise VehicleError(label, f"{field}.bounds", list(bounds), f"must overlap the distribution "
+                                                                     f"(mean {mean:g}, sigma {sigma:g})")
+    return Distribution(name, kind, mean=mean, sigma=sigma, bounds=bounds)
+
+
+def _value(label, field, value, integer):
+    if integer:
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise VehicleError(label, field, value, "must be an integer >= 0")
+        return value
+    return _number(label, field, value, {})
+
+
+def _montecarlo(label, table, default_seed):
+    if not isinstance(table, dict):
+        raise VehicleError(label, "montecarlo", table, "must be a table")
+    known = ("case", "chunk", "seed") + tuple(LIMITS)
+    for key in table:
+        if key not in known:
+            raise VehicleError(label, f"montecarlo.{key}", table[key], "unknown key; known: " + ", ".join(known))
+    case = table.get("case", "adaptive")
+    if case not in CASES[1:]:
+        raise VehicleError(label, "montecarlo.case", case, "must be one of " + ", ".join(CASES[1:]))
+    ints = {}
+    for key, default, low in (("chunk", 16, 1), ("seed", default_seed, 0)):
+        value = table.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise VehicleError(label, f"montecarlo.{key}", value, f"must be an integer >= {low}")
+        ints[key] = value
+    limits = {key: _number(label, f"montecarlo.{key}", table[key], {}) for key in LIMITS if key in table}
+    return case, ints["chunk"], ints["seed"], limits
+
+
+def _stream(seed, i, name):
+    return np.random.default_rng([seed, i, zlib.crc32(name.encode())])
+
+
+def draw(campaign, seed, i):
+    """The dispersed values of run ``i``: ``{name: value}`` in file order."""
+    return {d.name: d.sample(_stream(seed, i, d.name)) for d in campaign.dispersions}
+
+
+def noise_rng(values, seed, i):
+    """Generator of run ``i``'s sensor noise: ``noise_seed`` if dispersed, else the run's own stream."""
+    if "noise_seed" in values:
+        return np.random.default_rng(values["noise_seed"])
+    return _stream(seed, i, "noise")
+
+
+def disperse_params(p, param_names, values, wind=None, altitude=None):
+    """Plant parameter rows with the dispersions applied.
+
+    Parameters
+    ----------
+    p : ndarray, shape ``(n_p, N)``
+        Nominal parameters in ``param_names`` order (not changed).
+    param_names : sequence of str
+    values : dict
+        From :func:`draw`.
+    wind : slosh.vehicle.Wind, optional
+    altitude : ndarray, shape ``(N,)``, optional
+        The nominal wind profile and the altitude of each column: the wind rows
+        are recomputed from them when ``gust_start`` is dispersed.
+
+    Returns
+    -------
+    ndarray, shape ``(n_p, N)``
+
+    Raises
+    ------
+    ValueError
+        If a drawn scale breaks its physical floor (a run failure, not a file error).
+    """
+    for name, value in values.items():
+        base = base_name(name)
+        if (base in _POSITIVE and not value > 0) or (base in _NON_NEGATIVE and not value >= 0):
+            raise ValueError(f"dispersed {name} = {value:.6g}: must be {'>' if base in _POSITIVE else '>='} 0")
+    p = p.copy()
+    row = {n: k for k, n in enumerate(param_names)}
+    modes = sum(1 for n in param_names if n.startswith("m_s"))
+
+    def rows(*names):
+        return [row[n] for n in names]
+
+    per_mode = {"x_s": ("x_s",), "slosh_mass": ("m_s",), "slosh_frequency": ("omega_y", "omega_z"),
+                "slosh_damping": ("zeta_y", "zeta_z")}
+    if "gust_start" in values:
+        gust = dataclasses.replace(wind.gust, start=wind.gust.start + values["gust_start"])
+        p[rows("wind_x", "wind_y", "wind_z")] = wind_velocity(dataclasses.replace(wind, gust=gust), altitude)
+    for name, value in values.items():
+        base = base_name(name)
+        if base in per_mode:
+            which = [int(name[len(base):])] if base != name else range(1, modes + 1)
+            targets = rows(*(f"{stem}{i}" for stem in per_mode[base] for i in which))
+            if base == "x_s":
+                p[targets] += value
+            else:
+                p[targets] *= value
+        elif base == "thrust":
+            p[row["T"]] *= value
+        elif base == "mass":
+            p[row["m"]] *= value
+        elif base == "inertia":
+            p[rows("I_xx", "I_yy", "I_zz")] *= value
+        elif base == "cg":
+            p[rows("x_g", "x_cp", *(f"x_s{i}" for i in range(1, modes + 1)))] -= value
+        elif base in ("x_g", "x_cp"):
+            p[row[base]] += value
+        elif base == "C_N_alpha":
+            p[row["C_N_alpha"]] *= value
+        elif base == "wind":
+            p[rows("wind_x", "wind_y", "wind_z")] *= value
+    return p
