@@ -1,0 +1,393 @@
+"""``python -m slosh montecarlo``: a dispersed campaign on Dask, written chunk by chunk.
+
+The campaign file is a scenario with ``[dispersions]`` and ``[montecarlo]``
+tables (:mod:`slosh.dispersion`). The runs are cut into chunks of
+``[montecarlo] chunk`` runs; each chunk is one Dask task that flies its runs as
+one batch (:mod:`slosh.batch`). The client writes each finished chunk to
+``<out>/chunk-<c>.parquet`` (temporary file, then :func:`os.replace`) before it
+counts it in the progress bar, so ``--resume`` continues from the chunk files
+without redoing or duplicating a run. At the end it writes ``summary.md`` and
+the figures (:func:`report`). See ``docs/montecarlo.md``.
+"""
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+__all__ = ["execute", "finished_runs", "read_rows", "report", "replay", "add_parser", "main_montecarlo",
+           "cli_main", "replay_command"]
+
+_META = "campaign.json"
+
+
+def replay(scenario, seed, i):
+    """Fly run ``i`` of a campaign alone, exactly as inside the campaign.
+
+    Parameters
+    ----------
+    scenario : str or os.PathLike
+        Campaign file, by name or path.
+    seed : int or None
+        Campaign seed; ``None`` for the file's default.
+    i : int
+        Run index.
+
+    Returns
+    -------
+    slosh.closed_loop.Flight
+        With ``divergence`` set if the run diverged.
+
+    Raises
+    ------
+    ValueError
+        If the file is invalid (:class:`slosh.vehicle.VehicleError`) or the
+        run's draw is not physical.
+    """
+    from slosh.batch import fly, nominal, run_inputs
+    from slosh.dispersion import load_campaign
+
+    campaign = load_campaign(scenario)
+    nom = nominal(campaign)
+    _, inputs, freq = run_inputs(nom, campaign.seed if seed is None else seed, i)
+    return fly(nom, [inputs], [freq])[0]
+
+
+def replay_command(label, seed, default_seed, i):
+    """The command line that replays run ``i``."""
+    extra = "" if seed == default_seed else f" --mc-seed {seed}"
+    return f"python -m slosh sim --scenario {label} --mc-run {i}{extra}"
+
+
+def _chunk_path(out, chunk):
+    return Path(out) / f"chunk-{chunk:05d}.parquet"
+
+
+def read_rows(out):
+    """All rows of a campaign folder, as ``{column: numpy array}`` sorted by run (empty dict if none)."""
+    import numpy as np
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    files = sorted(Path(out).glob("chunk-*.parquet"))
+    if not files:
+        return {}
+    table = pa.concat_tables([pq.read_table(f) for f in files])
+    order = np.argsort(table.column("run").to_numpy(), kind="stable")
+    return {name: np.asarray(table.column(name).to_numpy(zero_copy_only=False))[order] for name in table.column_names}
+
+
+def finished_runs(out):
+    """Run indices present in a campaign folder's chunk files."""
+    rows = read_rows(out)
+    return set(int(i) for i in rows.get("run", []))
+
+
+def _write_chunk(out, chunk, rows):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    columns = {key: [row[key] for row in rows] for key in rows[0]}
+    table = pa.table({key: pa.array(values, type=pa.string() if key == "error" else None)
+                      for key, values in columns.items()})
+    path = _chunk_path(out, chunk)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    pq.write_table(table, tmp)
+    os.replace(tmp, path)
+
+
+def _prepare(out, campaign, seed, resume):
+    """Create or check the folder; returns the set of finished runs. Raises ValueError on a mismatch."""
+    out = Path(out)
+    meta = {"scenario": campaign.label, "digest": campaign.digest, "seed": seed, "chunk": campaign.chunk,
+            "case": campaign.case}
+    meta_path = out / _META
+    if meta_path.exists() or any(out.glob("chunk-*.parquet")):
+        if not resume:
+            raise ValueError(f"{out}: holds a campaign: pass --resume to continue it, or choose another --out")
+        old = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+        for key in ("digest", "seed", "chunk"):
+            if old.get(key) != meta[key]:
+                raise ValueError(f"{out}: --resume: {key} = {old.get(key)!r} in {_META}, {meta[key]!r} now: "
+                                 "not the same campaign")
+        return finished_runs(out)
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = meta_path.with_name(f".{_META}.tmp")
+    tmp.write_text(json.dumps(meta, indent=2) + "\n")
+    os.replace(tmp, meta_path)
+    return set()
+
+
+def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=False, progress=True):
+    """Fly a campaign on Dask and write its chunk files and report.
+
+    Parameters
+    ----------
+    campaign : slosh.dispersion.Campaign
+    runs : int
+        Number of runs, indices ``0 .. runs - 1``.
+    out : str or os.PathLike
+        Results folder.
+    seed : int, optional
+        Campaign seed; the file's default if omitted.
+    workers : int
+        Worker processes of the embedded ``LocalCluster`` (one thread each).
+    scheduler : str, optional
+        Address of an existing Dask scheduler to use instead.
+    resume : bool
+        Continue the campaign in ``out``: fly only chunks with missing runs.
+    progress : bool
+        Show a progress bar on stderr.
+
+    Returns
+    -------
+    dict
+        ``runs``, ``failed``, ``passed`` (counts over all runs in ``out``) and
+        ``flown`` (runs flown by this call).
+
+    Raises
+    ------
+    ValueError
+        If ``out`` holds another campaign, or holds one and ``resume`` is false.
+    """
+    import logging
+
+    from distributed import Client, LocalCluster, as_completed
+    from tqdm import tqdm
+
+    from slosh.batch import chunk_runs, nominal, run_chunk
+
+    seed = campaign.seed if seed is None else seed
+    done = _prepare(out, campaign, seed, resume)
+    size = campaign.chunk
+    todo = [c for c in range(-(-runs // size)) if not set(chunk_runs(c, size, runs)) <= done]
+    already = sum(1 for i in done if i < runs)
+    flown = 0
+    if todo:
+        cluster = None
+        if scheduler:
+            client = Client(scheduler)
+        else:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   silence_logs=logging.ERROR)
+            client = Client(cluster)
+        bar = tqdm(total=runs, initial=already, unit="run", file=sys.stderr, disable=not progress,
+                   desc="montecarlo", dynamic_ncols=True)
+        try:
+            nom = client.submit(nominal, campaign, pure=False)
+            futures = [client.submit(run_chunk, nom, seed, c, runs, pure=False) for c in todo]
+            failed = 0
+            for future in as_completed(futures):
+                rows = future.result()
+                chunk = rows[0]["chunk"]
+                new = [r for r in rows if r["run"] not in done]
+                _write_chunk(out, chunk, rows)
+                failed += sum(r["failed"] for r in new)
+                flown += len(new)
+                bar.set_postfix(failed=failed, refresh=False)
+                bar.update(len(new))
+                future.release()
+        finally:
+            bar.close()
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    report(out, campaign, seed, runs)
+    rows = read_rows(out)
+    keep = rows["run"] < runs
+    return {"runs": int(keep.sum()), "failed": int(rows["failed"][keep].sum()),
+            "passed": int(rows["passed"][keep].sum()), "flown": flown}
+
+
+def _stats(values):
+    import numpy as np
+
+    v = values[np.isfinite(values)]
+    if v.size == 0:
+        return None
+    mean, sigma = float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0
+    return {"n": v.size, "mean": mean, "sigma": sigma, "p1": float(np.percentile(v, 1)),
+            "p99": float(np.percentile(v, 99)), "3sigma": 3 * sigma}
+
+
+def _figure(shape, size):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=size)
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(*shape, squeeze=False)
+
+
+def report(out, campaign, seed, runs):
+    """Write ``summary.md``, ``histograms.png`` and ``scatter.png`` of the runs ``0 .. runs - 1`` in ``out``.
+
+    Statistics per metric over the runs that did not fail: mean, sigma, 1st and
+    99th percentiles, 3 sigma and, where ``[montecarlo]`` sets a limit, the pass
+    rate; then the worst runs of each limited metric and the failed runs, each
+    with its replay command.
+
+    Returns
+    -------
+    pathlib.Path
+        The ``summary.md`` written.
+    """
+    import numpy as np
+
+    from slosh.batch import METRICS
+    from slosh.dispersion import LIMITS
+
+    out = Path(out)
+    rows = read_rows(out)
+    keep = rows["run"] < runs
+    rows = {k: v[keep] for k, v in rows.items()}
+    ok = ~rows["failed"]
+    limit_of = {LIMITS[key][0]: (key, value, LIMITS[key][1]) for key, value in campaign.limits.items()}
+    names = [d.name for d in campaign.dispersions]
+    lines = [f"# Monte Carlo: {campaign.label}", "",
+             f"{rows['run'].size} runs (seed {seed}, case {campaign.case}, chunks of {campaign.chunk}); "
+             f"{int((~ok).sum())} failed; {int(rows['passed'].sum())} passed every limit "
+             f"({100 * rows['passed'].mean():.1f} %).", "",
+             "Statistics over the runs that did not fail. Pass rate: share of all runs within the limit.", "",
+             "| metric | n | mean | sigma | 1 % | 99 % | 3 sigma | limit | pass rate |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for metric in METRICS:
+        s = _stats(rows[metric][ok])
+        limit = limit_of.get(metric)
+        if limit:
+            key, value, sense = limit
+            v = rows[metric]
+            within = (v <= value) if sense == "max" else (v >= value)
+            rate = f"{100 * np.mean(within & ok):.1f} %"
+            lim = f"{'<=' if sense == 'max' else '>='} {value:g}"
+        else:
+            rate = lim = "-"
+        if s is None:
+            lines.append(f"| {metric} | 0 | - | - | - | - | - | {lim} | {rate} |")
+        else:
+            lines.append(f"| {metric} | {s['n']} | {s['mean']:.4g} | {s['sigma']:.4g} | {s['p1']:.4g} | "
+                         f"{s['p99']:.4g} | {s['3sigma']:.4g} | {lim} | {rate} |")
+    lines += ["", "## Dispersed inputs", "", "| parameter | mean | sigma | min | max |", "| --- | --- | --- | --- | --- |"]
+    for name in names:
+        v = rows[name].astype(float)
+        lines.append(f"| {name} | {v.mean():.4g} | {v.std():.4g} | {v.min():.4g} | {v.max():.4g} |")
+    lines += ["", "## Worst cases", ""]
+    for metric, (key, value, sense) in limit_of.items():
+        v = np.where(ok, rows[metric], np.nan)
+        order = np.argsort(-v if sense == "max" else v)
+        worst = [int(k) for k in order if np.isfinite(v[k])][:5]
+        lines += [f"{metric} (limit {key} = {value:g}):", ""]
+        lines += [f"- run {rows['run'][k]}: {rows[metric][k]:.4g}; `"
+                  f"{replay_command(campaign.label, seed, campaign.seed, rows['run'][k])}`" for k in worst]
+        lines.append("")
+    failed = np.flatnonzero(~ok)
+    lines += [f"Failed runs ({failed.size}):", ""]
+    lines += [f"- run {rows['run'][k]}: {rows['error'][k]}; "
+              f"`{replay_command(campaign.label, seed, campaign.seed, rows['run'][k])}`" for k in failed[:20]]
+    if failed.size > 20:
+        lines.append(f"- ... and {failed.size - 20} more (see the chunk files)")
+    lines += ["", "Figures: `histograms.png` (metrics), `scatter.png` (metrics against the dispersed inputs; "
+              "failed runs in red).", ""]
+    _histograms(out / "histograms.png", rows, ok, limit_of)
+    _scatter(out / "scatter.png", rows, ok, names, limit_of)
+    path = out / "summary.md"
+    tmp = path.with_name(".summary.md.tmp")
+    tmp.write_text("\n".join(lines))
+    os.replace(tmp, path)
+    return path
+
+
+def _save(fig, path):
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    fig.tight_layout()
+    fig.savefig(tmp, dpi=90)
+    os.replace(tmp, path)
+
+
+def _histograms(path, rows, ok, limit_of):
+    import numpy as np
+
+    from slosh.batch import METRICS
+
+    fig, axes = _figure((2, 4), (15, 6.5))
+    for ax, metric in zip(axes.flat, METRICS):
+        v = rows[metric][ok]
+        v = v[np.isfinite(v)]
+        if v.size:
+            ax.hist(v, bins=max(5, min(40, v.size // 3)), color="C0")
+        if metric in limit_of:
+            ax.axvline(limit_of[metric][1], color="C3", ls="--", label="limit")
+            ax.legend()
+        ax.set(title=metric, ylabel="runs")
+    _save(fig, path)
+
+
+def _scatter(path, rows, ok, names, limit_of):
+    metrics = ["max_delta_deg", "max_slosh_m", "delta_band_reduction_db", "frequency_error_pct"]
+    if not names:
+        return
+    fig, axes = _figure((len(metrics), len(names)), (2.4 * len(names) + 1, 2.2 * len(metrics) + 0.5))
+    for r, metric in enumerate(metrics):
+        for c, name in enumerate(names):
+            ax = axes[r, c]
+            x = rows[name].astype(float)
+            ax.plot(x[ok], rows[metric][ok], ".", ms=3, color="C0")
+            ax.plot(x[~ok], rows[metric][~ok], "x", ms=4, color="C3")
+            if metric in limit_of:
+                ax.axhline(limit_of[metric][1], color="C3", ls="--", lw=0.8)
+            if r == len(metrics) - 1:
+                ax.set_xlabel(name)
+            if c == 0:
+                ax.set_ylabel(metric)
+    _save(fig, path)
+
+
+def add_parser(subparsers):
+    """Add the ``montecarlo`` subcommand to an ``argparse`` subparsers object."""
+    p = subparsers.add_parser("montecarlo", help="dispersed Monte Carlo campaign of a scenario on Dask",
+                              description="Fly --runs dispersed runs of a campaign file (a scenario with "
+                                          "[dispersions] and [montecarlo] tables) and write one Parquet file per "
+                                          "chunk, summary.md and figures.")
+    p.add_argument("--scenario", required=True, metavar="NAME|FILE", help="campaign file, by name or path")
+    p.add_argument("--runs", type=int, required=True, metavar="N")
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="K",
+                   help="worker processes of the embedded cluster (default: the CPU count)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask scheduler instead")
+    p.add_argument("--out", metavar="DIR", help="results folder (default results/<scenario>-mc)")
+    p.add_argument("--resume", action="store_true", help="continue the campaign in --out")
+    p.add_argument("--seed", type=int, metavar="S", help="campaign seed (default [montecarlo] seed, else the "
+                                                         "scenario's)")
+    return p
+
+
+def main_montecarlo(args):
+    """Run the ``montecarlo`` subcommand; returns the exit status (2 on invalid input)."""
+    from slosh.dispersion import load_campaign
+
+    for name, low in (("runs", 1), ("workers", 1), ("seed", 0)):
+        value = getattr(args, name)
+        if value is not None and value < low:
+            print(f"--{name} = {value}: must be >= {low}", file=sys.stderr)
+            return 2
+    try:
+        campaign = load_campaign(args.scenario)
+        out = args.out or f"results/{campaign.scenario.name}-mc"
+        result = execute(campaign, args.runs, out, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+                         resume=args.resume)
+    except ValueError as error:  # VehicleError and folder mismatches
+        print(error, file=sys.stderr)
+        return 2
+    print(f"wrote {out}/: {result['runs']} runs ({result['flown']} flown now), {result['failed']} failed, "
+          f"{result['passed']} passed; summary.md")
+    return 0
+
+
+def cli_main(argv=None):
+    """``main_montecarlo`` on a command line (with or without the leading ``montecarlo``)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = argparse.ArgumentParser(prog="python -m slosh")
+    add_parser(parser.add_subparsers(dest="command", required=True))
+    if argv[:1] != ["montecarlo"]:
+        argv = ["montecarlo"] + argv
+    return main_montecarlo(parser.parse_args(argv))
