@@ -176,7 +176,8 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
                    desc="montecarlo", dynamic_ncols=True)
         try:
             nom = client.submit(nominal, campaign, pure=False)
-            futures = [client.submit(run_chunk, nom, seed, c, runs, pure=False) for c in todo]
+            # lowest chunks first, so that an interrupted campaign leaves the first runs done
+            futures = [client.submit(run_chunk, nom, seed, c, runs, pure=False, priority=-c) for c in todo]
             failed = 0
             for future in as_completed(futures):
                 rows = future.result()

@@ -1,0 +1,119 @@
+"""Campaign files: validation messages, reproducible draws, and what each dispersion does to the inputs."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from slosh.dispersion import PARAMETERS, disperse_params, draw, load_campaign, loads_campaign, noise_rng
+from slosh.environment import wind_velocity
+from slosh.vehicle import VehicleError
+
+SMALL = Path(__file__).resolve().parent.parent / "scenarios" / "montecarlo_small.toml"
+HEAD = SMALL.read_text().split("[dispersions]\n")[0]
+
+
+def campaign(dispersions, head=HEAD):
+    return loads_campaign(head + "[dispersions]\n" + dispersions, "mc.toml", "mc")
+
+
+def error(dispersions, head=HEAD):
+    with pytest.raises(VehicleError) as info:
+        campaign(dispersions, head)
+    return str(info.value)
+
+
+def test_small_scenario_covers_every_parameter():
+    c = load_campaign("montecarlo_small")
+    assert {d.name for d in c.dispersions} == set(PARAMETERS)
+    assert c.case == "adaptive" and c.chunk == 4 and c.seed == 1
+    assert c.scenario.name == "montecarlo_small" and c.scenario.source == "scenarios/montecarlo_small.toml"
+
+
+def test_draws_reproducible_per_run_and_independent_of_other_dispersions():
+    one = campaign('thrust = { distribution = "normal", sigma = 0.01 }\n')
+    two = campaign('wind = { choices = [0.5, 1.5] }\nthrust = { distribution = "normal", sigma = 0.01 }\n')
+    assert draw(one, 5, 3) == draw(one, 5, 3)
+    assert draw(one, 5, 3)["thrust"] == draw(two, 5, 3)["thrust"]
+    assert draw(one, 5, 3) != draw(one, 5, 4) and draw(one, 5, 3) != draw(one, 6, 3)
+    a, b = noise_rng({}, 5, 3).normal(size=3), noise_rng({}, 5, 3).normal(size=3)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(noise_rng({"noise_seed": 9}, 5, 3).normal(size=3),
+                                  np.random.default_rng(9).normal(size=3))
+
+
+def test_distributions_respect_their_bounds():
+    c = campaign('thrust = { distribution = "normal", sigma = 0.05, bounds = [0.99, 1.2] }\n'
+                 'cg = { distribution = "uniform", bounds = [-0.1, 0.1] }\n'
+                 'wind = { choices = [0.5, 1.5] }\nnoise_seed = { distribution = "uniform", bounds = [3, 5] }\n')
+    draws = [draw(c, 1, i) for i in range(400)]
+    thrust = np.array([d["thrust"] for d in draws])
+    assert thrust.min() >= 0.99 and thrust.max() <= 1.2 and thrust.std() > 0.01
+    assert all(-0.1 <= d["cg"] <= 0.1 for d in draws)
+    assert {d["wind"] for d in draws} == {0.5, 1.5}
+    assert {d["noise_seed"] for d in draws} == {3, 4, 5}
+    plain = campaign('mass = { distribution = "normal", sigma = 0.02, mean = 1.1 }\n')
+    masses = np.array([draw(plain, 1, i)["mass"] for i in range(2000)])
+    assert abs(masses.mean() - 1.1) < 0.003 and abs(masses.std() - 0.02) < 0.002
+
+
+@pytest.mark.parametrize("lines, field, rule", [
+    ('nope = { choices = [1.0] }', "dispersions.nope = ", "unknown parameter"),
+    ('slosh_mass3 = { choices = [1.0] }', "dispersions.slosh_mass3 = ", "2 slosh mode(s)"),
+    ('thrust = { distribution = "normal", sigma = -1 }', "dispersions.thrust.sigma = -1", "must be >= 0"),
+    ('thrust = { distribution = "normal" }', "dispersions.thrust.sigma", "required"),
+    ('cg = { distribution = "uniform", bounds = [1.0, 1.0] }', "dispersions.cg.bounds = [1.0, 1.0]", "low < high"),
+    ('cg = { distribution = "uniform" }', "dispersions.cg.bounds", "[low, high]"),
+    ('cg = { distribution = "uniform", bounds = [0, 1], sigma = 1 }', "dispersions.cg.sigma", "unknown key"),
+    ('cg = { distribution = "gamma" }', "dispersions.cg.distribution = 'gamma'", "must be"),
+    ('noise_seed = { distribution = "normal", sigma = 1 }', "dispersions.noise_seed.distribution", "'uniform'"),
+    ('noise_seed = { choices = [1.5] }', "dispersions.noise_seed.choices[0] = 1.5", "integer"),
+    ('wind = { choices = [] }', "dispersions.wind.choices", "non-empty"),
+    ('mass = { distribution = "normal", sigma = 0.01, bounds = [2.0, 3.0] }', "dispersions.mass.bounds",
+     "overlap"),
+])
+def test_invalid_dispersions(lines, field, rule):
+    message = error(lines + "\n")
+    assert message.startswith(f"mc.toml: {field}") and rule in message, message
+    assert "\n" not in message
+
+
+def test_other_file_errors_name_the_campaign_file():
+    assert error("", head=HEAD.replace("dt = 0.01", "dt = -1")).startswith("mc.toml: simulation.dt = -1: must be > 0")
+    assert "montecarlo.case = 'rigid'" in error("", head=HEAD.replace('case = "adaptive"', 'case = "rigid"'))
+    assert "montecarlo.bogus" in error("", head=HEAD + "bogus = 1\n")
+    no_gust = HEAD.split("[wind.gust]")[0] + "[montecarlo]\n"
+    assert "no [wind.gust]" in error("gust_start = { choices = [1.0] }\n", head=no_gust)
+    inline = HEAD.replace("[simulation]", 'dispersions = { wind = { choices = [1.0] } }\n[simulation]')
+    with pytest.raises(VehicleError, match="must be tables of their own"):
+        loads_campaign(inline, "mc.toml", "mc")
+
+
+def test_what_each_dispersion_does():
+    c = load_campaign("montecarlo_small")
+    names = ("m", "I_xx", "I_yy", "I_zz", "T", "x_g", "C_N_alpha", "x_cp", "wind_x", "wind_y", "wind_z",
+             "m_s1", "x_s1", "omega_y1", "omega_z1", "zeta_y1", "zeta_z1",
+             "m_s2", "x_s2", "omega_y2", "omega_z2", "zeta_y2", "zeta_z2")
+    p = np.arange(1.0, len(names) + 1)[:, None] * np.ones((1, 3))
+    row = {n: k for k, n in enumerate(names)}
+    wind = c.scenario.vehicle.wind
+    altitude = np.array([500.0, 1000.0, 1200.0])
+    out = disperse_params(p, names, {"thrust": 1.1, "cg": 0.2, "slosh_mass1": 2.0, "slosh_frequency": 0.5,
+                                     "wind": 2.0, "x_s2": 0.3, "inertia": 1.5}, wind, altitude)
+    assert np.allclose(out[row["T"]], 1.1 * p[row["T"]])
+    for n in ("x_g", "x_cp", "x_s1"):
+        assert np.allclose(out[row[n]], p[row[n]] - 0.2)
+    assert np.allclose(out[row["x_s2"]], p[row["x_s2"]] - 0.2 + 0.3)
+    assert np.allclose(out[row["m_s1"]], 2 * p[row["m_s1"]]) and np.allclose(out[row["m_s2"]], p[row["m_s2"]])
+    for n in ("omega_y1", "omega_z1", "omega_y2", "omega_z2"):
+        assert np.allclose(out[row[n]], 0.5 * p[row[n]])
+    for n in ("I_xx", "I_yy", "I_zz"):
+        assert np.allclose(out[row[n]], 1.5 * p[row[n]])
+    assert np.allclose(out[row["wind_x"]], 2 * p[row["wind_x"]])
+    assert np.allclose(out[row["m"]], p[row["m"]]) and np.allclose(out[row["zeta_y1"]], p[row["zeta_y1"]])
+    shifted = disperse_params(p, names, {"gust_start": 200.0}, wind, altitude)
+    moved = wind_velocity(type(wind)(wind.altitude, wind.wind_x, wind.wind_y,
+                                     type(wind.gust)(wind.gust.amplitude, 1000.0, wind.gust.length)), altitude)
+    np.testing.assert_allclose(shifted[[row["wind_x"], row["wind_y"], row["wind_z"]]], moved)
+    with pytest.raises(ValueError, match="dispersed mass = -1: must be > 0"):
+        disperse_params(p, names, {"mass": -1.0})
