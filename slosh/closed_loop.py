@@ -284,7 +284,8 @@ def make_loop(case, schedule, scenario, config):
     settings = None
     if case == "adaptive":
         settings = notch_mod.notch_settings(scenario.dt, rho=opts.rho, lam=opts.lam, f_min=opts.f_min,
-                                            f_max=opts.f_max, decimate=opts.decimate)
+                                            f_max=opts.f_max, decimate=opts.decimate,
+                                            prefilter_order=opts.prefilter_order, peak_time=opts.peak_time)
     fixed = opts.fixed if opts.fixed is not None else lift_off
     return Loop(case=case, n_x=len(schedule.plant.state_names), n_p=len(schedule.param_names), config=config,
                 notch_settings=settings, fixed_k0=-float(np.cos(2 * np.pi * fixed * scenario.dt)), rho=opts.rho,

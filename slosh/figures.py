@@ -30,6 +30,12 @@ def _plt():
     return plt
 
 
+def _snapshot_times(sim):
+    """Three flight times for the linear figures: early, middle and late in the flown span."""
+    t = sim.flights["rigid"].t
+    return np.round(t[0] + (t[-1] - t[0]) * np.array([0.15, 0.5, 0.8]))
+
+
 def _rate_figure(sim, cases, title, path):
     plt = _plt()
     fig, ax = plt.subplots(figsize=(10, 4.5))
@@ -49,7 +55,7 @@ def _fig5(sim, path):
     from slosh.stability import open_loop, plant_zoh
 
     plt = _plt()
-    times = np.array([20.0, 70.0, 120.0])
+    times = _snapshot_times(sim)
     lin = linearize(sim.schedule, times)
     dt = sim.config.dt
     T = np.arange(int(20 / dt)) * dt
@@ -127,7 +133,7 @@ def _bode(sim, path):
     from slosh.stability import open_loop
 
     plt = _plt()
-    times = np.array([20.0, 70.0, 120.0])
+    times = _snapshot_times(sim)
     lin = linearize(sim.schedule, times)
     omega = np.logspace(-1.5, np.log10(np.pi / sim.config.dt) - 0.01, 1500)
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 7), sharex=True)

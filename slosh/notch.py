@@ -138,7 +138,7 @@ class NotchSettings:
 
 
 def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2,
-                   freeze_ratio=0.05, peak_time=30.0):
+                   freeze_ratio=0.05, peak_time=30.0, prefilter_order=2):
     """Validate the options and derive the constant settings.
 
     Parameters
@@ -161,6 +161,11 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2,
         Adaptation stops while ``D < freeze_ratio * D_peak``.
     peak_time : float
         Forgetting time constant of the running peak ``D_peak``, s.
+    prefilter_order : int
+        Butterworth order of the band-pass prefilter (the band-pass has twice
+        that order). In closed loop the model-reference error holds the rigid
+        loop's noise response and gust mismatch just below the slosh band; a
+        steeper prefilter (4) keeps them from pulling the estimate to ``f_min``.
 
     Returns
     -------
@@ -183,7 +188,7 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2,
     rho_est = (1 - t) / (1 + t)
     sos = ()
     if decimate > 1:
-        sections = signal.butter(2, [f_min, f_max], btype="bandpass", fs=1 / dt,
+        sections = signal.butter(int(prefilter_order), [f_min, f_max], btype="bandpass", fs=1 / dt,
                                  output="sos")
         sos = tuple(tuple(float(c) for c in (s[0], s[1], s[2], s[4], s[5]))
                     for s in sections)

@@ -22,7 +22,8 @@ SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 
 @dataclass(frozen=True)
 class NotchOptions:
-    """Notch settings: width, forgetting, band, decimation, initial and fixed frequency (Hz).
+    """Notch settings: width, forgetting, band, decimation, prefilter order, freeze-rule memory (s),
+    initial and fixed frequency (Hz).
 
     ``f_init`` and ``fixed`` of ``None`` mean the lift-off slosh frequency.
     """
@@ -32,6 +33,8 @@ class NotchOptions:
     f_min: float = 0.3
     f_max: float = 3.0
     decimate: int = 2
+    prefilter_order: int = 2
+    peak_time: float = 30.0
     f_init: float | None = None
     fixed: float | None = None
 
@@ -107,11 +110,14 @@ def load_scenario(scenario):
 
     notch = NotchOptions()
     if top.has("notch"):
-        n = top.child("notch", (), ("rho", "lam", "f_min", "f_max", "decimate", "f_init", "fixed"))
+        n = top.child("notch", (), ("rho", "lam", "f_min", "f_max", "decimate", "prefilter_order",
+                                          "peak_time", "f_init", "fixed"))
         notch = NotchOptions(
             rho=get(n, "rho", notch.rho, gt=0, lt=1), lam=get(n, "lam", notch.lam, gt=0, le=1),
             f_min=get(n, "f_min", notch.f_min, gt=0), f_max=get(n, "f_max", notch.f_max, gt=0),
             decimate=n.integer("decimate", 1) if n.has("decimate") else notch.decimate,
+            prefilter_order=n.integer("prefilter_order", 1) if n.has("prefilter_order") else notch.prefilter_order,
+            peak_time=get(n, "peak_time", notch.peak_time, gt=0),
             f_init=get(n, "f_init", None, gt=0), fixed=get(n, "fixed", None, gt=0))
         if not notch.f_min < notch.f_max:
             n.fail("f_max", f"must be > notch.f_min = {notch.f_min:g}")

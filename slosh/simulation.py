@@ -78,6 +78,8 @@ def summary(sim):
         }
     ad = f["adaptive"]
     t_x = _first_excitation(f["pid"], modes)
+    # the same measure restricted to where PID alone is unstable: the slosh, not the
+    # sensor noise that the loop carries into the band, dominates there
     conv, err = estimator_accuracy(ad.t, ad.output("f_est"), ad.slosh_frequency, t_x)
     times = sim.gains.t
     margins = rigid_margins(sim.schedule, sim.gains, sim.config, times)
@@ -87,6 +89,14 @@ def summary(sim):
         "fixed": slosh_damping(sim.schedule, sim.gains, sim.config, times, fixed_hz, sim.scenario.notch.rho),
         "adaptive": slosh_damping(sim.schedule, sim.gains, sim.config, times, "tracking", sim.scenario.notch.rho),
     }
+    unstable = [t for t, d in zip(damping["pid"].t, damping["pid"].damping) if np.nanmin(d) < 0]
+    late = None
+    if unstable:
+        t0 = unstable[0]
+        late = {case: db(slosh_band_rms(fl.t[fl.t <= t_end], fl.output("delta_cmd_p")[fl.t <= t_end],
+                                        fl.slosh_frequency[:, fl.t <= t_end], t_min=t0)) for case, fl in f.items()}
+        late = {"from_s": float(t0), "actuator_adaptive_vs_pid": late["pid"] - late["adaptive"],
+                "actuator_adaptive_vs_fixed": late["fixed"] - late["adaptive"]}
     per_case = {}
     for case, fl in f.items():
         act = fl.part("act")
@@ -110,6 +120,7 @@ def summary(sim):
             "actuator_adaptive_vs_fixed": band["fixed"]["delta"] - band["adaptive"]["delta"],
             "q_adaptive_vs_pid": band["pid"]["q"] - band["adaptive"]["q"],
         },
+        "reduction_db_where_pid_unstable": late,
         "slosh_damping": {case: float(np.nanmin(d.damping)) for case, d in damping.items()},
         "slosh_damping_unstable_times_s": {
             case: [float(t) for t, d in zip(d.t, d.damping) if np.nanmin(d) < 0] for case, d in damping.items()},

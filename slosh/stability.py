@@ -258,7 +258,8 @@ def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, 
     SloshDamping
         Poles ``z`` of the sampled closed loop with ``pitch_tf`` mapped by
         ``s = ln(z) / dt``; each mode's pole is the end of the root-locus
-        branch from its open-loop slosh pole.
+        branch from its open-loop slosh pole, or any less damped closed-loop
+        pole within 25 % of the mode's frequency (a notch's own poles there).
     """
     times = _times(gains, times)
     lin = linearize(schedule, np.atleast_1d(times))
@@ -270,7 +271,21 @@ def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, 
         notch_hz = _notch_frequencies(notch, f_ol)
         loop = open_loop(lin.pitch_tf[k], actuator, gains.at(t), config, notch_hz, rho)
         s = np.log(_track(loop, np.exp(lam * dt))) / dt
-        damp.append(-s.real / np.abs(s))
+        zeta = -s.real / np.abs(s)
+        # a notch near the mode brings lightly damped poles of its own into the same band,
+        # and one of them can be the unstable one: report the worst pole within +-25 %
+        closed = np.log(control.feedback(loop, 1).poles().astype(complex)) / dt
+        closed = closed[closed.imag > 0]
+        tracked = s.copy()
+        for i, f in enumerate(f_ol):
+            others = np.delete(tracked, i)
+            near = closed[(np.abs(np.abs(closed) / (2 * np.pi * f) - 1) <= 0.25)
+                          & (np.min(np.abs(closed[:, None] - others[None, :]), axis=1, initial=np.inf) > 1e-9)]
+            if near.size:
+                worst = near[np.argmax(near.real / np.abs(near))]
+                if -worst.real / np.abs(worst) < zeta[i]:
+                    s[i], zeta[i] = worst, -worst.real / np.abs(worst)
+        damp.append(zeta)
         freq.append(np.abs(s) / (2 * np.pi))
         used.append(notch_hz)
     return SloshDamping(t=times, damping=np.array(damp), frequency=np.array(freq),

@@ -107,16 +107,38 @@ def test_closed_loop_poles_equal_interconnect(slosh, notch_hz):
     assert np.abs(mine[rows] - ref[cols]).max() < 2e-6
 
 
-def test_tracking_notch_beats_pid_alone_where_pid_alone_is_unstable(designed):
-    """Where a slosh mode's closed-loop damping under PID alone is negative, the tracking notch's is higher."""
-    schedule, gains = designed
-    times = {"default": [110.0, 125.0], "textbook": [0.0]}[schedule.vehicle.name]
-    pid = slosh_damping(schedule, gains, CONFIG, times)
-    tracking = slosh_damping(schedule, gains, CONFIG, times, notch="tracking")
+@pytest.mark.parametrize("vehicle, omega_c, times", [("default", CONFIG.omega_c, [110.0, 125.0]),
+                                                      ("textbook", 0.7, [0.0])])
+def test_tracking_notch_beats_pid_alone_where_pid_alone_is_unstable(vehicle, omega_c, times):
+    """Where a slosh mode's closed-loop damping under PID alone is negative, the tracking notch's is higher.
+
+    The textbook slosh (2.1 rad/s) needs the attitude bandwidth well below it: see the next test.
+    """
+    schedule = schedule_of(vehicle)
+    config = dataclasses.replace(CONFIG, omega_c=omega_c)
+    gains = design(schedule, config)
+    pid = slosh_damping(schedule, gains, config, times)
+    tracking = slosh_damping(schedule, gains, config, times, notch="tracking")
     unstable = pid.damping < 0
     assert unstable.any()
     assert (tracking.damping[unstable] > pid.damping[unstable]).all()
     assert (tracking.damping > 0).all()
+
+
+def test_a_notch_too_close_to_the_attitude_bandwidth_destabilizes():
+    """Textbook at 1.5 rad/s: the notch's own poles near 2 rad/s go unstable, faster than PID alone.
+
+    The closed-loop simulation shows the same growth (tests/test_closed_loop.py).
+    """
+    schedule = schedule_of("textbook")
+    gains = design(schedule, CONFIG)
+    pid = slosh_damping(schedule, gains, CONFIG, [10.0])
+    tracking = slosh_damping(schedule, gains, CONFIG, [10.0], notch="tracking")
+    assert tracking.damping[0, 0] < pid.damping[0, 0] < 0
+    poles = closed_loop_poles(linearize(schedule, 10.0).pitch_tf, schedule.vehicle.actuator, gains.at(10.0), CONFIG,
+                              tuple(tracking.open_loop_frequency[0]))
+    worst = np.log(poles.astype(complex)).real.max() / CONFIG.dt
+    assert worst == pytest.approx(-tracking.damping[0, 0] * 2 * np.pi * tracking.frequency[0, 0], rel=1e-6)
 
 
 def test_open_loop_slosh_poles_are_the_start_of_tracking(designed):

@@ -1,0 +1,108 @@
+"""The closed-loop flight: both execution paths, targets on a short scenario, limits, divergence."""
+
+import dataclasses
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from slosh.autopilot import LoopConfig, design
+from slosh.closed_loop import _attitude_error, run
+from slosh.metrics import db, slosh_band_rms
+from types import SimpleNamespace
+from slosh.scenario import load_scenario
+from slosh.schedule import Schedule
+
+
+@pytest.fixture(scope="module")
+def textbook():
+    scenario = load_scenario("textbook")
+    schedule = Schedule(scenario.vehicle)
+    config = LoopConfig.from_mapping(scenario.autopilot, scenario.source)
+    return scenario, schedule, config, design(schedule, config)
+
+
+@pytest.fixture(scope="module")
+def textbook_flights(textbook):
+    scenario, schedule, config, gains = textbook
+    return {case: run(schedule, scenario, case, gains, config) for case in ("pid", "adaptive")}
+
+
+def test_compiled_and_numpy_paths_agree(textbook):
+    scenario, schedule, config, gains = textbook
+    a = run(schedule, scenario, "adaptive", gains, config, backend="compiled", t_end=6.0)
+    b = run(schedule, scenario, "adaptive", gains, config, backend="numpy", t_end=6.0)
+    scale = np.abs(b.states).max(axis=1, keepdims=True) + 1e-300
+    assert np.max(np.abs(a.states - b.states) / scale) <= 1e-9
+    np.testing.assert_allclose(a.outputs, b.outputs, rtol=1e-9, atol=1e-12)
+
+
+def test_adaptive_notch_meets_the_reduction_target_on_a_short_flight(textbook_flights):
+    pid, ad = textbook_flights["pid"], textbook_flights["adaptive"]
+    band = {k: db(slosh_band_rms(f.t, f.output("delta_cmd_p"), f.slosh_frequency)) for k, f in textbook_flights.items()}
+    assert band["pid"] - band["adaptive"] >= 20.0
+    assert np.abs(ad.part("x")[14]).max() < 0.1 * np.abs(pid.part("x")[14]).max()
+
+
+def test_actuator_limits_hold(textbook, textbook_flights):
+    actuator = textbook[0].vehicle.actuator
+    for flight in textbook_flights.values():
+        act = flight.part("act")
+        assert np.abs(act[[0, 2]]).max() <= actuator.gimbal_limit * (1 + 1e-12)
+        assert np.abs(act[[1, 3]]).max() <= actuator.rate_limit * (1 + 1e-12)
+
+
+def test_attitude_error_matches_an_independent_rotation():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        theta_cmd = rng.uniform(0.3, 1.6)
+        small = rng.uniform(-0.01, 0.01, 3)
+        body = Rotation.from_rotvec([0, theta_cmd, 0]) * Rotation.from_rotvec(small)
+        x, y, z, w = body.as_quat()
+        ops = SimpleNamespace(cos=np.cos, sin=np.sin, where=np.where)
+        e_pitch, e_yaw = _attitude_error(np.array([w, x, y, z]), theta_cmd, ops)
+        assert e_pitch == pytest.approx(-small[1], abs=1e-6)
+        assert e_yaw == pytest.approx(-small[2], abs=1e-6)
+
+
+def test_a_diverging_flight_stops_and_names_the_time_and_state(textbook):
+    """At the default 1.5 rad/s bandwidth the textbook slosh is unstable under PID alone."""
+    scenario, schedule, _, _ = textbook
+    config = LoopConfig()
+    flight = run(schedule, dataclasses.replace(scenario, t_end=100.0), "pid", design(schedule, config), config)
+    assert flight.divergence is not None
+    assert flight.divergence.state.startswith("e_")
+    assert flight.t[-1] == pytest.approx(flight.divergence.t)
+    assert f"t = {flight.divergence.t:.2f} s" in str(flight.divergence)
+
+
+def test_sim_cli_bad_scenario_is_one_line_and_writes_nothing(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('vehicle = "textbook"\n[notch]\nrho = 1.5\n')
+    out = tmp_path / "out"
+    run_ = subprocess.run([sys.executable, "-m", "slosh", "sim", "--scenario", str(bad), "--out", str(out)],
+                          capture_output=True, text=True)
+    assert run_.returncode == 2
+    assert run_.stderr.strip() == f"{bad}: notch.rho = 1.5: must be < 1"
+    assert not out.exists()
+
+
+def test_sim_cli_writes_the_results_contract(tmp_path):
+    out = tmp_path / "out"
+    run_ = subprocess.run([sys.executable, "-m", "slosh", "sim", "--scenario", "textbook", "--out", str(out)],
+                          capture_output=True, text=True)
+    assert run_.returncode == 0, run_.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("slosh_band_rms_db", "reduction_db", "slosh_damping", "frequency_error_pct_median",
+                "convergence_time_s", "max_slosh_displacement_m", "max_delta_deg", "max_delta_rate_deg_s",
+                "reference_error_rms", "rigid_margins"):
+        assert key in summary
+    assert set(summary["reduction_db"]) == {"actuator_adaptive_vs_pid", "actuator_adaptive_vs_fixed",
+                                            "q_adaptive_vs_pid"}
+    for name in ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "stability", "bode"):
+        assert (out / f"{name}.png").stat().st_size > 5000
+    header = (out / "timeseries.csv").open().readline().strip().split(",")
+    assert header[:2] == ["case", "t"] and {"k0", "f_est", "y", "y_m", "e", "f_true1"} <= set(header)
