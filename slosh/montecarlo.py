@@ -269,7 +269,8 @@ def report(out, campaign, seed, runs):
         else:
             lines.append(f"| {metric} | {s['n']} | {s['mean']:.4g} | {s['sigma']:.4g} | {s['p1']:.4g} | "
                          f"{s['p99']:.4g} | {s['3sigma']:.4g} | {lim} | {rate} |")
-    lines += ["", "## Dispersed inputs", "", "| parameter | mean | sigma | min | max |", "| --- | --- | --- | --- | --- |"]
+    lines += ["", "## Dispersed inputs", "", "| parameter | mean | sigma | min | max |",
+              "| --- | --- | --- | --- | --- |"]
     for name in names:
         v = rows[name].astype(float)
         lines.append(f"| {name} | {v.mean():.4g} | {v.std():.4g} | {v.min():.4g} | {v.max():.4g} |")

@@ -70,7 +70,8 @@ def _failing_campaign(tmp_path):
     # inertia x 0.02 multiplies the loop gain by 50: that run diverges; a negative mass cannot be flown
     text = text.replace('inertia = { distribution = "normal", sigma = 0.05, bounds = [0.85, 1.15] }',
                         "inertia = { choices = [1.0, 1.0, 0.02] }")
-    text = text.replace('mass = { distribution = "normal", sigma = 0.01 }', "mass = { choices = [1.0, 1.0, 1.0, -1.0] }")
+    text = text.replace('mass = { distribution = "normal", sigma = 0.01 }',
+                        "mass = { choices = [1.0, 1.0, 1.0, -1.0] }")
     path = tmp_path / "mc_case.toml"
     path.write_text(text)
     return path
