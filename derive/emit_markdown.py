@@ -160,7 +160,7 @@ def _pitch_section(pitch, tex):
         out += [f"$${label} = {tex(mat)}$$", ""]
     if pitch.num is None:
         out += [
-            f"$$\\frac{{q}}{{\\delta_p}} = \\frac{{C\\,\\mathrm{{adj}}(sE - A)\\,B}}{{\\det(sE - A)}}$$",
+            "$$\\frac{q}{\\delta_p} = \\frac{C\\,\\mathrm{adj}(sE - A)\\,B}{\\det(sE - A)}$$",
             "",
             f"a ratio of degree {2 * n + 1} over degree {2 * n + 2} in $s$. Its coefficients are formed",
             "numerically from E, A and B (`slosh.linear`); expanding them symbolically swells.",

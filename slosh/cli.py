@@ -4,7 +4,10 @@
 - ``linearize --vehicle NAME|FILE --t T [--json] [--plot PNG]``: the pitch
   transfer function, its poles and zeros, and the slosh modes at time ``T``;
 - ``sim --scenario NAME|FILE [--backend compiled|numpy] [--out DIR]``: the four
-  closed-loop cases, written to ``results/<scenario>/`` (see :mod:`slosh.simulation`).
+  closed-loop cases, written to ``results/<scenario>/`` (see :mod:`slosh.simulation`);
+  ``--mc-run I [--mc-seed S]`` instead replays run ``I`` of a Monte Carlo campaign;
+- ``montecarlo --scenario FILE --runs N ...``: a dispersed campaign on Dask
+  (:mod:`slosh.montecarlo`).
 
 Exit status 0 on success, 2 on a usage error or invalid input (one line on
 stderr, nothing on stdout, no file written).
@@ -16,6 +19,8 @@ import sys
 
 import numpy as np
 
+from slosh.montecarlo import add_parser as add_montecarlo_parser
+from slosh.montecarlo import main_montecarlo
 from slosh.vehicle import VehicleError
 
 __all__ = ["main"]
@@ -38,6 +43,9 @@ def _parser():
     sim.add_argument("--scenario", default="default", metavar="NAME|FILE")
     sim.add_argument("--backend", choices=("compiled", "numpy"), default="compiled")
     sim.add_argument("--out", metavar="DIR", help="results folder (default results/<scenario>)")
+    sim.add_argument("--mc-run", type=int, metavar="I", help="replay run I of the scenario's Monte Carlo campaign")
+    sim.add_argument("--mc-seed", type=int, metavar="S", help="campaign seed of the replay (default: the file's)")
+    add_montecarlo_parser(commands)
     return parser
 
 
@@ -189,9 +197,29 @@ def _linearize(args):
     return 0
 
 
+def _replay(args):
+    from slosh.batch import metrics, nominal
+    from slosh.dispersion import load_campaign
+    from slosh.montecarlo import replay
+
+    try:
+        campaign = load_campaign(args.scenario)
+        flight = replay(args.scenario, args.mc_seed, args.mc_run)
+    except ValueError as error:
+        print(error, file=sys.stderr)
+        return 2
+    if flight.divergence:
+        print(f"run {args.mc_run}: {flight.divergence}", file=sys.stderr)
+    print(json.dumps(metrics(nominal(campaign), flight), indent=2, default=float))
+    return 0
+
+
 def _sim(args):
     from slosh.scenario import load_scenario
     from slosh.simulation import simulate, write
+
+    if args.mc_run is not None:
+        return _replay(args)
 
     try:
         scenario = load_scenario(args.scenario)
@@ -230,4 +258,5 @@ def main(argv=None):
         Exit status.
     """
     args = _parser().parse_args(argv)
-    return {"vehicle": _vehicle_show, "linearize": _linearize, "sim": _sim}[args.command](args)
+    commands = {"vehicle": _vehicle_show, "linearize": _linearize, "sim": _sim, "montecarlo": main_montecarlo}
+    return commands[args.command](args)

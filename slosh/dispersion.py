@@ -27,18 +27,16 @@ Errors read ``file: field = value: rule`` (:class:`slosh.vehicle.VehicleError`).
 import dataclasses
 import hashlib
 import re
-import tempfile
 import tomllib
 import zlib
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from scipy.special import ndtr, ndtri
 
 from slosh.closed_loop import CASES
 from slosh.environment import wind_velocity
-from slosh.scenario import SCENARIO_DIR, load_scenario
+from slosh.scenario import loads_scenario, resolve_scenario
 from slosh.vehicle import VehicleError, _number
 
 __all__ = ["PARAMETERS", "PER_MODE", "LIMITS", "Distribution", "Campaign", "base_name", "load_campaign",
@@ -161,13 +159,6 @@ def base_name(name):
     return match.group(1) if match and match.group(1) in PER_MODE else name
 
 
-def _resolve(campaign):
-    text = str(campaign)
-    if re.fullmatch(r"[A-Za-z0-9_-]+", text):
-        return SCENARIO_DIR / f"{text}.toml", f"scenarios/{text}.toml"
-    return Path(text), text
-
-
 def load_campaign(campaign):
     """Load and validate a campaign by name (``scenarios/<name>.toml``) or path.
 
@@ -176,7 +167,7 @@ def load_campaign(campaign):
     slosh.vehicle.VehicleError
         One line, ``file: field = value: rule``.
     """
-    path, label = _resolve(campaign)
+    path, label = resolve_scenario(campaign)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as error:
@@ -184,22 +175,6 @@ def load_campaign(campaign):
     except UnicodeDecodeError as error:
         raise VehicleError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
     return loads_campaign(text, label, path.stem)
-
-
-_OWN = ("dispersions", "montecarlo")
-_HEADER = re.compile(r"\s*\[\[?\s*([A-Za-z0-9_-]+|\"[^\"]*\")")
-
-
-def _scenario_text(text):
-    """``text`` without the ``[dispersions]`` and ``[montecarlo]`` tables (and their sub-tables)."""
-    keep, own = [], False
-    for line in text.splitlines(keepends=True):
-        header = _HEADER.match(line)
-        if header:
-            own = header.group(1).strip('"') in _OWN
-        if not own:
-            keep.append(line)
-    return "".join(keep)
 
 
 def loads_campaign(text, label, name):
@@ -221,21 +196,7 @@ def loads_campaign(text, label, name):
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise VehicleError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
-    rest = _scenario_text(text)
-    if tomllib.loads(rest) != {k: v for k, v in data.items() if k not in _OWN}:
-        raise VehicleError(label, "dispersions", "<inline>", "[dispersions] and [montecarlo] must be tables of "
-                                                             "their own, after the scenario's keys")
-    # slosh.scenario rejects unknown tables: it reads the scenario part from a copy under the same name
-    with tempfile.TemporaryDirectory(prefix="slosh-mc-") as folder:
-        copy = Path(folder) / f"{name}.toml"
-        copy.write_text(rest, encoding="utf-8")
-        try:
-            scenario = load_scenario(copy)
-        except VehicleError as error:
-            if error.source != str(copy):
-                raise
-            raise VehicleError(label, error.field, error.value, error.rule) from None
-    scenario = dataclasses.replace(scenario, source=label, name=name)
+    scenario = loads_scenario(text, label, name)
     v = scenario.vehicle
     modes = sum(tank.modes for tank in v.tanks) if v.form == "physical" else len(v.lumped.modes)
     has_gust = v.wind is not None and v.wind.gust is not None

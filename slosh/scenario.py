@@ -15,7 +15,7 @@ from pathlib import Path
 
 from slosh.vehicle import VehicleError, _pitch_program, _Reader, _wind, load
 
-__all__ = ["Scenario", "NotchOptions", "load_scenario", "SCENARIO_DIR"]
+__all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "resolve_scenario", "SCENARIO_DIR"]
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 
@@ -78,17 +78,37 @@ def load_scenario(scenario):
     slosh.vehicle.VehicleError
         One line naming the file, the field, the value and the rule.
     """
-    text = str(scenario)
-    path, label = ((SCENARIO_DIR / f"{text}.toml", f"scenarios/{text}.toml")
-                   if re.fullmatch(r"[A-Za-z0-9_-]+", text) else (Path(text), text))
+    path, label = resolve_scenario(scenario)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
     except OSError as error:
         raise VehicleError(label, "file", str(path), f"cannot be read ({error.strerror})") from None
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
+    except UnicodeDecodeError as error:
+        raise VehicleError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
+    return loads_scenario(text, label, path.stem)
+
+
+def resolve_scenario(scenario):
+    """Path and display label of a scenario name (``scenarios/<name>.toml``) or path."""
+    text = str(scenario)
+    if re.fullmatch(r"[A-Za-z0-9_-]+", text):
+        return SCENARIO_DIR / f"{text}.toml", f"scenarios/{text}.toml"
+    return Path(text), text
+
+
+def loads_scenario(text, label, name):
+    """Validate a scenario given as TOML text; ``label`` names it in errors.
+
+    The ``[dispersions]`` and ``[montecarlo]`` tables of a campaign file are
+    allowed here and read by :mod:`slosh.dispersion`.
+    """
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
         raise VehicleError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
     top = _Reader(label, "", data, ("vehicle",),
-                  ("description", "simulation", "autopilot", "notch", "pitch_program", "wind"))
+                  ("description", "simulation", "autopilot", "notch", "pitch_program", "wind",
+                   "dispersions", "montecarlo"))
     vehicle = load(top.string("vehicle"))
     overrides = {}
     if top.has("pitch_program"):
@@ -121,5 +141,5 @@ def load_scenario(scenario):
             f_init=get(n, "f_init", None, gt=0), fixed=get(n, "fixed", None, gt=0))
         if not notch.f_min < notch.f_max:
             n.fail("f_max", f"must be > notch.f_min = {notch.f_min:g}")
-    return Scenario(name=path.stem, source=label, vehicle=vehicle, dt=dt, t_end=t_end, seed=seed,
+    return Scenario(name=name, source=label, vehicle=vehicle, dt=dt, t_end=t_end, seed=seed,
                     nav_noise=nav_noise, autopilot=autopilot, notch=notch)

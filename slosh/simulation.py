@@ -87,7 +87,8 @@ def summary(sim):
     damping = {
         "pid": slosh_damping(sim.schedule, sim.gains, sim.config, times, None, sim.scenario.notch.rho),
         "fixed": slosh_damping(sim.schedule, sim.gains, sim.config, times, fixed_hz, sim.scenario.notch.rho),
-        "adaptive": slosh_damping(sim.schedule, sim.gains, sim.config, times, "tracking", sim.scenario.notch.rho),
+        "adaptive": slosh_damping(sim.schedule, sim.gains, sim.config, times, "tracking", sim.scenario.notch.rho,
+                                  band=(sim.scenario.notch.f_min, sim.scenario.notch.f_max)),
     }
     unstable = [t for t, d in zip(damping["pid"].t, damping["pid"].damping) if np.nanmin(d) < 0]
     late = None

@@ -236,7 +236,7 @@ def _track(loop, start, steps=100):
     return current
 
 
-def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, rho=0.98):
+def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, rho=0.98, band=None):
     """Closed-loop damping and frequency of each slosh mode under the PID (and notch).
 
     Parameters
@@ -252,6 +252,9 @@ def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, 
         at that point's open-loop slosh frequency (an adaptive notch converged).
     rho : float
         Notch width parameter.
+    band : (float, float), optional
+        ``"tracking"`` notches are clamped to this band, Hz, as the adaptive
+        notch's estimate is (``f_min``, ``f_max``).
 
     Returns
     -------
@@ -268,7 +271,7 @@ def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, 
     for k, t in enumerate(times):
         f_ol, z_ol = lin.slosh_frequency[k], lin.slosh_damping[k]
         lam = 2 * np.pi * f_ol * (-z_ol + 1j * np.sqrt(1 - z_ol**2))
-        notch_hz = _notch_frequencies(notch, f_ol)
+        notch_hz = _notch_frequencies(notch, f_ol if band is None else np.clip(f_ol, *band))
         loop = open_loop(lin.pitch_tf[k], actuator, gains.at(t), config, notch_hz, rho)
         s = np.log(_track(loop, np.exp(lam * dt))) / dt
         zeta = -s.real / np.abs(s)

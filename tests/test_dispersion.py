@@ -84,9 +84,6 @@ def test_other_file_errors_name_the_campaign_file():
     assert "montecarlo.bogus" in error("", head=HEAD + "bogus = 1\n")
     no_gust = HEAD.split("[wind.gust]")[0] + "[montecarlo]\n"
     assert "no [wind.gust]" in error("gust_start = { choices = [1.0] }\n", head=no_gust)
-    inline = HEAD.replace("[simulation]", 'dispersions = { wind = { choices = [1.0] } }\n[simulation]')
-    with pytest.raises(VehicleError, match="must be tables of their own"):
-        loads_campaign(inline, "mc.toml", "mc")
 
 
 def test_what_each_dispersion_does():
