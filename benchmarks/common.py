@@ -1,10 +1,11 @@
 """Shared benchmark helpers: timing and the flight-like operating point."""
 
+import os
 import time
 
 import numpy as np
 
-REPEATS = 5
+REPEATS = int(os.environ.get("BENCH_REPEATS", "5"))  # at least 5 for the published figures
 
 
 def timed(fn, repeats=REPEATS):

@@ -15,7 +15,10 @@ rate filters, reference model, adaptive notches, PID, RK4), timed on
   ``step`` on NumPy arrays with a trailing batch axis.
 """
 
+import json
 import os
+import subprocess
+import sys
 import time
 from types import SimpleNamespace
 
@@ -236,7 +239,7 @@ def flight_batch(s, chunk_fn, chunk, repeats, flights=FLIGHT_BATCH, seconds=FLIG
     # the scenario's own seed is flight 0: it must equal the single flight of the same length
     single = ChunkLoop(chunk_fn, s.x0, s.fi.inputs[:, :steps], chunk)()
     paired = np.array(wall[workers[0]]) / np.array(wall[workers[-1]])
-    return {"flights": flights, "flight_s": steps * s.sc.dt, "steps": steps, "repeats": repeats,
+    return {"flights": flights, "first_seed": s.sc.seed, "flight_s": steps * s.sc.dt, "steps": steps, "repeats": repeats,
             "workers": out, "paired_speedups": paired.tolist(), "paired_speedup_median": float(np.median(paired)),
             "best_of_repeats": min(wall[workers[0]]) / min(wall[workers[-1]]),
             "load_1min_per_repeat": loads,
@@ -271,6 +274,27 @@ def numpy_batch(s, repeats, flights=FLIGHT_BATCH, seconds=NUMPY_BATCH_S):
                 per_flight_step_us=stats["median"] / steps / flights * 1e6,
                 last_flight_equals_single_flight=bool(np.array_equal(final[:, -1], single)),
                 broadcasts=True)
+
+
+def flight_inputs_one_blas_thread(repeats):
+    """``flight_inputs`` of the 150 s flight timed in a child process with ``OPENBLAS_NUM_THREADS=1``.
+
+    Most of ``flight_inputs`` is ``scipy.linalg.expm`` of 15 000 7 x 7 matrices,
+    LAPACK calls on tiny matrices; with OpenBLAS's default of one thread per CPU
+    their cost depends on whether the other CPU is free.
+    """
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    out = subprocess.run([sys.executable, __file__, "flight-inputs", str(repeats)], env=env, check=True,
+                         capture_output=True, text=True, cwd=os.path.dirname(os.path.abspath(__file__))).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def _flight_inputs_main(repeats):
+    from slosh.closed_loop import flight_inputs
+
+    s = setup()
+    stats, _ = timed(lambda: flight_inputs(s.sched, s.sc, s.loop, s.gains, s.t_end), repeats)
+    print(json.dumps(dict(stats, openblas_num_threads=os.environ.get("OPENBLAS_NUM_THREADS"))))
 
 
 def run_all(repeats, plant_limit_2_modes, tmp):
@@ -312,6 +336,9 @@ def run_all(repeats, plant_limit_2_modes, tmp):
         stats, label="`run(..., backend='compiled')`: per-step inputs + compiled chunks + envelope check",
         check=trajectory_difference(flight.states[:, -1][None], reference[-2:-1]) if flight.divergence is None
         else float("nan"), divergence=None if flight.divergence is None else str(flight.divergence))
+
+    print("  closed loop: flight_inputs with one BLAS thread (child process) ...", flush=True)
+    one_blas = flight_inputs_one_blas_thread(repeats)
 
     print("  closed loop: NumPy ...", flush=True)
     stats, final = timed(lambda: numpy_loop(loop, plant, x0, inputs), repeats)
@@ -359,6 +386,7 @@ def run_all(repeats, plant_limit_2_modes, tmp):
             "scenario": "default", "case": CASE, "steps": steps, "dt": s.sc.dt, "flight_s": steps * s.sc.dt,
             "modes": s.sched.modes, "states": int(x0.size), "inputs_per_step": int(inputs.shape[0]),
             "design_s": s.design_s, "flight_inputs_s": s.flight_inputs_s,
+            "flight_inputs_one_blas_thread": one_blas,
             "whole_mapaccum_build_s": whole_build_s, "chunk_function_build_or_load_s": chunk_build_s,
             "plant_limit_2_modes_s": limit, "plant_limit_2_modes_per_step_us": limit / steps * 1e6,
         },
@@ -402,3 +430,8 @@ def linearize_time(repeats, t=60.0):
     t0 = time.perf_counter()
     linearize(Schedule("default"), t)
     return dict(stats, t=t, first_call_fresh_schedule_s=time.perf_counter() - t0)
+
+
+if __name__ == "__main__":
+    if sys.argv[1:2] == ["flight-inputs"]:
+        _flight_inputs_main(int(sys.argv[2]))

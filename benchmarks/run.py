@@ -89,6 +89,13 @@ def machine():
     except (OSError, StopIteration):
         pass
     cc = find_compiler()
+    try:
+        blas = np.show_config(mode="dicts")["Build Dependencies"]["blas"]
+        blas = f"{blas['name']} {blas['version']}"
+    except (KeyError, TypeError):
+        blas = "unknown"
+    threads = os.environ.get("OPENBLAS_NUM_THREADS")
+    blas += f", OPENBLAS_NUM_THREADS={threads}" if threads else ", OPENBLAS_NUM_THREADS unset (one thread per CPU)"
     cc_version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()[0] if cc else None
     return {
         "cpu": cpu,
@@ -96,6 +103,9 @@ def machine():
         "platform": platform.platform(),
         "python": platform.python_version(),
         "numpy": np.__version__,
+        "numpy_blas": blas,
+        "scipy": version("scipy"),
+        "control": version("control"),
         "casadi": ca.__version__,
         "sympy": version("sympy"),
         "pydy": version("pydy"),
@@ -113,10 +123,17 @@ def load():
 
 
 TARGETS = [
-    ("speedup_vs_pydy_cython", ">= 20", "closed loop per step, PyDy cython peer / ours compiled"),
-    ("parallel_speedup_2_workers", ">= 1.6", "batch throughput, 2 threads / 1 thread"),
+    ("closed_loop_over_limit", "<= 1.5", "compiled closed loop, 150 s / compiled plant-only RK4 over the same "
+     "15 000 steps, 2 modes"),
+    ("speedup_vs_pydy_cython", ">= 20", "per step: PyDy cython plant-only RK4 loop / our compiled closed loop"),
+    ("parallel_speedup_2_workers", ">= 1.6", "closed-loop flights per second, 2 threads / 1 thread"),
     ("make derive, 1 mode", "<= 15 s", "wall time of `python -m slosh.derive --out DIR 1`"),
+    ("1 000 pitch TF queries", "<= 50 ms", "`pitch_coefficients` over 1 000 flight times, vectorized"),
 ]
+
+
+def status(ok):
+    return "met" if ok else "MISSED"
 
 
 def fmt_check(r):
@@ -129,22 +146,165 @@ def summarize(results):
     w1, w2 = batch["workers"]["1"], batch["workers"]["2"]
     results["parallel_speedup_2_workers_plant_paired_median"] = batch["paired_speedup_median"]
     results["parallel_speedup_2_workers_plant_best_of_repeats"] = w1["min"] / w2["min"]
+    results["speedup_vs_pydy_cython_1_mode_peer"] = (results["plant_rk4"]["pydy_cython_python_loop"]["per_step_us"]
+                                                     / results["closed_loop"]["compiled_whole_mapaccum"]["per_step_us"])
     return results
 
 
-def parallel_status(results):
+def parallel_status(speedup, cpu_per_wall, paired, best, repeats, what):
     """Met or missed, and when missed whether the threads were starved of CPU."""
-    par = results["parallel_speedup_2_workers_plant"]
-    if par >= 1.6:
-        return "plant-only met"
-    cpus = results["plant_batch"]["workers"]["2"]["cpu_per_wall"]
-    paired = results["parallel_speedup_2_workers_plant_paired_median"]
-    best = results["parallel_speedup_2_workers_plant_best_of_repeats"]
-    if cpus < 1.6:
-        return (f"plant-only MISSED on median throughputs in this run: the 2 threads got {cpus:.2f} CPUs "
+    if speedup >= 1.6:
+        return f"{what} met"
+    if cpu_per_wall < 1.6:
+        return (f"{what} MISSED on median throughputs in this run: the 2 threads got {cpu_per_wall:.2f} CPUs "
                 f"(median), the rest went to other processes; repeat-by-repeat ratio {paired:.2f}, "
-                f"best of {len(results['plant_batch']['paired_speedups'])} repeats {best:.2f} (see the batch section)")
-    return f"plant-only MISSED with {cpus:.2f} CPUs busy: the threads were not starved; profile the map"
+                f"best of {repeats} repeats {best:.2f}")
+    return f"{what} MISSED with {cpu_per_wall:.2f} CPUs busy: the threads were not starved; profile the map"
+
+
+def closed_loop_lines(results):
+    """The closed-loop sections of BENCHMARKS.md."""
+    rows, setup, prof = results["closed_loop"], results["closed_loop_setup"], results["closed_loop_profile"]
+    limit = setup["plant_limit_2_modes_s"]
+    peer1, peer2 = results["plant_rk4"]["pydy_cython_python_loop"], results["pydy_cython_2_modes"]
+    steps = setup["steps"]
+    lines = [
+        f"## Closed loop: {setup['flight_s']:.0f} s of `scenarios/default.toml`, case `{setup['case']}`, "
+        f"{steps} steps of {setup['dt']} s",
+        "",
+        f"The whole loop of `slosh.closed_loop.step`: the 6-DOF plant with {setup['modes']} slosh modes and the "
+        "second-order TVC actuator under RK4, gyro and bending rate filters, the online reference model, the "
+        f"two adaptive notches, attitude error and PID; {setup['states']} loop states and {setup['inputs_per_step']} "
+        "precomputed inputs per step. The per-step inputs (`flight_inputs`) of the 150 s flight are computed once "
+        f"before the loop timings ({setup['flight_inputs_s']:.1f} s; `design` of the gain schedule "
+        f"{setup['design_s']:.1f} s). The limit is the compiled plant-only 2-mode RK4 `mapaccum` over the same "
+        f"{steps} steps from the section below, measured in this run: {limit:.3f} s "
+        f"({setup['plant_limit_2_modes_per_step_us']:.2f} us per step).",
+        "",
+        "Check: the final loop state against the whole-flight `mapaccum`, each state scaled by its largest "
+        "magnitude over the flight; `ok` is <= 1e-6.",
+        "",
+        "| implementation | median s | min-max s | per step us | x the limit | check |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in rows.values():
+        lines.append(f"| {r['label']} | {r['median']:.3f} | {r['min']:.3f}-{r['max']:.3f} | "
+                     f"{r['per_step_us']:.2f} | {r['median'] / limit:.2f} | {fmt_check(r)} |")
+    ours = rows["compiled_whole_mapaccum"]
+    chunks, plain = rows["compiled_chunks_buffer"], rows["compiled_chunks_plain"]
+    cl, no_plant = prof["closed_loop_step"], prof["closed_loop_step_without_plant"]
+    fib = setup["flight_inputs_one_blas_thread"]
+    lines += [
+        "",
+        f"- `closed_loop_over_limit` = whole-flight mapaccum / plant-only limit = "
+        f"**{results['closed_loop_over_limit']:.2f}**; the 150 chunk calls through the buffer "
+        f"(`closed_loop_chunks_over_limit`): {results['closed_loop_chunks_over_limit']:.2f}; the loop of `run`, "
+        f"plain calls (`closed_loop_run_loop_over_limit`): {results['closed_loop_run_loop_over_limit']:.2f}.",
+        f"- `speedup_vs_pydy_cython` = PyDy cython plant-only RK4 loop with the same 2 slosh modes "
+        f"({peer2['per_step_us']:.1f} us per step, check {fmt_check(peer2)}; model built in "
+        f"{peer2['kane_build_s']:.1f} s, cython generated and compiled in {peer2['generate_s']:.1f} s) / our "
+        f"compiled closed loop ({ours['per_step_us']:.2f} us per step) = **{results['speedup_vs_pydy_cython']:.1f}**; "
+        f"against the 1-mode peer of the plant section ({peer1['per_step_us']:.1f} us per step): "
+        f"{results['speedup_vs_pydy_cython_1_mode_peer']:.1f}.",
+        f"- Compiled C: the whole-flight `mapaccum` built and compiled (or loaded from the cache) in "
+        f"{setup['whole_mapaccum_build_s']:.1f} s, the {100}-step `compiled_flight` in "
+        f"{setup['chunk_function_build_or_load_s']:.1f} s.",
+        f"- `run(..., backend='numpy')` was not timed whole (it would add {REPEATS} x "
+        f"{setup['flight_inputs_s']:.0f} s of `flight_inputs`); it is about `flight_inputs` plus the NumPy loop, "
+        f"{(setup['flight_inputs_s'] + rows['numpy_step_loop']['median']):.0f} s.",
+        "",
+        "### Where the time goes",
+        "",
+        "CasADi SX instruction counts (`n_instructions()`, by operation):",
+        "",
+        "| function | instructions | add/sub/mul | div | sqrt | sin+cos | acos | fmin+fmax | if_else_zero |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, label in (("closed_loop_step", "closed-loop step"),
+                        ("closed_loop_step_without_plant", "closed-loop step, plant rhs replaced by 0"),
+                        ("plant_rk4_step", "plant-only RK4 step, 2 modes"), ("plant_rhs", "plant rhs, 2 modes")):
+        h = prof[name]
+        lines.append(f"| {label} | {h['total']} | {h['add_sub_mul']} | {h.get('div', 0)} | {h.get('sqrt', 0)} | "
+                     f"{h.get('sin', 0) + h.get('cos', 0)} | {h.get('acos', 0)} | "
+                     f"{h.get('fmin', 0) + h.get('fmax', 0)} | {h.get('if_else_zero', 0)} |")
+    wp = prof["without_plant_mapaccum"]
+    lines += [
+        "",
+        f"The step is {cl['total']} instructions against {prof['plant_rhs_x4']} for four plant rhs evaluations "
+        f"({cl['total'] / prof['plant_rhs_x4']:.2f} x) and {prof['plant_rk4_step']['total']} for the plant-only "
+        f"RK4 step: the autopilot, filters, reference model, notches and actuator add {no_plant['total']} "
+        f"instructions, and compiled alone (the plant rhs replaced by zeros, the same whole-flight `mapaccum`) "
+        f"they cost {wp['per_step_us']:.2f} us per step ({wp['min'] / steps * 1e6:.2f}-"
+        f"{wp['max'] / steps * 1e6:.2f}). The rest is the plant, as in the limit; the compiled closed loop is "
+        f"bound by the plant's arithmetic. Outside the compiled code: the plain calls of `run` convert the "
+        f"{setup['states']} x 100 states and 7 x 100 outputs of each chunk to `casadi.DM` and NumPy, "
+        f"{(plain['median'] - chunks['median']) / steps * 1e6:.1f} us per step, more than the loop itself; "
+        f"the per-step inputs (`flight_inputs`) are mostly `scipy.linalg.expm` of the 7 x 7 reference-model "
+        f"matrix at each of the {steps} steps, LAPACK calls on tiny matrices, whose cost here depends on the "
+        "other processes: OpenBLAS runs one thread per CPU by default, and when the other CPU is busy its "
+        f"threads wait for each other. In this run `flight_inputs` took {setup['flight_inputs_s']:.1f} s in the "
+        f"setup and about {(rows['run_compiled']['median'] - plain['median']):.1f} s inside `run` (its median "
+        f"less the plain chunk loop; `run` min-max {rows['run_compiled']['min']:.1f}-"
+        f"{rows['run_compiled']['max']:.1f} s); with `OPENBLAS_NUM_THREADS=1` (a child process, "
+        f"{REPEATS} repeats) {fib['median']:.2f} s ({fib['min']:.2f}-{fib['max']:.2f}).",
+        "",
+    ]
+    fb, nb = results["flight_batch"], results["flight_batch_numpy"]
+    w1, w2 = fb["workers"]["1"], fb["workers"]["2"]
+    lines += [
+        f"## Closed-loop batch: {fb['flights']} flights of {fb['flight_s']:.0f} s through "
+        f"`map({fb['flights']}, 'thread', w)`",
+        "",
+        f"The compiled {100}-step `compiled_flight` function mapped over {fb['flights']} flights, one buffer call "
+        f"per chunk from Python ({fb['steps'] // 100} calls); flight `b` has the scenario's inputs with gyro "
+        f"and navigation noise drawn from seed {fb['first_seed']} + `b`. The first {fb['flight_s']:.0f} s of the flight rather "
+        f"than 150 s keep `make bench` within its 10-minute budget (`BENCH_FLIGHT_BATCH_S=150 make bench`; "
+        f"`BENCH_FLIGHT_BATCH` sets the count). Results of 1 and 2 threads agree bitwise: "
+        f"{fb['threads_agree_bitwise']}; flight 0 equals the single flight bitwise: "
+        f"{fb['flight_0_equals_single_flight']}. The Python assembly of each chunk's inputs for all flights "
+        f"(serial) took {w1['assembly_s_median']:.3f} s of each 1-thread repeat.",
+        "",
+        "| threads | median s | min-max s | flights/s | CPU/wall |",
+        "| --- | --- | --- | --- | --- |",
+        f"| 1 | {w1['median']:.2f} | {w1['min']:.2f}-{w1['max']:.2f} | {w1['runs_per_s']:.1f} | "
+        f"{w1['cpu_per_wall']:.2f} |",
+        f"| 2 | {w2['median']:.2f} | {w2['min']:.2f}-{w2['max']:.2f} | {w2['runs_per_s']:.1f} | "
+        f"{w2['cpu_per_wall']:.2f} |",
+        "",
+        f"`parallel_speedup_2_workers` = **{results['parallel_speedup_2_workers']:.2f}**, the ratio of the median "
+        f"throughputs. Repeat-by-repeat ratios: " + ", ".join(f"{v:.2f}" for v in fb["paired_speedups"])
+        + f" (median {fb['paired_speedup_median']:.2f}); fastest over fastest repeat: {fb['best_of_repeats']:.2f}. "
+        f"1-minute load average before the batch {fb['load_1min_before']:.2f}, after each repeat: "
+        + ", ".join(f"{v:.1f}" for v in fb["load_1min_per_repeat"])
+        + f"; CPU time of the whole batch section {fb['cpu_s_total']:.1f} s over "
+        f"{sum(w1['wall_s']) + sum(w2['wall_s']):.1f} s of timed wall time.",
+        "",
+        f"Batched NumPy: `step` broadcasts over a trailing batch axis (every part does; the last flight of the "
+        f"batch equals its single-flight NumPy run bitwise: {nb['last_flight_equals_single_flight']}). "
+        f"{nb['flights']} flights of {nb['flight_s']:.0f} s ({nb['steps']} steps) take {nb['median']:.2f} s "
+        f"({nb['min']:.2f}-{nb['max']:.2f}), {nb['per_flight_step_us']:.1f} us per flight and step, against "
+        f"{w1['median'] / fb['flights'] / fb['steps'] * 1e6:.2f} us compiled on 1 thread; one thread only.",
+        "",
+    ]
+    pq, lin = results["pitch_queries"], results["linearize"]
+    lines += [
+        "## Linear models",
+        "",
+        "| what | median ms | min-max ms |",
+        "| --- | --- | --- |",
+    ]
+    for label, r in ((f"`Schedule('default').params(t)` and `.speed(t)` at {pq['queries']} times",
+                      pq["schedule_params_and_speed"]),
+                     (f"`pitch_coefficients(p, u0, {pq['modes']})` over the {pq['queries']} columns "
+                      f"({'closed form' if pq['closed_form'] else 'numeric: eigenvalues of E^-1 A'})",
+                      pq["pitch_coefficients"]),
+                     (f"{pq['queries']} `control.TransferFunction` objects from those coefficients "
+                      "(`slosh.linear._tf`, as `pitch_tf`)", pq["transfer_function_objects"]),
+                     (f"`linearize(Schedule('default'), {lin['t']})`, functions built", lin)):
+        lines.append(f"| {label} | {r['median'] * 1e3:.1f} | {r['min'] * 1e3:.1f}-{r['max'] * 1e3:.1f} |")
+    lines += ["", f"The first `linearize` call on a fresh `Schedule` takes {lin['first_call_fresh_schedule_s']:.2f} s.",
+              ""]
+    return lines
 
 
 def report(results):
@@ -155,6 +315,12 @@ def report(results):
     derive_1 = results["derive"][1]["median"]
     par = results["parallel_speedup_2_workers_plant"]
     spd = results["speedup_plant_vs_pydy_cython"]
+    over = results["closed_loop_over_limit"]
+    cl_spd = results["speedup_vs_pydy_cython"]
+    cl_spd_1 = results["speedup_vs_pydy_cython_1_mode_peer"]
+    cl_par = results["parallel_speedup_2_workers"]
+    fb = results["flight_batch"]
+    tf_ms = results["pitch_queries"]["pitch_coefficients"]["median"] * 1e3
     lines = [
         "# Benchmarks",
         "",
@@ -167,7 +333,8 @@ def report(results):
         "",
     ]
     lines += [f"- {k}: {v}" for k, v in results["machine"].items()]
-    lines += [f"- 1-minute load average at the start / before the batch / at the end: "
+    lines += ["- 1-minute load average at the start / before the plant batch / before the closed-loop "
+              "batch / at the end: "
               + " / ".join("n/a" if v is None else f"{v:.2f}" for v in results["load"].values())]
     lines += [
         "",
@@ -175,14 +342,20 @@ def report(results):
         "",
         "| target | goal | measured | status |",
         "| --- | --- | --- | --- |",
-        f"| `speedup_vs_pydy_cython` ({TARGETS[0][2]}) | {TARGETS[0][1]} | no closed loop yet; plant alone: "
-        f"{spd:.1f} (`speedup_plant_vs_pydy_cython`) | not measured yet (plant-only proxy "
-        f"{'meets' if spd >= 20 else 'misses'} it) |",
-        f"| `parallel_speedup_2_workers` ({TARGETS[1][2]}) | {TARGETS[1][1]} | plant-only batch: {par:.2f} "
-        f"(`parallel_speedup_2_workers_plant`) | {parallel_status(results)}; closed loop not yet |",
-        f"| {TARGETS[2][0]} ({TARGETS[2][2]}) | {TARGETS[2][1]} | {derive_1:.2f} s | "
-        f"{'met' if derive_1 <= 15 else 'MISSED'} |",
+        f"| `closed_loop_over_limit` ({TARGETS[0][2]}) | {TARGETS[0][1]} | {over:.2f} | {status(over <= 1.5)} |",
+        f"| `speedup_vs_pydy_cython` ({TARGETS[1][2]}) | {TARGETS[1][1]} | {cl_spd:.1f} (1-mode peer: "
+        f"{cl_spd_1:.1f}; plant alone against plant alone, 1 mode: {spd:.1f}) | {status(cl_spd >= 20)} |",
+        f"| `parallel_speedup_2_workers` ({TARGETS[2][2]}) | {TARGETS[2][1]} | {cl_par:.2f} "
+        f"(plant-only batch: {par:.2f}) | "
+        + parallel_status(cl_par, fb["workers"]["2"]["cpu_per_wall"], fb["paired_speedup_median"],
+                          fb["best_of_repeats"], fb["repeats"], "closed loop")
+        + "; " + parallel_status(par, batch["workers"]["2"]["cpu_per_wall"], batch["paired_speedup_median"],
+                                 results["parallel_speedup_2_workers_plant_best_of_repeats"],
+                                 len(batch["paired_speedups"]), "plant-only") + " |",
+        f"| {TARGETS[3][0]} ({TARGETS[3][2]}) | {TARGETS[3][1]} | {derive_1:.2f} s | {status(derive_1 <= 15)} |",
+        f"| {TARGETS[4][0]} ({TARGETS[4][2]}) | {TARGETS[4][1]} | {tf_ms:.1f} ms | {status(tf_ms <= 50)} |",
         "",
+        *closed_loop_lines(results),
         f"## Plant alone: RK4, {setup['steps']} steps of {setup['h']} s, {setup['modes']} mode",
         "",
         "The same initial value problem for every implementation: `flight_point` in `benchmarks/rk4.py`, "
@@ -290,6 +463,7 @@ def report(results):
 
 
 def main():
+    import flights
     import rk4
 
     t_start = time.perf_counter()
@@ -302,6 +476,12 @@ def main():
         print("timing plant RK4 loops ...", flush=True)
         results.update(rk4.run_all(REPEATS, BATCH_RUNS, Path(tmp) / "g4", on_batch=lambda: results["load"]
                                    .__setitem__("before_batch", load())))
+        print("timing the closed loop ...", flush=True)
+        results.update(flights.run_all(REPEATS, results["rk4_step_scaling"][2], tmp))
+        results["load"]["before_flight_batch"] = results["flight_batch"]["load_1min_before"]
+        print("timing the linear models ...", flush=True)
+        results["pitch_queries"] = flights.pitch_queries(REPEATS)
+        results["linearize"] = flights.linearize_time(REPEATS)
     results["load"]["end"] = load()
     results["total_s"] = time.perf_counter() - t_start
     summarize(results)
