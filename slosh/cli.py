@@ -97,6 +97,16 @@ def _plot(schedule, path):
     plt.close(fig)
 
 
+def _plotted(draw, subject, path):
+    """Draw ``subject`` into ``path``; on an OS error say so in one line and return False."""
+    try:
+        draw(subject, path)
+    except OSError as error:
+        print(f"{path}: cannot write the plot ({error.strerror})", file=sys.stderr)
+        return False
+    return True
+
+
 def _vehicle_show(args):
     from slosh.schedule import Schedule
 
@@ -107,12 +117,8 @@ def _vehicle_show(args):
         return 2
     times = np.linspace(schedule.t_start, schedule.t_end, 6)
     lines = _report(schedule, times)
-    if args.plot:
-        try:
-            _plot(schedule, args.plot)
-        except OSError as error:
-            print(f"{args.plot}: cannot write the plot ({error.strerror})", file=sys.stderr)
-            return 2
+    if args.plot and not _plotted(_plot, schedule, args.plot):
+        return 2
     print("\n".join(lines))
     return 0
 
@@ -187,12 +193,8 @@ def _linearize(args):
         print(error, file=sys.stderr)
         return 2
     report = _linear_report(lin, schedule)
-    if args.plot:
-        try:
-            _linear_plot(lin, args.plot)
-        except OSError as error:
-            print(f"{args.plot}: cannot write the plot ({error.strerror})", file=sys.stderr)
-            return 2
+    if args.plot and not _plotted(_linear_plot, lin, args.plot):
+        return 2
     print(json.dumps(report, indent=2) if args.json else "\n".join(_linear_text(report)))
     return 0
 

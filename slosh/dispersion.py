@@ -36,7 +36,7 @@ from scipy.special import ndtr, ndtri
 
 from slosh.closed_loop import CASES
 from slosh.environment import wind_velocity
-from slosh.scenario import loads_scenario, resolve_scenario
+from slosh.scenario import loads_scenario, read_scenario
 from slosh.vehicle import VehicleError, _number
 
 __all__ = ["PARAMETERS", "PER_MODE", "LIMITS", "Distribution", "Campaign", "base_name", "load_campaign",
@@ -167,14 +167,7 @@ def load_campaign(campaign):
     slosh.vehicle.VehicleError
         One line, ``file: field = value: rule``.
     """
-    path, label = resolve_scenario(campaign)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise VehicleError(label, "file", str(path), f"cannot be read ({error.strerror})") from None
-    except UnicodeDecodeError as error:
-        raise VehicleError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
-    return loads_campaign(text, label, path.stem)
+    return loads_campaign(*read_scenario(campaign))
 
 
 def loads_campaign(text, label, name):

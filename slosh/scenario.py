@@ -15,7 +15,7 @@ from pathlib import Path
 
 from slosh.vehicle import VehicleError, _pitch_program, _Reader, _wind, load
 
-__all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "resolve_scenario", "SCENARIO_DIR"]
+__all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "read_scenario", "resolve_scenario", "SCENARIO_DIR"]
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 
@@ -78,14 +78,24 @@ def load_scenario(scenario):
     slosh.vehicle.VehicleError
         One line naming the file, the field, the value and the rule.
     """
+    return loads_scenario(*read_scenario(scenario))
+
+
+def read_scenario(scenario):
+    """Text, display label and name of a scenario file given by name or path.
+
+    Raises
+    ------
+    slosh.vehicle.VehicleError
+        If the file cannot be read or is not UTF-8.
+    """
     path, label = resolve_scenario(scenario)
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8"), label, path.stem
     except OSError as error:
         raise VehicleError(label, "file", str(path), f"cannot be read ({error.strerror})") from None
     except UnicodeDecodeError as error:
         raise VehicleError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
-    return loads_scenario(text, label, path.stem)
 
 
 def resolve_scenario(scenario):
