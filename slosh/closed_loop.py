@@ -31,6 +31,7 @@ from types import SimpleNamespace
 import casadi as ca
 import numpy as np
 from scipy.linalg import expm
+from threadpoolctl import threadpool_limits
 
 from slosh import notch as notch_mod
 from slosh.autopilot import (
@@ -271,7 +272,10 @@ def reference_matrices(schedule, t, loop):
     M[:, 4, 3] = -loop.omega_a**2
     M[:, 4, 4] = -2 * loop.zeta_a * loop.omega_a
     M[:, 4, 5] = loop.omega_a**2
-    Z = expm(M * loop.dt)  # batched over the leading axis
+    # thousands of 7 x 7 products: a multithreaded BLAS only fights itself (40 s against 0.3 s
+    # on two busy cores), so one BLAS thread here
+    with threadpool_limits(1, user_api="blas"):
+        Z = expm(M * loop.dt)  # batched over the leading axis
     return Z[:, :5, :5], Z[:, :5, 5:]
 
 
