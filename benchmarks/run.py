@@ -209,9 +209,9 @@ def closed_loop_lines(results):
         f"- Compiled C: the whole-flight `mapaccum` built and compiled (or loaded from the cache) in "
         f"{setup['whole_mapaccum_build_s']:.1f} s, the {100}-step `compiled_flight` in "
         f"{setup['chunk_function_build_or_load_s']:.1f} s.",
-        f"- `run(..., backend='numpy')` was not timed whole (it would add {REPEATS} x "
-        f"{setup['flight_inputs_s']:.0f} s of `flight_inputs`); it is about `flight_inputs` plus the NumPy loop, "
-        f"{(setup['flight_inputs_s'] + rows['numpy_step_loop']['median']):.0f} s.",
+        f"- `run(..., backend='numpy')` was not timed whole: it is `flight_inputs` plus the NumPy loop above, "
+        f"about {(setup['flight_inputs_s'] + rows['numpy_step_loop']['median']):.0f} s, and {REPEATS} more such "
+        "runs would take `make bench` past its 10-minute budget.",
         "",
         "### Where the time goes",
         "",
