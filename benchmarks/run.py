@@ -463,7 +463,30 @@ def report(results):
     return "\n".join(lines)
 
 
+def campaign_lines(results):
+    mc = results["montecarlo"]
+    one, two = mc["1_worker"], mc["2_workers"]
+    return [
+        "",
+        f"## Monte Carlo campaign: {one['runs']} dispersed 150 s flights of `scenarios/montecarlo_default.toml`",
+        "",
+        f"`{one['command']} --workers K` as a child process, once per K (the whole command: Dask cluster,"
+        " nominal set-up, chunks of 16 through the compiled `map`, Parquet, report). The 1 000-run campaign of"
+        " the issue is the same command with `--runs 1000` (about 9 min at these rates), too long for this"
+        " report's 10-minute budget.",
+        "",
+        "| workers | wall s | runs/s | peak RSS of a process, MB |",
+        "| --- | --- | --- | --- |",
+        f"| 1 | {one['wall_s']:.1f} | {one['runs_per_s']:.2f} | {one['peak_rss_mb']:.0f} |",
+        f"| 2 | {two['wall_s']:.1f} | {two['runs_per_s']:.2f} | {two['peak_rss_mb']:.0f} |",
+        "",
+        f"Speed-up on 2 workers {mc['speedup_2_workers']:.2f}, parallel efficiency {100 * mc['parallel_efficiency']:.0f} %"
+        " (the fixed set-up of each campaign included).",
+    ]
+
+
 def main():
+    import campaign
     import flights
     import rk4
 
@@ -483,12 +506,15 @@ def main():
         print("timing the linear models ...", flush=True)
         results["pitch_queries"] = flights.pitch_queries(REPEATS)
         results["linearize"] = flights.linearize_time(REPEATS)
+    print("timing a Monte Carlo campaign on 1 and 2 workers ...", flush=True)
+    results.update(campaign.run_all(int(os.environ.get("BENCH_MC_RUNS", "32"))))
     results["load"]["end"] = load()
     results["total_s"] = time.perf_counter() - t_start
     summarize(results)
     (ROOT / "benchmarks" / "results.json").write_text(json.dumps(results, indent=2) + "\n")
-    (ROOT / "BENCHMARKS.md").write_text(report(results))
-    print(report(results))
+    text = report(results) + "\n".join(campaign_lines(results)) + "\n"
+    (ROOT / "BENCHMARKS.md").write_text(text)
+    print(text)
 
 
 if __name__ == "__main__":
