@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 derive: venv
-	$(PY) -m slosh.derive --out generated $(MODES)
+	@$(PY) -m slosh.derive --out generated $(MODES)
 
 test: venv
 	$(PY) -m pytest -q
