@@ -94,6 +94,7 @@ class Loop:
 
     @property
     def n_notch(self):
+        """Size of one axis' notch state (0 without a notch)."""
         if self.case == "adaptive":
             return len(notch_mod.state_names(self.notch_settings))
         return 2 if self.case == "fixed" else 0
@@ -396,6 +397,7 @@ class Flight:
         return _split(self.states, self.loop.state_layout)[name]
 
     def output(self, name):
+        """One row of ``outputs`` by its name in ``Loop.OUTPUTS``."""
         return self.outputs[Loop.OUTPUTS.index(name)]
 
 
