@@ -472,7 +472,7 @@ def campaign_lines(results):
         "",
         f"`{one['command']} --workers K` as a child process, once per K (the whole command: Dask cluster,"
         " nominal set-up, chunks of 16 through the compiled `map`, Parquet, report). The 1 000-run campaign of"
-        " the issue is the same command with `--runs 1000` (about 9 min at these rates), too long for this"
+        " the issue is the same command with `--runs 1000`, left out of this"
         " report's 10-minute budget.",
         "",
         "| workers | wall s | runs/s | peak RSS of a process, MB |",
