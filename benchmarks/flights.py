@@ -71,16 +71,6 @@ def one_step_function(loop, plant, name, ops=None):
     return ca.Function(name, [state, inputs], [new, out])
 
 
-def rows_of(loop, name):
-    """Rows of one part of the per-step inputs (``Loop.input_layout``)."""
-    k = 0
-    for part, size in loop.input_layout:
-        if part == name:
-            return slice(k, k + size)
-        k += size
-    raise KeyError(name)
-
-
 OP_NAMES = {getattr(ca, n): n[3:].lower() for n in dir(ca) if n.startswith("OP_")}
 EXPENSIVE = ("sin", "cos", "tan", "acos", "asin", "atan", "atan2", "exp", "log", "sqrt", "pow", "constpow",
              "div", "fmin", "fmax", "if_else_zero")
@@ -218,7 +208,7 @@ def flight_batch(s, chunk_fn, chunk, repeats, flights=FLIGHT_BATCH, seconds=FLIG
     steps = int(round(seconds / s.sc.dt / chunk)) * chunk
     seeds = [s.sc.seed + b for b in range(flights)]
     nominal, noise = noise_inputs(s, seeds, steps)
-    rows = np.r_[rows_of(s.loop, "gyro"), rows_of(s.loop, "nav")]
+    rows = np.r_[s.loop.input_rows("gyro"), s.loop.input_rows("nav")]
     calls = {w: MappedFlights(chunk_fn, chunk, s.x0, nominal, noise, rows, w) for w in workers}
     loads, finals = [], {}
     wall, cpu, assembly = ({w: [] for w in workers} for _ in range(3))
@@ -255,7 +245,7 @@ def numpy_batch(s, repeats, flights=FLIGHT_BATCH, seconds=NUMPY_BATCH_S):
     steps = int(round(seconds / s.sc.dt))
     seeds = [s.sc.seed + b for b in range(flights)]
     nominal, noise = noise_inputs(s, seeds, steps)
-    rows = np.r_[rows_of(s.loop, "gyro"), rows_of(s.loop, "nav")]
+    rows = np.r_[s.loop.input_rows("gyro"), s.loop.input_rows("nav")]
     inputs = np.repeat(nominal[:, :, None], flights, axis=2)
     inputs[rows] = noise.transpose(2, 1, 0)
     ops = _numpy_ops(s.sched.plant)

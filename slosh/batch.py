@@ -124,15 +124,6 @@ def _plant(modes):
     return Plant(modes)
 
 
-def _rows(loop, part):
-    start = 0
-    for name, size in loop.input_layout:
-        if name == part:
-            return slice(start, start + size)
-        start += size
-    raise KeyError(part)
-
-
 def _true_frequency(nom, grid_params):
     """Slosh-pole frequency of each mode of the pitch model with ``grid_params``, Hz, on ``nom.t``."""
     E, A, _ = _plant(nom.modes).pitch_state_space(grid_params, nom.grid_speed)
@@ -166,9 +157,9 @@ def run_inputs(nom, seed, i):
     grid_params = disperse_params(nom.grid_params, nom.param_names, values, wind, nom.grid_altitude)
     rng = noise_rng(values, seed, i)
     sensors, n = scenario.vehicle.sensors, nom.t.size
-    inputs[_rows(nom.loop, "gyro")] = (rng.normal(scale=sensors.gyro_noise_density / np.sqrt(scenario.dt),
+    inputs[nom.loop.input_rows("gyro")] = (rng.normal(scale=sensors.gyro_noise_density / np.sqrt(scenario.dt),
                                                   size=(2, n)) + sensors.gyro_bias)
-    inputs[_rows(nom.loop, "nav")] = rng.normal(scale=scenario.nav_noise, size=(2, n))
+    inputs[nom.loop.input_rows("nav")] = rng.normal(scale=scenario.nav_noise, size=(2, n))
     return values, inputs, _true_frequency(nom, grid_params)
 
 

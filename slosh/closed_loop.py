@@ -114,6 +114,10 @@ class Loop:
 
     OUTPUTS = ("delta_cmd_p", "delta_cmd_y", "y", "y_m", "e", "k0", "f_est")
 
+    def input_rows(self, name):
+        """Row indices of one part (``"p"``, ``"gyro"``, ...) of the per-step inputs."""
+        return _split(np.arange(_size(self.input_layout)), self.input_layout)[name]
+
 
 def _split(vec, layout):
     parts, k = {}, 0
