@@ -24,12 +24,11 @@ from functools import lru_cache
 
 import casadi as ca
 import numpy as np
-from scipy.linalg import eigvals
 
 from slosh import closed_loop as cl
 from slosh.autopilot import LoopConfig, design
 from slosh.dispersion import LIMITS, base_name, disperse_params, draw, noise_rng
-from slosh.linear import _slosh_poles
+from slosh.linear import slosh_modes
 from slosh.metrics import db, estimator_accuracy, slosh_band_rms
 from slosh.plant import Plant
 from slosh.schedule import Schedule
@@ -41,7 +40,6 @@ __all__ = ["Nominal", "METRICS", "nominal", "run_inputs", "fly", "metrics", "run
 METRICS = ("max_slosh_m", "max_delta_deg", "max_delta_rate_deg_s", "delta_band_rms_db", "delta_band_reduction_db",
            "frequency_error_pct", "convergence_time_s", "t_end_s")
 
-FREQUENCY_GRID_S = 2.0  # spacing of the true-frequency grid, as in slosh.closed_loop.slosh_pole_frequency
 
 
 @dataclass(frozen=True)
@@ -111,7 +109,7 @@ def nominal(campaign):
     band = db(slosh_band_rms(pid.t, pid.output("delta_cmd_p"), pid.slosh_frequency))
     e = np.abs(pid.part("x")[13:13 + 2 * schedule.modes]).max(axis=0)
     first = float(pid.t[np.argmax(e > EXCITATION_M)]) if (e > EXCITATION_M).any() else float(pid.t[0])
-    grid = np.linspace(fi.t[0], fi.t[-1], max(2, int((fi.t[-1] - fi.t[0]) / FREQUENCY_GRID_S) + 1))
+    grid = np.linspace(fi.t[0], fi.t[-1], max(2, int((fi.t[-1] - fi.t[0]) / cl.FREQUENCY_GRID_S) + 1))
     return Nominal(campaign=campaign, loop=loop, param_names=tuple(schedule.param_names), modes=schedule.modes,
                    t=fi.t, inputs=fi.inputs, x0=cl.initial_state(loop, schedule, scenario),
                    altitude=schedule.altitude(fi.t), grid=grid, grid_params=schedule.params(grid),
@@ -126,10 +124,7 @@ def _plant(modes):
 
 def _true_frequency(nom, grid_params):
     """Slosh-pole frequency of each mode of the pitch model with ``grid_params``, Hz, on ``nom.t``."""
-    E, A, _ = _plant(nom.modes).pitch_state_space(grid_params, nom.grid_speed)
-    poles = np.array([eigvals(A[:, :, g], E[:, :, g]) for g in range(nom.grid.size)])
-    omegas = grid_params[[nom.param_names.index(f"omega_z{i}") for i in range(1, nom.modes + 1)]].T
-    freq, _ = _slosh_poles(poles, omegas)
+    freq, _ = slosh_modes(grid_params, nom.grid_speed, nom.modes)
     return np.array([np.interp(nom.t, nom.grid, freq[:, i]) for i in range(nom.modes)])
 
 

@@ -309,12 +309,15 @@ def lift_off_frequency(schedule):
                  / (2 * np.pi))
 
 
+FREQUENCY_GRID_S = 2.0  # s: spacing of the frequency grid, interpolated in between
+
+
 def slosh_pole_frequency(schedule, t):
     """Frequency of each slosh pole of the pitch model along ``t``, Hz, shape ``(modes, len(t))``."""
-    from slosh.linear import linearize
+    from slosh.linear import slosh_modes
 
-    grid = np.linspace(t[0], t[-1], max(2, int((t[-1] - t[0]) / 2.0) + 1))
-    f = linearize(schedule, grid).slosh_frequency
+    grid = np.linspace(t[0], t[-1], max(2, int((t[-1] - t[0]) / FREQUENCY_GRID_S) + 1))
+    f, _ = slosh_modes(schedule.params(grid), schedule.speed(grid), schedule.modes)
     return np.array([np.interp(t, grid, f[:, i]) for i in range(schedule.modes)])
 
 

@@ -17,10 +17,11 @@ from dataclasses import dataclass
 import casadi as ca
 import control
 import numpy as np
+from scipy.linalg import eigvals
 
 from slosh.plant import Plant
 
-__all__ = ["pitch_coefficients", "pitch_tf", "Linearization", "linearize", "Trim", "TrimError", "trim",
+__all__ = ["pitch_coefficients", "pitch_tf", "slosh_modes", "Linearization", "linearize", "Trim", "TrimError", "trim",
            "reference_state"]
 
 
@@ -210,6 +211,29 @@ def _slosh_poles(poles, omegas):
             freq[k, i] = np.abs(lam) / (2 * np.pi)
             damp[k, i] = -lam.real / np.abs(lam)
     return freq, damp
+
+
+def slosh_modes(p, u0, modes):
+    """Frequency and damping of each slosh pole of the pitch model.
+
+    Parameters
+    ----------
+    p : ndarray, shape ``(n_p, N)``
+        Parameter vectors in ``Plant(modes).param_names`` order.
+    u0 : ndarray, shape ``(N,)``
+        Reference speeds, m/s.
+    modes : int
+
+    Returns
+    -------
+    frequency, damping : ndarray, shape ``(N, modes)``
+        Hz and damping ratio, from the generalized eigenvalues of ``(A, E)``.
+    """
+    plant = Plant(modes)
+    E, A, _ = plant.pitch_state_space(p, u0)
+    poles = np.array([eigvals(A[:, :, k], E[:, :, k]) for k in range(E.shape[2])])
+    omegas = p[[plant.param_names.index(f"omega_z{i}") for i in range(1, modes + 1)]].T
+    return _slosh_poles(poles, omegas)
 
 
 def linearize(vehicle, t):
