@@ -61,16 +61,6 @@ def setup():
                            design_s=design_s, flight_inputs_s=inputs_s)
 
 
-def one_step_function(loop, plant, name, ops=None):
-    """The one-step ``casadi.Function`` ``(state, inputs) -> (new_state, outputs)``."""
-    from slosh.closed_loop import _casadi_ops, step
-
-    state = ca.SX.sym("state", sum(s for _, s in loop.state_layout))
-    inputs = ca.SX.sym("inputs", sum(s for _, s in loop.input_layout))
-    new, out = step(loop, state, inputs, ops or _casadi_ops(plant))
-    return ca.Function(name, [state, inputs], [new, out])
-
-
 OP_NAMES = {getattr(ca, n): n[3:].lower() for n in dir(ca) if n.startswith("OP_")}
 EXPENSIVE = ("sin", "cos", "tan", "acos", "asin", "atan", "atan2", "exp", "log", "sqrt", "pow", "constpow",
              "div", "fmin", "fmax", "if_else_zero")
@@ -289,7 +279,7 @@ def _flight_inputs_main(repeats):
 
 def run_all(repeats, plant_limit_2_modes, tmp):
     """Every closed-loop section; ``plant_limit_2_modes`` is the compiled 2-mode plant-only row of this run."""
-    from slosh.closed_loop import CHUNK, _casadi_ops, compiled_flight, run
+    from slosh.closed_loop import CHUNK, casadi_ops, compiled_flight, run, step_function
 
     print("  closed loop: design and per-step inputs ...", flush=True)
     s = setup()
@@ -299,7 +289,7 @@ def run_all(repeats, plant_limit_2_modes, tmp):
     rows = {}
 
     print("  closed loop: compiled ...", flush=True)
-    one = one_step_function(loop, plant, f"bench_cl_{CASE}")
+    one = step_function(loop, casadi_ops(plant), f"bench_cl_{CASE}")
     t0 = time.perf_counter()
     whole = compiled(one.mapaccum(f"bench_cl_{CASE}_{steps}", steps))
     whole_build_s = time.perf_counter() - t0
@@ -340,9 +330,9 @@ def run_all(repeats, plant_limit_2_modes, tmp):
     print("  closed loop: profile ...", flush=True)
     from rk4 import rk4_step_function
 
-    no_plant_ops = SimpleNamespace(**vars(_casadi_ops(plant)))
+    no_plant_ops = SimpleNamespace(**vars(casadi_ops(plant)))
     no_plant_ops.rhs = lambda x, u, p: ca.SX.zeros(x.shape[0])
-    no_plant = one_step_function(loop, plant, f"bench_cl_{CASE}_no_plant", no_plant_ops)
+    no_plant = step_function(loop, no_plant_ops, f"bench_cl_{CASE}_no_plant")
     no_plant_stats, _ = timed(BufferCall(compiled(no_plant.mapaccum(f"bench_cl_{CASE}_no_plant_{steps}", steps)),
                                          x0, inputs.T), repeats)
     plant_step = rk4_step_function(plant.casadi_rhs, "bench_plant_rk4")

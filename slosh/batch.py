@@ -22,7 +22,6 @@ the batch a run is in.
 from dataclasses import dataclass
 from functools import lru_cache
 
-import casadi as ca
 import numpy as np
 
 from slosh import closed_loop as cl
@@ -162,11 +161,7 @@ def run_inputs(nom, seed, i):
 def _batch_function(loop, modes, width):
     from slosh.compiled import compiled
 
-    n_state = sum(size for _, size in loop.state_layout)
-    n_in = sum(size for _, size in loop.input_layout)
-    state, inputs = ca.SX.sym("state", n_state), ca.SX.sym("inputs", n_in)
-    new, out = cl.step(loop, state, inputs, cl._casadi_ops(_plant(modes)))
-    one = ca.Function(f"mc_{loop.case}_step", [state, inputs], [new, out])
+    one = cl.step_function(loop, cl.casadi_ops(_plant(modes)), f"mc_{loop.case}_step")
     return compiled(one.mapaccum(f"mc_{loop.case}_chunk", cl.CHUNK).map(width, "serial"))
 
 

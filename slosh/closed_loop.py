@@ -42,7 +42,7 @@ from slosh.autopilot import (
 )
 
 __all__ = ["CASES", "Loop", "Flight", "FlightInputs", "Divergence", "make_loop", "flight_inputs", "initial_state",
-           "reference_matrices", "step", "compiled_flight", "run", "lift_off_frequency", "slosh_pole_frequency"]
+           "reference_matrices", "step", "step_function", "casadi_ops", "compiled_flight", "run", "lift_off_frequency", "slosh_pole_frequency"]
 
 CASES = ("rigid", "pid", "fixed", "adaptive")
 """rigid: no slosh; pid: slosh, PID alone; fixed: PID + notch at the lift-off frequency;
@@ -54,7 +54,8 @@ def _numpy_ops(plant):
                            sin=np.sin, sqrt=np.sqrt)
 
 
-def _casadi_ops(plant):
+def casadi_ops(plant):
+    """The operations namespace that runs :func:`step` on ``casadi.SX`` with ``plant``."""
     return SimpleNamespace(**vars(notch_mod.CASADI_OPS), rhs=plant.casadi_rhs,
                            concat=lambda parts: ca.vertcat(*parts), sin=ca.sin, sqrt=ca.sqrt)
 
@@ -415,11 +416,16 @@ def compiled_flight(loop, plant):
     """``casadi.Function`` running :data:`CHUNK` steps, compiled to C (VM without a compiler)."""
     from slosh.compiled import compiled
 
+    one = step_function(loop, casadi_ops(plant), f"closed_loop_{loop.case}")
+    return compiled(one.mapaccum(f"closed_loop_{loop.case}_chunk", CHUNK))
+
+
+def step_function(loop, ops, name):
+    """:func:`step` as ``casadi.Function(name, [state, inputs], [new_state, outputs])`` on SX."""
     state = ca.SX.sym("state", _size(loop.state_layout))
     inputs = ca.SX.sym("inputs", _size(loop.input_layout))
-    new, out = step(loop, state, inputs, _casadi_ops(plant))
-    one = ca.Function(f"closed_loop_{loop.case}", [state, inputs], [new, out])
-    return compiled(one.mapaccum(f"closed_loop_{loop.case}_chunk", CHUNK))
+    new, out = step(loop, state, inputs, ops)
+    return ca.Function(name, [state, inputs], [new, out])
 
 
 def _envelope(flight_states, loop, plant, t):
