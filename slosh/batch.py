@@ -207,7 +207,7 @@ def fly(nom, inputs, slosh_frequency, width=None):
     plant = _plant(nom.modes)
     for b in range(count):
         s = states[:, b]
-        hit = cl._envelope(s, nom.loop, plant, nom.t)
+        hit = cl.envelope(s, nom.loop, plant, nom.t)
         end = n if hit is None else hit[0] + 1
         flights.append(cl.Flight(case=nom.loop.case, t=nom.t[:end], states=s[:, :end], outputs=outputs[:, b, :end],
                                  slosh_frequency=slosh_frequency[b][:, :end], loop=nom.loop,

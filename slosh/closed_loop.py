@@ -42,7 +42,7 @@ from slosh.autopilot import (
 )
 
 __all__ = ["CASES", "Loop", "Flight", "FlightInputs", "Divergence", "make_loop", "flight_inputs", "initial_state",
-           "reference_matrices", "step", "step_function", "casadi_ops", "compiled_flight", "run", "lift_off_frequency", "slosh_pole_frequency"]
+           "reference_matrices", "step", "step_function", "casadi_ops", "envelope", "compiled_flight", "run", "lift_off_frequency", "slosh_pole_frequency"]
 
 CASES = ("rigid", "pid", "fixed", "adaptive")
 """rigid: no slosh; pid: slosh, PID alone; fixed: PID + notch at the lift-off frequency;
@@ -428,8 +428,8 @@ def step_function(loop, ops, name):
     return ca.Function(name, [state, inputs], [new, out])
 
 
-def _envelope(flight_states, loop, plant, t):
-    """First violation of the physical envelope, or None."""
+def envelope(flight_states, loop, plant, t):
+    """First departure of a flight from the physical envelope: ``(step, Divergence)``, or None."""
     x = flight_states[:loop.n_x]
     names = plant.state_names
     bad = ~np.all(np.isfinite(flight_states), axis=0)
@@ -511,7 +511,7 @@ def run(schedule, scenario, case, gains, config, backend="compiled", t_end=None,
                 break
     else:
         raise ValueError(f"backend = {backend!r}: must be 'compiled' or 'numpy'")
-    hit = _envelope(states, loop, schedule.plant, fi.t)
+    hit = envelope(states, loop, schedule.plant, fi.t)
     end = n if hit is None else hit[0] + 1
     return Flight(case=case, t=fi.t[:end], states=states[:, :end], outputs=outputs[:, :end],
                   slosh_frequency=fi.slosh_frequency[:, :end], loop=loop, divergence=None if hit is None else hit[1])
