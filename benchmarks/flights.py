@@ -1,13 +1,13 @@
 """Closed-loop benchmarks: the adaptive-notch flight of ``scenarios/default.toml``.
 
-The loop is :func:`slosh.closed_loop.step` (6-DOF + 2 slosh modes, TVC actuator,
+The loop is :func:`slosh.sim.closed_loop.step` (6-DOF + 2 slosh modes, TVC actuator,
 rate filters, reference model, adaptive notches, PID, RK4), timed on
 
 * the compiled path: a ``mapaccum`` over the whole flight called once through
   ``casadi.Function.buffer()`` (the same call as the plant-only limit), the
-  :data:`slosh.closed_loop.CHUNK`-step function of
-  :func:`slosh.closed_loop.compiled_flight` called once per chunk, through the
-  buffer and as a plain call (what :func:`slosh.closed_loop.run` does), and
+  :data:`slosh.sim.closed_loop.CHUNK`-step function of
+  :func:`slosh.sim.closed_loop.compiled_flight` called once per chunk, through the
+  buffer and as a plain call (what :func:`slosh.sim.closed_loop.run` does), and
   ``run`` itself, which also precomputes the per-step inputs;
 * the NumPy path: the same ``step`` on NumPy, one Python call per step;
 * batches of flights that differ in their gyro and navigation noise seeds,
@@ -40,10 +40,11 @@ NUMPY_BATCH_S = float(os.environ.get("BENCH_NUMPY_BATCH_S", "5"))
 
 def setup():
     """Scenario, schedule, gains, loop, per-step inputs of the 150 s flight and the initial state."""
-    from slosh.autopilot import LoopConfig, design
-    from slosh.closed_loop import flight_inputs, initial_state, make_loop
-    from slosh.scenario import load_scenario
-    from slosh.schedule import Schedule
+    from slosh.gnc.autopilot import LoopConfig
+    from slosh.gnc.design import design
+    from slosh.sim.closed_loop import flight_inputs, initial_state, make_loop
+    from slosh.sim.scenario import load_scenario
+    from slosh.vehicle.schedule import Schedule
 
     t0 = time.perf_counter()
     sc = load_scenario("default")
@@ -77,7 +78,7 @@ def op_histogram(function):
 
 
 class ChunkLoop:
-    """The flight as :data:`slosh.closed_loop.CHUNK`-step calls from Python, through the buffer."""
+    """The flight as :data:`slosh.sim.closed_loop.CHUNK`-step calls from Python, through the buffer."""
 
     def __init__(self, fn, x0, inputs, chunk):
         self.x0, self.inputs, self.chunk = np.array(x0, dtype=float), inputs, chunk
@@ -95,7 +96,7 @@ class ChunkLoop:
 
 
 def plain_chunk_loop(fn, x0, inputs, chunk):
-    """The flight as :func:`slosh.closed_loop.run` calls it: plain calls, outputs through ``casadi.DM``."""
+    """The flight as :func:`slosh.sim.closed_loop.run` calls it: plain calls, outputs through ``casadi.DM``."""
     state = x0
     for k in range(0, inputs.shape[1], chunk):
         xs, _ = fn(state, inputs[:, k:k + chunk])
@@ -105,7 +106,7 @@ def plain_chunk_loop(fn, x0, inputs, chunk):
 
 def numpy_loop(loop, plant, x0, inputs):
     """The NumPy path of ``run``: one ``step`` call per sample."""
-    from slosh.closed_loop import _numpy_ops, step
+    from slosh.sim.closed_loop import _numpy_ops, step
 
     ops = _numpy_ops(plant)
     state = x0
@@ -144,7 +145,7 @@ def noise_inputs(s, seeds, steps):
     """Per-step inputs of the first ``steps`` steps for each seed: the nominal ones with that seed's noise.
 
     Returns ``(nominal (n_in, steps), noise (B, steps, 4))``; ``noise[b]`` holds the
-    gyro and navigation rows, drawn as :func:`slosh.closed_loop.flight_inputs` draws them.
+    gyro and navigation rows, drawn as :func:`slosh.sim.closed_loop.flight_inputs` draws them.
     """
     sens, dt = s.sc.vehicle.sensors, s.sc.dt
     noise = np.empty((len(seeds), steps, 4))
@@ -230,7 +231,7 @@ def flight_batch(s, chunk_fn, chunk, repeats, flights=FLIGHT_BATCH, seconds=FLIG
 
 def numpy_batch(s, repeats, flights=FLIGHT_BATCH, seconds=NUMPY_BATCH_S):
     """``step`` on NumPy arrays with a trailing batch axis of ``flights`` flights of ``seconds``."""
-    from slosh.closed_loop import _numpy_ops, step
+    from slosh.sim.closed_loop import _numpy_ops, step
 
     steps = int(round(seconds / s.sc.dt))
     seeds = [s.sc.seed + b for b in range(flights)]
@@ -270,7 +271,7 @@ def flight_inputs_one_blas_thread(repeats):
 
 
 def _flight_inputs_main(repeats):
-    from slosh.closed_loop import flight_inputs
+    from slosh.sim.closed_loop import flight_inputs
 
     s = setup()
     stats, _ = timed(lambda: flight_inputs(s.sched, s.sc, s.loop, s.gains, s.t_end), repeats)
@@ -279,7 +280,7 @@ def _flight_inputs_main(repeats):
 
 def run_all(repeats, plant_limit_2_modes, tmp):
     """Every closed-loop section; ``plant_limit_2_modes`` is the compiled 2-mode plant-only row of this run."""
-    from slosh.closed_loop import CHUNK, casadi_ops, compiled_flight, run, step_function
+    from slosh.sim.closed_loop import CHUNK, casadi_ops, compiled_flight, run, step_function
 
     print("  closed loop: design and per-step inputs ...", flush=True)
     s = setup()
@@ -310,7 +311,7 @@ def run_all(repeats, plant_limit_2_modes, tmp):
         stats, label=f"compiled `compiled_flight`, {steps // CHUNK} plain calls (outputs via casadi.DM, as `run`)",
         check=trajectory_difference(final[None], reference))
 
-    print("  closed loop: slosh.closed_loop.run(..., backend='compiled') ...", flush=True)
+    print("  closed loop: slosh.sim.closed_loop.run(..., backend='compiled') ...", flush=True)
     stats, flight = timed(lambda: run(s.sched, s.sc, CASE, s.gains, s.config, backend="compiled"), repeats)
     rows["run_compiled"] = dict(
         stats, label="`run(..., backend='compiled')`: per-step inputs + compiled chunks + envelope check",
@@ -386,8 +387,8 @@ def run_all(repeats, plant_limit_2_modes, tmp):
 
 def pitch_queries(repeats, n=1000):
     """1 000 flight-time ``q/delta_p`` queries: coefficients vectorized, then ``control.TransferFunction`` each."""
-    from slosh.linear import _tf, pitch_coefficients
-    from slosh.schedule import Schedule
+    from slosh.gnc.linear import _tf, pitch_coefficients
+    from slosh.vehicle.schedule import Schedule
 
     sched = Schedule("default")
     t = np.linspace(sched.t_start, sched.t_end, n)
@@ -400,9 +401,9 @@ def pitch_queries(repeats, n=1000):
 
 
 def linearize_time(repeats, t=60.0):
-    """One full :func:`slosh.linear.linearize` call of the default schedule at ``t``."""
-    from slosh.linear import linearize
-    from slosh.schedule import Schedule
+    """One full :func:`slosh.gnc.linear.linearize` call of the default schedule at ``t``."""
+    from slosh.gnc.linear import linearize
+    from slosh.vehicle.schedule import Schedule
 
     sched = Schedule("default")
     linearize(sched, t)  # first call builds the CasADi functions

@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from slosh.notch import initial_state, notch_settings, notch_update
+from slosh.gnc.notch import initial_state, notch_settings, notch_update
 
 DT = 0.01
 SEEDS = 20

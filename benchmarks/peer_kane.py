@@ -1,6 +1,6 @@
 """Peer model for the benchmarks: the vehicle-slosh plant built with ``sympy.physics.mechanics``.
 
-The same model as the project's (docs: /work/shared/CONVENTIONS.md, and
+The same model as the project's (docs: docs/conventions.md, and
 ``tests/newton_euler.py``), formulated independently with Kane's method:
 
 - generalized coordinates ``x_I y_I z_I q_w q_x q_y q_z e_y1 e_z1 ...``;

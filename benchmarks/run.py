@@ -172,7 +172,7 @@ def closed_loop_lines(results):
         f"## Closed loop: {setup['flight_s']:.0f} s of `scenarios/default.toml`, case `{setup['case']}`, "
         f"{steps} steps of {setup['dt']} s",
         "",
-        f"The whole loop of `slosh.closed_loop.step`: the 6-DOF plant with {setup['modes']} slosh modes and the "
+        f"The whole loop of `slosh.sim.closed_loop.step`: the 6-DOF plant with {setup['modes']} slosh modes and the "
         "second-order TVC actuator under RK4, gyro and bending rate filters, the online reference model, the "
         f"two adaptive notches, attitude error and PID; {setup['states']} loop states and {setup['inputs_per_step']} "
         "precomputed inputs per step. The per-step inputs (`flight_inputs`) of the 150 s flight are computed once "
@@ -300,7 +300,7 @@ def closed_loop_lines(results):
                       f"({'closed form' if pq['closed_form'] else 'numeric: eigenvalues of E^-1 A'})",
                       pq["pitch_coefficients"]),
                      (f"{pq['queries']} `control.TransferFunction` objects from those coefficients "
-                      "(`slosh.linear._tf`, as `pitch_tf`)", pq["transfer_function_objects"]),
+                      "(`slosh.gnc.linear._tf`, as `pitch_tf`)", pq["transfer_function_objects"]),
                      (f"`linearize(Schedule('default'), {lin['t']})`, functions built", lin)):
         lines.append(f"| {label} | {r['median'] * 1e3:.1f} | {r['min'] * 1e3:.1f}-{r['max'] * 1e3:.1f} |")
     lines += ["", f"The first `linearize` call on a fresh `Schedule` takes {lin['first_call_fresh_schedule_s']:.2f} s.",

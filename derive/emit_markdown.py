@@ -65,7 +65,7 @@ class EquationsEmitter(Emitter):
             "",
             "Derived by SymPy from the energies with the quasi-coordinate Lagrange equations",
             "(Jafari, Khoshnood & Roshanian, eqs. 2-9). Frames, signs and names follow",
-            "`CONVENTIONS.md`. Nothing here was typed by hand.",
+            "`docs/conventions.md`. Nothing here was typed by hand.",
             "",
             "## Symbols",
             "",
@@ -163,7 +163,7 @@ def _pitch_section(pitch, tex):
             "$$\\frac{q}{\\delta_p} = \\frac{C\\,\\mathrm{adj}(sE - A)\\,B}{\\det(sE - A)}$$",
             "",
             f"a ratio of degree {2 * n + 1} over degree {2 * n + 2} in $s$. Its coefficients are formed",
-            "numerically from E, A and B (`slosh.linear`); expanding them symbolically swells.",
+            "numerically from E, A and B (`slosh.gnc.linear`); expanding them symbolically swells.",
             "",
         ]
         return out

@@ -1,7 +1,7 @@
 """Kinetic, potential and dissipation energies of the rigid part plus n slosh masses.
 
 These are the paper's eqs. (2), (4) and (5) in the form of
-``shared/CONVENTIONS.md``: slosh mass *i* is a point mass at
+``docs/conventions.md``: slosh mass *i* is a point mass at
 ``rho_i = [x_si, e_yi, e_zi]`` in the body frame, free to move in the body y-z
 plane, with springs ``k = m_s omega^2`` and dampers ``c = 2 m_s zeta omega``.
 """

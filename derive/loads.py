@@ -1,4 +1,4 @@
-"""Generalized forces of thrust, gravity and aerodynamics (``shared/CONVENTIONS.md``).
+"""Generalized forces of thrust, gravity and aerodynamics (``docs/conventions.md``).
 
 A force ``f`` (body components) applied at body point ``r`` does virtual work
 ``f . (dR + dtheta x r)``, so it adds ``f`` to F and ``r x f`` to M; applied to

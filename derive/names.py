@@ -1,4 +1,4 @@
-"""State, input and parameter names: the contract of ``shared/CONVENTIONS.md``.
+"""State, input and parameter names: the contract of ``docs/conventions.md``.
 
 The tuples fix the order used by every generated function.
 """

@@ -1,6 +1,6 @@
 """Frozen-time pitch-plane linearization of the derived equations (paper eq. 10).
 
-The reference motion of ``shared/CONVENTIONS.md``: ``u = u0 > 0``, every other
+The reference motion of ``docs/conventions.md``: ``u = u0 > 0``, every other
 velocity, rate and slosh coordinate zero, ``delta = 0``, thrust and drag acting,
 the attitude-gravity coupling neglected (``g0 = 0``, no wind, so no attitude
 state is needed).  The reference is not an equilibrium: the vehicle

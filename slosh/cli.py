@@ -4,10 +4,10 @@
 - ``linearize --vehicle NAME|FILE --t T [--json] [--plot PNG]``: the pitch
   transfer function, its poles and zeros, and the slosh modes at time ``T``;
 - ``sim --scenario NAME|FILE [--backend compiled|numpy] [--out DIR]``: the four
-  closed-loop cases, written to ``results/<scenario>/`` (see :mod:`slosh.simulation`);
+  closed-loop cases, written to ``results/<scenario>/`` (see :mod:`slosh.sim.simulation`);
   ``--mc-run I [--mc-seed S]`` instead replays run ``I`` of a Monte Carlo campaign;
 - ``montecarlo --scenario FILE --runs N ...``: a dispersed campaign on Dask
-  (:mod:`slosh.montecarlo`).
+  (:mod:`slosh.campaign.montecarlo`).
 
 Exit status 0 on success, 2 on a usage error or invalid input (one line on
 stderr, nothing on stdout, no file written).
@@ -19,9 +19,9 @@ import sys
 
 import numpy as np
 
-from slosh.montecarlo import add_parser as add_montecarlo_parser
-from slosh.montecarlo import main_montecarlo
-from slosh.vehicle import VehicleError
+from slosh.campaign.montecarlo import add_parser as add_montecarlo_parser
+from slosh.campaign.montecarlo import main_montecarlo
+from slosh.errors import InputError
 
 __all__ = ["main"]
 
@@ -108,11 +108,11 @@ def _plotted(draw, subject, path):
 
 
 def _vehicle_show(args):
-    from slosh.schedule import Schedule
+    from slosh.vehicle.schedule import Schedule
 
     try:
         schedule = Schedule(args.vehicle)
-    except VehicleError as error:
+    except InputError as error:
         print(error, file=sys.stderr)
         return 2
     times = np.linspace(schedule.t_start, schedule.t_end, 6)
@@ -183,13 +183,13 @@ def _linear_plot(lin, path):
 
 
 def _linearize(args):
-    from slosh.linear import linearize
-    from slosh.schedule import Schedule
+    from slosh.gnc.linear import linearize
+    from slosh.vehicle.schedule import Schedule
 
     try:
         schedule = Schedule(args.vehicle)
         lin = linearize(schedule, args.t)
-    except ValueError as error:  # VehicleError is one
+    except ValueError as error:  # InputError is one
         print(error, file=sys.stderr)
         return 2
     report = _linear_report(lin, schedule)
@@ -200,9 +200,9 @@ def _linearize(args):
 
 
 def _replay(args):
-    from slosh.batch import metrics, nominal
-    from slosh.dispersion import load_campaign
-    from slosh.montecarlo import replay
+    from slosh.campaign.batch import metrics, nominal
+    from slosh.campaign.dispersion import load_campaign
+    from slosh.campaign.montecarlo import replay
 
     try:
         campaign = load_campaign(args.scenario)
@@ -217,8 +217,8 @@ def _replay(args):
 
 
 def _sim(args):
-    from slosh.scenario import load_scenario
-    from slosh.simulation import simulate, write
+    from slosh.sim.scenario import load_scenario
+    from slosh.sim.simulation import simulate, write
 
     if args.mc_run is not None:
         return _replay(args)
@@ -232,7 +232,7 @@ def _sim(args):
                   file=sys.stderr, flush=True)
 
         sim = simulate(scenario, backend=args.backend, progress=progress)
-    except ValueError as error:  # VehicleError and the loop's configuration errors
+    except ValueError as error:  # InputError and the loop's configuration errors
         print(error, file=sys.stderr)
         return 2
     data = write(sim, out)

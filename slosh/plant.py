@@ -97,7 +97,7 @@ class Plant:
         return self._numpy.PITCH_PARAM_NAMES
 
     def pitch_state_space(self, p, u0):
-        """Pitch plane ``E x_dot = A x + B delta_p`` about ``u = u0``; see ``slosh.linear``.
+        """Pitch plane ``E x_dot = A x + B delta_p`` about ``u = u0``; see ``slosh.gnc.linear``.
 
         Returns
         -------

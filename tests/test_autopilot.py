@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from slosh.autopilot import (GainSchedule, LoopConfig, initial_pid_state, initial_rate_filter_state, pid_update,
-                             place_gains, rate_filter_state_names, rate_filter_update, second_order_lowpass)
-from slosh.notch import CASADI_OPS
+from slosh.gnc.autopilot import (LoopConfig, initial_pid_state, initial_rate_filter_state, pid_update,
+                                 rate_filter_state_names, rate_filter_update, second_order_lowpass)
+from slosh.gnc.design import GainSchedule, place_gains
+from slosh.gnc.notch import CASADI_OPS
 
 DT = 0.01
 FILTERS = [pytest.param(2 * math.pi * 25, 0.7, id="gyro"), pytest.param(10.0, 0.6, id="bending")]

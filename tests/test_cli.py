@@ -6,7 +6,7 @@ import sys
 import pytest
 
 from slosh.cli import main
-from slosh.vehicle import VEHICLE_DIR
+from slosh.vehicle.definition import VEHICLE_DIR
 
 
 def test_show_prints_the_schedule_and_plots(tmp_path, capsys):

@@ -9,12 +9,13 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from slosh.autopilot import LoopConfig, design
-from slosh.closed_loop import _attitude_error, run
-from slosh.metrics import db, slosh_band_rms
+from slosh.gnc.autopilot import LoopConfig
+from slosh.gnc.design import design
+from slosh.sim.closed_loop import _attitude_error, run
+from slosh.sim.metrics import db, slosh_band_rms
 from types import SimpleNamespace
-from slosh.scenario import load_scenario
-from slosh.schedule import Schedule
+from slosh.sim.scenario import load_scenario
+from slosh.vehicle.schedule import Schedule
 
 
 @pytest.fixture(scope="module")

@@ -5,11 +5,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from slosh.dispersion import PARAMETERS, disperse_params, draw, load_campaign, loads_campaign, noise_rng
-from slosh.environment import wind_velocity
-from slosh.vehicle import VehicleError
+from slosh.sim.scenario import SCENARIO_DIR
+from slosh.campaign.dispersion import PARAMETERS, disperse_params, draw, load_campaign, loads_campaign, noise_rng
+from slosh.vehicle.environment import wind_velocity
+from slosh.errors import InputError
 
-SMALL = Path(__file__).resolve().parent.parent / "scenarios" / "montecarlo_small.toml"
+SMALL = Path(str(SCENARIO_DIR / "montecarlo_small.toml"))
 HEAD = SMALL.read_text().split("[dispersions]\n")[0]
 
 
@@ -18,7 +19,7 @@ def campaign(dispersions, head=HEAD):
 
 
 def error(dispersions, head=HEAD):
-    with pytest.raises(VehicleError) as info:
+    with pytest.raises(InputError) as info:
         campaign(dispersions, head)
     return str(info.value)
 

@@ -1,4 +1,4 @@
-"""Pitch transfer function, full linearization and trim (slosh.linear)."""
+"""Pitch transfer function, full linearization and trim (slosh.gnc.linear)."""
 
 import json
 import subprocess
@@ -9,9 +9,10 @@ import control
 import numpy as np
 import pytest
 
-from slosh.linear import TrimError, linearize, pitch_coefficients, pitch_tf, trim
+from slosh.gnc.linear import TrimError, linearize, pitch_coefficients, pitch_tf, trim
 from slosh.plant import Plant
-from slosh.schedule import Schedule
+from slosh.vehicle.schedule import Schedule
+from slosh.vehicle.definition import VEHICLE_DIR
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +64,7 @@ def test_transfer_function_poles_equal_eigenvalues_of_the_casadi_jacobian(modes)
 
 def test_closed_form_coefficients_equal_the_numeric_route():
     """One mode: the generated a_n, a_d against det(sE - A) formed numerically."""
-    from slosh.linear import _numeric_coefficients
+    from slosh.gnc.linear import _numeric_coefficients
 
     rng = np.random.default_rng(2)
     plant = Plant(1)
@@ -159,7 +160,7 @@ def test_trim_balances_the_pitch_plane(default):
 
 
 def test_trim_outside_the_gimbal_limit_says_so(tmp_path):
-    text = open(Schedule("default").vehicle.source).read().replace("gimbal_limit_deg = 6.0", "gimbal_limit_deg = 0.01")
+    text = (VEHICLE_DIR / "default.toml").read_text().replace("gimbal_limit_deg = 6.0", "gimbal_limit_deg = 0.01")
     path = tmp_path / "tight.toml"
     path.write_text(text)
     with pytest.raises(TrimError, match="outside the gimbal limit"):

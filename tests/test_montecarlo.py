@@ -17,11 +17,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from slosh.batch import METRICS
-from slosh.dispersion import load_campaign
-from slosh.montecarlo import cli_main, execute, read_rows
+from slosh.campaign.batch import METRICS
+from slosh.sim.scenario import SCENARIO_DIR
+from slosh.campaign.dispersion import load_campaign
+from slosh.campaign.montecarlo import cli_main, execute, read_rows
 
-SMALL = Path(__file__).resolve().parent.parent / "scenarios" / "montecarlo_small.toml"
+SMALL = Path(str(SCENARIO_DIR / "montecarlo_small.toml"))
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
 RUNS = 8
 
@@ -53,8 +54,8 @@ def test_one_and_two_workers_identical(campaigns):
 
 
 def test_run_alone_equals_run_in_campaign(campaigns):
-    code = ("import json, sys; from slosh.montecarlo import replay; from slosh.batch import metrics, nominal;"
-            "from slosh.dispersion import load_campaign;"
+    code = ("import json, sys; from slosh.campaign.montecarlo import replay; from slosh.campaign.batch import metrics, nominal;"
+            "from slosh.campaign.dispersion import load_campaign;"
             f"f = replay({str(SMALL)!r}, 11, 5); nom = nominal(load_campaign({str(SMALL)!r}));"
             "print(json.dumps(metrics(nom, f)))")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, check=True)
@@ -80,7 +81,7 @@ def _failing_campaign(tmp_path):
 def test_kill_then_resume_with_failed_runs(tmp_path):
     scenario = _failing_campaign(tmp_path)
     runs, out = 30, tmp_path / "out"
-    command = [sys.executable, "-c", "import sys; from slosh.montecarlo import cli_main; sys.exit(cli_main())",
+    command = [sys.executable, "-c", "import sys; from slosh.campaign.montecarlo import cli_main; sys.exit(cli_main())",
                "--scenario", str(scenario), "--runs", str(runs), "--workers", "1", "--out", str(out), "--seed", "3"]
     proc = subprocess.Popen(command, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)

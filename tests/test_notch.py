@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from scipy import signal
 
-from slosh.notch import (AdaptiveNotch, FixedNotch, NotchBank, initial_state,
+from slosh.gnc.notch import (AdaptiveNotch, FixedNotch, NotchBank, initial_state,
                          notch_function, notch_settings, notch_update, state_names)
 
 DT = 0.01

@@ -5,10 +5,10 @@ import pytest
 from ambiance import Atmosphere
 from scipy.integrate import solve_ivp
 
-from slosh.environment import G0, R_E
+from slosh.vehicle.environment import G0, R_E
 from slosh.plant import Plant
-from slosh.schedule import Schedule
-from slosh.trajectory import pitch_command, pitch_knots
+from slosh.vehicle.schedule import Schedule
+from slosh.vehicle.trajectory import pitch_command, pitch_knots
 
 
 @pytest.fixture(scope="module")

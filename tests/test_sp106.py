@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.special import jvp
 
-from slosh.sp106 import bessel_roots, cylinder_slosh
+from slosh.vehicle.sp106 import bessel_roots, cylinder_slosh
 
 R, RHO, A = 1.5, 1141.0, 15.0
 

@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
-from slosh.autopilot import LoopConfig, design, second_order_lowpass
-from slosh.linear import linearize
-from slosh.notch import FixedNotch
-from slosh.schedule import Schedule
-from slosh.stability import closed_loop_poles, open_loop, plot_stability, rigid_margins, slosh_damping
+from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
+from slosh.gnc.design import design
+from slosh.gnc.linear import linearize
+from slosh.gnc.notch import FixedNotch
+from slosh.vehicle.schedule import Schedule
+from slosh.gnc.stability import closed_loop_poles, open_loop, plot_stability, rigid_margins, slosh_damping
 
 CONFIG = LoopConfig()
 TIMES = {"default": np.linspace(0.0, 149.0, 7), "textbook": np.array([0.0, 50.0, 100.0])}

@@ -72,7 +72,7 @@ def test_plant_rejects_bad_mode_counts(modes):
 
 
 def test_thrust_sign_conventions():
-    """delta_p > 0 pitches the nose up, delta_y > 0 yaws positive (CONVENTIONS)."""
+    """delta_p > 0 pitches the nose up, delta_y > 0 yaws positive (docs/conventions.md)."""
     plant = Plant(modes=1)
     values = dict.fromkeys(plant.param_names, 0.0)
     values.update(m=1e4, I_xx=1e4, I_yy=1e5, I_zz=1e5, T=1e5, x_g=-5.0, R_e=6.371e6, m_s1=10.0, x_s1=1.0)

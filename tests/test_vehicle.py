@@ -7,7 +7,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from slosh.vehicle import VEHICLE_DIR, Vehicle, VehicleError, load, loads
+from slosh.errors import InputError
+from slosh.vehicle.definition import VEHICLE_DIR, Vehicle, load, loads
 
 DEFAULT = (VEHICLE_DIR / "default.toml").read_text()
 TEXTBOOK = (VEHICLE_DIR / "textbook.toml").read_text()
@@ -53,13 +54,13 @@ def test_isp_gives_the_mass_flow(tmp_path):
 
 def test_error_message_is_one_line_file_field_value_rule():
     text = DEFAULT.replace("radius = 1.5\nbottom = 4.0", "radius = -1.5\nbottom = 4.0", 1)
-    with pytest.raises(VehicleError) as error:
+    with pytest.raises(InputError) as error:
         loads(text, SOURCE)
     assert str(error.value) == "vehicles/x.toml: tanks[1].radius = -1.5: must be > 0"
 
 
 def test_missing_file_is_a_vehicle_error(tmp_path):
-    with pytest.raises(VehicleError, match="cannot be read"):
+    with pytest.raises(InputError, match="cannot be read"):
         load(tmp_path / "nothing.toml")
 
 
@@ -126,7 +127,7 @@ MALFORMED = [
 @pytest.mark.parametrize("base, old, new, field, rule", MALFORMED, ids=[case[3] for case in MALFORMED])
 def test_malformed_file_names_the_field(base, old, new, field, rule):
     assert old in base
-    with pytest.raises(VehicleError) as error:
+    with pytest.raises(InputError) as error:
         loads(base.replace(old, new, 1), SOURCE)
     message = str(error.value)
     assert error.value.field == field
@@ -139,7 +140,7 @@ def test_at_least_thirty_malformed_cases():
 
 
 def test_invalid_utf8_is_a_vehicle_error():
-    with pytest.raises(VehicleError) as error:
+    with pytest.raises(InputError) as error:
         loads(DEFAULT.encode() + b"\xff\xfe", SOURCE)
     assert error.value.field == "file"
 
@@ -147,7 +148,7 @@ def test_invalid_utf8_is_a_vehicle_error():
 def _survives(text):
     try:
         result = loads(text, SOURCE)
-    except VehicleError as error:
+    except InputError as error:
         assert "\n" not in str(error)
     else:
         assert isinstance(result, Vehicle)

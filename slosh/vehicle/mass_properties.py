@@ -3,7 +3,7 @@
 Propellant is drawn from all tanks in proportion to their lift-off loads, so
 every tank empties at burnout ``t_b = sum(tank.mass) / mass_flow`` (for the
 ``default`` vehicle this is the mixture ratio 63 : 27 = 2.33). Each tank's
-liquid is split by the SP-106 analog (:mod:`slosh.sp106`) into slosh masses,
+liquid is split by the SP-106 analog (:mod:`slosh.vehicle.sp106`) into slosh masses,
 which are *not* part of the rigid part, and a fixed mass, which is: it is
 treated as a rigid solid cylinder of the tank radius and the fill height,
 centred at the SP-106 fixed-mass station.
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slosh.sp106 import cylinder_slosh
+from slosh.vehicle.sp106 import cylinder_slosh
 
 __all__ = ["MassProperties", "propellant_mass", "fill_height", "tank_slosh", "mass_properties"]
 
@@ -77,7 +77,7 @@ def tank_slosh(vehicle, t, accel):
 
     Parameters
     ----------
-    vehicle : slosh.vehicle.Vehicle
+    vehicle : slosh.vehicle.definition.Vehicle
         Physical form.
     t : float or array_like
         Flight time, s.
@@ -86,7 +86,7 @@ def tank_slosh(vehicle, t, accel):
 
     Returns
     -------
-    list of slosh.sp106.SloshAnalog
+    list of slosh.vehicle.sp106.SloshAnalog
         One per tank, in file order, heights above each tank's bottom.
     """
     return [
@@ -100,7 +100,7 @@ def mass_properties(vehicle, t):
 
     Parameters
     ----------
-    vehicle : slosh.vehicle.Vehicle
+    vehicle : slosh.vehicle.definition.Vehicle
         Physical form.
     t : float or array_like
         Flight time, s.

@@ -5,11 +5,11 @@ path. Two forms exist, told apart by the top-level key ``form``:
 
 - ``"physical"``: structure, cylindrical propellant tanks, engine, aerodynamics;
   mass properties and slosh parameters are computed from them.
-- ``"lumped"``: tables against flight time of the CONVENTIONS parameters, for
+- ``"lumped"``: tables against flight time of the parameters of ``docs/conventions.md``, for
   engineers who already have mass-property tables.
 
 Every field is checked for type, unit and range and unknown keys are rejected.
-The first violation raises :class:`VehicleError`, whose one-line message names
+The first violation raises :class:`InputError`, whose one-line message names
 the file, the field, the value and the rule, e.g.
 ``vehicles/x.toml: tanks[1].radius = -1.5: must be > 0``. Array indices are
 zero-based. ``docs/vehicles.md`` lists every key.
@@ -17,17 +17,22 @@ zero-based. ``docs/vehicles.md`` lists every key.
 
 import math
 import re
+from importlib import resources
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from slosh.environment import G0
+from slosh.errors import MISSING, InputError
+from slosh.vehicle.environment import G0
 
 __all__ = [
     "VEHICLE_DIR",
-    "VehicleError",
+    "TableReader",
+    "read_number",
+    "read_pitch_program",
+    "read_wind",
     "RigidItem",
     "Tank",
     "Engine",
@@ -45,29 +50,7 @@ __all__ = [
     "loads",
 ]
 
-VEHICLE_DIR = Path(__file__).resolve().parent.parent / "vehicles"
-_MISSING = object()
-
-
-class VehicleError(ValueError):
-    """A vehicle file breaks a rule: ``file: field = value: rule``.
-
-    Attributes
-    ----------
-    source, field, value, rule
-        The parts of the message.
-    """
-
-    def __init__(self, source, field, value, rule):
-        self.source, self.field, self.value, self.rule = source, field, value, rule
-        super().__init__(f"{source}: {field} = {_show(value)}: {rule}")
-
-
-def _show(value):
-    if value is _MISSING:
-        return "<missing>"
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
+VEHICLE_DIR = resources.files("slosh") / "data" / "vehicles"
 
 
 @dataclass(frozen=True)
@@ -177,7 +160,7 @@ class LumpedMode:
 
 @dataclass(frozen=True)
 class Lumped:
-    """Tables of the CONVENTIONS parameters against flight time (s)."""
+    """Tables of the parameters of ``docs/conventions.md`` against flight time (s)."""
 
     time: np.ndarray
     m: np.ndarray
@@ -220,38 +203,38 @@ class Vehicle:
         return self.propellant / self.engine.mass_flow
 
 
-class _Reader:
+class TableReader:
     """Typed, range-checked access to one TOML table, naming fields for errors."""
 
     def __init__(self, source, prefix, table, required, optional=()):
         self.source, self.prefix = source, prefix
         if not isinstance(table, dict):
-            raise VehicleError(source, prefix, table, "must be a table")
+            raise InputError(source, prefix, table, "must be a table")
         for key in table:
             if key not in required and key not in optional:
-                raise VehicleError(source, self.name(key), table[key], "unknown key")
+                raise InputError(source, self.name(key), table[key], "unknown key")
         for key in required:
             if key not in table:
-                raise VehicleError(source, self.name(key), _MISSING, "required")
+                raise InputError(source, self.name(key), MISSING, "required")
         self.table = table
 
     def name(self, key):
         return f"{self.prefix}.{key}" if self.prefix else key
 
     def fail(self, key, rule):
-        raise VehicleError(self.source, self.name(key), self.table.get(key, _MISSING), rule)
+        raise InputError(self.source, self.name(key), self.table.get(key, MISSING), rule)
 
     def has(self, key):
         return key in self.table
 
     def child(self, key, required, optional=()):
-        return _Reader(self.source, self.name(key), self.table[key], required, optional)
+        return TableReader(self.source, self.name(key), self.table[key], required, optional)
 
     def children(self, key, required, optional=()):
         items = self.table[key]
         if not isinstance(items, list) or not items:
             self.fail(key, "must be a non-empty array of tables")
-        return [_Reader(self.source, f"{self.name(key)}[{i}]", item, required, optional) for i, item in enumerate(items)]
+        return [TableReader(self.source, f"{self.name(key)}[{i}]", item, required, optional) for i, item in enumerate(items)]
 
     def string(self, key):
         value = self.table[key]
@@ -260,7 +243,7 @@ class _Reader:
         return value
 
     def number(self, key, **bounds):
-        return _number(self.source, self.name(key), self.table[key], bounds)
+        return read_number(self.source, self.name(key), self.table[key], bounds)
 
     def integer(self, key, minimum):
         value = self.table[key]
@@ -277,10 +260,10 @@ class _Reader:
             self.fail(key, "must be a non-empty array of numbers")
         if length is not None and len(values) != length:
             self.fail(key, f"must have {length} entries, has {len(values)}")
-        out = np.array([_number(self.source, f"{field}[{i}]", v, bounds) for i, v in enumerate(values)])
+        out = np.array([read_number(self.source, f"{field}[{i}]", v, bounds) for i, v in enumerate(values)])
         for i in range(1, len(out)):
             if increasing and not out[i] > out[i - 1]:
-                raise VehicleError(self.source, f"{field}[{i}]", values[i], "must be strictly increasing")
+                raise InputError(self.source, f"{field}[{i}]", values[i], "must be strictly increasing")
         out.setflags(write=False)
         return out
 
@@ -288,19 +271,34 @@ class _Reader:
 _RULES = {"gt": (">", float.__gt__), "ge": (">=", float.__ge__), "lt": ("<", float.__lt__), "le": ("<=", float.__le__)}
 
 
-def _number(source, field, value, bounds):
+def read_number(source, field, value, bounds):
+    """A finite number within ``bounds`` (``{"gt": 0, ...}``), else :class:`InputError`.
+
+    Parameters
+    ----------
+    source, field : str
+        Names of the file and the field, for the message.
+    value : object
+        The value read from the file.
+    bounds : dict
+        Rule name (``gt``, ``ge``, ``lt``, ``le``) to limit.
+
+    Returns
+    -------
+    float
+    """
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise VehicleError(source, field, value, "must be a number")
+        raise InputError(source, field, value, "must be a number")
     try:
         number = float(value)
     except OverflowError:
-        raise VehicleError(source, field, value, "must be finite") from None
+        raise InputError(source, field, value, "must be finite") from None
     if not math.isfinite(number):
-        raise VehicleError(source, field, value, "must be finite")
+        raise InputError(source, field, value, "must be finite")
     for rule, limit in bounds.items():
         symbol, test = _RULES[rule]
         if not test(number, float(limit)):
-            raise VehicleError(source, field, value, f"must be {symbol} {limit:g}")
+            raise InputError(source, field, value, f"must be {symbol} {limit:g}")
     return number
 
 
@@ -336,14 +334,14 @@ def load(vehicle):
 
     Raises
     ------
-    VehicleError
+    InputError
         If the file is missing, unreadable, not TOML or breaks a rule.
     """
     path, label = resolve(vehicle)
     try:
         data = path.read_bytes()
     except OSError as error:
-        raise VehicleError(label, "file", str(path), f"cannot be read ({error.strerror})") from None
+        raise InputError(label, "file", str(path), f"cannot be read ({error.strerror})") from None
     return loads(data, source=label, name=path.stem)
 
 
@@ -365,23 +363,23 @@ def loads(text, source="<string>", name="vehicle"):
 
     Raises
     ------
-    VehicleError
+    InputError
     """
     if isinstance(text, bytes):
         try:
             text = text.decode("utf-8")
         except UnicodeDecodeError as error:
-            raise VehicleError(source, "file", error.object[error.start : error.end], "must be UTF-8") from None
+            raise InputError(source, "file", error.object[error.start : error.end], "must be UTF-8") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
-        raise VehicleError(source, "file", "<unparsable>", f"invalid TOML: {error}") from None
-    form = data.get("form", _MISSING)
+        raise InputError(source, "file", "<unparsable>", f"invalid TOML: {error}") from None
+    form = data.get("form", MISSING)
     if form == "physical":
         return _physical(source, name, data)
     if form == "lumped":
         return _lumped(source, name, data)
-    raise VehicleError(source, "form", form, "must be 'physical' or 'lumped'")
+    raise InputError(source, "form", form, "must be 'physical' or 'lumped'")
 
 
 _COMMON = ("actuator", "sensors")
@@ -404,12 +402,23 @@ def _common(top):
             gyro_bias=sensors.number("gyro_bias"),
             sample_period=sensors.number("sample_period", gt=0),
         ),
-        pitch_program=_pitch_program(top) if top.has("pitch_program") else None,
-        wind=_wind(top) if top.has("wind") else None,
+        pitch_program=read_pitch_program(top) if top.has("pitch_program") else None,
+        wind=read_wind(top) if top.has("wind") else None,
     )
 
 
-def _pitch_program(top):
+def read_pitch_program(top):
+    """The ``[pitch_program]`` table of a vehicle or scenario file.
+
+    Parameters
+    ----------
+    top : TableReader
+        The file's top-level table.
+
+    Returns
+    -------
+    PitchProgram
+    """
     prog = top.child("pitch_program", ("vertical_rise", "kick_deg", "kick_duration", "time", "pitch_deg"))
     rise = prog.number("vertical_rise", ge=0)
     duration = prog.number("kick_duration", gt=0)
@@ -423,7 +432,18 @@ def _pitch_program(top):
     )
 
 
-def _wind(top):
+def read_wind(top):
+    """The ``[wind]`` table of a vehicle or scenario file, with its optional gust.
+
+    Parameters
+    ----------
+    top : TableReader
+        The file's top-level table.
+
+    Returns
+    -------
+    Wind
+    """
     wind = top.child("wind", ("altitude", "wind_x", "wind_y"), ("gust",))
     altitude = wind.array("altitude", increasing=True)
     gust = None
@@ -439,7 +459,7 @@ def _wind(top):
 
 
 def _physical(source, name, data):
-    top = _Reader(source, "", data, ("form", "vehicle", "structure", "tanks", "engine", "aero") + _COMMON, _OPTIONAL)
+    top = TableReader(source, "", data, ("form", "vehicle", "structure", "tanks", "engine", "aero") + _COMMON, _OPTIONAL)
     body = top.child("vehicle", ("length", "diameter"))
     length = body.number("length", gt=0)
     diameter = body.number("diameter", gt=0)
@@ -514,7 +534,7 @@ def _physical(source, name, data):
 
 
 def _lumped(source, name, data):
-    top = _Reader(source, "", data, ("form", "lumped") + _COMMON, _OPTIONAL)
+    top = TableReader(source, "", data, ("form", "lumped") + _COMMON, _OPTIONAL)
     tables = top.child("lumped", ("time", "m", "I_xx", "I_yy", "I_zz", "T", "x_g", "modes"))
     time = tables.array("time", increasing=True, ge=0)
     n = len(time)
@@ -533,7 +553,7 @@ def _lumped(source, name, data):
     thrust = tables.array("T", length=n, gt=0)
     weight = G0 * (m[0] + sum(mode.m_s[0] for mode in modes))
     if thrust[0] <= weight:
-        raise VehicleError(source, "lumped.T[0]", data["lumped"]["T"][0], f"must exceed the lift-off weight {weight:.6g} N")
+        raise InputError(source, "lumped.T[0]", data["lumped"]["T"][0], f"must exceed the lift-off weight {weight:.6g} N")
     return Vehicle(
         name=name,
         source=source,

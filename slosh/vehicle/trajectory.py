@@ -14,7 +14,7 @@ locked at their neutral points (``e = de = 0``, their accelerations
 constrained to zero, so only the velocity rows of ``M`` are solved) and the
 angular acceleration is the program's, zero between its points. Positions
 follow ``r_dot_I = C(q) v_B``. Classical RK4 with the parameters held over
-each step, as ``shared/CONVENTIONS.md`` prescribes. The vehicle starts at rest
+each step, as ``docs/conventions.md`` prescribes. The vehicle starts at rest
 on the pad; ground contact is not modelled (the loader demands thrust above
 the lift-off weight).
 
@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slosh.environment import air, wind_velocity
+from slosh.vehicle.environment import air, wind_velocity
 
 __all__ = ["Trajectory", "pitch_knots", "pitch_command", "fly"]
 
@@ -74,7 +74,7 @@ def pitch_knots(program):
 
     Parameters
     ----------
-    program : slosh.vehicle.PitchProgram or None
+    program : slosh.vehicle.definition.PitchProgram or None
         ``None`` means vertical flight.
 
     Returns
@@ -125,8 +125,8 @@ def fly(plant, params, program, wind, t_start, t_end, dt=0.1):
     params : callable
         ``params(t, altitude, rho, wind, mach)`` returning the plant parameter
         vector; ``wind`` is the wind velocity in I, shape ``(3,)``.
-    program : slosh.vehicle.PitchProgram or None
-    wind : slosh.vehicle.Wind or None
+    program : slosh.vehicle.definition.PitchProgram or None
+    wind : slosh.vehicle.definition.Wind or None
     t_start, t_end : float
         Time span, s.
     dt : float

@@ -1,6 +1,6 @@
 """Monte Carlo campaign files: the scenario plus ``[dispersions]`` and ``[montecarlo]``.
 
-A campaign file is a scenario file (:mod:`slosh.scenario`) with two more
+A campaign file is a scenario file (:mod:`slosh.sim.scenario`) with two more
 tables. ``[dispersions]`` declares one distribution per dispersed parameter::
 
     [dispersions]
@@ -21,7 +21,7 @@ its own and adding a dispersion does not change the draws of the others. The
 sensor noise of run ``i`` comes from ``default_rng([s, i, crc32("noise")])``
 unless ``noise_seed`` is dispersed.
 
-Errors read ``file: field = value: rule`` (:class:`slosh.vehicle.VehicleError`).
+Errors read ``file: field = value: rule`` (:class:`slosh.vehicle.definition.InputError`).
 """
 
 import dataclasses
@@ -34,10 +34,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import ndtr, ndtri
 
-from slosh.closed_loop import CASES
-from slosh.environment import wind_velocity
-from slosh.scenario import loads_scenario, read_scenario
-from slosh.vehicle import VehicleError, _number
+from slosh.sim.closed_loop import CASES
+from slosh.vehicle.environment import wind_velocity
+from slosh.sim.scenario import loads_scenario, read_scenario
+from slosh.errors import InputError
+from slosh.vehicle.definition import read_number
 
 __all__ = ["PARAMETERS", "PER_MODE", "LIMITS", "Distribution", "Campaign", "base_name", "load_campaign",
            "loads_campaign", "draw", "noise_rng", "disperse_params"]
@@ -125,7 +126,7 @@ class Campaign:
 
     Attributes
     ----------
-    scenario : slosh.scenario.Scenario
+    scenario : slosh.sim.scenario.Scenario
     dispersions : tuple of Distribution
         In file order.
     case : str
@@ -164,7 +165,7 @@ def load_campaign(campaign):
 
     Raises
     ------
-    slosh.vehicle.VehicleError
+    slosh.vehicle.definition.InputError
         One line, ``file: field = value: rule``.
     """
     return loads_campaign(*read_scenario(campaign))
@@ -188,7 +189,7 @@ def loads_campaign(text, label, name):
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
-        raise VehicleError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
+        raise InputError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
     scenario = loads_scenario(text, label, name)
     v = scenario.vehicle
     modes = sum(tank.modes for tank in v.tanks) if v.form == "physical" else len(v.lumped.modes)
@@ -201,18 +202,18 @@ def loads_campaign(text, label, name):
 
 def _dispersions(label, table, modes, has_gust):
     if not isinstance(table, dict):
-        raise VehicleError(label, "dispersions", table, "must be a table")
+        raise InputError(label, "dispersions", table, "must be a table")
     out = []
     for name, spec in table.items():
         field = f"dispersions.{name}"
         base = base_name(name)
         if base not in PARAMETERS:
-            raise VehicleError(label, field, spec, "unknown parameter; known: " + ", ".join(PARAMETERS)
+            raise InputError(label, field, spec, "unknown parameter; known: " + ", ".join(PARAMETERS)
                                + f" and per mode {', '.join(p + '<i>' for p in PER_MODE)}")
         if base != name and not 1 <= int(name[len(base):]) <= modes:
-            raise VehicleError(label, field, spec, f"unknown parameter: the vehicle has {modes} slosh mode(s)")
+            raise InputError(label, field, spec, f"unknown parameter: the vehicle has {modes} slosh mode(s)")
         if base == "gust_start" and not has_gust:
-            raise VehicleError(label, field, spec, "the scenario's wind has no [wind.gust]")
+            raise InputError(label, field, spec, "the scenario's wind has no [wind.gust]")
         out.append(_distribution(label, name, spec))
     return tuple(out)
 
@@ -220,7 +221,7 @@ def _dispersions(label, table, modes, has_gust):
 def _distribution(label, name, spec):
     field = f"dispersions.{name}"
     if not isinstance(spec, dict):
-        raise VehicleError(label, field, spec, "must be a table with distribution = 'normal' or 'uniform', "
+        raise InputError(label, field, spec, "must be a table with distribution = 'normal' or 'uniform', "
                                                "or with choices")
     integer = base_name(name) == "noise_seed"
     kind = spec.get("distribution", "choices" if "choices" in spec else None)
@@ -228,35 +229,35 @@ def _distribution(label, name, spec):
                "choices": ("distribution", "choices")}
     if kind not in allowed or (integer and kind == "normal"):
         kinds = "'uniform' or choices" if integer else "'normal', 'uniform' or choices"
-        raise VehicleError(label, f"{field}.distribution", spec.get("distribution"), f"must be {kinds}")
+        raise InputError(label, f"{field}.distribution", spec.get("distribution"), f"must be {kinds}")
     for key in spec:
         if key not in allowed[kind]:
-            raise VehicleError(label, f"{field}.{key}", spec[key], f"unknown key for {kind}")
+            raise InputError(label, f"{field}.{key}", spec[key], f"unknown key for {kind}")
     if kind == "choices":
         choices = spec["choices"]
         if not isinstance(choices, list) or not choices:
-            raise VehicleError(label, f"{field}.choices", choices, "must be a non-empty array of numbers")
+            raise InputError(label, f"{field}.choices", choices, "must be a non-empty array of numbers")
         values = tuple(_value(label, f"{field}.choices[{k}]", c, integer) for k, c in enumerate(choices))
         return Distribution(name, kind, choices=values)
     bounds = None
     if "bounds" in spec or kind == "uniform":
         raw = spec.get("bounds")
         if not isinstance(raw, list) or len(raw) != 2:
-            raise VehicleError(label, f"{field}.bounds", raw, "must be [low, high]")
+            raise InputError(label, f"{field}.bounds", raw, "must be [low, high]")
         bounds = tuple(_value(label, f"{field}.bounds[{k}]", b, integer) for k, b in enumerate(raw))
         if not bounds[0] < bounds[1]:
-            raise VehicleError(label, f"{field}.bounds", raw, "must have low < high")
+            raise InputError(label, f"{field}.bounds", raw, "must have low < high")
     if kind == "uniform":
         return Distribution(name, kind, bounds=bounds)
     if "sigma" not in spec:
-        raise VehicleError(label, f"{field}.sigma", None, "required for a normal distribution")
-    sigma = _number(label, f"{field}.sigma", spec["sigma"], {"ge": 0})
+        raise InputError(label, f"{field}.sigma", None, "required for a normal distribution")
+    sigma = read_number(label, f"{field}.sigma", spec["sigma"], {"ge": 0})
     nominal = 1.0 if PARAMETERS[base_name(name)][0] == "scale" else 0.0
-    mean = _number(label, f"{field}.mean", spec["mean"], {}) if "mean" in spec else nominal
+    mean = read_number(label, f"{field}.mean", spec["mean"], {}) if "mean" in spec else nominal
     if bounds is not None:
         lo, hi = (ndtr((b - mean) / sigma) if sigma > 0 else float(b >= mean) for b in bounds)
         if not hi - lo > 1e-12 and not (sigma == 0 and bounds[0] <= mean <= bounds[1]):
-            raise VehicleError(label, f"{field}.bounds", list(bounds), f"must overlap the distribution "
+            raise InputError(label, f"{field}.bounds", list(bounds), f"must overlap the distribution "
                                                                      f"(mean {mean:g}, sigma {sigma:g})")
     return Distribution(name, kind, mean=mean, sigma=sigma, bounds=bounds)
 
@@ -264,28 +265,28 @@ def _distribution(label, name, spec):
 def _value(label, field, value, integer):
     if integer:
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise VehicleError(label, field, value, "must be an integer >= 0")
+            raise InputError(label, field, value, "must be an integer >= 0")
         return value
-    return _number(label, field, value, {})
+    return read_number(label, field, value, {})
 
 
 def _montecarlo(label, table, default_seed):
     if not isinstance(table, dict):
-        raise VehicleError(label, "montecarlo", table, "must be a table")
+        raise InputError(label, "montecarlo", table, "must be a table")
     known = ("case", "chunk", "seed") + tuple(LIMITS)
     for key in table:
         if key not in known:
-            raise VehicleError(label, f"montecarlo.{key}", table[key], "unknown key; known: " + ", ".join(known))
+            raise InputError(label, f"montecarlo.{key}", table[key], "unknown key; known: " + ", ".join(known))
     case = table.get("case", "adaptive")
     if case not in CASES[1:]:
-        raise VehicleError(label, "montecarlo.case", case, "must be one of " + ", ".join(CASES[1:]))
+        raise InputError(label, "montecarlo.case", case, "must be one of " + ", ".join(CASES[1:]))
     ints = {}
     for key, default, low in (("chunk", 16, 1), ("seed", default_seed, 0)):
         value = table.get(key, default)
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise VehicleError(label, f"montecarlo.{key}", value, f"must be an integer >= {low}")
+            raise InputError(label, f"montecarlo.{key}", value, f"must be an integer >= {low}")
         ints[key] = value
-    limits = {key: _number(label, f"montecarlo.{key}", table[key], {}) for key in LIMITS if key in table}
+    limits = {key: read_number(label, f"montecarlo.{key}", table[key], {}) for key in LIMITS if key in table}
     return case, ints["chunk"], ints["seed"], limits
 
 
@@ -315,7 +316,7 @@ def disperse_params(p, param_names, values, wind=None, altitude=None):
     param_names : sequence of str
     values : dict
         From :func:`draw`.
-    wind : slosh.vehicle.Wind, optional
+    wind : slosh.vehicle.definition.Wind, optional
     altitude : ndarray, shape ``(N,)``, optional
         The nominal wind profile and the altitude of each column: the wind rows
         are recomputed from them when ``gust_start`` is dispersed.

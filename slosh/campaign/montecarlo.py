@@ -1,9 +1,9 @@
 """``python -m slosh montecarlo``: a dispersed campaign on Dask, written chunk by chunk.
 
 The campaign file is a scenario with ``[dispersions]`` and ``[montecarlo]``
-tables (:mod:`slosh.dispersion`). The runs are cut into chunks of
+tables (:mod:`slosh.campaign.dispersion`). The runs are cut into chunks of
 ``[montecarlo] chunk`` runs; each chunk is one Dask task that flies its runs as
-one batch (:mod:`slosh.batch`). The client writes each finished chunk to
+one batch (:mod:`slosh.campaign.batch`). The client writes each finished chunk to
 ``<out>/chunk-<c>.parquet`` (temporary file, then :func:`os.replace`) before it
 counts it in the progress bar, so ``--resume`` continues from the chunk files
 without redoing or duplicating a run. At the end it writes ``summary.md`` and
@@ -36,17 +36,17 @@ def replay(scenario, seed, i):
 
     Returns
     -------
-    slosh.closed_loop.Flight
+    slosh.sim.closed_loop.Flight
         With ``divergence`` set if the run diverged.
 
     Raises
     ------
     ValueError
-        If the file is invalid (:class:`slosh.vehicle.VehicleError`) or the
+        If the file is invalid (:class:`slosh.vehicle.definition.InputError`) or the
         run's draw is not physical.
     """
-    from slosh.batch import fly, nominal, run_inputs
-    from slosh.dispersion import load_campaign
+    from slosh.campaign.batch import fly, nominal, run_inputs
+    from slosh.campaign.dispersion import load_campaign
 
     campaign = load_campaign(scenario)
     nom = nominal(campaign)
@@ -124,7 +124,7 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
 
     Parameters
     ----------
-    campaign : slosh.dispersion.Campaign
+    campaign : slosh.campaign.dispersion.Campaign
     runs : int
         Number of runs, indices ``0 .. runs - 1``.
     out : str or os.PathLike
@@ -156,7 +156,7 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
     from distributed import Client, LocalCluster, as_completed
     from tqdm import tqdm
 
-    from slosh.batch import chunk_runs, nominal, run_chunk
+    from slosh.campaign.batch import chunk_runs, nominal, run_chunk
 
     seed = campaign.seed if seed is None else seed
     done = _prepare(out, campaign, seed, resume)
@@ -236,8 +236,8 @@ def report(out, campaign, seed, runs):
     """
     import numpy as np
 
-    from slosh.batch import METRICS
-    from slosh.dispersion import LIMITS
+    from slosh.campaign.batch import METRICS
+    from slosh.campaign.dispersion import LIMITS
 
     out = Path(out)
     rows = read_rows(out)
@@ -310,7 +310,7 @@ def _save(fig, path):
 def _histograms(path, rows, ok, limit_of):
     import numpy as np
 
-    from slosh.batch import METRICS
+    from slosh.campaign.batch import METRICS
 
     fig, axes = _figure((2, 4), (15, 6.5))
     for ax, metric in zip(axes.flat, METRICS):
@@ -365,7 +365,7 @@ def add_parser(subparsers):
 
 def main_montecarlo(args):
     """Run the ``montecarlo`` subcommand; returns the exit status (2 on invalid input)."""
-    from slosh.dispersion import load_campaign
+    from slosh.campaign.dispersion import load_campaign
 
     for name, low in (("runs", 1), ("workers", 1), ("seed", 0)):
         value = getattr(args, name)
@@ -377,7 +377,7 @@ def main_montecarlo(args):
         out = args.out or f"results/{campaign.scenario.name}-mc"
         result = execute(campaign, args.runs, out, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
                          resume=args.resume)
-    except ValueError as error:  # VehicleError and folder mismatches
+    except ValueError as error:  # InputError and folder mismatches
         print(error, file=sys.stderr)
         return 2
     print(f"wrote {out}/: {result['runs']} runs ({result['flown']} flown now), {result['failed']} failed, "

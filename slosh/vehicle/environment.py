@@ -8,7 +8,7 @@ band the value at the nearest edge is held: above 81 km the density is below
 loop, so ``ambiance`` is evaluated once on a 5 m altitude grid and
 interpolated (log-linearly for density, which is exact within an isothermal
 layer); the interpolation error is below 1e-7 relative.
-Gravity follows ``shared/CONVENTIONS.md``: ``g = g0 (R_e / (R_e + h))**2``.
+Gravity follows ``docs/conventions.md``: ``g = g0 (R_e / (R_e + h))**2``.
 """
 
 import numpy as np
@@ -59,7 +59,7 @@ def wind_velocity(wind, altitude):
 
     Parameters
     ----------
-    wind : slosh.vehicle.Wind or None
+    wind : slosh.vehicle.definition.Wind or None
         ``None`` means calm air.
     altitude : float or array_like
 

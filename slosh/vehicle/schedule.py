@@ -1,11 +1,11 @@
 """Plant parameters of a vehicle against flight time.
 
-``Schedule(vehicle)`` flies the nominal trajectory (:mod:`slosh.trajectory`)
+``Schedule(vehicle)`` flies the nominal trajectory (:mod:`slosh.vehicle.trajectory`)
 once and then evaluates every plant parameter at any time:
 
-- mass properties: physical vehicles from :mod:`slosh.mass_properties`, lumped
+- mass properties: physical vehicles from :mod:`slosh.vehicle.mass_properties`, lumped
   ones by linear interpolation of their tables;
-- slosh frequencies of a physical vehicle from SP-106 (:mod:`slosh.sp106`) with
+- slosh frequencies of a physical vehicle from SP-106 (:mod:`slosh.vehicle.sp106`) with
   the nominal axial specific force ``a(t)``. The trajectory does not need them
   (the slosh is locked while it is flown), so there is no circularity: first
   the trajectory, then ``a(t)``, then the frequencies. ``omega_y = omega_z``
@@ -16,18 +16,19 @@ once and then evaluates every plant parameter at any time:
   tables; a lumped vehicle has no aerodynamics (``S_ref = 0``).
 
 Stations ``x_g``, ``x_cp``, ``x_s<i>`` are relative to O, the rigid-part CG at
-that time (frozen-time treatment, see :mod:`slosh.mass_properties`). Modes are
+that time (frozen-time treatment, see :mod:`slosh.vehicle.mass_properties`). Modes are
 numbered tanks in file order, then modes within a tank, lowest first (lumped:
 file order). Times outside the span hold the end values.
 """
 
 import numpy as np
 
-from slosh.environment import G0, R_E, density, wind_velocity
-from slosh.mass_properties import mass_properties, tank_slosh
+from slosh.vehicle.environment import G0, R_E, density, wind_velocity
+from slosh.vehicle.mass_properties import mass_properties, tank_slosh
 from slosh.plant import Plant
-from slosh.trajectory import fly
-from slosh.vehicle import Vehicle, VehicleError, load
+from slosh.vehicle.trajectory import fly
+from slosh.errors import InputError
+from slosh.vehicle.definition import Vehicle, load
 
 __all__ = ["Schedule", "SLOSH_MASS_FLOOR"]
 
@@ -39,19 +40,19 @@ class Schedule:
 
     Parameters
     ----------
-    vehicle : slosh.vehicle.Vehicle or str or os.PathLike
-        A loaded vehicle, or a name or path for :func:`slosh.vehicle.load`.
+    vehicle : slosh.vehicle.definition.Vehicle or str or os.PathLike
+        A loaded vehicle, or a name or path for :func:`slosh.vehicle.definition.load`.
     dt : float
         Trajectory integration step, s.
 
     Raises
     ------
-    slosh.vehicle.VehicleError
+    slosh.vehicle.definition.InputError
         If the vehicle is invalid or no plant was generated for its mode count.
 
     Attributes
     ----------
-    vehicle : slosh.vehicle.Vehicle
+    vehicle : slosh.vehicle.definition.Vehicle
     modes : int
         Total number of slosh modes.
     mode_labels : tuple of str
@@ -62,7 +63,7 @@ class Schedule:
         Time span, s: lift-off to burnout, or the lumped table's span.
     plant : slosh.plant.Plant
         The plant the trajectory was flown with.
-    trajectory : slosh.trajectory.Trajectory
+    trajectory : slosh.vehicle.trajectory.Trajectory
     """
 
     def __init__(self, vehicle, dt=0.1):
@@ -77,7 +78,7 @@ class Schedule:
         try:
             self.plant = Plant(self.modes)
         except ValueError as error:  # valid file, but no plant generated for its mode count
-            raise VehicleError(v.source, "modes", self.modes, str(error)) from None
+            raise InputError(v.source, "modes", self.modes, str(error)) from None
         self.param_names = self.plant.param_names
         if v.form == "physical":
             self.mode_labels = tuple(f"{tank.name} mode {k}" for tank in v.tanks for k in range(1, tank.modes + 1))

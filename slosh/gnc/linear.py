@@ -104,7 +104,7 @@ def pitch_tf(params, u0, modes=1):
     Parameters
     ----------
     params : mapping of str to float
-        CONVENTIONS names to values; names the pitch model does not read may be omitted.
+        Names of ``docs/conventions.md`` to values; names the pitch model does not read may be omitted.
     u0 : float
         Reference axial speed, m/s.
     modes : int
@@ -180,7 +180,7 @@ class Linearization:
 
 
 def _as_schedule(vehicle):
-    from slosh.schedule import Schedule
+    from slosh.vehicle.schedule import Schedule
 
     return vehicle if isinstance(vehicle, Schedule) else Schedule(vehicle)
 
@@ -241,7 +241,7 @@ def linearize(vehicle, t):
 
     Parameters
     ----------
-    vehicle : slosh.schedule.Schedule or slosh.vehicle.Vehicle or str
+    vehicle : slosh.vehicle.schedule.Schedule or slosh.vehicle.definition.Vehicle or str
         A schedule, or anything ``Schedule`` accepts.
     t : float or array_like
         Flight time(s), s, inside the schedule span.

@@ -51,8 +51,8 @@ def _rate_figure(sim, cases, title, path):
 
 
 def _fig5(sim, path):
-    from slosh.linear import linearize
-    from slosh.stability import open_loop, plant_zoh
+    from slosh.gnc.linear import linearize
+    from slosh.gnc.stability import open_loop, plant_zoh
 
     plt = _plt()
     times = _snapshot_times(sim)
@@ -129,8 +129,8 @@ def _fig8(sim, path):
 
 
 def _bode(sim, path):
-    from slosh.linear import linearize
-    from slosh.stability import open_loop
+    from slosh.gnc.linear import linearize
+    from slosh.gnc.stability import open_loop
 
     plt = _plt()
     times = _snapshot_times(sim)

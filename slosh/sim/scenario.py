@@ -3,21 +3,23 @@
 A scenario file (``scenarios/*.toml``) names a vehicle and may override its
 ``[pitch_program]`` and ``[wind]`` tables (same keys as in a vehicle file).
 ``[simulation]`` sets the step, the end time and the noise seed; ``[autopilot]``
-the loop of :mod:`slosh.autopilot`; ``[notch]`` the adaptive and fixed notches
-of :mod:`slosh.notch`.  Errors read ``file: field = value: rule``.
+the loop of :mod:`slosh.gnc.autopilot`; ``[notch]`` the adaptive and fixed notches
+of :mod:`slosh.gnc.notch`.  Errors read ``file: field = value: rule``.
 """
 
 import dataclasses
 import re
+from importlib import resources
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from slosh.vehicle import VehicleError, _pitch_program, _Reader, _wind, load
+from slosh.errors import InputError
+from slosh.vehicle.definition import TableReader, load, read_pitch_program, read_wind
 
 __all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "read_scenario", "resolve_scenario", "SCENARIO_DIR"]
 
-SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
+SCENARIO_DIR = resources.files("slosh") / "data" / "scenarios"
 
 
 @dataclass(frozen=True)
@@ -46,7 +48,7 @@ class Scenario:
     Attributes
     ----------
     name, source : str
-    vehicle : slosh.vehicle.Vehicle
+    vehicle : slosh.vehicle.definition.Vehicle
         With the scenario's pitch program and wind in place.
     dt, t_end : float
         Step and end time, s; ``t_end`` of ``None`` flies to burnout.
@@ -55,7 +57,7 @@ class Scenario:
     nav_noise : float
         Standard deviation of the navigation attitude error, rad.
     autopilot : dict
-        Raw ``[autopilot]`` table for ``slosh.autopilot.LoopConfig.from_mapping``.
+        Raw ``[autopilot]`` table for ``slosh.gnc.autopilot.LoopConfig.from_mapping``.
     notch : NotchOptions
     """
 
@@ -75,7 +77,7 @@ def load_scenario(scenario):
 
     Raises
     ------
-    slosh.vehicle.VehicleError
+    slosh.vehicle.definition.InputError
         One line naming the file, the field, the value and the rule.
     """
     return loads_scenario(*read_scenario(scenario))
@@ -86,16 +88,16 @@ def read_scenario(scenario):
 
     Raises
     ------
-    slosh.vehicle.VehicleError
+    slosh.vehicle.definition.InputError
         If the file cannot be read or is not UTF-8.
     """
     path, label = resolve_scenario(scenario)
     try:
         return path.read_text(encoding="utf-8"), label, path.stem
     except OSError as error:
-        raise VehicleError(label, "file", str(path), f"cannot be read ({error.strerror})") from None
+        raise InputError(label, "file", str(path), f"cannot be read ({error.strerror})") from None
     except UnicodeDecodeError as error:
-        raise VehicleError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
+        raise InputError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
 
 
 def resolve_scenario(scenario):
@@ -110,21 +112,21 @@ def loads_scenario(text, label, name):
     """Validate a scenario given as TOML text; ``label`` names it in errors.
 
     The ``[dispersions]`` and ``[montecarlo]`` tables of a campaign file are
-    allowed here and read by :mod:`slosh.dispersion`.
+    allowed here and read by :mod:`slosh.campaign.dispersion`.
     """
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
-        raise VehicleError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
-    top = _Reader(label, "", data, ("vehicle",),
+        raise InputError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
+    top = TableReader(label, "", data, ("vehicle",),
                   ("description", "simulation", "autopilot", "notch", "pitch_program", "wind",
                    "dispersions", "montecarlo"))
     vehicle = load(top.string("vehicle"))
     overrides = {}
     if top.has("pitch_program"):
-        overrides["pitch_program"] = _pitch_program(top)
+        overrides["pitch_program"] = read_pitch_program(top)
     if top.has("wind"):
-        overrides["wind"] = _wind(top)
+        overrides["wind"] = read_wind(top)
     vehicle = dataclasses.replace(vehicle, **overrides)
 
     sim = top.child("simulation", (), ("dt", "t_end", "seed", "nav_noise_deg")) if top.has("simulation") else None
@@ -136,7 +138,7 @@ def loads_scenario(text, label, name):
 
     autopilot = data.get("autopilot", {})
     if not isinstance(autopilot, dict):
-        raise VehicleError(label, "autopilot", autopilot, "must be a table")
+        raise InputError(label, "autopilot", autopilot, "must be a table")
 
     notch = NotchOptions()
     if top.has("notch"):

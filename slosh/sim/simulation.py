@@ -1,6 +1,6 @@
 """``make sim``: fly the four cases of a scenario and measure them.
 
-The cases (:data:`slosh.closed_loop.CASES`) share the schedule, the gains and
+The cases (:data:`slosh.sim.closed_loop.CASES`) share the schedule, the gains and
 the noise seed, so their differences are the slosh and the notch alone.
 :func:`summary` computes the ``summary.json`` contract; :func:`write` writes a
 results folder atomically (into a temporary folder, then moved into place).
@@ -15,11 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
-from slosh.autopilot import LoopConfig, design
-from slosh.closed_loop import CASES, Loop, lift_off_frequency, run
-from slosh.metrics import db, estimator_accuracy, slosh_band_rms
-from slosh.schedule import Schedule
-from slosh.stability import rigid_margins, slosh_damping
+from slosh.gnc.autopilot import LoopConfig
+from slosh.gnc.design import design
+from slosh.sim.closed_loop import CASES, Loop, lift_off_frequency, run
+from slosh.sim.metrics import db, estimator_accuracy, slosh_band_rms
+from slosh.vehicle.schedule import Schedule
+from slosh.gnc.stability import rigid_margins, slosh_damping
 
 __all__ = ["Simulation", "simulate", "summary", "write", "timeseries"]
 
@@ -43,7 +44,7 @@ def simulate(scenario, backend="compiled", progress=None):
 
     Parameters
     ----------
-    scenario : slosh.scenario.Scenario
+    scenario : slosh.sim.scenario.Scenario
     backend : {"compiled", "numpy"}
     progress : callable, optional
         ``progress(case, fraction)``.
@@ -162,7 +163,7 @@ def write(sim, out, figures=True):
     dict
         The summary.
     """
-    from slosh import figures as fig
+    from slosh.sim import figures as fig
 
     out = Path(out).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -5,14 +5,14 @@ gains of the nominal design, nominal per-step inputs, the nominal PID-alone
 reference); it is a plain picklable object, shipped to the Dask workers.
 
 A run's inputs are the nominal ones with the dispersed plant-parameter rows
-(:func:`slosh.dispersion.disperse_params`) and its own gyro and navigation
+(:func:`slosh.campaign.dispersion.disperse_params`) and its own gyro and navigation
 noise; the gains, the command and the reference model stay nominal (the
 autopilot does not know the dispersion). Its true slosh frequency, for the
 metrics, is the slosh pole of the dispersed pitch model, on the same 2 s grid
-as :func:`slosh.closed_loop.slosh_pole_frequency`.
+as :func:`slosh.sim.closed_loop.slosh_pole_frequency`.
 
 :func:`fly` advances ``B`` runs at once: the one-step loop function of
-:func:`slosh.closed_loop.step`, ``mapaccum`` over :data:`slosh.closed_loop.CHUNK`
+:func:`slosh.sim.closed_loop.step`, ``mapaccum`` over :data:`slosh.sim.closed_loop.CHUNK`
 steps, then ``map`` over the ``B`` runs, compiled to C by
 :func:`slosh.compiled.compiled` (cached on disk per width). Each run's column is
 computed by the same step code as a width-1 call, so results do not depend on
@@ -24,14 +24,15 @@ from functools import lru_cache
 
 import numpy as np
 
-from slosh import closed_loop as cl
-from slosh.autopilot import LoopConfig, design
-from slosh.dispersion import LIMITS, base_name, disperse_params, draw, noise_rng
-from slosh.linear import slosh_modes
-from slosh.metrics import db, estimator_accuracy, slosh_band_rms
+from slosh.sim import closed_loop as cl
+from slosh.gnc.autopilot import LoopConfig
+from slosh.gnc.design import design
+from slosh.campaign.dispersion import LIMITS, base_name, disperse_params, draw, noise_rng
+from slosh.gnc.linear import slosh_modes
+from slosh.sim.metrics import db, estimator_accuracy, slosh_band_rms
 from slosh.plant import Plant
-from slosh.schedule import Schedule
-from slosh.simulation import EXCITATION_M
+from slosh.vehicle.schedule import Schedule
+from slosh.sim.simulation import EXCITATION_M
 
 __all__ = ["Nominal", "METRICS", "nominal", "run_inputs", "fly", "metrics", "run_chunk", "chunk_runs"]
 
@@ -47,8 +48,8 @@ class Nominal:
 
     Attributes
     ----------
-    campaign : slosh.dispersion.Campaign
-    loop : slosh.closed_loop.Loop
+    campaign : slosh.campaign.dispersion.Campaign
+    loop : slosh.sim.closed_loop.Loop
         The loop of the campaign's case.
     param_names : tuple of str
     modes : int
@@ -66,7 +67,7 @@ class Nominal:
         Slosh-band RMS of the nominal PID-alone ``delta_cmd_p``, dB.
     first_excitation_s : float
         When the nominal PID-alone slosh first exceeds
-        :data:`slosh.simulation.EXCITATION_M`: the start of the estimator's
+        :data:`slosh.sim.simulation.EXCITATION_M`: the start of the estimator's
         convergence clock.
     """
 
@@ -91,7 +92,7 @@ def nominal(campaign):
 
     Parameters
     ----------
-    campaign : slosh.dispersion.Campaign
+    campaign : slosh.campaign.dispersion.Campaign
 
     Returns
     -------
@@ -133,14 +134,14 @@ def run_inputs(nom, seed, i):
     Returns
     -------
     values : dict
-        From :func:`slosh.dispersion.draw`.
+        From :func:`slosh.campaign.dispersion.draw`.
     inputs : ndarray, shape ``(n_in, N)``
     slosh_frequency : ndarray, shape ``(modes, N)``
 
     Raises
     ------
     ValueError
-        If the draw is not physical (see :func:`slosh.dispersion.disperse_params`).
+        If the draw is not physical (see :func:`slosh.campaign.dispersion.disperse_params`).
     """
     scenario = nom.campaign.scenario
     values = draw(nom.campaign, seed, i)
@@ -180,8 +181,8 @@ def fly(nom, inputs, slosh_frequency, width=None):
 
     Returns
     -------
-    list of slosh.closed_loop.Flight
-        Cut at the first envelope violation, as :func:`slosh.closed_loop.run`.
+    list of slosh.sim.closed_loop.Flight
+        Cut at the first envelope violation, as :func:`slosh.sim.closed_loop.run`.
     """
     count, n, step = len(inputs), nom.t.size, cl.CHUNK
     width = width or count
@@ -222,7 +223,7 @@ def metrics(nom, flight):
     -------
     dict
         :data:`METRICS` keys. The band RMS needs one 8 s window
-        (:data:`slosh.metrics.WINDOW_S`), the frequency metrics the adaptive
+        (:data:`slosh.sim.metrics.WINDOW_S`), the frequency metrics the adaptive
         case; otherwise they are NaN.
     """
     t = flight.t

@@ -1,14 +1,14 @@
 """Frozen-time stability of the sampled autopilot loop: rigid margins and slosh damping.
 
-The linear loop is the one :mod:`slosh.autopilot` implements (``docs/autopilot.md``):
+The linear loop is the one :mod:`slosh.gnc.autopilot` implements (``docs/autopilot.md``):
 
 * continuous TVC actuator ``omega_a^2 / (s^2 + 2 zeta_a omega_a s + omega_a^2)``
-  (vehicle file), pitch plant ``q/delta_p`` (:func:`slosh.linear.linearize`:
+  (vehicle file), pitch plant ``q/delta_p`` (:func:`slosh.gnc.linear.linearize`:
   ``pitch_tf`` with slosh or ``pitch_tf_rigid``) and ``theta = q/s``, sampled
   together by zero-order hold (``control.sample_system(..., method='zoh')``);
 * on ``q``: the discrete gyro and bending low-passes
-  (:func:`slosh.autopilot.second_order_lowpass`), then zero or more notches (11)
-  (:meth:`slosh.notch.FixedNotch.coefficients`), then ``Kd``;
+  (:func:`slosh.gnc.autopilot.second_order_lowpass`), then zero or more notches (11)
+  (:meth:`slosh.gnc.notch.FixedNotch.coefficients`), then ``Kd``;
 * on ``theta``: ``Kp + Ki dt z / (z - 1)`` (the integral includes the current sample);
 * ``delay_steps`` samples of computation delay.
 
@@ -22,9 +22,9 @@ import control
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from slosh.autopilot import LoopConfig, second_order_lowpass
-from slosh.linear import linearize
-from slosh.notch import FixedNotch
+from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
+from slosh.gnc.linear import linearize
+from slosh.gnc.notch import FixedNotch
 
 __all__ = ["plant_zoh", "open_loop", "closed_loop_poles", "Margins", "rigid_margins", "SloshDamping",
            "slosh_damping", "plot_stability"]
@@ -42,7 +42,7 @@ def plant_zoh(pitch_tf, actuator, dt):
     ----------
     pitch_tf : control.TransferFunction
         Continuous ``q/delta_p``.
-    actuator : slosh.vehicle.Actuator
+    actuator : slosh.vehicle.definition.Actuator
     dt : float
 
     Returns
@@ -78,10 +78,10 @@ def open_loop(pitch_tf, actuator, gains, config=LoopConfig(), notch_hz=(), rho=0
     ----------
     pitch_tf : control.TransferFunction
         Continuous ``q/delta_p`` (rigid or with slosh).
-    actuator : slosh.vehicle.Actuator
+    actuator : slosh.vehicle.definition.Actuator
     gains : tuple of float
         ``(kp, ki, kd)`` (``ki`` per second).
-    config : slosh.autopilot.LoopConfig
+    config : slosh.gnc.autopilot.LoopConfig
     notch_hz : sequence of float
         Frequencies of fixed notches (11) in series in the rate path, Hz.
     rho : float
@@ -167,9 +167,9 @@ def rigid_margins(schedule, gains, config=LoopConfig(), times=None):
 
     Parameters
     ----------
-    schedule : slosh.schedule.Schedule
-    gains : slosh.autopilot.GainSchedule
-    config : slosh.autopilot.LoopConfig
+    schedule : slosh.vehicle.schedule.Schedule
+    gains : slosh.gnc.design.GainSchedule
+    config : slosh.gnc.autopilot.LoopConfig
     times : array_like, optional
         Default: the design times ``gains.t``.
 
@@ -241,9 +241,9 @@ def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, 
 
     Parameters
     ----------
-    schedule : slosh.schedule.Schedule
-    gains : slosh.autopilot.GainSchedule
-    config : slosh.autopilot.LoopConfig
+    schedule : slosh.vehicle.schedule.Schedule
+    gains : slosh.gnc.design.GainSchedule
+    config : slosh.gnc.autopilot.LoopConfig
     times : array_like, optional
         Default: the design times ``gains.t``.
     notch : None or float or sequence of float or "tracking"

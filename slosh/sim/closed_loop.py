@@ -14,10 +14,10 @@ and navigation noise, and the reference model's discretized matrices.
 In signal order at step ``k`` (``docs/simulation.md``):
 
 1. gyro input: true body rates ``q, r`` plus noise and bias; rate filters
-   (gyro and bending low-passes, :mod:`slosh.autopilot`);
+   (gyro and bending low-passes, :mod:`slosh.gnc.autopilot`);
 2. reference model (the rigid vehicle flown by the same autopilot on the same
    command, online): its filtered pitch rate is ``y_m``;
-3. notch on each filtered rate: none, fixed, or adaptive (:mod:`slosh.notch`),
+3. notch on each filtered rate: none, fixed, or adaptive (:mod:`slosh.gnc.notch`),
    the pitch one tuned against ``y_m``, the yaw one against 0;
 4. attitude error from the quaternion against the commanded attitude (no Euler
    singularity at the vertical lift-off), plus navigation noise; PID;
@@ -33,8 +33,8 @@ import numpy as np
 from scipy.linalg import expm
 from threadpoolctl import threadpool_limits
 
-from slosh import notch as notch_mod
-from slosh.autopilot import (
+from slosh.gnc import notch as notch_mod
+from slosh.gnc.autopilot import (
     initial_pid_state,
     initial_rate_filter_state,
     pid_update,
@@ -70,8 +70,8 @@ class Loop:
         One of :data:`CASES`.
     n_x, n_p : int
         Plant state and parameter sizes.
-    config : slosh.autopilot.LoopConfig
-    notch_settings : slosh.notch.NotchSettings or None
+    config : slosh.gnc.autopilot.LoopConfig
+    notch_settings : slosh.gnc.notch.NotchSettings or None
         Adaptive notch settings (``adaptive`` case).
     fixed_k0, rho : float
         Fixed-notch coefficient and the notch width parameter.
@@ -315,7 +315,7 @@ FREQUENCY_GRID_S = 2.0  # s: spacing of the frequency grid, interpolated in betw
 
 def slosh_pole_frequency(schedule, t):
     """Frequency of each slosh pole of the pitch model along ``t``, Hz, shape ``(modes, len(t))``."""
-    from slosh.linear import slosh_modes
+    from slosh.gnc.linear import slosh_modes
 
     grid = np.linspace(t[0], t[-1], max(2, int((t[-1] - t[0]) / FREQUENCY_GRID_S) + 1))
     f, _ = slosh_modes(schedule.params(grid), schedule.speed(grid), schedule.modes)
@@ -456,12 +456,12 @@ def run(schedule, scenario, case, gains, config, backend="compiled", t_end=None,
 
     Parameters
     ----------
-    schedule : slosh.schedule.Schedule
-    scenario : slosh.scenario.Scenario
+    schedule : slosh.vehicle.schedule.Schedule
+    scenario : slosh.sim.scenario.Scenario
     case : str
         One of :data:`CASES`.
-    gains : slosh.autopilot.GainSchedule
-    config : slosh.autopilot.LoopConfig
+    gains : slosh.gnc.design.GainSchedule
+    config : slosh.gnc.autopilot.LoopConfig
     backend : {"compiled", "numpy"}
     t_end : float, optional
         End time, s; the scenario's, else burnout.

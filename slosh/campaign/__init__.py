@@ -1,0 +1,3 @@
+"""Monte Carlo campaigns: dispersion files, batched dispersed flights and the
+Dask driver.  Only the command line imports this layer.
+"""
