@@ -26,6 +26,7 @@ In signal order at step ``k`` (``docs/simulation.md``):
 """
 
 from dataclasses import dataclass
+from functools import lru_cache
 from types import SimpleNamespace
 
 import casadi as ca
@@ -34,6 +35,7 @@ from scipy.linalg import expm
 from threadpoolctl import threadpool_limits
 
 from slosh.gnc import notch as notch_mod
+from slosh.rk4 import rk4_step
 from slosh.gnc.autopilot import (
     initial_pid_state,
     initial_rate_filter_state,
@@ -41,8 +43,10 @@ from slosh.gnc.autopilot import (
     rate_filter_update,
 )
 
-__all__ = ["CASES", "Loop", "Flight", "FlightInputs", "Divergence", "make_loop", "flight_inputs", "initial_state",
-           "reference_matrices", "step", "step_function", "casadi_ops", "envelope", "compiled_flight", "run", "lift_off_frequency", "slosh_pole_frequency"]
+__all__ = ["CASES", "CHUNK", "Loop", "Flight", "FlightInputs", "Divergence", "make_loop", "flight_inputs", "case_inputs",
+           "initial_state", "reference_matrices", "reference_inputs", "time_grid", "interpolate_rows", "step",
+           "step_function", "casadi_ops", "envelope", "compiled_flight", "fly_chunks", "finish", "run_cases", "run",
+           "lift_off_frequency", "slosh_pole_frequency"]
 
 CASES = ("rigid", "pid", "fixed", "adaptive")
 """rigid: no slosh; pid: slosh, PID alone; fixed: PID + notch at the lift-off frequency;
@@ -206,15 +210,11 @@ def step(loop, state, inputs, ops):
 
     xa = ops.concat([x, s["act"]])
 
-    def f(z):
+    def f(z, _tau):
         return ops.concat([ops.rhs(z[:loop.n_x], ops.stack([z[loop.n_x], z[loop.n_x + 2]]), p),
                            _actuator_rates(loop, z[loop.n_x:], cmd, ops)])
 
-    k1 = f(xa)
-    k2 = f(xa + dt / 2 * k1)
-    k3 = f(xa + dt / 2 * k2)
-    k4 = f(xa + dt * k3)
-    xa = xa + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    xa = rk4_step(f, xa, dt)
     act = _clip_actuator(loop, xa[loop.n_x:], ops)
 
     # reference model: the rigid vehicle in pitch under the same PID, no noise, no notch
@@ -313,33 +313,149 @@ def lift_off_frequency(schedule):
 FREQUENCY_GRID_S = 2.0  # s: spacing of the frequency grid, interpolated in between
 
 
+def time_grid(t, spacing):
+    """A uniform grid over the span of ``t``, about ``spacing`` apart, ends included.
+
+    Parameters
+    ----------
+    t : ndarray, shape ``(N,)``
+        Increasing times, s.
+    spacing : float
+        Wanted spacing, s.
+
+    Returns
+    -------
+    ndarray, shape ``(G,)``, ``G >= 2``
+    """
+    return np.linspace(t[0], t[-1], max(2, int((t[-1] - t[0]) / spacing) + 1))
+
+
+def interpolate_rows(t, grid, values):
+    """Piecewise-linear interpolation in time of many rows at once.
+
+    Parameters
+    ----------
+    t : ndarray, shape ``(N,)``
+        Times inside ``[grid[0], grid[-1]]``, s.
+    grid : ndarray, shape ``(G,)``
+        Increasing times of the samples, s.
+    values : ndarray, shape ``(k, G)`` (or ``(..., G)``)
+        Samples on ``grid``.
+
+    Returns
+    -------
+    ndarray, shape ``(k, N)`` (``values.shape[:-1] + (N,)``)
+    """
+    i = np.clip(np.searchsorted(grid, t, side="right") - 1, 0, grid.size - 2)
+    w = (t - grid[i]) / (grid[i + 1] - grid[i])
+    return values[..., i] * (1 - w) + values[..., i + 1] * w
+
+
 def slosh_pole_frequency(schedule, t):
-    """Frequency of each slosh pole of the pitch model along ``t``, Hz, shape ``(modes, len(t))``."""
+    """Frequency of each slosh pole of the pitch model along ``t``, Hz.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+    t : ndarray, shape ``(N,)``
+        Flight times, s.
+
+    Returns
+    -------
+    ndarray, shape ``(modes, N)``
+        Computed every :data:`FREQUENCY_GRID_S` and interpolated in between.
+    """
     from slosh.gnc.linear import slosh_modes
 
-    grid = np.linspace(t[0], t[-1], max(2, int((t[-1] - t[0]) / FREQUENCY_GRID_S) + 1))
+    grid = time_grid(t, FREQUENCY_GRID_S)
     f, _ = slosh_modes(schedule.params(grid), schedule.speed(grid), schedule.modes)
-    return np.array([np.interp(t, grid, f[:, i]) for i in range(schedule.modes)])
+    return interpolate_rows(t, grid, f.T)
+
+
+REFERENCE_GRID_S = 0.5
+"""s: the reference model's ZOH matrices are computed (``expm``) this far apart and
+interpolated linearly per step. Against the exact ``expm`` at each of the 15 000
+steps of the default flight the largest entry error is 1e-3 of that entry's range
+(at kinks of the tabulated flight conditions), and the reference output ``y_m``
+stays within 4e-6 of its range (``tests/test_flight_inputs.py``)."""
+
+
+def reference_inputs(schedule, t, loop):
+    """The reference model's per-step ``phi`` and ``gamma`` input rows.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+    t : ndarray, shape ``(N,)``
+        Step times, s.
+    loop : Loop
+
+    Returns
+    -------
+    ndarray, shape ``(35, N)``
+        ``phi`` (row-major 5 x 5) then ``gamma`` (row-major 5 x 2), from
+        :func:`reference_matrices` on a :data:`REFERENCE_GRID_S` grid,
+        interpolated linearly in time.
+    """
+    grid = time_grid(t, REFERENCE_GRID_S)
+    phi, gamma = reference_matrices(schedule, grid, loop)
+    return interpolate_rows(t, grid, np.hstack([phi.reshape(grid.size, 25), gamma.reshape(grid.size, 10)]).T)
 
 
 def flight_inputs(schedule, scenario, loop, gains, t_end):
-    """Per-step inputs from the schedule, the command, the gains and the seeded noise."""
+    """Per-step inputs of a scenario: schedule, command, gains, seeded noise, reference model.
+
+    They are the same for every case (see :func:`case_inputs` for the one
+    difference), so a scenario computes them once.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+    scenario : slosh.sim.scenario.Scenario
+    loop : Loop
+        Any case's loop of the scenario (only its actuator and ``dt`` are used).
+    gains : slosh.gnc.design.GainSchedule
+    t_end : float
+        End time, s.
+
+    Returns
+    -------
+    FlightInputs
+        ``inputs`` rows laid out by ``Loop.input_layout``, one column per step.
+    """
     dt = scenario.dt
     t = np.arange(0, int(round((t_end - schedule.t_start) / dt))) * dt + schedule.t_start
     p = schedule.params(t)
-    if loop.case == "rigid":
-        p[16::6] *= 1e-6  # slosh masses removed
     theta = schedule.theta(t)
     kp, ki_dt, kd = gains.pid_gains(t)
     rng = np.random.default_rng(scenario.seed)
     sens = scenario.vehicle.sensors
     gyro = rng.normal(scale=sens.gyro_noise_density / np.sqrt(dt), size=(2, t.size)) + sens.gyro_bias
     nav = rng.normal(scale=scenario.nav_noise, size=(2, t.size))
-    phi, gamma = reference_matrices(schedule, t, loop)
     q_nom = schedule.pitch_rate(t)
-    inputs = np.vstack([p, theta, kp, ki_dt, kd, gyro, nav, phi.reshape(t.size, 25).T,
-                        gamma.reshape(t.size, 10).T, q_nom])
+    inputs = np.vstack([p, theta, kp, ki_dt, kd, gyro, nav, reference_inputs(schedule, t, loop), q_nom])
     return FlightInputs(t=t, inputs=inputs, slosh_frequency=slosh_pole_frequency(schedule, t))
+
+
+def case_inputs(fi, loop):
+    """The inputs one case flies: the ``rigid`` case's plant has its slosh masses removed.
+
+    Parameters
+    ----------
+    fi : FlightInputs
+        From :func:`flight_inputs`.
+    loop : Loop
+
+    Returns
+    -------
+    FlightInputs
+        ``fi`` itself, or for ``rigid`` a copy with every ``m_s`` scaled by 1e-6.
+    """
+    if loop.case != "rigid":
+        return fi
+    inputs = fi.inputs.copy()
+    inputs[loop.input_rows("p")[16::6]] *= 1e-6  # slosh masses removed
+    return FlightInputs(t=fi.t, inputs=inputs, slosh_frequency=fi.slosh_frequency)
 
 
 def initial_state(loop, schedule, scenario):
@@ -412,12 +528,92 @@ class Flight:
 CHUNK = 100  # steps per compiled call: the C does not depend on the flight's length
 
 
-def compiled_flight(loop, plant):
-    """``casadi.Function`` running :data:`CHUNK` steps, compiled to C (VM without a compiler)."""
+@lru_cache(maxsize=None)
+def _compiled_flight(loop, modes, width):
     from slosh.compiled import compiled
+    from slosh.plant import Plant
 
-    one = step_function(loop, casadi_ops(plant), f"closed_loop_{loop.case}")
-    return compiled(one.mapaccum(f"closed_loop_{loop.case}_chunk", CHUNK))
+    one = step_function(loop, casadi_ops(Plant(modes)), f"closed_loop_{loop.case}")
+    chunk = one.mapaccum(f"closed_loop_{loop.case}_chunk", CHUNK)
+    return compiled(chunk if width == 1 else chunk.map(width, "serial"))
+
+
+def compiled_flight(loop, plant, width=1):
+    """``casadi.Function`` running :data:`CHUNK` steps of ``width`` flights, compiled to C.
+
+    Built once per process and ``(loop, modes, width)``; the C library is cached on
+    disk by :func:`slosh.compiled.compiled` (CasADi's VM without a C compiler).
+
+    Parameters
+    ----------
+    loop : Loop
+    plant : slosh.plant.Plant
+    width : int
+        Flights per call (``map`` over them, serial); each flight's column is
+        computed by the same step code, so a flight does not depend on its batch.
+
+    Returns
+    -------
+    casadi.Function
+        ``(state (n_s, width), inputs (n_in, CHUNK * width)) -> (states after each
+        step (n_s, CHUNK * width), outputs (n_out, CHUNK * width))``; the columns
+        of flight ``b`` are ``b * CHUNK .. (b + 1) * CHUNK - 1``.
+    """
+    return _compiled_flight(loop, plant.modes, int(width))
+
+
+def fly_chunks(function, x0, inputs, progress=None):
+    """Fly ``B`` flights through a :func:`compiled_flight` function, chunk by chunk.
+
+    The one chunk loop of the project (single flights and Monte Carlo batches): the
+    function is called through ``casadi.Function.buffer()`` straight into NumPy
+    arrays, no ``casadi.DM`` on the way.
+
+    Parameters
+    ----------
+    function : casadi.Function
+        From ``compiled_flight(loop, plant, width=B)``.
+    x0 : ndarray, shape ``(B, n_s)``
+        Initial loop states.
+    inputs : ndarray, shape ``(B, N, n_in)``
+        Per-step inputs of each flight (step-major: ``inputs[b, k]`` is step ``k``).
+    progress : callable, optional
+        Called with the fraction done after each chunk.
+
+    Returns
+    -------
+    states : ndarray, shape ``(B, N, n_s)``
+        Loop state at the start of each step.
+    outputs : ndarray, shape ``(B, N, len(Loop.OUTPUTS))``
+        Signals computed at each step. Once no flight of the batch is finite any
+        more the rest is NaN.
+    """
+    width, n, n_in = inputs.shape
+    state = np.array(x0, dtype=float, order="C")
+    arg = np.empty((width, CHUNK, n_in))
+    xs = np.empty((width, CHUNK, state.shape[1]))
+    outs = np.empty((width, CHUNK, function.size1_out(1)))
+    buffer, evaluate = function.buffer()
+    for i, a in enumerate((state, arg)):
+        buffer.set_arg(i, memoryview(a))
+    for i, r in enumerate((xs, outs)):
+        buffer.set_res(i, memoryview(r))
+    states = np.full((width, n, state.shape[1]), np.nan)
+    outputs = np.full((width, n, outs.shape[2]), np.nan)
+    for k in range(0, n, CHUNK):
+        m = min(CHUNK, n - k)
+        arg[:, :m] = inputs[:, k:k + m]
+        arg[:, m:] = inputs[:, n - 1:n]  # the last chunk is padded with the last step's inputs
+        states[:, k] = state
+        evaluate()
+        states[:, k + 1:k + m] = xs[:, :m - 1]
+        outputs[:, k:k + m] = outs[:, :m]
+        state[:] = xs[:, m - 1]
+        if progress:
+            progress((k + m) / n)
+        if not np.isfinite(state).all(axis=1).any():
+            break
+    return states, outputs
 
 
 def step_function(loop, ops, name):
@@ -451,6 +647,85 @@ def envelope(flight_states, loop, plant, t):
     return min(hits, key=lambda h: h[0]) if hits else None
 
 
+def finish(loop, plant, fi, states, outputs):
+    """A :class:`Flight` from one flight's arrays, cut at its first envelope violation.
+
+    Parameters
+    ----------
+    loop : Loop
+    plant : slosh.plant.Plant
+    fi : FlightInputs
+        Its inputs (times and true slosh frequency).
+    states : ndarray, shape ``(n_s, N)``
+    outputs : ndarray, shape ``(len(Loop.OUTPUTS), N)``
+
+    Returns
+    -------
+    Flight
+    """
+    hit = envelope(states, loop, plant, fi.t)
+    end = fi.t.size if hit is None else hit[0] + 1
+    return Flight(case=loop.case, t=fi.t[:end], states=states[:, :end], outputs=outputs[:, :end],
+                  slosh_frequency=fi.slosh_frequency[:, :end], loop=loop, divergence=None if hit is None else hit[1])
+
+
+def _numpy_flight(loop, plant, x0, inputs, progress):
+    n = inputs.shape[1]
+    states = np.full((x0.size, n), np.nan)
+    outputs = np.full((len(Loop.OUTPUTS), n), np.nan)
+    ops, state = _numpy_ops(plant), x0
+    for k in range(n):
+        states[:, k] = state
+        state, outputs[:, k] = step(loop, state, inputs[:, k], ops)
+        if progress and k % CHUNK == 0:
+            progress((k + 1) / n)
+        if not np.all(np.isfinite(state)):
+            break
+    return states, outputs
+
+
+def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_end=None, progress=None):
+    """Fly several cases of one scenario, sharing their per-step inputs.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+    scenario : slosh.sim.scenario.Scenario
+    cases : sequence of str
+        Names from :data:`CASES`.
+    gains : slosh.gnc.design.GainSchedule
+    config : slosh.gnc.autopilot.LoopConfig
+    backend : {"compiled", "numpy"}
+    t_end : float, optional
+        End time, s; the scenario's, else burnout.
+    progress : callable, optional
+        ``progress(case, fraction)``.
+
+    Returns
+    -------
+    dict
+        ``{case: Flight}`` in the order of ``cases``.
+    """
+    if backend not in ("compiled", "numpy"):
+        raise ValueError(f"backend = {backend!r}: must be 'compiled' or 'numpy'")
+    loops = [make_loop(case, schedule, scenario, config) for case in cases]
+    t_end = t_end or scenario.t_end or schedule.t_end
+    shared = flight_inputs(schedule, scenario, loops[0], gains, t_end) if loops else None
+    flights = {}
+    for loop in loops:
+        fi = case_inputs(shared, loop)
+        x0 = initial_state(loop, schedule, scenario)
+        report = (lambda f, c=loop.case: progress(c, f)) if progress else None
+        if backend == "compiled":
+            states, outputs = fly_chunks(compiled_flight(loop, schedule.plant), x0[None, :],
+                                         np.ascontiguousarray(fi.inputs.T)[None], report)
+            states, outputs = np.ascontiguousarray(states[0].T), np.ascontiguousarray(outputs[0].T)
+        else:
+            states, outputs = _numpy_flight(loop, schedule.plant, x0, fi.inputs, report)
+        flights[loop.case] = finish(loop, schedule.plant, fi, states, outputs)
+    return flights
+
+
 def run(schedule, scenario, case, gains, config, backend="compiled", t_end=None, progress=None):
     """Fly one case.
 
@@ -471,47 +746,9 @@ def run(schedule, scenario, case, gains, config, backend="compiled", t_end=None,
     Returns
     -------
     Flight
+        Cut at the first envelope violation (``divergence`` then says where).
     """
-    loop = make_loop(case, schedule, scenario, config)
-    t_end = t_end or scenario.t_end or schedule.t_end
-    fi = flight_inputs(schedule, scenario, loop, gains, t_end)
-    n = fi.t.size
-    state = initial_state(loop, schedule, scenario)
-    states = np.empty((state.size, n))
-    outputs = np.empty((len(Loop.OUTPUTS), n))
-    if backend == "compiled":
-        fn = compiled_flight(loop, schedule.plant)
-        pad = (-n) % CHUNK
-        inputs = np.hstack([fi.inputs, np.repeat(fi.inputs[:, -1:], pad, axis=1)])
-        for k in range(0, n, CHUNK):
-            xs, outs = fn(state, inputs[:, k:k + CHUNK])
-            xs, outs = np.asarray(xs), np.asarray(outs)
-            m = min(CHUNK, n - k)
-            states[:, k] = state
-            states[:, k + 1:k + m] = xs[:, :m - 1]
-            outputs[:, k:k + m] = outs[:, :m]
-            state = xs[:, m - 1]
-            if progress:
-                progress((k + m) / n)
-            if not np.all(np.isfinite(state)):
-                states[:, k + m:] = np.nan
-                outputs[:, k + m:] = np.nan
-                break
-    elif backend == "numpy":
-        ops = _numpy_ops(schedule.plant)
-        for k in range(n):
-            states[:, k] = state
-            state, out = step(loop, state, fi.inputs[:, k], ops)
-            outputs[:, k] = out
-            if progress and k % CHUNK == 0:
-                progress((k + 1) / n)
-            if not np.all(np.isfinite(state)):
-                states[:, k + 1:] = np.nan
-                outputs[:, k + 1:] = np.nan
-                break
-    else:
-        raise ValueError(f"backend = {backend!r}: must be 'compiled' or 'numpy'")
-    hit = envelope(states, loop, schedule.plant, fi.t)
-    end = n if hit is None else hit[0] + 1
-    return Flight(case=case, t=fi.t[:end], states=states[:, :end], outputs=outputs[:, :end],
-                  slosh_frequency=fi.slosh_frequency[:, :end], loop=loop, divergence=None if hit is None else hit[1])
+    if case not in CASES:
+        raise ValueError(f"case = {case!r}: must be one of {', '.join(CASES)}")
+    report = (lambda _case, f: progress(f)) if progress else None
+    return run_cases(schedule, scenario, [case], gains, config, backend, t_end, report)[case]

@@ -17,7 +17,7 @@ import numpy as np
 
 from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
-from slosh.sim.closed_loop import CASES, Loop, lift_off_frequency, run
+from slosh.sim.closed_loop import CASES, Loop, lift_off_frequency, run_cases
 from slosh.sim.metrics import db, estimator_accuracy, slosh_band_rms
 from slosh.vehicle.schedule import Schedule
 from slosh.gnc.stability import rigid_margins, slosh_damping
@@ -48,14 +48,18 @@ def simulate(scenario, backend="compiled", progress=None):
     backend : {"compiled", "numpy"}
     progress : callable, optional
         ``progress(case, fraction)``.
+
+    Returns
+    -------
+    Simulation
+        The schedule, loop settings and gains (designed once), and ``flights``:
+        ``{case: slosh.sim.closed_loop.Flight}`` for every case of
+        :data:`slosh.sim.closed_loop.CASES`, flown on the shared per-step inputs.
     """
     config = LoopConfig.from_mapping(scenario.autopilot | {"dt": scenario.dt}, scenario.source)
     schedule = Schedule(scenario.vehicle)
     gains = design(schedule, config)
-    flights = {}
-    for case in CASES:
-        report = (lambda f, c=case: progress(c, f)) if progress else None
-        flights[case] = run(schedule, scenario, case, gains, config, backend=backend, progress=report)
+    flights = run_cases(schedule, scenario, CASES, gains, config, backend=backend, progress=progress)
     return Simulation(scenario, schedule, config, gains, flights, backend)
 
 

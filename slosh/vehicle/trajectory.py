@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from slosh.rk4 import rk4_step
 from slosh.vehicle.environment import air, wind_velocity
 
 __all__ = ["Trajectory", "pitch_knots", "pitch_command", "fly"]
@@ -174,10 +175,5 @@ def fly(plant, params, program, wind, t_start, t_end, dt=0.1):
                      (p[i_T] - axial) / total, theta))
         if k + 1 == len(times):
             break
-        step = times[k + 1] - t
-        k1 = deriv(t, y, p)
-        k2 = deriv(t + step / 2, y + step / 2 * k1, p)
-        k3 = deriv(t + step / 2, y + step / 2 * k2, p)
-        k4 = deriv(t + step, y + step * k3, p)
-        y = y + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        y = rk4_step(lambda z, tau, t=t, p=p: deriv(t + tau, z, p), y, times[k + 1] - t)
     return Trajectory(*(np.array(column, float) for column in zip(*rows)))
