@@ -105,8 +105,9 @@ def test_what_each_dispersion_does():
     assert np.allclose(out[row["m_s1"]], 2 * p[row["m_s1"]]) and np.allclose(out[row["m_s2"]], p[row["m_s2"]])
     for n in ("omega_y1", "omega_z1", "omega_y2", "omega_z2"):
         assert np.allclose(out[row[n]], 0.5 * p[row[n]])
-    for n in ("I_xx", "I_yy", "I_zz"):
-        assert np.allclose(out[row[n]], 1.5 * p[row[n]])
+    assert np.allclose(out[row["I_xx"]], 1.5 * p[row["I_xx"]])
+    for n in ("I_yy", "I_zz"):  # about the moved CG: parallel-axis theorem
+        assert np.allclose(out[row[n]], 1.5 * p[row[n]] - p[row["m"]] * 0.2**2)
     assert np.allclose(out[row["wind_x"]], 2 * p[row["wind_x"]])
     assert np.allclose(out[row["m"]], p[row["m"]]) and np.allclose(out[row["zeta_y1"]], p[row["zeta_y1"]])
     shifted = disperse_params(p, names, {"gust_start": 200.0}, wind, altitude)
@@ -115,3 +116,32 @@ def test_what_each_dispersion_does():
     np.testing.assert_allclose(shifted[[row["wind_x"], row["wind_y"], row["wind_z"]]], moved)
     with pytest.raises(ValueError, match="dispersed mass = -1: must be > 0"):
         disperse_params(p, names, {"mass": -1.0})
+
+
+def test_slosh_frequencies_follow_the_dispersed_specific_force():
+    """+5 % thrust, -3 % mass, +20 % slosh mass: the SP-106 frequencies of the dispersed
+    specific force (computed afresh from the tanks), times the model-uncertainty term."""
+    from slosh.vehicle.mass_properties import tank_slosh
+    from slosh.vehicle.schedule import Schedule
+
+    c = load_campaign("montecarlo_small")
+    schedule = Schedule(c.scenario.vehicle)
+    names = schedule.param_names
+    row = {n: k for k, n in enumerate(names)}
+    t = np.array([5.0, 40.0, 80.0, 120.0])
+    p, accel = schedule.params(t), schedule.accel(t)
+    values = {"thrust": 1.05, "mass": 0.97, "slosh_mass": 1.2, "slosh_frequency2": 1.1}
+    out = disperse_params(p, names, values, accel=accel)
+    slosh = [row[f"m_s{i}"] for i in range(1, schedule.modes + 1)]
+    drag = p[row["T"]] - accel * (p[row["m"]] + p[slosh].sum(axis=0))
+    a = (1.05 * p[row["T"]] - drag) / (0.97 * p[row["m"]] + 1.2 * p[slosh].sum(axis=0))
+    expected = np.concatenate([an.omega for an in tank_slosh(schedule.vehicle, t, a)])
+    expected[1] *= 1.1
+    for i in range(schedule.modes):
+        for axis in "yz":
+            np.testing.assert_allclose(out[row[f"omega_{axis}{i + 1}"]], expected[i], rtol=1e-12)
+    # thrust alone: about half its change in frequency
+    ratio = disperse_params(p, names, {"thrust": 1.05}, accel=accel)[row["omega_y1"]] / p[row["omega_y1"]]
+    assert np.all((ratio > 1.024) & (ratio < 1.03)), ratio
+    with pytest.raises(ValueError, match="specific force is not positive"):
+        disperse_params(p, names, {"thrust": 0.01}, accel=accel)

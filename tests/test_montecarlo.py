@@ -20,7 +20,8 @@ import pytest
 from slosh.campaign.batch import METRICS
 from slosh.sim.scenario import SCENARIO_DIR
 from slosh.campaign.dispersion import load_campaign
-from slosh.campaign.montecarlo import cli_main, execute, read_rows
+from slosh.campaign.montecarlo import execute, read_rows
+from slosh.cli import main as cli
 
 SMALL = Path(str(SCENARIO_DIR / "montecarlo_small.toml"))
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
@@ -81,8 +82,8 @@ def _failing_campaign(tmp_path):
 def test_kill_then_resume_with_failed_runs(tmp_path):
     scenario = _failing_campaign(tmp_path)
     runs, out = 30, tmp_path / "out"
-    command = [sys.executable, "-c", "import sys; from slosh.campaign.montecarlo import cli_main; sys.exit(cli_main())",
-               "--scenario", str(scenario), "--runs", str(runs), "--workers", "1", "--out", str(out), "--seed", "3"]
+    command = [sys.executable, "-c", "import sys; from slosh.cli import main; sys.exit(main())",
+               "montecarlo", "--scenario", str(scenario), "--runs", str(runs), "--workers", "1", "--out", str(out), "--seed", "3"]
     proc = subprocess.Popen(command, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     try:
@@ -128,7 +129,7 @@ def test_bad_dispersion_is_one_line_exit_2(tmp_path, capsys, line, field, rule):
     path = tmp_path / "bad.toml"
     path.write_text(head + "[dispersions]\n" + line + "\n")
     out = tmp_path / "out"
-    assert cli_main(["--scenario", str(path), "--runs", "4", "--out", str(out)]) == 2
+    assert cli(["montecarlo", "--scenario", str(path), "--runs", "4", "--out", str(out)]) == 2
     captured = capsys.readouterr()
     assert captured.out == ""
     message = captured.err.strip()
@@ -141,7 +142,7 @@ def test_resume_refuses_another_campaign(tmp_path, capsys):
     out = tmp_path / "out"
     out.mkdir()
     (out / "campaign.json").write_text(json.dumps({"digest": "other", "seed": 1, "chunk": 4}))
-    assert cli_main(["--scenario", str(SMALL), "--runs", "4", "--out", str(out), "--resume"]) == 2
+    assert cli(["montecarlo", "--scenario", str(SMALL), "--runs", "4", "--out", str(out), "--resume"]) == 2
     assert "not the same campaign" in capsys.readouterr().err
-    assert cli_main(["--scenario", str(SMALL), "--runs", "4", "--out", str(out)]) == 2
+    assert cli(["montecarlo", "--scenario", str(SMALL), "--runs", "4", "--out", str(out)]) == 2
     assert "--resume" in capsys.readouterr().err

@@ -2,21 +2,25 @@
 
 :func:`nominal` computes once what every run of a campaign shares (schedule,
 gains of the nominal design, nominal per-step inputs, the nominal PID-alone
-reference); it is a plain picklable object, shipped to the Dask workers.
+reference); it is a plain picklable object, computed on one Dask worker and
+shipped to the others, so the set-up is paid once per campaign.
 
 A run's inputs are the nominal ones with the dispersed plant-parameter rows
-(:func:`slosh.campaign.dispersion.disperse_params`) and its own gyro and navigation
-noise; the gains, the command and the reference model stay nominal (the
-autopilot does not know the dispersion). Its true slosh frequency, for the
-metrics, is the slosh pole of the dispersed pitch model, on the same 2 s grid
-as :func:`slosh.sim.closed_loop.slosh_pole_frequency`.
+(:func:`slosh.campaign.dispersion.disperse_params`: the slosh frequencies follow
+the dispersed specific force, the inertia a moved CG) and its own gyro and
+navigation noise; the gains, the command and the reference model stay nominal
+(the autopilot does not know the dispersion). Its true slosh frequency, for the
+metrics, is the slosh pole of the dispersed pitch model, on the same 2 s grid as
+:func:`slosh.sim.closed_loop.slosh_pole_frequency`.
 
-:func:`fly` advances ``B`` runs at once: the one-step loop function of
-:func:`slosh.sim.closed_loop.step`, ``mapaccum`` over :data:`slosh.sim.closed_loop.CHUNK`
-steps, then ``map`` over the ``B`` runs, compiled to C by
-:func:`slosh.compiled.compiled` (cached on disk per width). Each run's column is
-computed by the same step code as a width-1 call, so results do not depend on
-the batch a run is in.
+:func:`fly` advances ``B`` runs at once through
+:func:`slosh.sim.closed_loop.fly_chunks`, the chunk loop of
+:func:`slosh.sim.closed_loop.run`, with the width-``B`` function of
+:func:`slosh.sim.closed_loop.compiled_flight` (``mapaccum`` over
+:data:`slosh.sim.closed_loop.CHUNK` steps, then ``map`` over the runs, compiled to
+C, built once per process and width). Each run's column is computed by the same
+step code as a width-1 call, so results do not depend on the batch a run is in.
+Memory per task is bounded by the chunk: its runs' inputs, states and outputs.
 """
 
 from dataclasses import dataclass
@@ -29,17 +33,16 @@ from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
 from slosh.campaign.dispersion import LIMITS, base_name, disperse_params, draw, noise_rng
 from slosh.gnc.linear import slosh_modes
-from slosh.sim.metrics import db, estimator_accuracy, slosh_band_rms
+from slosh.sim.metrics import db, slosh_band_rms
 from slosh.plant import Plant
 from slosh.vehicle.schedule import Schedule
-from slosh.sim.simulation import EXCITATION_M
+from slosh.sim.simulation import EXCITATION_M, flight_metrics
 
 __all__ = ["Nominal", "METRICS", "nominal", "run_inputs", "fly", "metrics", "run_chunk", "chunk_runs"]
 
 #: Per-run metrics, in row order.
 METRICS = ("max_slosh_m", "max_delta_deg", "max_delta_rate_deg_s", "delta_band_rms_db", "delta_band_reduction_db",
            "frequency_error_pct", "convergence_time_s", "t_end_s")
-
 
 
 @dataclass(frozen=True)
@@ -54,15 +57,17 @@ class Nominal:
     param_names : tuple of str
     modes : int
     t : ndarray, shape ``(N,)``
-    inputs : ndarray, shape ``(n_in, N)``
-        Nominal per-step inputs (``Loop.input_layout``).
-    x0 : ndarray
+    inputs : ndarray, shape ``(N, n_in)``
+        Nominal per-step inputs, step-major (``Loop.input_layout`` along the rows of
+        each step).
+    x0 : ndarray, shape ``(n_s,)``
         Initial loop state.
-    altitude : ndarray, shape ``(N,)``
-        Nominal altitude at ``t`` (wind rows of a dispersed gust).
-    grid, grid_params, grid_altitude, grid_speed : ndarray
-        The true-frequency grid: times, nominal parameters ``(n_p, G)``,
-        altitude and speed.
+    altitude, accel : ndarray, shape ``(N,)``
+        Nominal altitude (wind rows of a dispersed gust) and axial specific force
+        (slosh frequencies of a dispersed thrust or mass) at ``t``.
+    grid, grid_params, grid_altitude, grid_speed, grid_accel : ndarray
+        The true-frequency grid: times ``(G,)``, nominal parameters ``(n_p, G)``,
+        altitude, speed and specific force ``(G,)``.
     reference_db : float
         Slosh-band RMS of the nominal PID-alone ``delta_cmd_p``, dB.
     first_excitation_s : float
@@ -79,10 +84,12 @@ class Nominal:
     inputs: np.ndarray
     x0: np.ndarray
     altitude: np.ndarray
+    accel: np.ndarray
     grid: np.ndarray
     grid_params: np.ndarray
     grid_altitude: np.ndarray
     grid_speed: np.ndarray
+    grid_accel: np.ndarray
     reference_db: float
     first_excitation_s: float
 
@@ -104,16 +111,17 @@ def nominal(campaign):
     gains = design(schedule, config)
     t_end = scenario.t_end or schedule.t_end
     loop = cl.make_loop(campaign.case, schedule, scenario, config)
+    pid = cl.run_cases(schedule, scenario, ["pid"], gains, config, t_end=t_end)["pid"]
     fi = cl.flight_inputs(schedule, scenario, loop, gains, t_end)
-    pid = cl.run(schedule, scenario, "pid", gains, config, t_end=t_end)
     band = db(slosh_band_rms(pid.t, pid.output("delta_cmd_p"), pid.slosh_frequency))
     e = np.abs(pid.part("x")[13:13 + 2 * schedule.modes]).max(axis=0)
     first = float(pid.t[np.argmax(e > EXCITATION_M)]) if (e > EXCITATION_M).any() else float(pid.t[0])
-    grid = np.linspace(fi.t[0], fi.t[-1], max(2, int((fi.t[-1] - fi.t[0]) / cl.FREQUENCY_GRID_S) + 1))
+    grid = cl.time_grid(fi.t, cl.FREQUENCY_GRID_S)
     return Nominal(campaign=campaign, loop=loop, param_names=tuple(schedule.param_names), modes=schedule.modes,
-                   t=fi.t, inputs=fi.inputs, x0=cl.initial_state(loop, schedule, scenario),
-                   altitude=schedule.altitude(fi.t), grid=grid, grid_params=schedule.params(grid),
-                   grid_altitude=schedule.altitude(grid), grid_speed=schedule.speed(grid), reference_db=band,
+                   t=fi.t, inputs=np.ascontiguousarray(fi.inputs.T), x0=cl.initial_state(loop, schedule, scenario),
+                   altitude=schedule.altitude(fi.t), accel=schedule.accel(fi.t), grid=grid,
+                   grid_params=schedule.params(grid), grid_altitude=schedule.altitude(grid),
+                   grid_speed=schedule.speed(grid), grid_accel=schedule.accel(grid), reference_db=band,
                    first_excitation_s=first)
 
 
@@ -123,19 +131,30 @@ def _plant(modes):
 
 
 def _true_frequency(nom, grid_params):
-    """Slosh-pole frequency of each mode of the pitch model with ``grid_params``, Hz, on ``nom.t``."""
+    """Slosh-pole frequency of each mode of the pitch model with ``grid_params``, Hz, shape ``(modes, N)``."""
     freq, _ = slosh_modes(grid_params, nom.grid_speed, nom.modes)
-    return np.array([np.interp(nom.t, nom.grid, freq[:, i]) for i in range(nom.modes)])
+    return cl.interpolate_rows(nom.t, nom.grid, freq.T)
 
 
-def run_inputs(nom, seed, i):
+def run_inputs(nom, seed, i, out=None):
     """Dispersed values, per-step inputs and true slosh frequency of run ``i``.
+
+    Parameters
+    ----------
+    nom : Nominal
+    seed : int
+        Campaign seed.
+    i : int
+        Run index.
+    out : ndarray, shape ``(N, n_in)``, optional
+        Where to write the inputs (a slice of a chunk's array); a new array if omitted.
 
     Returns
     -------
     values : dict
         From :func:`slosh.campaign.dispersion.draw`.
-    inputs : ndarray, shape ``(n_in, N)``
+    inputs : ndarray, shape ``(N, n_in)``
+        Step-major, as ``nom.inputs``.
     slosh_frequency : ndarray, shape ``(modes, N)``
 
     Raises
@@ -146,24 +165,19 @@ def run_inputs(nom, seed, i):
     scenario = nom.campaign.scenario
     values = draw(nom.campaign, seed, i)
     wind = scenario.vehicle.wind
-    n_p = len(nom.param_names)
-    inputs = nom.inputs.copy()
-    inputs[:n_p] = disperse_params(nom.inputs[:n_p], nom.param_names, values, wind, nom.altitude)
-    grid_params = disperse_params(nom.grid_params, nom.param_names, values, wind, nom.grid_altitude)
+    rows = nom.loop.input_rows("p")
+    params = disperse_params(nom.inputs[:, rows].T, nom.param_names, values, wind, nom.altitude, nom.accel)
+    grid_params = disperse_params(nom.grid_params, nom.param_names, values, wind, nom.grid_altitude, nom.grid_accel)
+    inputs = np.array(nom.inputs) if out is None else out
+    if out is not None:
+        inputs[:] = nom.inputs
+    inputs[:, rows] = params.T
     rng = noise_rng(values, seed, i)
     sensors, n = scenario.vehicle.sensors, nom.t.size
-    inputs[nom.loop.input_rows("gyro")] = (rng.normal(scale=sensors.gyro_noise_density / np.sqrt(scenario.dt),
-                                                  size=(2, n)) + sensors.gyro_bias)
-    inputs[nom.loop.input_rows("nav")] = rng.normal(scale=scenario.nav_noise, size=(2, n))
+    inputs[:, nom.loop.input_rows("gyro")] = (rng.normal(scale=sensors.gyro_noise_density / np.sqrt(scenario.dt),
+                                                         size=(2, n)) + sensors.gyro_bias).T
+    inputs[:, nom.loop.input_rows("nav")] = rng.normal(scale=scenario.nav_noise, size=(2, n)).T
     return values, inputs, _true_frequency(nom, grid_params)
-
-
-@lru_cache(maxsize=None)
-def _batch_function(loop, modes, width):
-    from slosh.compiled import compiled
-
-    one = cl.step_function(loop, cl.casadi_ops(_plant(modes)), f"mc_{loop.case}_step")
-    return compiled(one.mapaccum(f"mc_{loop.case}_chunk", cl.CHUNK).map(width, "serial"))
 
 
 def fly(nom, inputs, slosh_frequency, width=None):
@@ -172,72 +186,53 @@ def fly(nom, inputs, slosh_frequency, width=None):
     Parameters
     ----------
     nom : Nominal
-    inputs : list of ndarray, each ``(n_in, N)``
+    inputs : ndarray, shape ``(B, N, n_in)``, or a list of ``B`` arrays ``(N, n_in)``
+        Step-major per-step inputs of each run (:func:`run_inputs`).
     slosh_frequency : list of ndarray, each ``(modes, N)``
     width : int, optional
-        Width of the compiled function, at least ``len(inputs)``; the extra
-        columns fly copies of the first run and are dropped. One width per
-        campaign means one compiled library however the chunks are filled.
+        Width of the compiled function, at least ``B``; the extra columns fly
+        copies of the first run and are dropped. One width per campaign means one
+        compiled library however the chunks are filled.
 
     Returns
     -------
     list of slosh.sim.closed_loop.Flight
         Cut at the first envelope violation, as :func:`slosh.sim.closed_loop.run`.
     """
-    count, n, step = len(inputs), nom.t.size, cl.CHUNK
+    count = len(inputs)
     width = width or count
-    fn = _batch_function(nom.loop, nom.modes, width)
-    pad = (-n) % step
-    inputs = list(inputs) + [inputs[0]] * (width - count)
-    stacked = np.stack([np.hstack([u, np.repeat(u[:, -1:], pad, axis=1)]) for u in inputs], axis=1)
-    state = np.repeat(nom.x0[:, None], width, axis=1)
-    states = np.full((state.shape[0], width, n), np.nan)
-    outputs = np.full((len(cl.Loop.OUTPUTS), width, n), np.nan)
-    for k in range(0, n, step):
-        xs, outs = fn(state, stacked[:, :, k:k + step].reshape(stacked.shape[0], width * step))
-        xs = np.asarray(xs).reshape(-1, width, step)
-        outs = np.asarray(outs).reshape(-1, width, step)
-        m = min(step, n - k)
-        states[:, :, k] = state
-        states[:, :, k + 1:k + m] = xs[:, :, :m - 1]
-        outputs[:, :, k:k + m] = outs[:, :, :m]
-        state = xs[:, :, m - 1]
-        if not np.isfinite(state).all(axis=0).any():
-            break
-    flights = []
+    if isinstance(inputs, np.ndarray) and inputs.shape[0] == width:
+        stacked = inputs
+    else:
+        stacked = np.empty((width,) + inputs[0].shape)
+        stacked[:count] = inputs[:count]
+        stacked[count:] = inputs[0]
+    fn = cl.compiled_flight(nom.loop, _plant(nom.modes), width)
+    states, outputs = cl.fly_chunks(fn, np.repeat(nom.x0[None, :], width, axis=0), stacked)
     plant = _plant(nom.modes)
-    for b in range(count):
-        s = states[:, b]
-        hit = cl.envelope(s, nom.loop, plant, nom.t)
-        end = n if hit is None else hit[0] + 1
-        flights.append(cl.Flight(case=nom.loop.case, t=nom.t[:end], states=s[:, :end], outputs=outputs[:, b, :end],
-                                 slosh_frequency=slosh_frequency[b][:, :end], loop=nom.loop,
-                                 divergence=None if hit is None else hit[1]))
-    return flights
+    fi = [cl.FlightInputs(t=nom.t, inputs=None, slosh_frequency=f) for f in slosh_frequency]
+    return [cl.finish(nom.loop, plant, fi[b], states[b].T, outputs[b].T) for b in range(count)]
 
 
 def metrics(nom, flight):
     """Summary metrics of one run.
 
+    Parameters
+    ----------
+    nom : Nominal
+    flight : slosh.sim.closed_loop.Flight
+
     Returns
     -------
     dict
-        :data:`METRICS` keys. The band RMS needs one 8 s window
-        (:data:`slosh.sim.metrics.WINDOW_S`), the frequency metrics the adaptive
-        case; otherwise they are NaN.
+        :data:`METRICS` keys, from :func:`slosh.sim.simulation.flight_metrics`
+        plus the reduction against the nominal PID alone. The band RMS needs one
+        8 s window (:data:`slosh.sim.metrics.WINDOW_S`), the frequency metrics the
+        adaptive case; otherwise they are NaN.
     """
-    t = flight.t
-    act = flight.part("act")
-    e = flight.part("x")[13:13 + 2 * nom.modes]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        band = db(slosh_band_rms(t, flight.output("delta_cmd_p"), flight.slosh_frequency)) if t.size > 1 else np.nan
-    conv = err = float("nan")
-    if flight.case == "adaptive" and t.size > 1:
-        conv, err = estimator_accuracy(t, flight.output("f_est"), flight.slosh_frequency, nom.first_excitation_s)
-    return {"max_slosh_m": float(np.abs(e).max()), "max_delta_deg": float(np.degrees(np.abs(act[[0, 2]]).max())),
-            "max_delta_rate_deg_s": float(np.degrees(np.abs(act[[1, 3]]).max())), "delta_band_rms_db": band,
-            "delta_band_reduction_db": nom.reference_db - band, "frequency_error_pct": err,
-            "convergence_time_s": conv, "t_end_s": float(t[-1])}
+    m = flight_metrics(flight, nom.modes, nom.first_excitation_s)
+    m["delta_band_reduction_db"] = nom.reference_db - m["delta_band_rms_db"]
+    return {key: m[key] for key in METRICS}
 
 
 def _passed(values, limits):
@@ -250,7 +245,18 @@ def _passed(values, limits):
 
 
 def chunk_runs(chunk, size, runs):
-    """Run indices of chunk number ``chunk``: ``[chunk * size, (chunk + 1) * size)`` below ``runs``."""
+    """Run indices of chunk number ``chunk``.
+
+    Parameters
+    ----------
+    chunk, size, runs : int
+        Chunk number, runs per chunk, runs in the campaign.
+
+    Returns
+    -------
+    range
+        ``[chunk * size, (chunk + 1) * size)`` below ``runs``.
+    """
     return range(chunk * size, min(runs, (chunk + 1) * size))
 
 
@@ -270,9 +276,21 @@ def _row(i, seed, chunk, nom, values, result, error):
 def run_chunk(nom, seed, chunk, runs):
     """Fly chunk number ``chunk`` of a campaign of ``runs`` runs (the Dask task).
 
-    A run whose inputs cannot be made (a non-physical draw) or whose flight
-    diverges is a row with ``failed`` set and the reason in ``error``; the
-    others of the chunk are flown as usual.
+    The chunk's inputs are built in one ``(width, N, n_in)`` array (the
+    campaign's chunk size), flown as one batch, then measured run by run. A run
+    whose inputs cannot be made (a non-physical draw) or whose flight diverges is
+    a row with ``failed`` set and the reason in ``error``; the others of the
+    chunk are flown as usual.
+
+    Parameters
+    ----------
+    nom : Nominal
+    seed : int
+        Campaign seed.
+    chunk : int
+        Chunk number.
+    runs : int
+        Runs in the campaign.
 
     Returns
     -------
@@ -282,18 +300,21 @@ def run_chunk(nom, seed, chunk, runs):
         ``failed``, ``passed``, ``error``.
     """
     indices = chunk_runs(chunk, nom.campaign.chunk, runs)
+    width = nom.campaign.chunk
+    inputs = np.empty((width,) + nom.inputs.shape)
     rows, ready = {}, []
     for i in indices:
         values = {}
         try:
-            values, inputs, freq = run_inputs(nom, seed, i)
-            ready.append((i, values, inputs, freq))
+            values, _, freq = run_inputs(nom, seed, i, out=inputs[len(ready)])
+            ready.append((i, values, freq))
         except Exception as error:  # recorded in the run's row: one bad run is not the end of the campaign
             rows[i] = _row(i, seed, chunk, nom, values or draw(nom.campaign, seed, i), None,
                            f"{type(error).__name__}: {error}")
     if ready:
-        flights = fly(nom, [r[2] for r in ready], [r[3] for r in ready], width=nom.campaign.chunk)
-        for (i, values, _, _), flight in zip(ready, flights):
+        inputs[len(ready):] = inputs[0]
+        flights = fly(nom, inputs, [r[2] for r in ready], width=width)
+        for (i, values, _), flight in zip(ready, flights):
             error = str(flight.divergence) if flight.divergence else None
             rows[i] = _row(i, seed, chunk, nom, values, metrics(nom, flight), error)
     return [rows[i] for i in indices]

@@ -10,14 +10,13 @@ without redoing or duplicating a run. At the end it writes ``summary.md`` and
 the figures (:func:`report`). See ``docs/montecarlo.md``.
 """
 
-import argparse
 import json
 import os
 import sys
 from pathlib import Path
 
 __all__ = ["execute", "finished_runs", "read_rows", "report", "replay", "add_parser", "main_montecarlo",
-           "cli_main", "replay_command"]
+           "replay_command"]
 
 _META = "campaign.json"
 
@@ -383,13 +382,3 @@ def main_montecarlo(args):
     print(f"wrote {out}/: {result['runs']} runs ({result['flown']} flown now), {result['failed']} failed, "
           f"{result['passed']} passed; summary.md")
     return 0
-
-
-def cli_main(argv=None):
-    """``main_montecarlo`` on a command line (with or without the leading ``montecarlo``)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    parser = argparse.ArgumentParser(prog="python -m slosh")
-    add_parser(parser.add_subparsers(dest="command", required=True))
-    if argv[:1] != ["montecarlo"]:
-        argv = ["montecarlo"] + argv
-    return main_montecarlo(parser.parse_args(argv))

@@ -22,6 +22,7 @@ import control
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from slosh.gnc import sampled_loop
 from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.linear import linearize
 from slosh.gnc.notch import FixedNotch
@@ -142,24 +143,22 @@ class Margins:
     stable: np.ndarray
 
 
-def _margins(loop):
-    """``(gm_db, pm_deg, gm_low_db, w_pm)`` of a discrete SISO loop from all its crossings."""
-    # Frequency response of the state space on a dense grid: the polynomial method
-    # in z loses accuracy with poles clustered at z = 1 (0.01 s sampling).
-    omega = np.geomspace(1e-3, 0.999 * np.pi / loop.dt, 800)
-    gm, pm, _, wpc, wgc, _ = control.stability_margins(control.frd(loop, omega), returnall=True)
-    gm, pm, wgc = (np.asarray(v, float) for v in (gm, pm, wgc))
-    upper, lower = gm[gm > 1], gm[gm < 1]
-    gm_db = 20 * np.log10(upper.min()) if upper.size else np.inf
-    gm_low_db = -20 * np.log10(lower.max()) if lower.size else np.inf
-    if pm.size:
-        k = int(np.argmin(pm))
-        return gm_db, float(pm[k]), gm_low_db, float(wgc[k])
-    return gm_db, np.inf, gm_low_db, np.nan
-
-
 def _times(gains, times):
     return gains.t if times is None else np.atleast_1d(np.asarray(times, float))
+
+
+def _tf_arrays(tfs):
+    """Groups of equal-order transfer functions as ``(indices, num (G, m), den (G, n + 1))``."""
+    data = [_tfdata(g) for g in tfs]
+    groups = {}
+    for k, (num, den) in enumerate(data):
+        groups.setdefault(den.size, []).append(k)
+    out = []
+    for size, ks in groups.items():
+        m = max(data[k][0].size for k in ks)
+        num = np.array([np.concatenate([np.zeros(m - data[k][0].size), data[k][0]]) for k in ks])
+        out.append((np.array(ks), num, np.array([data[k][1] for k in ks])))
+    return out
 
 
 def rigid_margins(schedule, gains, config=LoopConfig(), times=None):
@@ -177,17 +176,18 @@ def rigid_margins(schedule, gains, config=LoopConfig(), times=None):
     -------
     Margins
         Targets: ``gm_db >= 6``, ``pm_deg >= 30``, ``gm_low_db >= 6`` where the
-        vehicle is aerodynamically unstable.
+        vehicle is aerodynamically unstable. Batched over the times
+        (:mod:`slosh.gnc.sampled_loop`).
     """
     times = _times(gains, times)
     lin = linearize(schedule, times)
-    actuator = schedule.vehicle.actuator
-    rows = []
-    for t, g in zip(times, lin.pitch_tf_rigid):
-        loop = open_loop(g, actuator, gains.at(t), config)
-        stable = bool(np.all(np.abs(control.feedback(loop, 1).poles()) < 1))
-        rows.append(_margins(loop) + (stable,))
-    gm, pm, low, w, stable = (np.array(c) for c in zip(*rows))
+    result = [np.empty(times.size) for _ in range(5)]
+    for ks, num, den in _tf_arrays(lin.pitch_tf_rigid):
+        loop = sampled_loop.loop_matrices(num, den, schedule.vehicle.actuator,
+                                          tuple(g[ks] for g in gains.at(times)), config)
+        for out, value in zip(result, sampled_loop.margins(loop, config.dt)):
+            out[ks] = value
+    gm, pm, low, w, stable = result
     return Margins(t=times, gm_db=gm, pm_deg=pm, gm_low_db=low, w_pm=w, stable=stable.astype(bool))
 
 
@@ -223,17 +223,19 @@ def _track(loop, start, steps=100):
     is known exactly; stepping the gain and matching eigenvalues by minimum
     total distance follows its root-locus branch, which "nearest pole to the
     open-loop slosh pole" cannot do once a notch or filter pole is close by.
+    ``loop`` is ``(A, B, C, D)`` batched over ``T`` times and ``start`` is
+    ``(T, modes)``; the eigenvalues of every time are one batched call per step.
     """
-    A, B, C, D = (np.asarray(m, float) for m in (loop.A, loop.B, loop.C, loop.D))
-    eig = np.linalg.eigvals(A)
-    rows, cols = linear_sum_assignment(np.abs(start[:, None] - eig[None, :]))
-    current = eig[cols[np.argsort(rows)]]
+    current = []
+    for eig, s in zip(np.linalg.eigvals(loop[0]), start):
+        rows, cols = linear_sum_assignment(np.abs(s[:, None] - eig[None, :]))
+        current.append(eig[cols[np.argsort(rows)]])
     for k in np.linspace(0, 1, steps + 1)[1:]:
-        eig = np.linalg.eigvals(A - B @ (k / (1 + k * D)) @ C)
-        eig = eig[eig.imag >= 0]
-        rows, cols = linear_sum_assignment(np.abs(current[:, None] - eig[None, :]))
-        current = eig[cols[np.argsort(rows)]]
-    return current
+        for j, eig in enumerate(np.linalg.eigvals(sampled_loop.closed_loop_matrix(loop, k))):
+            eig = eig[eig.imag >= 0]
+            rows, cols = linear_sum_assignment(np.abs(current[j][:, None] - eig[None, :]))
+            current[j] = eig[cols[np.argsort(rows)]]
+    return np.array(current)
 
 
 def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, rho=0.98, band=None):
@@ -267,33 +269,38 @@ def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, 
     times = _times(gains, times)
     lin = linearize(schedule, np.atleast_1d(times))
     actuator, dt = schedule.vehicle.actuator, config.dt
-    damp, freq, used = [], [], []
-    for k, t in enumerate(times):
-        f_ol, z_ol = lin.slosh_frequency[k], lin.slosh_damping[k]
+    f_all, z_all = np.asarray(lin.slosh_frequency), np.asarray(lin.slosh_damping)
+    used = [_notch_frequencies(notch, f_all[k] if band is None else np.clip(f_all[k], *band))
+            for k in range(times.size)]
+    damp, freq = np.empty_like(f_all), np.empty_like(f_all)
+    for ks, num, den in _tf_arrays(lin.pitch_tf):
+        notch_hz = np.array([used[k] for k in ks], float).reshape(ks.size, -1)
+        loop = sampled_loop.loop_matrices(num, den, actuator, gains.at(times[ks]), config,
+                                          notch_hz if notch_hz.size else None, rho)
+        f_ol, z_ol = f_all[ks], z_all[ks]
         lam = 2 * np.pi * f_ol * (-z_ol + 1j * np.sqrt(1 - z_ol**2))
-        notch_hz = _notch_frequencies(notch, f_ol if band is None else np.clip(f_ol, *band))
-        loop = open_loop(lin.pitch_tf[k], actuator, gains.at(t), config, notch_hz, rho)
-        s = np.log(_track(loop, np.exp(lam * dt))) / dt
-        zeta = -s.real / np.abs(s)
-        # a notch near the mode brings lightly damped poles of its own into the same band,
-        # and one of them can be the unstable one: report the worst pole within +-25 %
-        closed = np.log(control.feedback(loop, 1).poles().astype(complex)) / dt
-        closed = closed[closed.imag > 0]
-        tracked = s.copy()
-        for i, f in enumerate(f_ol):
-            others = np.delete(tracked, i)
-            near = closed[(np.abs(np.abs(closed) / (2 * np.pi * f) - 1) <= 0.25)
-                          & (np.min(np.abs(closed[:, None] - others[None, :]), axis=1, initial=np.inf) > 1e-9)]
-            if near.size:
-                worst = near[np.argmax(near.real / np.abs(near))]
-                if -worst.real / np.abs(worst) < zeta[i]:
-                    s[i], zeta[i] = worst, -worst.real / np.abs(worst)
-        damp.append(zeta)
-        freq.append(np.abs(s) / (2 * np.pi))
-        used.append(notch_hz)
-    return SloshDamping(t=times, damping=np.array(damp), frequency=np.array(freq),
-                        open_loop_frequency=np.asarray(lin.slosh_frequency), open_loop_damping=np.asarray(lin.slosh_damping),
-                        notch_hz=tuple(used))
+        tracked_all = np.log(_track(loop, np.exp(lam * dt))) / dt
+        poles_all = np.linalg.eigvals(sampled_loop.closed_loop_matrix(loop))
+        for j, k in enumerate(ks):
+            s = tracked_all[j]
+            zeta = -s.real / np.abs(s)
+            # a notch near the mode brings lightly damped poles of its own into the same band,
+            # and one of them can be the unstable one: report the worst pole within +-25 %
+            with np.errstate(divide="ignore", invalid="ignore"):  # the delay's poles sit at z = 0
+                closed = np.log(poles_all[j].astype(complex)) / dt
+            closed = closed[closed.imag > 0]
+            tracked = s.copy()
+            for i, f in enumerate(f_ol[j]):
+                others = np.delete(tracked, i)
+                near = closed[(np.abs(np.abs(closed) / (2 * np.pi * f) - 1) <= 0.25)
+                              & (np.min(np.abs(closed[:, None] - others[None, :]), axis=1, initial=np.inf) > 1e-9)]
+                if near.size:
+                    worst = near[np.argmax(near.real / np.abs(near))]
+                    if -worst.real / np.abs(worst) < zeta[i]:
+                        s[i], zeta[i] = worst, -worst.real / np.abs(worst)
+            damp[k], freq[k] = zeta, np.abs(s) / (2 * np.pi)
+    return SloshDamping(t=times, damping=damp, frequency=freq, open_loop_frequency=f_all,
+                        open_loop_damping=z_all, notch_hz=tuple(used))
 
 
 def plot_stability(schedule, gains, config=LoopConfig(), times=None, fixed_hz=None, path=None):

@@ -22,7 +22,7 @@ from slosh.sim.metrics import db, estimator_accuracy, slosh_band_rms
 from slosh.vehicle.schedule import Schedule
 from slosh.gnc.stability import rigid_margins, slosh_damping
 
-__all__ = ["Simulation", "simulate", "summary", "write", "timeseries"]
+__all__ = ["Simulation", "simulate", "flight_metrics", "summary", "write", "timeseries"]
 
 EXCITATION_M = 1e-3  # slosh displacement that counts as the first excitation
 
@@ -61,6 +61,42 @@ def simulate(scenario, backend="compiled", progress=None):
     gains = design(schedule, config)
     flights = run_cases(schedule, scenario, CASES, gains, config, backend=backend, progress=progress)
     return Simulation(scenario, schedule, config, gains, flights, backend)
+
+
+def flight_metrics(flight, modes, first_excitation_s=None):
+    """The per-run measures of one flight, as ``make sim`` and a Monte Carlo row report them.
+
+    Parameters
+    ----------
+    flight : slosh.sim.closed_loop.Flight
+    modes : int
+        Slosh modes of the plant.
+    first_excitation_s : float, optional
+        Start of the estimator's convergence clock (the PID-alone first
+        excitation); the frequency measures need it and an adaptive flight.
+
+    Returns
+    -------
+    dict
+        ``max_slosh_m`` (0 for ``rigid``), ``max_delta_deg``,
+        ``max_delta_rate_deg_s``, ``delta_band_rms_db`` (slosh-band RMS of
+        ``delta_cmd_p``; NaN without one 8 s window), ``reference_error_rms``,
+        ``frequency_error_pct``, ``convergence_time_s`` (NaN unless measured),
+        ``t_end_s``.
+    """
+    t = flight.t
+    act = flight.part("act")
+    e = flight.part("x")[13:13 + 2 * modes]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        band = db(slosh_band_rms(t, flight.output("delta_cmd_p"), flight.slosh_frequency)) if t.size > 1 else np.nan
+    conv = err = float("nan")
+    if flight.case == "adaptive" and first_excitation_s is not None and t.size > 1:
+        conv, err = estimator_accuracy(t, flight.output("f_est"), flight.slosh_frequency, first_excitation_s)
+    return {"max_slosh_m": float(np.abs(e).max()) if flight.case != "rigid" else 0.0,
+            "max_delta_deg": float(np.degrees(np.abs(act[[0, 2]]).max())),
+            "max_delta_rate_deg_s": float(np.degrees(np.abs(act[[1, 3]]).max())), "delta_band_rms_db": band,
+            "reference_error_rms": float(np.sqrt(np.mean(flight.output("e") ** 2))),
+            "frequency_error_pct": err, "convergence_time_s": conv, "t_end_s": float(t[-1])}
 
 
 def _first_excitation(flight, modes):
@@ -105,14 +141,13 @@ def summary(sim):
                 "actuator_adaptive_vs_fixed": late["fixed"] - late["adaptive"]}
     per_case = {}
     for case, fl in f.items():
-        act = fl.part("act")
-        e_slosh = fl.part("x")[13:13 + 2 * modes]
+        m = flight_metrics(fl, modes)
         per_case[case] = {
-            "max_slosh_displacement_m": float(np.abs(e_slosh).max()) if case != "rigid" else 0.0,
-            "max_delta_deg": float(np.degrees(np.abs(act[[0, 2]]).max())),
-            "max_delta_rate_deg_s": float(np.degrees(np.abs(act[[1, 3]]).max())),
-            "reference_error_rms": float(np.sqrt(np.mean(fl.output("e") ** 2))),
-            "t_end": float(fl.t[-1]),
+            "max_slosh_displacement_m": m["max_slosh_m"],
+            "max_delta_deg": m["max_delta_deg"],
+            "max_delta_rate_deg_s": m["max_delta_rate_deg_s"],
+            "reference_error_rms": m["reference_error_rms"],
+            "t_end": m["t_end_s"],
             "diverged": str(fl.divergence) if fl.divergence else None,
         }
     limits = sim.scenario.vehicle.actuator
