@@ -1,7 +1,10 @@
+from functools import cache
+
 import numpy as np
 import pytest
 
 from slosh.plant import Plant
+from slosh.vehicle.schedule import Schedule
 
 
 def random_case(rng, plant):
@@ -36,3 +39,19 @@ def random_case(rng, plant):
 @pytest.fixture(scope="session", params=[1, 2], ids=["1mode", "2modes"])
 def plant(request):
     return Plant(modes=request.param)
+
+
+@cache
+def shared_schedule(name):
+    """One Schedule per vehicle for the whole pytest run (flying its trajectory is the slow part); never modified."""
+    return Schedule(name)
+
+
+@pytest.fixture(scope="session")
+def default_schedule():
+    return shared_schedule("default")
+
+
+@pytest.fixture(scope="session")
+def textbook_schedule():
+    return shared_schedule("textbook")

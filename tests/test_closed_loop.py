@@ -19,9 +19,9 @@ from slosh.vehicle.schedule import Schedule
 
 
 @pytest.fixture(scope="module")
-def textbook():
+def textbook(textbook_schedule):
     scenario = load_scenario("textbook")
-    schedule = Schedule(scenario.vehicle)
+    schedule = textbook_schedule
     config = LoopConfig.from_mapping(scenario.autopilot, scenario.source)
     return scenario, schedule, config, design(schedule, config)
 

@@ -16,13 +16,13 @@ from slosh.vehicle.definition import VEHICLE_DIR
 
 
 @pytest.fixture(scope="module")
-def default():
-    return Schedule("default")
+def default(default_schedule):
+    return default_schedule
 
 
 @pytest.fixture(scope="module")
-def textbook():
-    return Schedule("textbook")
+def textbook(textbook_schedule):
+    return textbook_schedule
 
 
 def random_pitch_params(rng, modes):

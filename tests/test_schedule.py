@@ -12,13 +12,13 @@ from slosh.vehicle.trajectory import pitch_command, pitch_knots
 
 
 @pytest.fixture(scope="module")
-def default():
-    return Schedule("default")
+def default(default_schedule):
+    return default_schedule
 
 
 @pytest.fixture(scope="module")
-def textbook():
-    return Schedule("textbook")
+def textbook(textbook_schedule):
+    return textbook_schedule
 
 
 def named(schedule, t):

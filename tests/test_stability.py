@@ -5,6 +5,7 @@ from functools import cache
 
 import control
 import numpy as np
+from conftest import shared_schedule
 import pytest
 from scipy.optimize import linear_sum_assignment
 
@@ -22,7 +23,7 @@ TIMES = {"default": np.linspace(0.0, 149.0, 7), "textbook": np.array([0.0, 50.0,
 @cache
 def schedule_of(name):
     """One shared Schedule per vehicle (flying the trajectory is the slow part); not to be modified."""
-    return Schedule(name)
+    return shared_schedule(name)
 
 
 @pytest.fixture(scope="module", params=["default", "textbook"])

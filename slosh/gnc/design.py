@@ -6,6 +6,7 @@ and :mod:`slosh.gnc.stability` (the loop analysis), as design sits above
 analysis in python-control.
 """
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -39,6 +40,8 @@ class GainSchedule:
         Loop sample time the schedule is for, s.
     skipped : tuple of float
         Requested times with a degenerate rigid model.
+    margins : slosh.gnc.stability.Margins or None
+        The sampled rigid loop's margins at ``t``, as checked by :func:`design`.
     """
 
     t: np.ndarray
@@ -49,6 +52,7 @@ class GainSchedule:
     mu_alpha: np.ndarray
     dt: float
     skipped: tuple = ()
+    margins: object = None
 
     def at(self, t):
         """``(kp, ki, kd)`` at time(s) ``t`` (held outside the design span)."""
@@ -160,6 +164,7 @@ def design(schedule, config=LoopConfig(), times=None):
     low_needed = gains.mu_alpha > 0
     bad = (~m.stable) | (m.gm_db < config.gm_min_db) | (m.pm_deg < config.pm_min_deg) | (
         low_needed & (m.gm_low_db < config.gm_min_db))
+    gains = dataclasses.replace(gains, margins=m)
     if bad.any():
         k = int(np.argmax(bad))
         raise DesignError(f"design for vehicle {schedule.vehicle.name} at t = {gains.t[k]:g} s: GM {m.gm_db[k]:.2f} dB, "

@@ -394,10 +394,13 @@ def reference_inputs(schedule, t, loop):
     -------
     ndarray, shape ``(35, N)``
         ``phi`` (row-major 5 x 5) then ``gamma`` (row-major 5 x 2), from
-        :func:`reference_matrices` on a :data:`REFERENCE_GRID_S` grid,
-        interpolated linearly in time.
+        :func:`reference_matrices` at every step :data:`REFERENCE_GRID_S` apart
+        and the last, interpolated linearly in time in between.
     """
-    grid = time_grid(t, REFERENCE_GRID_S)
+    stride = max(1, int(round(REFERENCE_GRID_S / (t[1] - t[0])))) if t.size > 1 else 1
+    grid = t[np.unique(np.r_[np.arange(0, t.size, stride), t.size - 1])]  # every stride-th step and the last
+    if grid.size < 2:
+        grid = np.array([t[0], t[0] + 1.0])
     phi, gamma = reference_matrices(schedule, grid, loop)
     return interpolate_rows(t, grid, np.hstack([phi.reshape(grid.size, 25), gamma.reshape(grid.size, 10)]).T)
 

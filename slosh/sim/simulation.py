@@ -123,7 +123,7 @@ def summary(sim):
     # sensor noise that the loop carries into the band, dominates there
     conv, err = estimator_accuracy(ad.t, ad.output("f_est"), ad.slosh_frequency, t_x)
     times = sim.gains.t
-    margins = rigid_margins(sim.schedule, sim.gains, sim.config, times)
+    margins = sim.gains.margins or rigid_margins(sim.schedule, sim.gains, sim.config, times)
     fixed_hz = sim.scenario.notch.fixed or lift_off_frequency(sim.schedule)
     damping = {
         "pid": slosh_damping(sim.schedule, sim.gains, sim.config, times, None, sim.scenario.notch.rho),
