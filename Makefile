@@ -32,3 +32,13 @@ $(BENCH_STAMP): pyproject.toml $(STAMP)
 
 bench: venv $(BENCH_STAMP)
 	$(PY) benchmarks/run.py
+
+# the 1 000-run campaign and the chunk sizes alone (also a section of make bench)
+.PHONY: montecarlo-bench test-durations
+montecarlo-bench: venv $(BENCH_STAMP)
+	cd benchmarks && ../$(PY) endtoend.py
+
+# the slowest ten tests, listed in BENCHMARKS.md by the next make bench
+test-durations: venv
+	uptime > benchmarks/test_durations.txt
+	$(PY) -m pytest -q --durations=10 -p no:cacheprovider | sed -n '/slowest 10/,$$p' >> benchmarks/test_durations.txt

@@ -15,10 +15,7 @@ rate filters, reference model, adaptive notches, PID, RK4), timed on
   ``step`` on NumPy arrays with a trailing batch axis.
 """
 
-import json
 import os
-import subprocess
-import sys
 import time
 from types import SimpleNamespace
 
@@ -36,6 +33,9 @@ FLIGHT_BATCH = int(os.environ.get("BENCH_FLIGHT_BATCH", "100"))
 FLIGHT_BATCH_S = float(os.environ.get("BENCH_FLIGHT_BATCH_S", "50"))
 #: Length of the flights of the batched NumPy path (it costs about 60 us per flight and step).
 NUMPY_BATCH_S = float(os.environ.get("BENCH_NUMPY_BATCH_S", "5"))
+#: Steps of the single-flight NumPy loop (about 1 ms each): its cost per step does not depend on the
+#: length, and the whole 150 s five times would take 90 s of the 10-minute budget.
+NUMPY_STEPS = int(os.environ.get("BENCH_NUMPY_STEPS", "3000"))
 
 
 def setup():
@@ -257,27 +257,6 @@ def numpy_batch(s, repeats, flights=FLIGHT_BATCH, seconds=NUMPY_BATCH_S):
                 broadcasts=True)
 
 
-def flight_inputs_one_blas_thread(repeats):
-    """``flight_inputs`` of the 150 s flight timed in a child process with ``OPENBLAS_NUM_THREADS=1``.
-
-    Most of ``flight_inputs`` is ``scipy.linalg.expm`` of 15 000 7 x 7 matrices,
-    LAPACK calls on tiny matrices; with OpenBLAS's default of one thread per CPU
-    their cost depends on whether the other CPU is free.
-    """
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
-    out = subprocess.run([sys.executable, __file__, "flight-inputs", str(repeats)], env=env, check=True,
-                         capture_output=True, text=True, cwd=os.path.dirname(os.path.abspath(__file__))).stdout
-    return json.loads(out.strip().splitlines()[-1])
-
-
-def _flight_inputs_main(repeats):
-    from slosh.sim.closed_loop import flight_inputs
-
-    s = setup()
-    stats, _ = timed(lambda: flight_inputs(s.sched, s.sc, s.loop, s.gains, s.t_end), repeats)
-    print(json.dumps(dict(stats, openblas_num_threads=os.environ.get("OPENBLAS_NUM_THREADS"))))
-
-
 def run_all(repeats, plant_limit_2_modes, tmp):
     """Every closed-loop section; ``plant_limit_2_modes`` is the compiled 2-mode plant-only row of this run."""
     from slosh.sim.closed_loop import CHUNK, casadi_ops, compiled_flight, run, step_function
@@ -308,23 +287,23 @@ def run_all(repeats, plant_limit_2_modes, tmp):
         check=trajectory_difference(final[None], reference))
     stats, final = timed(lambda: plain_chunk_loop(chunk_fn, x0, inputs, CHUNK), repeats)
     rows["compiled_chunks_plain"] = dict(
-        stats, label=f"compiled `compiled_flight`, {steps // CHUNK} plain calls (outputs via casadi.DM, as `run`)",
+        stats, label=f"compiled `compiled_flight`, {steps // CHUNK} plain calls (outputs via casadi.DM)",
         check=trajectory_difference(final[None], reference))
 
     print("  closed loop: slosh.sim.closed_loop.run(..., backend='compiled') ...", flush=True)
     stats, flight = timed(lambda: run(s.sched, s.sc, CASE, s.gains, s.config, backend="compiled"), repeats)
     rows["run_compiled"] = dict(
-        stats, label="`run(..., backend='compiled')`: per-step inputs + compiled chunks + envelope check",
+        stats, label="`run(..., backend='compiled')`: per-step inputs + `fly_chunks` (buffer) + envelope check",
         check=trajectory_difference(flight.states[:, -1][None], reference[-2:-1]) if flight.divergence is None
         else float("nan"), divergence=None if flight.divergence is None else str(flight.divergence))
 
-    print("  closed loop: flight_inputs with one BLAS thread (child process) ...", flush=True)
-    one_blas = flight_inputs_one_blas_thread(repeats)
-
-    print("  closed loop: NumPy ...", flush=True)
-    stats, final = timed(lambda: numpy_loop(loop, plant, x0, inputs), repeats)
-    rows["numpy_step_loop"] = dict(stats, label="NumPy `step`, one Python call per step (the loop of "
-                                   "`run(..., backend='numpy')`)", check=trajectory_difference(final[None], reference))
+    print(f"  closed loop: NumPy, first {NUMPY_STEPS} steps ...", flush=True)
+    stats, final = timed(lambda: numpy_loop(loop, plant, x0, inputs[:, :NUMPY_STEPS]), repeats)
+    rows["numpy_step_loop"] = dict(stats, label=f"NumPy `step`, one Python call per step (the loop of "
+                                   f"`run(..., backend='numpy')`), first {NUMPY_STEPS} steps, scaled to {steps}",
+                                   check=trajectory_difference(final[None], reference[NUMPY_STEPS - 1:NUMPY_STEPS]))
+    scale = steps / NUMPY_STEPS
+    rows["numpy_step_loop"].update({k: rows["numpy_step_loop"][k] * scale for k in ("median", "min", "max")})
     for r in rows.values():
         r["per_step_us"] = r["median"] / steps * 1e6
 
@@ -367,7 +346,6 @@ def run_all(repeats, plant_limit_2_modes, tmp):
             "scenario": "default", "case": CASE, "steps": steps, "dt": s.sc.dt, "flight_s": steps * s.sc.dt,
             "modes": s.sched.modes, "states": int(x0.size), "inputs_per_step": int(inputs.shape[0]),
             "design_s": s.design_s, "flight_inputs_s": s.flight_inputs_s,
-            "flight_inputs_one_blas_thread": one_blas,
             "whole_mapaccum_build_s": whole_build_s, "chunk_function_build_or_load_s": chunk_build_s,
             "plant_limit_2_modes_s": limit, "plant_limit_2_modes_per_step_us": limit / steps * 1e6,
         },
@@ -378,6 +356,7 @@ def run_all(repeats, plant_limit_2_modes, tmp):
         "closed_loop_over_limit": ours["median"] / limit,
         "closed_loop_chunks_over_limit": rows["compiled_chunks_buffer"]["median"] / limit,
         "closed_loop_run_loop_over_limit": rows["compiled_chunks_plain"]["median"] / limit,
+        "run_over_kernel": rows["run_compiled"]["median"] / ours["median"],
         "speedup_vs_pydy_cython": peer2["per_step_us"] / ours["per_step_us"],
         "flight_batch_runs_per_s_1_worker": batch["workers"]["1"]["runs_per_s"],
         "flight_batch_runs_per_s_2_workers": batch["workers"]["2"]["runs_per_s"],
@@ -413,6 +392,3 @@ def linearize_time(repeats, t=60.0):
     return dict(stats, t=t, first_call_fresh_schedule_s=time.perf_counter() - t0)
 
 
-if __name__ == "__main__":
-    if sys.argv[1:2] == ["flight-inputs"]:
-        _flight_inputs_main(int(sys.argv[2]))

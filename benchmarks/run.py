@@ -17,6 +17,7 @@ import casadi as ca
 import numpy as np
 
 from common import REPEATS, typical_point
+from endtoend import MC_SCENARIO
 from common import timed as timed_with_result
 from slosh.plant import Plant
 
@@ -129,6 +130,13 @@ TARGETS = [
     ("parallel_speedup_2_workers", ">= 1.6", "closed-loop flights per second, 2 threads / 1 thread"),
     ("make derive, 1 mode", "<= 15 s", "wall time of `python -m slosh.derive --out DIR 1`"),
     ("1 000 pitch TF queries", "<= 50 ms", "`pitch_coefficients` over 1 000 flight times, vectorized"),
+    ("make sim", "<= 8 s", "`python -m slosh sim --scenario default`, compiled cache warm, all cases, analysis "
+     "and figures, median wall time"),
+    ("run_over_kernel", "<= 2", "`run(..., 'compiled')` per 150 s flight / the compiled whole-flight kernel"),
+    ("Monte Carlo 1 000 x 150 s", "<= 60 s", "`python -m slosh montecarlo --scenario montecarlo_default "
+     "--runs 1000 --workers 2`, set-up included"),
+    ("campaign_over_batch", ">= 0.7", "campaign flight-seconds per second / compiled batch (2 threads) "
+     "flight-seconds per second, same run"),
 ]
 
 
@@ -148,6 +156,9 @@ def summarize(results):
     results["parallel_speedup_2_workers_plant_best_of_repeats"] = w1["min"] / w2["min"]
     results["speedup_vs_pydy_cython_1_mode_peer"] = (results["plant_rk4"]["pydy_cython_python_loop"]["per_step_us"]
                                                      / results["closed_loop"]["compiled_whole_mapaccum"]["per_step_us"])
+    mc, fb = results["end_to_end"]["campaign"], results["flight_batch"]
+    flight_s = results["end_to_end"]["chunks"]["flight_s"]
+    results["campaign_over_batch"] = (mc["runs_per_s"] * flight_s) / (fb["workers"]["2"]["runs_per_s"] * fb["flight_s"])
     return results
 
 
@@ -193,7 +204,6 @@ def closed_loop_lines(results):
     ours = rows["compiled_whole_mapaccum"]
     chunks, plain = rows["compiled_chunks_buffer"], rows["compiled_chunks_plain"]
     cl, no_plant = prof["closed_loop_step"], prof["closed_loop_step_without_plant"]
-    fib = setup["flight_inputs_one_blas_thread"]
     lines += [
         "",
         f"- `closed_loop_over_limit` = whole-flight mapaccum / plant-only limit = "
@@ -210,8 +220,8 @@ def closed_loop_lines(results):
         f"{setup['whole_mapaccum_build_s']:.1f} s, the {100}-step `compiled_flight` in "
         f"{setup['chunk_function_build_or_load_s']:.1f} s.",
         f"- `run(..., backend='numpy')` was not timed whole: it is `flight_inputs` plus the NumPy loop above, "
-        f"about {(setup['flight_inputs_s'] + rows['numpy_step_loop']['median']):.0f} s, and {REPEATS} more such "
-        "runs would take `make bench` past its 10-minute budget.",
+        f"about {(setup['flight_inputs_s'] + rows['numpy_step_loop']['median']):.0f} s (timed over its first "
+        "steps and scaled: the cost per step does not depend on the length).",
         "",
         "### Where the time goes",
         "",
@@ -236,18 +246,13 @@ def closed_loop_lines(results):
         f"instructions, and compiled alone (the plant rhs replaced by zeros, the same whole-flight `mapaccum`) "
         f"they cost {wp['per_step_us']:.2f} us per step ({wp['min'] / steps * 1e6:.2f}-"
         f"{wp['max'] / steps * 1e6:.2f}). The rest is the plant, as in the limit; the compiled closed loop is "
-        f"bound by the plant's arithmetic. Outside the compiled code: the plain calls of `run` convert the "
+        f"bound by the plant's arithmetic. Outside the compiled code: plain calls would convert the "
         f"{setup['states']} x 100 states and 7 x 100 outputs of each chunk to `casadi.DM` and NumPy, "
-        f"{(plain['median'] - chunks['median']) / steps * 1e6:.1f} us per step, more than the loop itself; "
-        f"the per-step inputs (`flight_inputs`) are mostly `scipy.linalg.expm` of the 7 x 7 reference-model "
-        f"matrix at each of the {steps} steps, LAPACK calls on tiny matrices. With OpenBLAS's default of one "
-        "thread per CPU their cost depends on the other processes (its threads wait for each other when the "
-        "other CPU is busy: 14-90 s seen here under load); `reference_matrices` now runs them with one BLAS "
-        f"thread (`threadpoolctl`). In this run `flight_inputs` took {setup['flight_inputs_s']:.1f} s in the "
-        f"setup and about {(rows['run_compiled']['median'] - plain['median']):.1f} s inside `run` (its median "
-        f"less the plain chunk loop; `run` min-max {rows['run_compiled']['min']:.1f}-"
-        f"{rows['run_compiled']['max']:.1f} s); with `OPENBLAS_NUM_THREADS=1` (a child process, "
-        f"{REPEATS} repeats) {fib['median']:.2f} s ({fib['min']:.2f}-{fib['max']:.2f}).",
+        f"{(plain['median'] - chunks['median']) / steps * 1e6:.1f} us per step, more than the loop itself; `run` "
+        "calls through `Function.buffer()` instead (`closed_loop.fly_chunks`). The per-step inputs "
+        f"(`flight_inputs`, {setup['flight_inputs_s']:.2f} s in the setup) take the reference model's ZOH "
+        "matrices (`expm`) every 0.5 s and interpolate them per step; `run` costs "
+        f"{results['run_over_kernel']:.2f} x the whole-flight kernel.",
         "",
     ]
     fb, nb = results["flight_batch"], results["flight_batch_numpy"]
@@ -355,6 +360,7 @@ def report(results):
                                  len(batch["paired_speedups"]), "plant-only") + " |",
         f"| {TARGETS[3][0]} ({TARGETS[3][2]}) | {TARGETS[3][1]} | {derive_1:.2f} s | {status(derive_1 <= 15)} |",
         f"| {TARGETS[4][0]} ({TARGETS[4][2]}) | {TARGETS[4][1]} | {tf_ms:.1f} ms | {status(tf_ms <= 50)} |",
+        *end_to_end_targets(results),
         "",
         *closed_loop_lines(results),
         f"## Plant alone: RK4, {setup['steps']} steps of {setup['h']} s, {setup['modes']} mode",
@@ -463,30 +469,70 @@ def report(results):
     return "\n".join(lines)
 
 
-def campaign_lines(results):
-    mc = results["montecarlo"]
-    one, two = mc["1_worker"], mc["2_workers"]
+def end_to_end_targets(results):
+    """The target rows of issue 12 (end-to-end speed)."""
+    e = results["end_to_end"]
+    sim, mc = e["make_sim"], e["campaign"]
+    rk = results["run_over_kernel"]
+    ratio = results["campaign_over_batch"]
     return [
-        "",
-        f"## Monte Carlo campaign: {one['runs']} dispersed 150 s flights of `scenarios/montecarlo_default.toml`",
-        "",
-        f"`{one['command']} --workers K` as a child process, once per K (the whole command: Dask cluster,"
-        " nominal set-up, chunks of 16 through the compiled `map`, Parquet, report). The 1 000-run campaign of"
-        " the issue is the same command with `--runs 1000`, left out of this"
-        " report's 10-minute budget.",
-        "",
-        "| workers | wall s | runs/s | peak RSS of a process, MB |",
-        "| --- | --- | --- | --- |",
-        f"| 1 | {one['wall_s']:.1f} | {one['runs_per_s']:.2f} | {one['peak_rss_mb']:.0f} |",
-        f"| 2 | {two['wall_s']:.1f} | {two['runs_per_s']:.2f} | {two['peak_rss_mb']:.0f} |",
-        "",
-        f"Speed-up on 2 workers {mc['speedup_2_workers']:.2f}, parallel efficiency {100 * mc['parallel_efficiency']:.0f} %"
-        " (the fixed set-up of each campaign included).",
+        f"| {TARGETS[5][0]} ({TARGETS[5][2]}) | {TARGETS[5][1]} | {sim['median']:.1f} s (load "
+        f"{np.median(sim['load_1min_before']):.1f}) | {status(sim['median'] <= 8)} |",
+        f"| `{TARGETS[6][0]}` ({TARGETS[6][2]}) | {TARGETS[6][1]} | {rk:.2f} | {status(rk <= 2)} |",
+        f"| {TARGETS[7][0]} ({TARGETS[7][2]}) | {TARGETS[7][1]} | {mc['wall_s']:.1f} s (load "
+        f"{mc['load_1min_before']:.1f}) | {status(mc['wall_s'] <= 60)} |",
+        f"| `{TARGETS[8][0]}` ({TARGETS[8][2]}) | {TARGETS[8][1]} | {ratio:.2f} | {status(ratio >= 0.7)} |",
     ]
 
 
+def end_to_end_lines(results):
+    """The sections of what users run: ``make sim``, the campaign and its chunk size, the test suite."""
+    e = results["end_to_end"]
+    sim, mc, ch = e["make_sim"], e["campaign"], e["chunks"]
+    fb = results["flight_batch"]
+    batch_fs = fb["workers"]["2"]["runs_per_s"] * fb["flight_s"]
+    lines = [
+        "",
+        "## What users run",
+        "",
+        "Child processes, so the wall time is what a user waits for; the compiled C libraries come from the "
+        "warm disk cache, nothing else is cached (a warm run designs, flies and analyses everything). The "
+        "machine is shared by other developers' work: the 1-minute load average is recorded beside each "
+        "figure, and absolute times on a quiet machine are shorter; the ratios are measured side by side.",
+        "",
+        f"- `{sim['command']}`: median **{sim['median']:.1f} s** of {len(sim['wall_s'])} runs after one warm-up "
+        f"(min-max {sim['min']:.1f}-{sim['max']:.1f} s; load before each: "
+        + ", ".join(f"{v:.1f}" for v in sim["load_1min_before"]) + ").",
+        f"- `{mc['command']}`: **{mc['wall_s']:.1f} s**, {mc['runs_per_s']:.1f} runs/s, Dask cluster, nominal "
+        f"set-up, chunks, Parquet and report included; load {mc['load_1min_before']:.1f} before, "
+        f"{mc['load_1min_after']:.1f} after; peak resident set of a process {mc['peak_rss_mb']:.0f} MB.",
+        f"- `campaign_over_batch` = campaign {mc['runs_per_s'] * ch['flight_s']:.0f} flight-seconds per second / the "
+        f"compiled batch's {batch_fs:.0f} (2 threads, {fb['flights']} flights of {fb['flight_s']:.0f} s, same run) "
+        f"= **{results['campaign_over_batch']:.2f}**.",
+        "",
+        f"### Chunk size (one chunk of B runs of `{MC_SCENARIO}` on one thread, in-process)",
+        "",
+        f"The nominal set-up (schedule, design, the nominal PID-alone flight, the shared inputs) took "
+        f"{ch['nominal_setup_s']:.1f} s, once per campaign. A chunk holds its runs' inputs, states and outputs "
+        "(`arrays`): the memory of a worker is bounded by the chunk size. The campaign file's chunk is "
+        f"{ch['file_chunk']}.",
+        "",
+        "| B | wall s | runs/s | arrays MB | first chunk s (library built or loaded) |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for size, r in ch["sizes"].items():
+        lines.append(f"| {size} | {r['wall_s']:.2f} | {r['runs_per_s']:.1f} | {r['chunk_arrays_mb']:.0f} | "
+                     f"{r['first_chunk_s']:.1f} |")
+    durations = ROOT / "benchmarks" / "test_durations.txt"
+    if durations.exists():
+        lines += ["", "## Test suite", "", "`make test-durations` (pytest `--durations=10`, its own output; "
+                  "the load average at its start on the first line):", "", "```",
+                  *durations.read_text().strip().splitlines(), "```"]
+    return lines
+
+
 def main():
-    import campaign
+    import endtoend
     import flights
     import rk4
 
@@ -506,13 +552,17 @@ def main():
         print("timing the linear models ...", flush=True)
         results["pitch_queries"] = flights.pitch_queries(REPEATS)
         results["linearize"] = flights.linearize_time(REPEATS)
-    print("timing a Monte Carlo campaign on 1 and 2 workers ...", flush=True)
-    results.update(campaign.run_all(int(os.environ.get("BENCH_MC_RUNS", "32"))))
+    print("timing make sim ...", flush=True)
+    results["end_to_end"] = {"make_sim": endtoend.make_sim()}
+    print("timing the campaign's chunk sizes ...", flush=True)
+    results["end_to_end"]["chunks"] = endtoend.chunk_sizes()
+    print(f"timing the {endtoend.MC_RUNS}-run Monte Carlo campaign on {endtoend.MC_WORKERS} workers ...", flush=True)
+    results["end_to_end"]["campaign"] = endtoend.campaign()
     results["load"]["end"] = load()
     results["total_s"] = time.perf_counter() - t_start
     summarize(results)
     (ROOT / "benchmarks" / "results.json").write_text(json.dumps(results, indent=2) + "\n")
-    text = report(results) + "\n".join(campaign_lines(results)) + "\n"
+    text = report(results) + "\n".join(end_to_end_lines(results)) + "\n"
     (ROOT / "BENCHMARKS.md").write_text(text)
     print(text)
 

@@ -180,26 +180,31 @@ def run_inputs(nom, seed, i, out=None):
     return values, inputs, _true_frequency(nom, grid_params)
 
 
-def fly(nom, inputs, slosh_frequency, width=None):
+def fly(nom, inputs, slosh_frequency, width=None, out=None):
     """Fly a batch of runs together.
 
     Parameters
     ----------
     nom : Nominal
-    inputs : ndarray, shape ``(B, N, n_in)``, or a list of ``B`` arrays ``(N, n_in)``
-        Step-major per-step inputs of each run (:func:`run_inputs`).
+    inputs : ndarray, shape ``(width, N, n_in)``, or a list of ``B`` arrays ``(N, n_in)``
+        Step-major per-step inputs of each run (:func:`run_inputs`); in an array of
+        the full width, the columns after the ``B`` runs are flown and dropped.
     slosh_frequency : list of ndarray, each ``(modes, N)``
+        True slosh frequency of each of the ``B`` runs.
     width : int, optional
         Width of the compiled function, at least ``B``; the extra columns fly
         copies of the first run and are dropped. One width per campaign means one
         compiled library however the chunks are filled.
+    out : tuple of ndarray, optional
+        ``(states, outputs)`` to fly into, as :func:`slosh.sim.closed_loop.fly_chunks`;
+        the flights returned are views of them.
 
     Returns
     -------
     list of slosh.sim.closed_loop.Flight
         Cut at the first envelope violation, as :func:`slosh.sim.closed_loop.run`.
     """
-    count = len(inputs)
+    count = len(slosh_frequency)
     width = width or count
     if isinstance(inputs, np.ndarray) and inputs.shape[0] == width:
         stacked = inputs
@@ -208,7 +213,7 @@ def fly(nom, inputs, slosh_frequency, width=None):
         stacked[:count] = inputs[:count]
         stacked[count:] = inputs[0]
     fn = cl.compiled_flight(nom.loop, _plant(nom.modes), width)
-    states, outputs = cl.fly_chunks(fn, np.repeat(nom.x0[None, :], width, axis=0), stacked)
+    states, outputs = cl.fly_chunks(fn, np.repeat(nom.x0[None, :], width, axis=0), stacked, out=out)
     plant = _plant(nom.modes)
     fi = [cl.FlightInputs(t=nom.t, inputs=None, slosh_frequency=f) for f in slosh_frequency]
     return [cl.finish(nom.loop, plant, fi[b], states[b].T, outputs[b].T) for b in range(count)]
@@ -273,11 +278,19 @@ def _row(i, seed, chunk, nom, values, result, error):
     return row
 
 
+@lru_cache(maxsize=1)
+def _chunk_arrays(width, steps, n_in, n_s):
+    """A worker's inputs, states and outputs of one chunk, reused by its next chunks (no page faults)."""
+    return (np.empty((width, steps, n_in)), np.empty((width, steps, n_s)),
+            np.empty((width, steps, len(cl.Loop.OUTPUTS))))
+
+
 def run_chunk(nom, seed, chunk, runs):
     """Fly chunk number ``chunk`` of a campaign of ``runs`` runs (the Dask task).
 
     The chunk's inputs are built in one ``(width, N, n_in)`` array (the
-    campaign's chunk size), flown as one batch, then measured run by run. A run
+    campaign's chunk size, reused from the worker's previous chunk), flown as one
+    batch, then measured run by run: a worker holds one chunk's arrays. A run
     whose inputs cannot be made (a non-physical draw) or whose flight diverges is
     a row with ``failed`` set and the reason in ``error``; the others of the
     chunk are flown as usual.
@@ -301,7 +314,7 @@ def run_chunk(nom, seed, chunk, runs):
     """
     indices = chunk_runs(chunk, nom.campaign.chunk, runs)
     width = nom.campaign.chunk
-    inputs = np.empty((width,) + nom.inputs.shape)
+    inputs, states, outputs = _chunk_arrays(width, nom.t.size, nom.inputs.shape[1], nom.x0.size)
     rows, ready = {}, []
     for i in indices:
         values = {}
@@ -313,7 +326,7 @@ def run_chunk(nom, seed, chunk, runs):
                            f"{type(error).__name__}: {error}")
     if ready:
         inputs[len(ready):] = inputs[0]
-        flights = fly(nom, inputs, [r[2] for r in ready], width=width)
+        flights = fly(nom, inputs, [r[2] for r in ready], width=width, out=(states, outputs))
         for (i, values, _), flight in zip(ready, flights):
             error = str(flight.divergence) if flight.divergence else None
             rows[i] = _row(i, seed, chunk, nom, values, metrics(nom, flight), error)

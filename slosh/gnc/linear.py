@@ -17,7 +17,6 @@ from dataclasses import dataclass
 import casadi as ca
 import control
 import numpy as np
-from scipy.linalg import eigvals
 
 from slosh.plant import Plant
 
@@ -231,7 +230,8 @@ def slosh_modes(p, u0, modes):
     """
     plant = Plant(modes)
     E, A, _ = plant.pitch_state_space(p, u0)
-    poles = np.array([eigvals(A[:, :, k], E[:, :, k]) for k in range(E.shape[2])])
+    # E is the pitch model's mass matrix (invertible): one batched eigenvalue call for all columns
+    poles = np.linalg.eigvals(np.linalg.solve(np.moveaxis(E, -1, 0), np.moveaxis(A, -1, 0)))
     omegas = p[[plant.param_names.index(f"omega_z{i}") for i in range(1, modes + 1)]].T
     return _slosh_poles(poles, omegas)
 

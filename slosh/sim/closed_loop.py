@@ -565,7 +565,7 @@ def compiled_flight(loop, plant, width=1):
     return _compiled_flight(loop, plant.modes, int(width))
 
 
-def fly_chunks(function, x0, inputs, progress=None):
+def fly_chunks(function, x0, inputs, progress=None, out=None):
     """Fly ``B`` flights through a :func:`compiled_flight` function, chunk by chunk.
 
     The one chunk loop of the project (single flights and Monte Carlo batches): the
@@ -582,6 +582,9 @@ def fly_chunks(function, x0, inputs, progress=None):
         Per-step inputs of each flight (step-major: ``inputs[b, k]`` is step ``k``).
     progress : callable, optional
         Called with the fraction done after each chunk.
+    out : tuple of ndarray, optional
+        ``(states, outputs)`` arrays of the shapes returned, to write into (a
+        Monte Carlo worker reuses them from chunk to chunk).
 
     Returns
     -------
@@ -601,8 +604,7 @@ def fly_chunks(function, x0, inputs, progress=None):
         buffer.set_arg(i, memoryview(a))
     for i, r in enumerate((xs, outs)):
         buffer.set_res(i, memoryview(r))
-    states = np.full((width, n, state.shape[1]), np.nan)
-    outputs = np.full((width, n, outs.shape[2]), np.nan)
+    states, outputs = out or (np.empty((width, n, state.shape[1])), np.empty((width, n, outs.shape[2])))
     for k in range(0, n, CHUNK):
         m = min(CHUNK, n - k)
         arg[:, :m] = inputs[:, k:k + m]
@@ -615,6 +617,8 @@ def fly_chunks(function, x0, inputs, progress=None):
         if progress:
             progress((k + m) / n)
         if not np.isfinite(state).all(axis=1).any():
+            states[:, k + m:] = np.nan
+            outputs[:, k + m:] = np.nan
             break
     return states, outputs
 

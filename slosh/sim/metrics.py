@@ -41,21 +41,20 @@ def slosh_band_rms(t, signal, slosh_frequency, t_min=None):
     n = int(round(WINDOW_S / dt))
     hop = int(round(HOP_S / dt))
     start = 0 if t_min is None else int(np.searchsorted(t, t_min))
+    if t.size - start < n:
+        return float("nan")
     w = np.hanning(n)
     freqs = np.fft.rfftfreq(n, dt)
-    powers = []
-    for k in range(start, t.size - n + 1, hop):
-        seg = signal[k:k + n]
-        seg = seg - np.polyval(np.polyfit(np.arange(n), seg, 1), np.arange(n))
-        spec = np.abs(np.fft.rfft(seg * w)) ** 2
-        # one-sided power of the windowed segment, normalized by the window's energy
-        density = spec * 2 / (np.sum(w**2) * n)
-        centre = slosh_frequency[:, k:k + n].mean(axis=1)
-        band = np.zeros(freqs.size, dtype=bool)
-        for f in centre:
-            band |= (freqs >= 0.8 * f) & (freqs <= 1.2 * f)
-        powers.append(density[band].sum())
-    return float(np.sqrt(np.mean(powers))) if powers else float("nan")
+    seg = np.lib.stride_tricks.sliding_window_view(signal[start:], n)[::hop]  # (windows, n)
+    x = np.arange(n) - (n - 1) / 2
+    mean = seg.mean(axis=1, keepdims=True)
+    seg = seg - mean - (seg @ x / (x @ x))[:, None] * x  # linear detrend, least squares
+    # one-sided power of each windowed segment, normalized by the window's energy
+    density = (np.abs(np.fft.rfft(seg * w, axis=1)) ** 2 * 2 / (np.sum(w**2) * n)).T  # (freqs, windows)
+    # (modes, windows): each window's mean frequency
+    centre = np.lib.stride_tricks.sliding_window_view(slosh_frequency[:, start:], n, axis=1)[:, ::hop].mean(axis=2)
+    band = ((freqs[None, :, None] >= 0.8 * centre[:, None, :]) & (freqs[None, :, None] <= 1.2 * centre[:, None, :]))
+    return float(np.sqrt(np.mean(np.sum(density * band.any(axis=0), axis=0))))
 
 
 def estimator_accuracy(t, f_est, slosh_frequency, t_excited, tolerance=0.03, hold=5.0):
@@ -77,7 +76,10 @@ def estimator_accuracy(t, f_est, slosh_frequency, t_excited, tolerance=0.03, hol
     need = int(round(hold / dt))
     ok = err <= tolerance
     start = int(np.searchsorted(t, t_excited))
-    for k in range(start, t.size - need):
-        if ok[k:k + need].all():
-            return float(t[k] - t_excited), float(100 * np.median(err[k:]))
+    bad = np.concatenate([[0], np.cumsum(~ok)])
+    k = np.arange(start, max(start, t.size - need))
+    held = k[bad[k + need] == bad[k]]  # no sample outside the tolerance in [k, k + need)
+    if held.size:
+        k = int(held[0])
+        return float(t[k] - t_excited), float(100 * np.median(err[k:]))
     return float("nan"), float("nan")

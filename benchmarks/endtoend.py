@@ -1,0 +1,107 @@
+"""What users run, timed whole: ``make sim`` and the 1 000-run Monte Carlo campaign.
+
+Both run as child processes (``python -m slosh ...``), so the wall time holds
+everything a user waits for: imports, schedule, gain design, the flights, the
+analysis, the figures and the files (and for the campaign the Dask cluster, the
+nominal set-up, the chunks, Parquet and the report). The compiled libraries
+come from the warm disk cache; nothing else is cached between runs.
+
+The chunk size of the campaign is tuned in-process: one chunk of ``B`` runs of
+the same campaign through :func:`slosh.campaign.batch.run_chunk` on one thread,
+for several ``B``; runs per second and the arrays a chunk holds (its memory
+bound) are recorded per ``B``.
+"""
+
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+SIM_SCENARIO = "default"
+MC_SCENARIO = "montecarlo_default"
+#: Runs of the campaign (the issue's 1 000) and its workers.
+MC_RUNS = int(os.environ.get("BENCH_MC_RUNS", "1000"))
+MC_WORKERS = 2
+#: Chunk sizes tried; the campaign file's own is what the 1 000-run campaign uses.
+CHUNKS = tuple(int(c) for c in os.environ.get("BENCH_MC_CHUNKS", "4,8,16,32").split(","))
+SIM_REPEATS = int(os.environ.get("BENCH_SIM_REPEATS", "3"))
+
+
+def load():
+    """The 1-minute load average."""
+    return os.getloadavg()[0]
+
+
+def _child(cmd):
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    load0 = load()
+    t0 = time.perf_counter()
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if done.returncode:
+        raise RuntimeError(f"{' '.join(cmd)} failed: {done.stderr.strip().splitlines()[-1]}")
+    peak = max(before, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
+    return wall, load0, peak / 1024
+
+
+def make_sim(repeats=SIM_REPEATS):
+    """Wall time of ``python -m slosh sim --scenario default``: one warm-up, then ``repeats`` timed runs."""
+    with tempfile.TemporaryDirectory() as out:
+        cmd = [sys.executable, "-m", "slosh", "sim", "--scenario", SIM_SCENARIO, "--out", os.path.join(out, "sim")]
+        _child(cmd)  # warms the compiled cache (a no-op when it already is)
+        walls, loads = [], []
+        for _ in range(repeats):
+            wall, load0, _ = _child(cmd)
+            walls.append(wall)
+            loads.append(load0)
+    return {"median": float(np.median(walls)), "min": min(walls), "max": max(walls), "wall_s": walls,
+            "load_1min_before": loads, "command": "python -m slosh sim --scenario default"}
+
+
+def campaign(runs=MC_RUNS, workers=MC_WORKERS):
+    """Wall time, throughput and peak memory of one whole campaign."""
+    with tempfile.TemporaryDirectory() as out:
+        cmd = [sys.executable, "-m", "slosh", "montecarlo", "--scenario", MC_SCENARIO, "--runs", str(runs),
+               "--workers", str(workers), "--out", os.path.join(out, "mc")]
+        wall, load0, peak = _child(cmd)
+    return {"runs": runs, "workers": workers, "wall_s": wall, "runs_per_s": runs / wall, "peak_rss_mb": peak,
+            "load_1min_before": load0, "load_1min_after": load(),
+            "command": f"python -m slosh montecarlo --scenario {MC_SCENARIO} --runs {runs} --workers {workers}"}
+
+
+def chunk_sizes(sizes=CHUNKS):
+    """Runs per second of one chunk of ``B`` runs on one thread, set-up excluded, for each ``B``."""
+    import dataclasses
+
+    from slosh.campaign import batch
+    from slosh.campaign.dispersion import load_campaign
+
+    base = load_campaign(MC_SCENARIO)
+    t0 = time.perf_counter()
+    nom = batch.nominal(base)
+    setup_s = time.perf_counter() - t0
+    rows = {}
+    for size in sizes:
+        nom_b = dataclasses.replace(nom, campaign=dataclasses.replace(base, chunk=size))
+        t0 = time.perf_counter()
+        batch.run_chunk(nom_b, base.seed, 0, size)  # builds or loads the width-B library
+        first = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        batch.run_chunk(nom_b, base.seed, 1, 2 * size)
+        wall = time.perf_counter() - t0
+        n_s, n_in, steps = nom.x0.size, nom.inputs.shape[1], nom.t.size
+        arrays_mb = size * steps * (n_s + n_in + 7) * 8 / 2**20
+        rows[str(size)] = {"runs": size, "wall_s": wall, "runs_per_s": size / wall, "first_chunk_s": first,
+                           "chunk_arrays_mb": arrays_mb, "load_1min_after": load()}
+    return {"nominal_setup_s": setup_s, "file_chunk": base.chunk, "flight_s": float(nom.t.size * base.scenario.dt),
+            "sizes": rows}
+
+
+if __name__ == "__main__":
+    import json
+
+    print(json.dumps({"chunks": chunk_sizes(), "campaign": campaign()}, indent=2))
