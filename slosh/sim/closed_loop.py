@@ -632,25 +632,41 @@ def step_function(loop, ops, name):
 
 
 def envelope(flight_states, loop, plant, t):
-    """First departure of a flight from the physical envelope: ``(step, Divergence)``, or None."""
-    x = flight_states[:loop.n_x]
+    """First departure of a flight from the physical envelope.
+
+    Parameters
+    ----------
+    flight_states : ndarray, shape ``(n_s, N)``
+        Loop states at ``t`` (rows by ``Loop.state_layout``); a transposed
+        step-major array is read as such, without a copy.
+    loop : Loop
+    plant : slosh.plant.Plant
+    t : ndarray, shape ``(N,)``
+
+    Returns
+    -------
+    (int, Divergence) or None
+        The first step where a state is not finite, a body rate exceeds 2 rad/s
+        or a slosh displacement 5 m, and what happened there; None if never.
+    """
+    steps = flight_states.T  # (N, n_s)
     names = plant.state_names
-    bad = ~np.all(np.isfinite(flight_states), axis=0)
-    checks = [(slice(10, 13), 2.0, "body rate beyond 2 rad/s")]
     n = (loop.n_x - 13) // 4
-    checks.append((slice(13, 13 + 2 * n), 5.0, "slosh displacement beyond 5 m"))
-    first = np.argmax(bad) if bad.any() else None
+    checks = [(slice(10, 13), 2.0, "body rate beyond 2 rad/s"), (slice(13, 13 + 2 * n), 5.0,
+                                                                 "slosh displacement beyond 5 m")]
+    bad = ~np.isfinite(steps).all(axis=1)
     hits = []
-    if first is not None:
-        row = int(np.argmax(~np.isfinite(flight_states[:, first])))
+    if bad.any():
+        first = int(np.argmax(bad))
+        row = int(np.argmax(~np.isfinite(steps[first])))
         label = names[row] if row < loop.n_x else f"loop state {row}"
-        hits.append((first, Divergence(float(t[first]), label, float(flight_states[row, first]), "not finite")))
+        hits.append((first, Divergence(float(t[first]), label, float(steps[first, row]), "not finite")))
     for rows, bound, rule in checks:
-        over = np.abs(np.nan_to_num(x[rows], nan=0.0)) > bound
+        over = np.abs(steps[:, rows]) > bound  # NaN compares false
         if over.any():
-            k = int(np.argmax(over.any(axis=0)))
-            row = rows.start + int(np.argmax(over[:, k]))
-            hits.append((k, Divergence(float(t[k]), names[row], float(x[row, k]), rule)))
+            k = int(np.argmax(over.any(axis=1)))
+            row = rows.start + int(np.argmax(over[k]))
+            hits.append((k, Divergence(float(t[k]), names[row], float(steps[k, row]), rule)))
     return min(hits, key=lambda h: h[0]) if hits else None
 
 
