@@ -107,7 +107,17 @@ class Distribution:
     choices: tuple | None = None
 
     def sample(self, rng):
-        """One value drawn with ``rng`` (a ``numpy.random.Generator``)."""
+        """One value of the distribution.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+
+        Returns
+        -------
+        float or int
+            An int for ``noise_seed``.
+        """
         integer = base_name(self.name) == "noise_seed"
         if self.kind == "choices":
             return self.choices[int(rng.integers(len(self.choices)))]
@@ -156,7 +166,18 @@ class Campaign:
 
 
 def base_name(name):
-    """The :data:`PARAMETERS` name of ``name`` (a per-mode name loses its mode number)."""
+    """The :data:`PARAMETERS` name of a dispersion.
+
+    Parameters
+    ----------
+    name : str
+        A ``[dispersions]`` key, e.g. ``slosh_mass2``.
+
+    Returns
+    -------
+    str
+        ``name`` without a per-mode number (``slosh_mass``).
+    """
     match = re.fullmatch(r"([A-Za-z_]+?)(\d+)", name)
     return match.group(1) if match and match.group(1) in PER_MODE else name
 
@@ -296,12 +317,40 @@ def _stream(seed, i, name):
 
 
 def draw(campaign, seed, i):
-    """The dispersed values of run ``i``: ``{name: value}`` in file order."""
+    """The dispersed values of one run.
+
+    Parameters
+    ----------
+    campaign : Campaign
+    seed : int
+        Campaign seed.
+    i : int
+        Run index.
+
+    Returns
+    -------
+    dict
+        ``{name: value}`` in file order; each from its own stream
+        ``default_rng([seed, i, crc32(name)])``.
+    """
     return {d.name: d.sample(_stream(seed, i, d.name)) for d in campaign.dispersions}
 
 
 def noise_rng(values, seed, i):
-    """Generator of run ``i``'s sensor noise: ``noise_seed`` if dispersed, else the run's own stream."""
+    """Generator of one run's sensor noise.
+
+    Parameters
+    ----------
+    values : dict
+        The run's draw (:func:`draw`).
+    seed, i : int
+        Campaign seed and run index.
+
+    Returns
+    -------
+    numpy.random.Generator
+        From ``noise_seed`` if dispersed, else the run's own ``"noise"`` stream.
+    """
     if "noise_seed" in values:
         return np.random.default_rng(values["noise_seed"])
     return _stream(seed, i, "noise")

@@ -54,7 +54,21 @@ def replay(scenario, seed, i):
 
 
 def replay_command(label, seed, default_seed, i):
-    """The command line that replays run ``i``."""
+    """The command line that replays one run.
+
+    Parameters
+    ----------
+    label : str
+        Campaign file as given.
+    seed, default_seed : int
+        The campaign's seed and the file's default one.
+    i : int
+        Run index.
+
+    Returns
+    -------
+    str
+    """
     extra = "" if seed == default_seed else f" --mc-seed {seed}"
     return f"python -m slosh sim --scenario {label} --mc-run {i}{extra}"
 
@@ -228,6 +242,14 @@ def report(out, campaign, seed, runs):
     rate; then the worst runs of each limited metric and the failed runs, each
     with its replay command.
 
+    Parameters
+    ----------
+    out : str or os.PathLike
+        Campaign folder.
+    campaign : slosh.campaign.dispersion.Campaign
+    seed : int
+    runs : int
+
     Returns
     -------
     pathlib.Path
@@ -345,7 +367,18 @@ def _scatter(path, rows, ok, names, limit_of):
 
 
 def add_parser(subparsers):
-    """Add the ``montecarlo`` subcommand to an ``argparse`` subparsers object."""
+    """Add the ``montecarlo`` subcommand.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        From ``ArgumentParser.add_subparsers``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The subcommand's parser.
+    """
     p = subparsers.add_parser("montecarlo", help="dispersed Monte Carlo campaign of a scenario on Dask",
                               description="Fly --runs dispersed runs of a campaign file (a scenario with "
                                           "[dispersions] and [montecarlo] tables) and write one Parquet file per "

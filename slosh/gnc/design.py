@@ -55,11 +55,32 @@ class GainSchedule:
     margins: object = None
 
     def at(self, t):
-        """``(kp, ki, kd)`` at time(s) ``t`` (held outside the design span)."""
+        """The gains at time(s) ``t``, linear in between the design times, held outside them.
+
+        Parameters
+        ----------
+        t : float or ndarray, shape ``(N,)``
+            Flight time(s), s.
+
+        Returns
+        -------
+        kp, ki, kd : float or ndarray, shape of ``t``
+        """
         return tuple(np.interp(t, self.t, g) for g in (self.kp, self.ki, self.kd))
 
     def pid_gains(self, t):
-        """``(kp, ki * dt, kd)`` at time ``t``, the ``gains`` of :func:`pid_update`."""
+        """The ``gains`` of :func:`slosh.gnc.autopilot.pid_update` at time(s) ``t``.
+
+        Parameters
+        ----------
+        t : float or ndarray, shape ``(N,)``
+            Flight time(s), s.
+
+        Returns
+        -------
+        kp, ki_dt, kd : float or ndarray, shape of ``t``
+            ``ki_dt = ki * dt``.
+        """
         kp, ki, kd = self.at(t)
         return kp, ki * self.dt, kd
 

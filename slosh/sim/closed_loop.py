@@ -59,7 +59,18 @@ def _numpy_ops(plant):
 
 
 def casadi_ops(plant):
-    """The operations namespace that runs :func:`step` on ``casadi.SX`` with ``plant``."""
+    """The operations namespace that runs :func:`step` on ``casadi.SX``.
+
+    Parameters
+    ----------
+    plant : slosh.plant.Plant
+
+    Returns
+    -------
+    types.SimpleNamespace
+        The notch's CasADi operations, ``rhs`` (``plant.casadi_rhs``), ``concat``,
+        ``sin`` and ``sqrt``.
+    """
     return SimpleNamespace(**vars(notch_mod.CASADI_OPS), rhs=plant.casadi_rhs,
                            concat=lambda parts: ca.vertcat(*parts), sin=ca.sin, sqrt=ca.sqrt)
 
@@ -120,7 +131,17 @@ class Loop:
     OUTPUTS = ("delta_cmd_p", "delta_cmd_y", "y", "y_m", "e", "k0", "f_est")
 
     def input_rows(self, name):
-        """Row indices of one part (``"p"``, ``"gyro"``, ...) of the per-step inputs."""
+        """Row indices of one part of the per-step inputs.
+
+        Parameters
+        ----------
+        name : str
+            A name of :attr:`input_layout` (``"p"``, ``"gyro"``, ...).
+
+        Returns
+        -------
+        ndarray of int, shape ``(size,)``
+        """
         return _split(np.arange(_size(self.input_layout)), self.input_layout)[name]
 
 
@@ -257,6 +278,14 @@ def reference_matrices(schedule, t, loop):
     masses removed, about the nominal speed, plus the linear TVC actuator.
     ``w`` is driven by ``q - q_nom`` so the nominal turn of the trajectory does
     not count as angle of attack.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+    t : ndarray, shape ``(N,)``
+        Flight times, s.
+    loop : Loop
+        Its actuator and ``dt``.
 
     Returns
     -------
@@ -462,7 +491,20 @@ def case_inputs(fi, loop):
 
 
 def initial_state(loop, schedule, scenario):
-    """The loop state at lift-off: on the pad, vertical, everything at rest."""
+    """The loop state at lift-off: on the pad, vertical, everything at rest.
+
+    Parameters
+    ----------
+    loop : Loop
+    schedule : slosh.vehicle.schedule.Schedule
+    scenario : slosh.sim.scenario.Scenario
+        Its ``[notch] f_init`` starts the adaptive notch (default: the lift-off frequency).
+
+    Returns
+    -------
+    ndarray, shape ``(n_s,)``
+        Laid out by ``Loop.state_layout``.
+    """
     theta0 = float(schedule.theta(schedule.t_start))
     x = np.zeros(loop.n_x)
     x[3], x[5] = np.cos(theta0 / 2), np.sin(theta0 / 2)
@@ -520,11 +562,31 @@ class Flight:
     divergence: Divergence | None = None
 
     def part(self, name):
-        """Rows of one part of the loop state (``"x"``, ``"act"``, ...)."""
+        """Rows of one part of the loop state.
+
+        Parameters
+        ----------
+        name : str
+            A name of ``Loop.state_layout`` (``"x"``, ``"act"``, ...).
+
+        Returns
+        -------
+        ndarray, shape ``(size, N)``
+        """
         return _split(self.states, self.loop.state_layout)[name]
 
     def output(self, name):
-        """One row of ``outputs`` by its name in ``Loop.OUTPUTS``."""
+        """One row of ``outputs``.
+
+        Parameters
+        ----------
+        name : str
+            A name of ``Loop.OUTPUTS``.
+
+        Returns
+        -------
+        ndarray, shape ``(N,)``
+        """
         return self.outputs[Loop.OUTPUTS.index(name)]
 
 
@@ -624,7 +686,21 @@ def fly_chunks(function, x0, inputs, progress=None, out=None):
 
 
 def step_function(loop, ops, name):
-    """:func:`step` as ``casadi.Function(name, [state, inputs], [new_state, outputs])`` on SX."""
+    """:func:`step` as one ``casadi.Function`` on SX.
+
+    Parameters
+    ----------
+    loop : Loop
+    ops : types.SimpleNamespace
+        From :func:`casadi_ops`.
+    name : str
+        The function's name (a C identifier).
+
+    Returns
+    -------
+    casadi.Function
+        ``(state (n_s,), inputs (n_in,)) -> (new_state (n_s,), outputs (len(Loop.OUTPUTS),))``.
+    """
     state = ca.SX.sym("state", _size(loop.state_layout))
     inputs = ca.SX.sym("inputs", _size(loop.input_layout))
     new, out = step(loop, state, inputs, ops)
