@@ -1,6 +1,7 @@
 """NumPy backend: a plain module per mode count, vectorized over columns."""
 
 from .emitter import Emitter, header_lines, print_expr, read_arguments
+from .names import param_slices, state_slices
 
 __all__ = ["NumpyEmitter"]
 
@@ -11,6 +12,18 @@ _DOCS = {
     "pitch_state_space": "Pitch plane ``E x_dot = A x + B delta_p`` about ``u = u0``, ``x = [w, q, e_z.., de_z..]``.",
     "pitch_tf": "Coefficients of ``q/delta_p``, highest power of ``s`` first: ``num``, ``den``.",
 }
+
+
+_CONSTANTS = ("MODES", "STATE_NAMES", "INPUT_NAMES", "PARAM_NAMES", "STATE_INDEX", "INPUT_INDEX", "PARAM_INDEX",
+              "STATE_SLICES", "PARAM_SLICES", "PITCH_PARAM_NAMES")
+
+
+def _index(symbols):
+    return "{" + ", ".join(f"{s.name!r}: {k}" for k, s in enumerate(symbols)) + "}"
+
+
+def _slices(groups):
+    return "{" + ", ".join(f"{name!r}: slice({g.start}, {g.stop}, {g.step or 1})" for name, g in groups.items()) + "}"
 
 
 def _body(block, eom):
@@ -53,12 +66,19 @@ class NumpyEmitter(Emitter):
             "import numpy as np",
             "from numpy import cos, sin, sqrt  # noqa: F401",
             "",
-            f"__all__ = {['MODES', 'STATE_NAMES', 'INPUT_NAMES', 'PARAM_NAMES', 'PITCH_PARAM_NAMES', *model.blocks, 'rhs']!r}",
+            f"__all__ = {[*_CONSTANTS, *model.blocks, 'rhs']!r}",
             "",
             f"MODES = {n}",
             f"STATE_NAMES = {tuple(s.name for s in eom.x)!r}",
             f"INPUT_NAMES = {tuple(s.name for s in eom.u)!r}",
             f"PARAM_NAMES = {tuple(s.name for s in eom.p)!r}",
+            "# positions of every name in x, u and p (the names of the three are disjoint)",
+            f"STATE_INDEX = {_index(eom.x)}",
+            f"INPUT_INDEX = {_index(eom.u)}",
+            f"PARAM_INDEX = {_index(eom.p)}",
+            "# named groups: blocks of x, per-axis slosh coordinates, per-mode parameters (mode 1 first)",
+            f"STATE_SLICES = {_slices(state_slices(n))}",
+            f"PARAM_SLICES = {_slices(param_slices(n))}",
             "# the parameters the pitch linearization reads",
             f"PITCH_PARAM_NAMES = {tuple(s.name for s in eom.p if s in pitch_reads)!r}",
         ]

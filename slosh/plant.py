@@ -60,8 +60,51 @@ class Plant:
         """Parameter names, in the order of ``p``."""
         return self._numpy.PARAM_NAMES
 
+    def index(self, name):
+        """Position of a named state, input or parameter, or the slice of a named group.
+
+        >>> Plant(2).index("w"), Plant(2).index("m_s")
+        (9, slice(16, 28, 6))
+
+        Parameters
+        ----------
+        name : str
+            A state name (indexes ``x``), an input name (``u``), a parameter name
+            (``p``); or a group: ``position``, ``quaternion``, ``velocity``,
+            ``rates``, ``e``, ``de``, ``e_y``, ``e_z``, ``de_y``, ``de_z`` (of
+            ``x``), or a per-mode parameter ``m_s``, ``x_s``, ``omega_y``,
+            ``omega_z``, ``zeta_y``, ``zeta_z`` (of ``p``, mode 1 first). The
+            names of ``x``, ``u`` and ``p`` are disjoint.
+
+        Returns
+        -------
+        int or slice
+            An ``int`` for a single name, a ``slice`` for a group.
+
+        Raises
+        ------
+        ValueError
+            For a name that is none of these.
+        """
+        g = self._numpy
+        for table in (g.STATE_INDEX, g.INPUT_INDEX, g.PARAM_INDEX, g.STATE_SLICES, g.PARAM_SLICES):
+            if name in table:
+                return table[name]
+        raise ValueError(f"Plant(modes={self.modes}).index: name = {name!r}: not a state, input, parameter "
+                         "or group name (docs/conventions.md)")
+
     def params(self, **values):
         """Parameter vector in ``param_names`` order.
+
+        Parameters
+        ----------
+        **values : float or array_like
+            One value per name of ``param_names``, each a scalar or shape ``(N,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(n_p,)``, or ``(n_p, N)`` for arrays of values.
 
         Raises
         ------
@@ -80,15 +123,54 @@ class Plant:
         return np.array([values[n] for n in self.param_names], dtype=float)
 
     def rhs(self, x, u, p):
-        """State derivative; ``x``, ``u``, ``p`` may carry a trailing batch axis."""
+        """State derivative of the nonlinear plant (NumPy backend).
+
+        Parameters
+        ----------
+        x : array_like, shape ``(n_x,)`` or ``(n_x, N)``
+            State, in ``state_names`` order (``n_x = 13 + 4 modes``).
+        u : array_like, shape ``(2,)`` or ``(2, N)``
+            Gimbal angles ``delta_p, delta_y``, rad.
+        p : array_like, shape ``(n_p,)`` or ``(n_p, N)``
+            Parameters, in ``param_names`` order.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``x_dot``, shape ``(n_x,)`` or ``(n_x, N)``: the trailing axes of
+            the three arguments broadcast together.
+        """
         return self._numpy.rhs(x, u, p)
 
     def mass_matrix(self, x, p):
-        """Mass matrix ``M(e)`` for ``nu = [V, omega, de]``."""
+        """Mass matrix ``M(e)`` for ``nu = [V, omega, de]``.
+
+        Parameters
+        ----------
+        x : array_like, shape ``(n_x,)`` or ``(n_x, N)``
+        p : array_like, shape ``(n_p,)`` or ``(n_p, N)``
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(n_nu, n_nu[, N])`` with ``n_nu = 6 + 2 modes``.
+        """
         return self._numpy.mass_matrix(x, p)
 
     def forcing(self, x, u, p):
-        """Forcing ``f`` of ``M nu_dot = f``."""
+        """Forcing ``f`` of ``M nu_dot = f``.
+
+        Parameters
+        ----------
+        x : array_like, shape ``(n_x,)`` or ``(n_x, N)``
+        u : array_like, shape ``(2,)`` or ``(2, N)``
+        p : array_like, shape ``(n_p,)`` or ``(n_p, N)``
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(n_nu[, N])``.
+        """
         return self._numpy.forcing(x, u, p)
 
     @property
@@ -98,6 +180,13 @@ class Plant:
 
     def pitch_state_space(self, p, u0):
         """Pitch plane ``E x_dot = A x + B delta_p`` about ``u = u0``; see ``slosh.gnc.linear``.
+
+        Parameters
+        ----------
+        p : array_like, shape ``(n_p,)`` or ``(n_p, N)``
+            Parameters, in ``param_names`` order.
+        u0 : float or array_like, shape ``(N,)``
+            Air-relative axial speed of the reference motion, m/s.
 
         Returns
         -------

@@ -1,15 +1,18 @@
 """Golden test of generated/, the equations document and the derive CLI."""
 
+import difflib
 import json
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import sympy as sp
 
 from slosh.derive.equations_of_motion import derive
 from slosh.derive.generate import generate, write
+from slosh.plant import Plant
 
 GENERATED = Path(__file__).resolve().parent.parent / "generated"
 
@@ -21,8 +24,30 @@ def test_regeneration_is_byte_identical(tmp_path):
     fresh = sorted(p.name for p in out.iterdir())
     committed = sorted(p.name for p in GENERATED.iterdir() if p.is_file())
     assert fresh == committed
-    for name in fresh:
-        assert (out / name).read_bytes() == (GENERATED / name).read_bytes(), f"generated/{name} is stale: run make derive"
+    stale = [name for name in fresh if (out / name).read_bytes() != (GENERATED / name).read_bytes()]
+    diff = "".join(line for name in stale for line in difflib.unified_diff(
+        (GENERATED / name).read_text().splitlines(keepends=True), (out / name).read_text().splitlines(keepends=True),
+        f"generated/{name} (committed)", f"generated/{name} (fresh derive)", n=1))
+    assert not stale, f"generated/ is stale; update it with `make derive` and commit it:\n{diff[:20000]}"
+
+
+@pytest.mark.parametrize("modes", [1, 2, 3])
+def test_index_constants_name_every_position(modes):
+    plant = Plant(modes)
+    n = modes
+    for names in (plant.state_names, plant.input_names, plant.param_names):
+        assert [plant.index(name) for name in names] == list(range(len(names)))
+    assert not set(plant.state_names) & set(plant.param_names) and not set(plant.input_names) & set(plant.param_names)
+    x = np.array(plant.state_names, dtype=object)
+    p = np.array(plant.param_names, dtype=object)
+    # the groups, spelled from the conventions' state order
+    assert list(x[plant.index("e")]) == [f"e_{a}{i}" for i in range(1, n + 1) for a in "yz"]
+    assert list(x[plant.index("de_z")]) == [f"de_z{i}" for i in range(1, n + 1)]
+    assert list(x[plant.index("velocity")]) == ["u", "v", "w"]
+    for group in ("m_s", "x_s", "omega_y", "omega_z", "zeta_y", "zeta_z"):
+        assert list(p[plant.index(group)]) == [f"{group}{i}" for i in range(1, n + 1)]
+    with pytest.raises(ValueError, match="name = 'omega': not a state, input, parameter or group name"):
+        plant.index("omega")
 
 
 def test_every_generated_file_has_the_header():

@@ -119,24 +119,39 @@ def pitch_tf(params, u0, modes=1):
     return _tf(num, den)
 
 
-def _rigid(p, modes):
+def _rigid(p, plant):
     """The same parameters with every slosh mass removed."""
     p = np.array(p, dtype=float, copy=True)
-    p[16::6] = 0.0
+    p[plant.index("m_s")] = 0.0
     return p
 
 
 def reference_state(schedule, t, modes):
-    """Nominal state at time(s) ``t``: trajectory position, attitude and velocity, slosh at rest."""
+    """Nominal state at time(s) ``t``: trajectory position, attitude and velocity, slosh at rest.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+    t : float or array_like, shape ``(N,)``
+        Flight time(s), s.
+    modes : int
+        Slosh modes of the state.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(13 + 4 modes, N)`` (``N = 1`` for a scalar ``t``), rows in ``Plant(modes).state_names`` order.
+    """
+    plant = Plant(modes)
     t = np.atleast_1d(np.asarray(t, dtype=float))
     theta = schedule.theta(t)
     u, w = schedule.body_velocity(t)
-    x = np.zeros((13 + 4 * modes, t.size))
-    x[0] = np.interp(t, schedule.trajectory.t, schedule.trajectory.downrange)
-    x[2] = -schedule.altitude(t)
-    x[3], x[5] = np.cos(theta / 2), np.sin(theta / 2)  # rotation about y_I by theta
-    x[7], x[9] = u, w
-    x[11] = schedule.pitch_rate(t)  # q = theta_dot for a rotation about y_I
+    x = np.zeros((len(plant.state_names), t.size))
+    x[plant.index("x_I")] = np.interp(t, schedule.trajectory.t, schedule.trajectory.downrange)
+    x[plant.index("z_I")] = -schedule.altitude(t)
+    x[plant.index("q_w")], x[plant.index("q_y")] = np.cos(theta / 2), np.sin(theta / 2)  # about y_I by theta
+    x[plant.index("u")], x[plant.index("w")] = u, w
+    x[plant.index("q")] = schedule.pitch_rate(t)  # q = theta_dot for a rotation about y_I
     return x
 
 
@@ -232,8 +247,7 @@ def slosh_modes(p, u0, modes):
     plant = Plant(modes)
     E, A, _ = plant.pitch_state_space(p, u0)
     poles = np.array([eigvals(A[:, :, k], E[:, :, k]) for k in range(E.shape[2])])
-    omegas = p[[plant.param_names.index(f"omega_z{i}") for i in range(1, modes + 1)]].T
-    return _slosh_poles(poles, omegas)
+    return _slosh_poles(poles, p[plant.index("omega_z")].T)
 
 
 def linearize(vehicle, t):
@@ -264,13 +278,12 @@ def linearize(vehicle, t):
     u0 = schedule.speed(tt)
     num, den = pitch_coefficients(p, u0, modes)
     num_r, den_r = _numeric_coefficients(*(a[:2, :2] if a.ndim == 3 else a[:2]
-                                           for a in Plant(modes).pitch_state_space(_rigid(p, modes), u0)))
+                                           for a in Plant(modes).pitch_state_space(_rigid(p, Plant(modes)), u0)))
     tfs = [_tf(num[:, k], den[:, k]) for k in range(tt.size)]
     rigid = [_tf(num_r[:, k], den_r[:, k]) for k in range(tt.size)]
     poles = np.array([np.sort_complex(np.roots(den[:, k])) for k in range(tt.size)])
     zeros = np.array([np.sort_complex(np.roots(np.trim_zeros(num[:, k], "f"))) for k in range(tt.size)])
-    omegas = p[[schedule.param_names.index(f"omega_z{i}") for i in range(1, modes + 1)]].T
-    freq, damp = _slosh_poles(poles, omegas)
+    freq, damp = _slosh_poles(poles, p[schedule.plant.index("omega_z")].T)
 
     plant = schedule.plant
     x, u, pp = ca.SX.sym("x", len(plant.state_names)), ca.SX.sym("u", 2), ca.SX.sym("p", len(plant.param_names))
@@ -353,21 +366,24 @@ def trim(vehicle, t):
     x0 = reference_state(schedule, t, n)[:, 0]
     traj = schedule.trajectory
     w_dot_nominal = float(np.interp(t, traj.t, np.gradient(traj.w, traj.t)))
-    speed = float(np.hypot(x0[7], x0[9]))
+    i_u, i_w = plant.index("u"), plant.index("w")
+    speed = float(np.hypot(x0[i_u], x0[i_w]))
     if speed < 1.0:
         raise TrimError(f"trim at t = {t:g} s of vehicle {schedule.vehicle.name}: speed {speed:.3g} m/s, "
                         "the angle of attack is undefined below 1 m/s")
     z = ca.SX.sym("z", 2 + n)  # alpha, delta_p, e_z1..
-    x = ca.vertcat(ca.DM(x0[:7]), speed * ca.cos(z[0]), 0, speed * ca.sin(z[0]), ca.DM(x0[10:13]),
-                   *[v for i in range(n) for v in (0, z[2 + i])], ca.DM.zeros(2 * n))
+    x = ca.SX(ca.DM(x0))
+    x[i_u], x[i_w] = speed * ca.cos(z[0]), speed * ca.sin(z[0])
+    for i, k in enumerate(range(len(x0))[plant.index("e_z")]):
+        x[k] = z[2 + i]
     xdot = plant.casadi_rhs(x, ca.vertcat(z[1], 0), p)
-    rows = [9, 11] + [13 + 2 * n + 2 * i + 1 for i in range(n)]
+    rows = [i_w, plant.index("q"), *range(len(x0))[plant.index("de_z")]]
     residual = ca.Function("trim_residual", [z], [xdot[rows] - ca.vertcat(w_dot_nominal, ca.DM.zeros(1 + n))])
     solver = ca.rootfinder("trim", "newton", residual, {"abstol": 1e-12, "max_iter": 50, "error_on_fail": False})
-    guess = np.concatenate([[np.arctan2(x0[9], x0[7]), 0.0], np.zeros(n)])
+    guess = np.concatenate([[np.arctan2(x0[i_w], x0[i_u]), 0.0], np.zeros(n)])
     sol = np.asarray(solver(guess)).ravel()
     res = float(np.max(np.abs(np.asarray(residual(sol)))))
-    stiffness = p[[schedule.param_names.index(f"omega_z{i}") for i in range(1, n + 1)]]
+    stiffness = p[plant.index("omega_z")]
     if np.any(stiffness <= 0):
         raise TrimError(f"trim at t = {t:g} s of vehicle {schedule.vehicle.name}: a slosh mode has no restoring "
                         "stiffness (omega_z = 0: empty tank), so its static displacement is undefined")
