@@ -9,6 +9,7 @@ _DOCS = {
     "mass_matrix": "Mass matrix ``M`` for ``nu = [V, omega, de]``, shape ``(n_nu, n_nu[, N])``.",
     "forcing": "Forcing ``f`` of ``M nu_dot = f``, shape ``(n_nu[, N])``.",
     "dynamics": "``M``, ``f`` and the kinematics ``[r_I_dot, q_dot]`` under one CSE.",
+    "attitude": "DCM ``C(q)`` (body to inertial) of the state's quaternion, shape ``(3, 3[, N])``.",
     "pitch_state_space": "Pitch plane ``E x_dot = A x + B delta_p`` about ``u = u0``, ``x = [w, q, e_z.., de_z..]``.",
     "pitch_tf": "Coefficients of ``q/delta_p``, highest power of ``s`` first: ``num``, ``den``.",
 }

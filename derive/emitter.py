@@ -14,6 +14,7 @@ from sympy.printing.pycode import PythonCodePrinter
 
 from .equations_of_motion import derive
 from .pitch_linear import a_x_symbol, linearize_pitch, u0_symbol
+from .rotation import dcm
 
 __all__ = ["Emitter", "Model", "CseBlock", "cse_block", "build_model", "source_hash", "header_lines", "print_expr",
            "read_arguments"]
@@ -92,8 +93,8 @@ class Model:
     pitch : PitchLinearization
     blocks : dict of str to CseBlock
         ``mass_matrix``, ``forcing``, ``dynamics`` (M, f and the kinematics under
-        one CSE, as the rhs uses them), ``pitch_state_space`` and, for one mode,
-        ``pitch_tf``.
+        one CSE, as the rhs uses them), ``attitude`` (the DCM ``C(q)`` of the
+        state's quaternion), ``pitch_state_space`` and, for one mode, ``pitch_tf``.
     """
 
     eom: object
@@ -116,6 +117,7 @@ def build_model(modes):
         cse_block("mass_matrix", ("x", "p"), {"M": eom.M}),
         cse_block("forcing", ("x", "u", "p"), {"f": f}),
         cse_block("dynamics", ("x", "u", "p"), {"M": eom.M, "f": f, "kinematics": eom.kinematics}),
+        cse_block("attitude", ("x",), {"C": dcm(*(s for s in eom.x if s.name in ("q_w", "q_x", "q_y", "q_z")))}),
         cse_block("pitch_state_space", ("p", "u0"),
                   {"E": pitch.E, "A": pitch.A.xreplace(a_x), "B": pitch.B}),
     ]

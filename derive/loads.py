@@ -9,7 +9,10 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-__all__ = ["GeneralizedForces", "thrust", "gravity", "aerodynamics"]
+__all__ = ["GeneralizedForces", "thrust", "gravity", "aerodynamics", "SPEED_FLOOR"]
+
+# m/s: V_a = sqrt(v_a.v_a + SPEED_FLOOR^2) is smooth at v_a = 0, where sqrt(v_a.v_a) has no derivative
+SPEED_FLOOR = sp.Rational(1, 10**6)
 
 
 @dataclass
@@ -52,10 +55,16 @@ def aerodynamics(V, C, wind, rho, S_ref, C_A, C_N_alpha, x_cp):
     """Aerodynamic force in B, applied at ``[x_cp, 0, 0]``.
 
     ``F_a = -1/2 rho S_ref V_a [C_A u_a, C_N_alpha v_a, C_N_alpha w_a]`` with the
-    air-relative velocity ``v_a = V - C^T wind``; smooth at ``V_a = 0``.
+    air-relative velocity ``v_a = V - C^T wind``.  The force is quadratic in
+    ``v_a``, so its exact Jacobian at ``v_a = 0`` is zero, but the derivative of
+    ``sqrt(v_a.v_a)`` there is ``0/0`` (NaN in CasADi's AD).  ``V_a`` is therefore
+    ``sqrt(v_a.v_a + SPEED_FLOOR^2)``: smooth everywhere, the Jacobian at rest is
+    ``-1/2 rho S_ref SPEED_FLOOR diag(C_A, C_N_alpha, C_N_alpha)`` (1e-6 of the
+    exact zero's scale at 1 m/s), and above 1 m/s the force changes by less than
+    ``SPEED_FLOOR^2 / (2 V_a^2) = 5e-13`` relative.
     """
     v_a = sp.Matrix(V) - C.T * sp.Matrix(wind)
-    V_a = sp.sqrt(v_a.dot(v_a))
+    V_a = sp.sqrt(v_a.dot(v_a) + SPEED_FLOOR**2)
     coeff = sp.Matrix([C_A, C_N_alpha, C_N_alpha])
     force = -sp.Rational(1, 2) * rho * S_ref * V_a * sp.Matrix([coeff[k] * v_a[k] for k in range(3)])
     return force, sp.Matrix([x_cp, 0, 0])

@@ -173,6 +173,24 @@ class Plant:
         """
         return self._numpy.forcing(x, u, p)
 
+    def dcm(self, x):
+        """Attitude matrix ``C(q)`` of the state's quaternion, rotating body components into inertial ones.
+
+        Generated from the derivation's rotation (``derive/rotation.py``), so
+        the runtime and the equations share one formula.
+
+        Parameters
+        ----------
+        x : array_like, shape ``(n_x,)`` or ``(n_x, N)``
+            State(s); only the quaternion is read.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(3, 3)`` or ``(3, 3, N)``: ``v_I = C v_B``.
+        """
+        return self._numpy.attitude(x)
+
     @property
     def pitch_param_names(self):
         """The parameters the pitch linearization reads."""

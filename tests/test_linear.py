@@ -8,8 +8,9 @@ import casadi as ca
 import control
 import numpy as np
 import pytest
+from scipy.linalg import eigvals
 
-from slosh.gnc.linear import TrimError, linearize, pitch_coefficients, pitch_tf, trim
+from slosh.gnc.linear import TrimError, linearize, pitch_coefficients, pitch_tf, reference_state, trim
 from slosh.plant import Plant
 from slosh.vehicle.schedule import Schedule
 from slosh.vehicle.definition import VEHICLE_DIR
@@ -52,14 +53,44 @@ def pitch_jacobian_eigenvalues(values, u0, modes):
     return np.linalg.eigvals(np.asarray(J(x0))[np.ix_(idx, idx)]), J, x0, plant, p
 
 
+def mismatch(a, b):
+    """Largest distance from a root of either set to the nearest root of the other (conjugates sort unstably)."""
+    d = np.abs(np.subtract.outer(np.asarray(a), np.asarray(b)))
+    return max(d.min(axis=0).max(), d.min(axis=1).max())
+
+
 @pytest.mark.parametrize("modes", [1, 2])
 def test_transfer_function_poles_equal_eigenvalues_of_the_casadi_jacobian(modes):
     rng = np.random.default_rng(11 + modes)
     for _ in range(20):
         values, u0 = random_pitch_params(rng, modes)
-        eig = np.sort_complex(pitch_jacobian_eigenvalues(values, u0, modes)[0])
-        poles = np.sort_complex(pitch_tf(values, u0, modes).poles())
-        assert np.max(np.abs(poles - eig)) <= 1e-8 * np.max(np.abs(eig))
+        eig = pitch_jacobian_eigenvalues(values, u0, modes)[0]
+        poles = pitch_tf(values, u0, modes).poles()
+        assert poles.size == eig.size
+        assert mismatch(poles, eig) <= 1e-8 * np.max(np.abs(eig))
+
+
+@pytest.mark.parametrize("modes", [1, 2])
+def test_transfer_function_zeros_equal_invariant_zeros_of_the_casadi_jacobian(modes):
+    """Zeros of q/delta_p against the finite generalized eigenvalues of the Rosenbrock pencil of the Jacobian."""
+    rng = np.random.default_rng(31 + modes)
+    for _ in range(10):
+        values, u0 = random_pitch_params(rng, modes)
+        _, J, x0, plant, p = pitch_jacobian_eigenvalues(values, u0, modes)
+        x, u = ca.SX.sym("x", len(x0)), ca.SX.sym("u", 2)
+        Ju = ca.Function("Ju", [x, u], [ca.jacobian(plant.casadi_rhs(x, u, p), u)])
+        idx = [plant.index(n) for n in ["w", "q"] + [f"e_z{i}" for i in range(1, modes + 1)]
+               + [f"de_z{i}" for i in range(1, modes + 1)]]
+        A = np.asarray(J(x0))[np.ix_(idx, idx)]
+        B = np.asarray(Ju(x0, np.zeros(2)))[idx, :1]
+        k = len(idx)
+        system = np.block([[A, B], [np.eye(k)[1:2], np.zeros((1, 1))]])  # output q
+        pencil = np.block([[np.eye(k), np.zeros((k, 1))], [np.zeros((1, k + 1))]])
+        lam = eigvals(system, pencil)
+        zeros = lam[np.isfinite(lam)]
+        tf_zeros = pitch_tf(values, u0, modes).zeros()
+        assert tf_zeros.size == zeros.size == 2 * modes + 1
+        assert mismatch(tf_zeros, zeros) <= 1e-8 * np.max(np.abs(zeros))
 
 
 def test_closed_form_coefficients_equal_the_numeric_route():
@@ -109,16 +140,35 @@ def test_vanishing_slosh_mass_recovers_the_rigid_transfer_function():
         np.testing.assert_allclose(full, rigid, rtol=1e-6)
 
 
-def test_textbook_slosh_pole_zero_pair_and_high_frequency_gain(textbook):
+def coupled_slosh_frequency(m, I, m_s, x_s, omega, zeta, T):
+    """Slosh pole of a rigid body without aerodynamics carrying one spring mass, reduced by hand.
+
+    With the normal acceleration ``a = w' - u0 q`` of O and ``mu = m_s/(m + m_s)``,
+    translation ``(m + m_s) a + m_s (e'' - x_s q') = 0``, rotation
+    ``(I + m_s x_s^2) q' - m_s x_s (a + e'') + m_s a_x e = 0`` and slosh
+    ``e'' + a - x_s q' + 2 zeta omega e' + omega^2 e = 0`` eliminate to
+    ``((1 - mu) I / J) e'' + 2 zeta omega e' + (omega^2 + (1 - mu) m_s x_s a_x / J) e = 0``,
+    ``J = I + (1 - mu) m_s x_s^2``, ``a_x = T / (m + m_s)``.
+    """
+    mu, a_x = m_s / (m + m_s), T / (m + m_s)
+    J = I + (1 - mu) * m_s * x_s**2
+    mass, stiffness = (1 - mu) * I / J, omega**2 + (1 - mu) * m_s * x_s * a_x / J
+    frequency = np.sqrt(stiffness / mass)
+    return frequency, 2 * zeta * omega / (2 * frequency * mass)
+
+
+def test_textbook_slosh_pole_against_the_hand_reduced_closed_form(textbook):
     lin = linearize(textbook, 50.0)
-    poles = lin.poles[np.abs(lin.poles.imag) > 0.1]
-    zeros = lin.zeros[np.abs(lin.zeros.imag) > 0.1]
-    pole, zero = poles[poles.imag > 0][0], zeros[zeros.imag > 0][0]
-    assert abs(abs(pole) - 2.0) < 0.15  # near omega_s = 2 rad/s
-    assert abs(pole) < abs(zero) < abs(pole) * 1.1  # the zero just above it
+    frequency, damping = coupled_slosh_frequency(15000.0, 9e5, 1000.0, 3.0, 2.0, 0.005, 9e5)
+    poles = lin.poles[lin.poles.imag > 0.1]
+    assert poles.size == 1
+    assert abs(poles[0]) == pytest.approx(frequency, rel=1e-12)
+    assert lin.slosh_frequency[0] == pytest.approx(frequency / (2 * np.pi), rel=1e-12)
+    assert lin.slosh_damping[0] == pytest.approx(damping, rel=1e-10)
+    zeros = lin.zeros[lin.zeros.imag > 0.1]
+    assert abs(poles[0]) < abs(zeros[0]) < abs(poles[0]) * 1.1  # the zero just above it
     num, den = lin.pitch_tf.num[0][0], lin.pitch_tf.den[0][0]
     assert num[0] / den[0] == pytest.approx(9e5 * 6.0 / 9e5, rel=1e-12)  # T |x_g| / I_yy
-    assert lin.slosh_damping[0] == pytest.approx(0.005, rel=0.1)
 
 
 def test_vectorized_linearize_equals_scalar_calls(default):
@@ -137,17 +187,89 @@ def test_default_slosh_modes_stay_lightly_damped_near_the_tank_frequencies(defau
     lin = linearize(default, times)
     p = default.params(times)
     tank = np.array([p[default.param_names.index(f"omega_z{i}")] for i in (1, 2)]).T / (2 * np.pi)
-    assert np.all(np.abs(lin.slosh_frequency / tank - 1) < 0.35)
-    assert np.all((lin.slosh_damping > 0) & (lin.slosh_damping < 0.02))
+    # the coupled slosh pole lies above the tank frequency (by 1.6 % to 16 % on this flight)
+    assert np.all((lin.slosh_frequency / tank - 1 > 0.01) & (lin.slosh_frequency / tank - 1 < 0.2))
+    # and the tanks' damping 0.005 rises a little by the coupling (0.0051 to 0.0061)
+    assert np.all((lin.slosh_damping > 0.005) & (lin.slosh_damping < 0.0065))
 
 
 def test_full_state_space_is_the_plant_jacobian_at_the_nominal_flight(default):
     lin = linearize(default, 60.0)
     assert lin.ss.nstates == len(default.plant.state_names)
     assert lin.ss.input_labels == ["delta_p", "delta_y"]
-    # the delta_p column moves q_dot by T |x_g| / I_yy (thrust moment arm)
+    # the slosh masses ride on springs, so a gimbal step accelerates the rigid part alone:
+    # q_dot by T |x_g| / I_yy and w_dot by T / m
     p = dict(zip(default.param_names, default.params(60.0)))
-    assert lin.ss.B[11, 0] == pytest.approx(p["T"] * -p["x_g"] / p["I_yy"], rel=0.05)
+    plant = default.plant
+    assert lin.ss.B[plant.index("q"), 0] == pytest.approx(p["T"] * -p["x_g"] / p["I_yy"], rel=1e-12)
+    assert lin.ss.B[plant.index("w"), 0] == pytest.approx(p["T"] / p["m"], rel=1e-12)
+
+
+def test_pad_linearization_is_finite_and_the_plant_jacobian(default):
+    """At rest on the pad (v_a = 0) the aerodynamic force is quadratic: its Jacobian vanishes there."""
+    lin = linearize(default, 0.0)
+    A = lin.ss.A
+    assert np.all(np.isfinite(A)) and np.all(np.isfinite(lin.ss.B))
+    plant = default.plant
+    x0 = reference_state(default, 0.0, default.modes)[:, 0]
+    p = default.params(0.0)
+    h = 1e-5  # the central difference of |v| v is |h|: small against the tolerance
+    fd = np.column_stack([(plant.rhs(x0 + h * e, [0, 0], p) - plant.rhs(x0 - h * e, [0, 0], p)) / (2 * h)
+                          for e in np.eye(x0.size)])
+    np.testing.assert_allclose(A, fd, rtol=1e-7, atol=1e-9 * np.abs(A).max())
+    # no aerodynamic stiffness or damping at rest: the w column is the slosh coupling only
+    v = plant.index("velocity")
+    q_rows = [plant.index("q"), plant.index("w")]
+    assert np.max(np.abs(A[np.ix_(q_rows, range(x0.size)[v])])) <= 1e-9
+
+
+def test_pitch_model_uses_the_air_relative_speed_and_dynamic_pressure(default):
+    t = 60.0
+    lin = linearize(default, t)
+    u_a, w_a = default.air_velocity(t)
+    p = dict(zip(default.param_names, default.params(t)))
+    # the wind triangle in the inertial frame, independently of the schedule's body components
+    theta = default.theta(t)
+    u, w = default.body_velocity(t)
+    v_inertial = np.array([u * np.cos(theta) + w * np.sin(theta), -u * np.sin(theta) + w * np.cos(theta)])
+    v_air = v_inertial - np.array([p["wind_x"], p["wind_z"]])
+    assert np.hypot(u_a, w_a) == pytest.approx(np.hypot(*v_air), rel=1e-13)
+    assert lin.u0 == pytest.approx(u_a, rel=1e-15)
+    assert lin.u0 < default.speed(t) - 10  # a tail wind near max q: 471 against 485 m/s
+    # dynamic pressure of the pitch model against the trajectory's air-relative one
+    assert 0.5 * p["rho"] * (u_a**2 + w_a**2) == pytest.approx(default.qbar(t), rel=1e-9)
+
+
+def test_aerodynamic_pole_matches_the_full_jacobian_in_air_relative_coordinates(default):
+    """The TF's divergence pole against the pitch block of the full Jacobian, with w_a = w - (C^T wind)_z.
+
+    In a steady wind the air-relative motion is that of calm air, so the block is
+    taken in the air-relative normal velocity; the inertial w block misses the
+    ``q wind_x`` term (1.5 % at 60 s). What is left, ``1.5 alpha_a^2`` in ``Z_w``, is 8e-5 here.
+    """
+    t = 60.0
+    lin = linearize(default, t)
+    plant = default.plant
+    A = lin.ss.A
+    x0 = reference_state(default, t, default.modes)[:, 0]
+    p = default.params(t)
+    wind = p[[plant.index(k) for k in ("wind_x", "wind_y", "wind_z")]]
+    quat, i_w = plant.index("quaternion"), plant.index("w")
+    grad = np.zeros(4)
+    for k in range(4):
+        d = np.zeros_like(x0)
+        d[quat.start + k] = 1e-6
+        grad[k] = ((plant.dcm(x0 + d).T @ wind)[2] - (plant.dcm(x0 - d).T @ wind)[2]) / 2e-6
+    T = np.eye(x0.size)
+    T[i_w, quat] = -grad  # dw_a = dw - d(C^T wind)_z/dq dq
+    A_air = T @ A @ np.linalg.inv(T)
+    idx = [plant.index(n) for n in ["w", "q", *plant.state_names[plant.index("e_z")],
+                                    *plant.state_names[plant.index("de_z")]]]
+    block = np.linalg.eigvals(A_air[np.ix_(idx, idx)]).real.max()
+    pole = lin.pitch_tf.poles().real.max()
+    assert abs(pole / block - 1) <= 2e-4
+    inertial = np.linalg.eigvals(A[np.ix_(idx, idx)]).real.max()
+    assert abs(pole / inertial - 1) > 0.01  # the inertial block is the wrong comparison
 
 
 def test_trim_balances_the_pitch_plane(default):
@@ -190,7 +312,8 @@ def test_cli_prints_json_and_plots(tmp_path):
     assert run.returncode == 0, run.stderr
     report = json.loads(run.stdout)
     assert len(report["num"]) == 3 and len(report["den"]) == 4  # the s = 0 root cancelled
-    assert report["slosh_modes"][0]["frequency_hz"] == pytest.approx(2.12 / (2 * np.pi), rel=0.02)
+    frequency, _ = coupled_slosh_frequency(15000.0, 9e5, 1000.0, 3.0, 2.0, 0.005, 9e5)
+    assert report["slosh_modes"][0]["frequency_hz"] == pytest.approx(frequency / (2 * np.pi), rel=1e-9)
     assert png.stat().st_size > 10_000
 
 

@@ -49,9 +49,21 @@ def test_burnout_inertia_is_the_dry_structure_about_its_cg():
     assert mp.I_xx == pytest.approx(24750 + 18000)
 
 
-def test_full_tank_fixed_liquid_is_a_solid_cylinder():
-    mp = mass_properties(V, 0.0)
-    lox, rp1 = V.tanks
-    # The axial inertia of the fixed liquid is (1/2) m_0 R^2 per tank.
-    fixed = mp.m - DRY
-    assert mp.I_xx - (24750 + 18000) == pytest.approx(fixed * 1.5**2 / 2, rel=1e-12)
+@pytest.mark.parametrize("t", [0.0, 60.0, 140.0])
+def test_liquid_adds_no_roll_inertia_but_pitch_inertia(t):
+    """Roll: an irrotational liquid in a smooth tank of revolution is not spun, so I_xx is the structure's.
+
+    Pitch: the fixed liquid counts as a solid cylinder at its SP-106 station,
+    written here from its mass and station about the rigid-part CG.
+    """
+    mp = mass_properties(V, t)
+    assert mp.I_xx == pytest.approx(24750 + 18000, rel=1e-15)
+    from slosh.vehicle.mass_properties import tank_slosh
+
+    items = [(b.mass, b.x_cg, b.I_yy) for b in V.structure]
+    for tank, analog, m in zip(V.tanks, tank_slosh(V, t, 0.0), propellant_mass(V, t)):
+        h, m0 = fill_height(tank, m), float(analog.fixed_mass)
+        items.append((m0, tank.bottom + float(analog.fixed_height), m0 * (tank.radius**2 / 4 + h**2 / 12)))
+    x_cg = sum(m * x for m, x, _ in items) / sum(m for m, _, _ in items)
+    assert mp.x_cg == pytest.approx(x_cg, rel=1e-14)
+    assert mp.I_yy == pytest.approx(sum(i + m * (x - x_cg) ** 2 for m, x, i in items), rel=1e-14)

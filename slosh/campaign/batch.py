@@ -113,7 +113,7 @@ def nominal(campaign):
     return Nominal(campaign=campaign, loop=loop, param_names=tuple(schedule.param_names), modes=schedule.modes,
                    t=fi.t, inputs=fi.inputs, x0=cl.initial_state(loop, schedule, scenario),
                    altitude=schedule.altitude(fi.t), grid=grid, grid_params=schedule.params(grid),
-                   grid_altitude=schedule.altitude(grid), grid_speed=schedule.speed(grid), reference_db=band,
+                   grid_altitude=schedule.altitude(grid), grid_speed=schedule.axial_air_speed(grid), reference_db=band,
                    first_excitation_s=first)
 
 

@@ -275,14 +275,14 @@ def linearize(vehicle, t):
     tt = np.atleast_1d(t)
     modes = schedule.modes
     p = schedule.params(tt).reshape(len(schedule.param_names), tt.size)
-    u0 = schedule.speed(tt)
+    u0 = schedule.axial_air_speed(tt)
     num, den = pitch_coefficients(p, u0, modes)
     num_r, den_r = _numeric_coefficients(*(a[:2, :2] if a.ndim == 3 else a[:2]
                                            for a in Plant(modes).pitch_state_space(_rigid(p, Plant(modes)), u0)))
     tfs = [_tf(num[:, k], den[:, k]) for k in range(tt.size)]
     rigid = [_tf(num_r[:, k], den_r[:, k]) for k in range(tt.size)]
-    poles = np.array([np.sort_complex(np.roots(den[:, k])) for k in range(tt.size)])
-    zeros = np.array([np.sort_complex(np.roots(np.trim_zeros(num[:, k], "f"))) for k in range(tt.size)])
+    poles = np.array([np.sort_complex(tf.poles()) for tf in tfs])
+    zeros = np.array([np.sort_complex(tf.zeros()) for tf in tfs])
     freq, damp = _slosh_poles(poles, p[schedule.plant.index("omega_z")].T)
 
     plant = schedule.plant
@@ -395,9 +395,7 @@ def trim(vehicle, t):
         raise TrimError(f"trim at t = {t:g} s of vehicle {schedule.vehicle.name}: needs delta_p = "
                         f"{np.degrees(sol[1]):.2f} deg, outside the gimbal limit of +-{np.degrees(limit):.2f} deg")
     state = np.asarray(ca.Function("trim_state", [z], [x])(sol)).ravel()
-    wind = np.array([p[schedule.param_names.index(k)] for k in ("wind_x", "wind_y", "wind_z")])
-    qw, qy = state[3], state[5]
-    C = np.array([[1 - 2 * qy**2, 0, 2 * qw * qy], [0, 1, 0], [-2 * qw * qy, 0, 1 - 2 * qy**2]])
-    v_air = state[7:10] - C.T @ wind
+    wind = p[[plant.index(k) for k in ("wind_x", "wind_y", "wind_z")]]
+    v_air = state[plant.index("velocity")] - plant.dcm(state).T @ wind
     return Trim(t=t, delta_p=float(sol[1]), alpha=float(sol[0]), alpha_air=float(np.arctan2(v_air[2], v_air[0])),
                 e_z=sol[2:], state=state, residual=res)

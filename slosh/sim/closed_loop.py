@@ -254,7 +254,7 @@ def reference_matrices(schedule, t, loop):
 
     States ``[w, q, theta, delta, delta_dot]``, inputs ``[delta_cmd, q_nom]``:
     the rigid pitch dynamics of ``Plant.pitch_state_space`` with the slosh
-    masses removed, about the nominal speed, plus the linear TVC actuator.
+    masses removed, about the nominal air-relative axial speed, plus the linear TVC actuator.
     ``w`` is driven by ``q - q_nom`` so the nominal turn of the trajectory does
     not count as angle of attack.
 
@@ -265,7 +265,7 @@ def reference_matrices(schedule, t, loop):
     """
     p = schedule.params(t).copy()
     p[16::6] = 0.0
-    E, A, B = schedule.plant.pitch_state_space(p, schedule.speed(t))
+    E, A, B = schedule.plant.pitch_state_space(p, schedule.axial_air_speed(t))
     E_inv = np.linalg.inv(np.moveaxis(E[:2, :2], -1, 0))
     Ar = np.einsum("nij,jkn->nik", E_inv, A[:2, :2])
     Br = np.einsum("nij,jn->ni", E_inv, B[:2])
@@ -318,7 +318,7 @@ def slosh_pole_frequency(schedule, t):
     from slosh.gnc.linear import slosh_modes
 
     grid = np.linspace(t[0], t[-1], max(2, int((t[-1] - t[0]) / FREQUENCY_GRID_S) + 1))
-    f, _ = slosh_modes(schedule.params(grid), schedule.speed(grid), schedule.modes)
+    f, _ = slosh_modes(schedule.params(grid), schedule.axial_air_speed(grid), schedule.modes)
     return np.array([np.interp(t, grid, f[:, i]) for i in range(schedule.modes)])
 
 

@@ -4,9 +4,20 @@ Propellant is drawn from all tanks in proportion to their lift-off loads, so
 every tank empties at burnout ``t_b = sum(tank.mass) / mass_flow`` (for the
 ``default`` vehicle this is the mixture ratio 63 : 27 = 2.33). Each tank's
 liquid is split by the SP-106 analog (:mod:`slosh.vehicle.sp106`) into slosh masses,
-which are *not* part of the rigid part, and a fixed mass, which is: it is
-treated as a rigid solid cylinder of the tank radius and the fill height,
-centred at the SP-106 fixed-mass station.
+which are *not* part of the rigid part, and a fixed mass, which is. In pitch
+and yaw the fixed mass is treated as a solid cylinder of the tank radius and
+the fill height, centred at the SP-106 fixed-mass station. In roll it adds
+nothing: an inviscid liquid started from rest stays irrotational, and in a
+smooth tank of revolution spinning about its axis the wall moves tangentially,
+so the liquid at rest satisfies the boundary condition and is not carried
+round. This is the circular limit of the classical result for liquid filling a
+rotating elliptic cylinder of semi-axes ``a``, ``b``, whose effective inertia is
+``((a^2 - b^2) / (a^2 + b^2))^2`` times that of the frozen liquid (H. Lamb,
+*Hydrodynamics*, 6th ed., 1932, ch. IV; A. G. Greenhill, "Hydromechanics",
+*Encyclopaedia Britannica*, 11th ed., 1911). Viscosity drags only a Stokes
+layer of thickness ``sqrt(2 nu / Omega)`` along: for LOX (``nu`` about
+2e-7 m^2/s) at 1 rad/s that is 0.6 mm in a 1.5 m tank, under 0.1 % of the
+solid value, and it is left out.
 
 The rigid part (structure plus fixed liquid) defines the body origin O, its
 centre of mass. O moves along the body as propellant drains. The treatment is
@@ -118,7 +129,8 @@ def mass_properties(vehicle, t):
         h = fill_height(tank, prop)
         m0 = analog.fixed_mass
         transverse = m0 * (tank.radius**2 / 4 + h**2 / 12)
-        bodies.append((m0, tank.bottom + analog.fixed_height, m0 * tank.radius**2 / 2, transverse, transverse))
+        # no roll inertia: the irrotational liquid is not spun by a smooth axisymmetric tank
+        bodies.append((m0, tank.bottom + analog.fixed_height, np.zeros(t.shape), transverse, transverse))
     m = sum(b[0] for b in bodies)
     x_cg = sum(b[0] * b[1] for b in bodies) / m
     I_xx = sum(b[2] for b in bodies) + np.zeros(t.shape)

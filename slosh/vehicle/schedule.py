@@ -109,6 +109,43 @@ class Schedule:
         """Nominal inertial speed, m/s."""
         return self._along("speed", t)
 
+    def air_velocity(self, t):
+        """Nominal air-relative velocity in body axes, ``v_B - C(q)^T wind_I`` in the pitch plane.
+
+        Parameters
+        ----------
+        t : float or array_like, shape ``(N,)``
+            Flight time, s.
+
+        Returns
+        -------
+        u_a, w_a : numpy.ndarray
+            Axial and normal components, m/s, each of the shape of ``t``.
+        """
+        t = np.asarray(t, float)
+        theta = self.theta(t)
+        x = np.zeros((len(self.plant.state_names),) + t.shape)
+        x[self.plant.index("q_w")], x[self.plant.index("q_y")] = np.cos(theta / 2), np.sin(theta / 2)
+        wind = np.asarray(wind_velocity(self.vehicle.wind, self.altitude(t)), float)
+        wind_body = np.einsum("ji...,j...->i...", self.plant.dcm(x), wind)
+        u, w = self.body_velocity(t)
+        return u - wind_body[0], w - wind_body[2]
+
+    def axial_air_speed(self, t):
+        """Nominal air-relative axial speed ``u_a``, m/s: the ``u0`` of the pitch linearization.
+
+        Parameters
+        ----------
+        t : float or array_like, shape ``(N,)``
+            Flight time, s.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape of ``t``.
+        """
+        return self.air_velocity(t)[0]
+
     def mach(self, t):
         """Nominal Mach number."""
         return self._along("mach", t)
