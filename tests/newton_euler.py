@@ -27,19 +27,36 @@ def unpack(x, p, modes):
 
 
 def external_loads(x, u, p, modes):
-    """Body-frame loads: (force and moment on the rigid part about O, gravity accel)."""
+    """Body-frame loads: (force and moment on the rigid part about O, gravity accel).
+
+    Formed another way than the derivation's: the wind triangle, the forces and
+    the moments ``r x F`` are taken in inertial axes and rotated into the body at
+    the end; the aerodynamic force comes from the angles of attack and sideslip,
+    the thrust direction from the two gimbal rotations.
+    """
     s = unpack(x, p, modes)
-    C = dcm(s["quat"])
+    qw, qx, qy, qz = s["quat"]
+    body_to_inertial = Rotation.from_quat([qx, qy, qz, qw])
+    to_body = body_to_inertial.inv().apply
     h = -s["r"][2]
-    g_B = C.T @ np.array([0.0, 0.0, s["g0"] * (s["R_e"] / (s["R_e"] + h)) ** 2])
+    g_I = np.array([0.0, 0.0, s["g0"] * (s["R_e"] / (s["R_e"] + h)) ** 2])
+    # thrust along x_B turned by -delta_y about z_B, then by -delta_p about y_B
     dp, dy = u
-    F_T = s["T"] * np.array([np.cos(dp) * np.cos(dy), -np.sin(dy), np.sin(dp) * np.cos(dy)])
-    v_a = s["V"] - C.T @ np.array([s["wind_x"], s["wind_y"], s["wind_z"]])
-    q_S = 0.5 * s["rho"] * s["S_ref"] * np.linalg.norm(v_a)
-    F_a = -q_S * np.array([s["C_A"], s["C_N_alpha"], s["C_N_alpha"]]) * v_a
-    force = F_T + F_a + s["m"] * g_B
-    moment = np.cross([s["x_g"], 0, 0], F_T) + np.cross([s["x_cp"], 0, 0], F_a)
-    return force, moment, g_B
+    gimbal = Rotation.from_euler("zy", [-dy, -dp])  # extrinsic: about z first, then about y
+    F_T_I = body_to_inertial.apply(s["T"] * gimbal.apply([1.0, 0.0, 0.0]))
+    # wind triangle in I; angles from the air velocity in body axes
+    v_air_I = body_to_inertial.apply(s["V"]) - np.array([s["wind_x"], s["wind_y"], s["wind_z"]])
+    speed = np.linalg.norm(v_air_I)
+    u_a, v_a, w_a = to_body(v_air_I)
+    alpha, beta = np.arctan2(w_a, u_a), np.arcsin(v_a / speed)
+    qbar_S = 0.5 * s["rho"] * speed**2 * s["S_ref"]
+    F_a_B = -qbar_S * np.array([s["C_A"] * np.cos(alpha) * np.cos(beta), s["C_N_alpha"] * np.sin(beta),
+                                s["C_N_alpha"] * np.sin(alpha) * np.cos(beta)])
+    F_a_I = body_to_inertial.apply(F_a_B)
+    arm = lambda x_b: body_to_inertial.apply([x_b, 0.0, 0.0])  # noqa: E731
+    moment_I = np.cross(arm(s["x_g"]), F_T_I) + np.cross(arm(s["x_cp"]), F_a_I)
+    force = to_body(F_T_I + F_a_I + s["m"] * g_I)
+    return force, to_body(moment_I), to_body(g_I)
 
 
 def accelerations(x, u, p, modes):

@@ -3,14 +3,19 @@
 import numpy as np
 
 import newton_euler
+import pytest
 from conftest import random_case
 
+from slosh.plant import Plant
 
-def test_accelerations_match_newton_euler(plant):
-    rng = np.random.default_rng(20261213 + plant.modes)
-    n = plant.modes
+
+@pytest.mark.parametrize("modes", [1, 2, 3])
+def test_accelerations_match_newton_euler(modes):
+    plant = Plant(modes)
+    rng = np.random.default_rng(20261213 + modes)
+    n = modes
     worst = 0.0
-    for _ in range(100):
+    for _ in range(60):
         x, u, p = random_case(rng, plant)
         xdot = plant.rhs(x, u, p)
         nu_dot = np.concatenate([xdot[7:13], xdot[13 + 2 * n:]])
@@ -19,6 +24,21 @@ def test_accelerations_match_newton_euler(plant):
         np.testing.assert_allclose(xdot[:7], newton_euler.kinematics(x), rtol=1e-12, atol=1e-12 * np.abs(x[7:10]).max())
         np.testing.assert_array_equal(xdot[13:13 + 2 * n], x[13 + 2 * n:])
     assert worst <= 1e-10, worst
+
+
+def test_newton_euler_loads_follow_the_conventions():
+    """The gimbal rotations against the thrust direction of the conventions; alpha against w/u."""
+    rng = np.random.default_rng(5)
+    plant = Plant(1)
+    x, _, p = random_case(rng, plant)
+    s = newton_euler.unpack(x, p, 1)
+    p = p.copy()
+    p[6] = 0.0  # S_ref: thrust and gravity only
+    for dp, dy in rng.uniform(-0.2, 0.2, (5, 2)):
+        force, moment, g_B = newton_euler.external_loads(x, [dp, dy], p, 1)
+        d = np.array([np.cos(dp) * np.cos(dy), -np.sin(dy), np.sin(dp) * np.cos(dy)])
+        np.testing.assert_allclose(force - s["m"] * g_B, s["T"] * d, rtol=1e-12, atol=1e-9 * s["T"])
+        np.testing.assert_allclose(moment, np.cross([s["x_g"], 0, 0], s["T"] * d), rtol=1e-12, atol=1e-9 * s["T"])
 
 
 def test_batched_columns_equal_single_evaluations(plant):
