@@ -15,19 +15,29 @@ def test_roots_are_the_published_zeros_of_j1_prime():
     np.testing.assert_allclose(jvp(1, xi), 0, atol=1e-12)
 
 
-@pytest.mark.parametrize("h", [0.05, 0.5, 1.5, 4.0, 7.8, 30.0])
-@pytest.mark.parametrize("modes", [1, 3])
-def test_partition_sums_to_liquid_mass_and_keeps_its_centre(h, modes):
-    s = cylinder_slosh(R, h, RHO, A, modes)
+@pytest.mark.parametrize("h_over_d", [0.25, 0.5, 1.0, 2.0])
+def test_first_mode_against_the_published_diameter_form(h_over_d):
+    """The handbook constants of the flat-bottomed upright cylinder of diameter d (Abramson, SP-106, ch. 6;
+    Dodge 2000, ch. 3): ``m_1 / m_liquid = d / (4.4 h) tanh(3.68 h / d)`` and the frequency parameter
+    ``omega_1^2 d / a = 3.68 tanh(3.68 h / d)``, printed to three figures (2 xi_1 = 3.6825)."""
+    d = 2 * R
+    h = h_over_d * d
+    s = cylinder_slosh(R, h, RHO, A, 1)
     m_liquid = RHO * np.pi * R**2 * h
-    assert np.all(s.mass > 0) and s.fixed_mass > 0
-    assert s.fixed_mass + s.mass.sum() == pytest.approx(m_liquid, rel=1e-12)
-    # Slosh-mass heights from Dodge's formula, written out independently here.
-    xi = np.array([1.8412, 5.3314, 8.5363])[:modes]
-    expected = h / 2 + h / 2 - 2 * R / xi * np.tanh(xi * h / (2 * R))
-    np.testing.assert_allclose(s.height, expected, rtol=1e-4, atol=1e-9)
-    centre = (s.fixed_mass * s.fixed_height + (s.mass * s.height).sum()) / m_liquid
-    assert centre == pytest.approx(h / 2, rel=1e-12)
+    assert s.mass[0] / m_liquid == pytest.approx(d / (4.4 * h) * np.tanh(3.68 * h / d), rel=5e-4)
+    assert s.omega[0] ** 2 * d / A == pytest.approx(3.68 * np.tanh(3.68 * h / d), rel=1.5e-3)
+
+
+@pytest.mark.parametrize("h", [0.05, 0.5, 1.5, 4.0, 7.8, 30.0])
+def test_static_tilt_moves_the_centre_of_mass_as_hydrostatics_does(h):
+    """A steady lateral specific force a_y tilts the free surface by a_y / a, moving the liquid's centre
+    of mass sideways by (a_y / a) R^2 / (4 h) (the centroid of the tilted column). In the analog the
+    springs stretch by a_y / omega_n^2, so the masses and frequencies together must give
+    sum m_n a / omega_n^2 = m_liquid R^2 / (4 h); the series needs many modes."""
+    s = cylinder_slosh(R, h, RHO, A, 400)
+    m_liquid = RHO * np.pi * R**2 * h
+    assert (s.mass / s.omega**2).sum() * A == pytest.approx(m_liquid * R**2 / (4 * h), rel=1e-8)
+    assert s.fixed_mass > 0
 
 
 def test_deep_tank_limit():
