@@ -4,7 +4,7 @@ from .emitter import Emitter, header_lines, print_expr, read_arguments
 
 __all__ = ["CasadiEmitter"]
 
-_PLANT = ("mass_matrix", "forcing", "dynamics")
+_PLANT = ("mass_matrix", "forcing", "dynamics", "attitude")
 
 
 def _body(block, eom):
@@ -21,7 +21,7 @@ def _body(block, eom):
 
 
 class CasadiEmitter(Emitter):
-    """Emit ``casadi_plant_<n>.py`` whose ``functions()`` returns rhs, mass matrix and forcing."""
+    """Emit ``casadi_plant_<n>.py`` whose ``functions()`` returns rhs, mass matrix, forcing and attitude."""
 
     def filename(self, modes):
         return f"casadi_plant_{modes}.py"
@@ -47,7 +47,7 @@ class CasadiEmitter(Emitter):
             "",
             "",
             "def functions():",
-            '    """``{"rhs", "mass_matrix", "forcing"}``: ``casadi.Function`` objects on SX."""',
+            '    """``{"rhs", "mass_matrix", "forcing", "attitude"}``: ``casadi.Function`` objects on SX."""',
             f"    x = ca.SX.sym('x', {n_x})",
             f"    u = ca.SX.sym('u', {n_u})",
             f"    p = ca.SX.sym('p', {n_p})",
@@ -58,6 +58,7 @@ class CasadiEmitter(Emitter):
             f"        'rhs': ca.Function('rhs_{n}', [x, u, p], [xdot], ['x', 'u', 'p'], ['xdot']),",
             f"        'mass_matrix': ca.Function('mass_matrix_{n}', [x, p], [_mass_matrix(x, p)], ['x', 'p'], ['M']),",
             f"        'forcing': ca.Function('forcing_{n}', [x, u, p], [_forcing(x, u, p)], ['x', 'u', 'p'], ['f']),",
+            f"        'attitude': ca.Function('attitude_{n}', [x], [_attitude(x)], ['x'], ['C']),",
             "    }",
             "",
         ]

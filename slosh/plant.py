@@ -237,3 +237,8 @@ class Plant:
     def casadi_forcing(self):
         """``casadi.Function`` ``[x, u, p] -> [f]``."""
         return self._casadi["forcing"]
+
+    @property
+    def casadi_attitude(self):
+        """``casadi.Function`` ``[x] -> [C]``: the attitude matrix of :meth:`dcm`, 3 x 3."""
+        return self._casadi["attitude"]

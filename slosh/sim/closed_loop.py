@@ -78,6 +78,9 @@ class Loop:
     gimbal_limit, rate_limit, omega_a, zeta_a : float
         TVC actuator: limits (rad, rad/s), natural frequency and damping.
     dt : float
+    conditions : casadi.Function or None
+        ``Schedule.flown_conditions()`` when the scenario takes the flight
+        condition from the flown state; ``None`` keeps the scheduled one.
     """
 
     case: str
@@ -92,6 +95,7 @@ class Loop:
     omega_a: float
     zeta_a: float
     dt: float
+    conditions: object = None
 
     @property
     def n_notch(self):
@@ -189,6 +193,9 @@ def step(loop, state, inputs, ops):
     s = _split(state, loop.state_layout)
     i = _split(inputs, loop.input_layout)
     x, p, dt = s["x"], i["p"], loop.dt
+    if loop.conditions is not None:  # density, wind and aerodynamics at the flown altitude and Mach
+        p = loop.conditions(x, p)
+        p = p if isinstance(p, ca.SX) else np.asarray(p).ravel()
     gains = (i["gains"][0], i["gains"][1], i["gains"][2])
     theta_cmd = i["theta_cmd"][0]
 
@@ -300,7 +307,8 @@ def make_loop(case, schedule, scenario, config):
     return Loop(case=case, n_x=len(schedule.plant.state_names), n_p=len(schedule.param_names), config=config,
                 notch_settings=settings, fixed_k0=-float(np.cos(2 * np.pi * fixed * scenario.dt)), rho=opts.rho,
                 gimbal_limit=v.actuator.gimbal_limit, rate_limit=v.actuator.rate_limit,
-                omega_a=v.actuator.natural_frequency, zeta_a=v.actuator.damping, dt=scenario.dt)
+                omega_a=v.actuator.natural_frequency, zeta_a=v.actuator.damping, dt=scenario.dt,
+                conditions=schedule.flown_conditions() if scenario.flight_conditions == "flown" else None)
 
 
 def lift_off_frequency(schedule):

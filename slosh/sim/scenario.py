@@ -59,6 +59,9 @@ class Scenario:
     autopilot : dict
         Raw ``[autopilot]`` table for ``slosh.gnc.autopilot.LoopConfig.from_mapping``.
     notch : NotchOptions
+    flight_conditions : {"nominal", "flown"}
+        Where density, wind and aerodynamic coefficients come from: the nominal
+        trajectory, or the flown state (``Schedule.flown_conditions``).
     """
 
     name: str
@@ -70,6 +73,7 @@ class Scenario:
     nav_noise: float
     autopilot: dict
     notch: NotchOptions
+    flight_conditions: str = "nominal"
 
 
 def load_scenario(scenario):
@@ -129,12 +133,16 @@ def loads_scenario(text, label, name):
         overrides["wind"] = read_wind(top)
     vehicle = dataclasses.replace(vehicle, **overrides)
 
-    sim = top.child("simulation", (), ("dt", "t_end", "seed", "nav_noise_deg")) if top.has("simulation") else None
+    sim = (top.child("simulation", (), ("dt", "t_end", "seed", "nav_noise_deg", "flight_conditions"))
+           if top.has("simulation") else None)
     get = lambda reader, key, default, **rule: reader.number(key, **rule) if reader and reader.has(key) else default  # noqa: E731
     dt = get(sim, "dt", 0.01, gt=0, le=0.05)
     t_end = get(sim, "t_end", None, gt=10 * dt)
     seed = sim.integer("seed", 0) if sim and sim.has("seed") else 0
     nav_noise = get(sim, "nav_noise_deg", 0.01, ge=0) * 3.141592653589793 / 180
+    conditions = sim.string("flight_conditions") if sim and sim.has("flight_conditions") else "nominal"
+    if conditions not in ("nominal", "flown"):
+        sim.fail("flight_conditions", 'must be "nominal" or "flown"')
 
     autopilot = data.get("autopilot", {})
     if not isinstance(autopilot, dict):
@@ -154,4 +162,4 @@ def loads_scenario(text, label, name):
         if not notch.f_min < notch.f_max:
             n.fail("f_max", f"must be > notch.f_min = {notch.f_min:g}")
     return Scenario(name=name, source=label, vehicle=vehicle, dt=dt, t_end=t_end, seed=seed,
-                    nav_noise=nav_noise, autopilot=autopilot, notch=notch)
+                    nav_noise=nav_noise, autopilot=autopilot, notch=notch, flight_conditions=conditions)

@@ -21,18 +21,30 @@ numbered tanks in file order, then modes within a tank, lowest first (lumped:
 file order). Times outside the span hold the end values.
 """
 
+import casadi as ca
 import numpy as np
 
-from slosh.vehicle.environment import G0, R_E, density, wind_velocity
+from slosh.vehicle.environment import G0, R_E, air, density, wind_velocity
 from slosh.vehicle.mass_properties import mass_properties, tank_slosh
 from slosh.plant import Plant
 from slosh.vehicle.trajectory import fly
 from slosh.errors import InputError
 from slosh.vehicle.definition import Vehicle, load
 
-__all__ = ["Schedule", "SLOSH_MASS_FLOOR"]
+__all__ = ["Schedule", "SLOSH_MASS_FLOOR", "FLOWN_CONDITION_PARAMS"]
 
 SLOSH_MASS_FLOOR = 1e-6  # fraction of a tank's initial load
+FLOWN_CONDITION_PARAMS = ("rho", "wind_x", "wind_y", "wind_z", "C_A", "C_N_alpha", "x_cp")
+_ATMOSPHERE_STEP = 25.0  # m: table step of the flown-state atmosphere (log-linear density: 1e-6 relative)
+
+
+def _lookup(name, grid, values):
+    """Linear interpolation on SX, held beyond the ends (as ``numpy.interp``)."""
+    grid, values = np.asarray(grid, float), np.asarray(values, float)
+    if grid.size == 1:
+        return lambda z: ca.DM(values[0])
+    table = ca.interpolant(name, "linear", [grid], values)
+    return lambda z: table(ca.fmin(ca.fmax(z, grid[0]), grid[-1]))
 
 
 class Schedule:
@@ -189,6 +201,57 @@ class Schedule:
         values = self._condition(self._structural(t), t, density(h), wind_velocity(self.vehicle.wind, h),
                                  self.mach(t), self.accel(t))
         return self._vector(values)
+
+    def flown_conditions(self):
+        """The flight condition read from the flown state instead of the nominal trajectory.
+
+        Altitude ``h = -z_I`` gives the density and speed of sound (US Standard
+        Atmosphere 1976, the tables of :mod:`slosh.vehicle.environment`) and the
+        wind; the air-relative speed ``|C(q) v_B - wind_I|`` over the speed of
+        sound gives the Mach number, and with it ``C_A``, ``C_N_alpha`` and the
+        centre of pressure (its station relative to O, ``x_cp - (x_gimbal - x_g)``).
+        Mass properties, thrust and the SP-106 frequencies stay those of the
+        schedule at that time. The wind is tabulated at its profile's
+        breakpoints and every 1/200 of the gust's length.
+
+        Returns
+        -------
+        casadi.Function
+            ``flown_conditions(x, p) -> p_flown``: ``x`` of shape ``(n_x,)``, ``p`` of
+            shape ``(n_p,)``, the same ``p`` with the rows of
+            :data:`FLOWN_CONDITION_PARAMS` replaced (for a lumped vehicle only
+            ``rho`` and the wind; it has no aerodynamics).
+        """
+        plant, v = self.plant, self.vehicle
+        x, p = ca.SX.sym("x", len(plant.state_names)), ca.SX.sym("p", len(plant.param_names))
+        h = -x[plant.index("z_I")]
+        grid = np.arange(-5000.0, 81020.0 + _ATMOSPHERE_STEP, _ATMOSPHERE_STEP)
+        rho_grid, sound_grid = air(grid)
+        rho = ca.exp(_lookup("log_density", grid, np.log(rho_grid))(h))
+        sound = _lookup("speed_of_sound", grid, sound_grid)(h)
+        if v.wind is None:
+            wind = ca.DM.zeros(3)
+        else:
+            heights = [v.wind.altitude]
+            if v.wind.gust is not None:
+                g = v.wind.gust
+                heights.append(np.linspace(g.start, g.start + g.length, 201))
+            heights = np.unique(np.concatenate(heights))
+            table = wind_velocity(v.wind, heights)
+            wind = ca.vertcat(_lookup("wind_x", heights, table[0])(h), _lookup("wind_y", heights, table[1])(h), 0)
+        out = ca.SX(p)
+        out[plant.index("rho")] = rho
+        for k, name in enumerate(("wind_x", "wind_y", "wind_z")):
+            out[plant.index(name)] = wind[k]
+        if v.form == "physical":
+            v_air = ca.mtimes(plant.casadi_attitude(x), x[plant.index("velocity")]) - wind
+            mach = ca.sqrt(ca.dot(v_air, v_air) + 1e-12) / sound  # smooth at rest, as the plant's air speed
+            a = v.aero
+            out[plant.index("C_A")] = _lookup("C_A", a.mach, a.C_A)(mach)
+            out[plant.index("C_N_alpha")] = _lookup("C_N_alpha", a.mach, a.C_N_alpha)(mach)
+            x_cg = v.engine.gimbal_station - p[plant.index("x_g")]
+            out[plant.index("x_cp")] = _lookup("x_cp", a.mach, a.x_cp)(mach) - x_cg
+        return ca.Function("flown_conditions", [x, p], [out], ["x", "p"], ["p_flown"])
 
     def _vector(self, values):
         shape = np.broadcast_shapes(*(np.shape(value) for value in values.values()))
