@@ -1,3 +1,5 @@
 """Monte Carlo campaigns: dispersion files, batched dispersed flights and the
 Dask driver.  Only the command line imports this layer.
 """
+
+__all__ = []

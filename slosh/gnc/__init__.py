@@ -4,3 +4,5 @@ gain-scheduled autopilot, the notch filters and the loop analysis.
 Builds on :mod:`slosh.vehicle`; never imports :mod:`slosh.sim` or
 :mod:`slosh.campaign`.
 """
+
+__all__ = []

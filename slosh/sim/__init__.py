@@ -3,3 +3,5 @@ their metrics and figures.
 
 Builds on :mod:`slosh.vehicle` and :mod:`slosh.gnc`.
 """
+
+__all__ = []

@@ -4,3 +4,5 @@ the atmosphere and wind, the nominal trajectory and the parameter schedule.
 This layer imports only :mod:`slosh.plant` and :mod:`slosh.compiled`; nothing
 here knows about the autopilot or the simulation.
 """
+
+__all__ = []
