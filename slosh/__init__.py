@@ -3,14 +3,18 @@
 The equations are derived symbolically in :mod:`slosh.derive`, emitted into
 :mod:`slosh.generated`, and used at run time through :class:`Plant`.
 
-The front door::
+The front door:
 
-    import slosh
-    vehicle = slosh.load("default")            # a vehicle file, by name or path
-    schedule = slosh.Schedule(vehicle)         # every plant parameter against flight time
-    lin = slosh.linearize(schedule, 60.0)      # q/delta_p, the full StateSpace, poles, zeros
-    slosh.trim(schedule, 60.0)                 # gimbal angle, angle of attack, static slosh
-    flight = slosh.simulate(slosh.load_scenario("default"))
+>>> import slosh
+>>> vehicle = slosh.load("default")            # a vehicle file, by name or path
+>>> schedule = slosh.Schedule(vehicle)         # every plant parameter against flight time
+>>> lin = slosh.linearize(schedule, 60.0)      # q/delta_p, the full StateSpace, poles, zeros
+>>> lin.pitch_tf.ninputs, lin.pitch_tf.noutputs
+(1, 1)
+>>> trimmed = slosh.trim(schedule, 60.0)       # gimbal angle, angle of attack, static slosh
+
+``slosh.simulate(slosh.load_scenario("default"))`` flies every case of the
+default scenario (``make sim``).
 
 The layers, each importing only those before it: :class:`Plant` and the
 compiled-code cache; :mod:`slosh.vehicle`; :mod:`slosh.gnc`; :mod:`slosh.sim`;

@@ -2,8 +2,8 @@
 
 >>> from slosh.plant import Plant
 >>> from slosh.compiled import compiled
->>> rhs = compiled(Plant(modes=1).casadi_rhs)   # doctest: +SKIP
->>> rhs.name_in()                               # doctest: +SKIP
+>>> rhs = compiled(Plant(modes=1).casadi_rhs)
+>>> rhs.name_in()
 ['x', 'u', 'p']
 
 CasADi's own ``casadi.Function`` runs in its virtual machine (VM). Its
