@@ -15,7 +15,20 @@ __all__ = ["SloshMode", "slosh_modes", "kinetic", "potential", "dissipation"]
 
 @dataclass(frozen=True)
 class SloshMode:
-    """Symbols of one slosh mode."""
+    """Symbols of one slosh mode.
+
+    Attributes
+    ----------
+    m_s, x_s : sympy.Symbol
+        Slosh mass (kg) and its station relative to O, + forward (m).
+    omega_y, omega_z : sympy.Symbol
+        Natural frequencies along body y and z, rad/s.
+    zeta_y, zeta_z : sympy.Symbol
+        Damping ratios along body y and z.
+    e, de : sympy.Matrix, shape (2, 1)
+        Displacement ``[e_y, e_z]`` (m) from the neutral point and its rate
+        ``[de_y, de_z]`` (m/s).
+    """
 
     m_s: sp.Symbol
     x_s: sp.Symbol
@@ -43,7 +56,18 @@ class SloshMode:
 
 
 def slosh_modes(n):
-    """Create the symbols of ``n`` slosh modes, named as in the conventions."""
+    """Create the symbols of ``n`` slosh modes, named as in the conventions.
+
+    Parameters
+    ----------
+    n : int
+        Number of slosh modes.
+
+    Returns
+    -------
+    tuple of SloshMode
+        Length ``n``; the symbols of mode ``i`` end in ``i`` (1-based), e.g. ``m_s1``.
+    """
     sym = lambda name: sp.Symbol(name, real=True)  # noqa: E731
     return tuple(
         SloshMode(
@@ -56,7 +80,25 @@ def slosh_modes(n):
 
 
 def kinetic(m, inertia, V, omega, modes):
-    """``T = 1/2 m V.V + 1/2 w.I w + sum 1/2 m_s |V + w x rho + de|^2`` (eq. 2)."""
+    """``T = 1/2 m V.V + 1/2 w.I w + sum 1/2 m_s |V + w x rho + de|^2`` (eq. 2).
+
+    Parameters
+    ----------
+    m : sympy.Expr
+        Rigid-part mass, kg.
+    inertia : sympy.Matrix, shape (3, 3)
+        Rigid-part inertia about O, body axes, kg m^2.
+    V : sequence of 3 sympy.Expr
+        Velocity of O in body components ``[u, v, w]``, m/s.
+    omega : sequence of 3 sympy.Expr
+        Body rates ``[p, q, r]``, rad/s.
+    modes : sequence of SloshMode
+
+    Returns
+    -------
+    sympy.Expr
+        Kinetic energy, J, expanded.
+    """
     V, omega = sp.Matrix(V), sp.Matrix(omega)
     T = sp.Rational(1, 2) * m * V.dot(V) + sp.Rational(1, 2) * omega.dot(inertia * omega)
     for mode in modes:
@@ -66,7 +108,17 @@ def kinetic(m, inertia, V, omega, modes):
 
 
 def potential(modes):
-    """``U = sum 1/2 (k_y e_y^2 + k_z e_z^2)`` (eq. 4)."""
+    """``U = sum 1/2 (k_y e_y^2 + k_z e_z^2)`` (eq. 4).
+
+    Parameters
+    ----------
+    modes : sequence of SloshMode
+
+    Returns
+    -------
+    sympy.Expr
+        Spring potential energy, J.
+    """
     U = sp.S.Zero
     for mode in modes:
         k_y, k_z = mode.stiffness
@@ -75,7 +127,17 @@ def potential(modes):
 
 
 def dissipation(modes):
-    """``D = sum m_s (zeta_y omega_y de_y^2 + zeta_z omega_z de_z^2)`` (eq. 5)."""
+    """``D = sum m_s (zeta_y omega_y de_y^2 + zeta_z omega_z de_z^2)`` (eq. 5).
+
+    Parameters
+    ----------
+    modes : sequence of SloshMode
+
+    Returns
+    -------
+    sympy.Expr
+        Rayleigh dissipation function, W (``dD/d(de) = c de``, ``c = 2 m_s zeta omega``).
+    """
     D = sp.S.Zero
     for mode in modes:
         D += mode.m_s * (mode.zeta_y * mode.omega_y * mode.de[0] ** 2 + mode.zeta_z * mode.omega_z * mode.de[1] ** 2)

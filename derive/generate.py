@@ -19,6 +19,11 @@ EMITTERS = (NumpyEmitter(), CasadiEmitter(), EquationsEmitter())
 def generate(modes):
     """Render every file for ``modes`` (a sequence of mode counts).
 
+    Parameters
+    ----------
+    modes : sequence of int
+        Mode counts, each ``>= 1``.
+
     Returns
     -------
     dict of str to str
@@ -39,7 +44,15 @@ def generate(modes):
 
 
 def write(files, out):
-    """Replace directory ``out`` by ``files``; on failure ``out`` is left as it was."""
+    """Replace directory ``out`` by ``files``; on failure ``out`` is left as it was.
+
+    Parameters
+    ----------
+    files : dict of str to str
+        File name to text, as from :func:`generate`.
+    out : str or os.PathLike
+        Output directory; its parent must exist.
+    """
     out = Path(out).resolve()
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
     tmp.chmod(0o755)  # mkdtemp makes it private

@@ -14,7 +14,19 @@ __all__ = ["GeneralizedForces", "thrust", "gravity", "aerodynamics"]
 
 @dataclass
 class GeneralizedForces:
-    """Accumulated F (3), M (3) and Q (2 per slosh mode)."""
+    """Accumulated F (3), M (3) and Q (2 per slosh mode).
+
+    Attributes
+    ----------
+    modes : int
+        Number of slosh modes ``n``.
+    F : sympy.Matrix, shape (3, 1)
+        Force, body components, N.
+    M : sympy.Matrix, shape (3, 1)
+        Moment about O, body components, N m.
+    Q : sympy.Matrix, shape (2 n, 1)
+        Generalized forces on ``[e_y1, e_z1, ..., e_yn, e_zn]``, N.
+    """
 
     modes: int
     F: sp.Matrix = field(init=False)
@@ -27,7 +39,19 @@ class GeneralizedForces:
         self.Q = sp.zeros(2 * self.modes, 1)
 
     def apply(self, f, r, mode=None):
-        """Add force ``f`` at body point ``r``; ``mode`` is the slosh index it acts on (0-based)."""
+        """Add force ``f`` at body point ``r``; ``mode`` is the slosh index it acts on (0-based).
+
+        Parameters
+        ----------
+        f : sequence of 3 sympy.Expr
+            Force, body components, N.
+        r : sequence of 3 sympy.Expr
+            Point of application relative to O, body components, m; for a
+            slosh mass, its position ``SloshMode.position``.
+        mode : int, optional
+            0-based index of the slosh mass the force acts on; ``None`` for the
+            rigid part.
+        """
         f, r = sp.Matrix(f), sp.Matrix(r)
         self.F += f
         self.M += r.cross(f)
@@ -37,13 +61,47 @@ class GeneralizedForces:
 
 
 def thrust(T, x_g, delta_p, delta_y):
-    """Thrust force in B and its point of application, the gimbal ``[x_g, 0, 0]``."""
+    """Thrust force in B and its point of application, the gimbal ``[x_g, 0, 0]``.
+
+    Parameters
+    ----------
+    T : sympy.Expr
+        Thrust, N.
+    x_g : sympy.Expr
+        Gimbal station relative to O, + forward, m.
+    delta_p, delta_y : sympy.Expr
+        Pitch and yaw gimbal angles, rad.
+
+    Returns
+    -------
+    force : sympy.Matrix, shape (3, 1)
+        ``T [cos dp cos dy, -sin dy, sin dp cos dy]``, N.
+    r_g : sympy.Matrix, shape (3, 1)
+        ``[x_g, 0, 0]``, m.
+    """
     d = sp.Matrix([sp.cos(delta_p) * sp.cos(delta_y), -sp.sin(delta_y), sp.sin(delta_p) * sp.cos(delta_y)])
     return T * d, sp.Matrix([x_g, 0, 0])
 
 
 def gravity(C, z_I, g0, R_e):
-    """Gravitational acceleration in body components, inverse-square in altitude ``-z_I``."""
+    """Gravitational acceleration in body components, inverse-square in altitude ``-z_I``.
+
+    Parameters
+    ----------
+    C : sympy.Matrix, shape (3, 3)
+        Attitude matrix ``C(q)``, body to inertial.
+    z_I : sympy.Expr
+        Inertial z of O (down), m.
+    g0 : sympy.Expr
+        Surface gravity, m/s^2.
+    R_e : sympy.Expr
+        Earth radius, m.
+
+    Returns
+    -------
+    sympy.Matrix, shape (3, 1)
+        ``g_B = C^T [0, 0, g0 (R_e / (R_e - z_I))^2]``, m/s^2; times a mass, the weight.
+    """
     g = g0 * (R_e / (R_e - z_I)) ** 2
     return C.T * sp.Matrix([0, 0, g])
 
@@ -53,6 +111,32 @@ def aerodynamics(V, C, wind, rho, S_ref, C_A, C_N_alpha, x_cp):
 
     ``F_a = -1/2 rho S_ref V_a [C_A u_a, C_N_alpha v_a, C_N_alpha w_a]`` with the
     air-relative velocity ``v_a = V - C^T wind``; smooth at ``V_a = 0``.
+
+    Parameters
+    ----------
+    V : sequence of 3 sympy.Expr
+        Velocity of O in body components ``[u, v, w]``, m/s.
+    C : sympy.Matrix, shape (3, 3)
+        Attitude matrix ``C(q)``, body to inertial.
+    wind : sequence of 3 sympy.Expr
+        Wind velocity in I ``[wind_x, wind_y, wind_z]``, m/s.
+    rho : sympy.Expr
+        Air density, kg/m^3.
+    S_ref : sympy.Expr
+        Reference area, m^2.
+    C_A : sympy.Expr
+        Axial-force coefficient.
+    C_N_alpha : sympy.Expr
+        Normal-force slope, 1/rad.
+    x_cp : sympy.Expr
+        Centre-of-pressure station relative to O, + forward, m.
+
+    Returns
+    -------
+    force : sympy.Matrix, shape (3, 1)
+        ``F_a``, body components, N.
+    r_cp : sympy.Matrix, shape (3, 1)
+        ``[x_cp, 0, 0]``, m.
     """
     v_a = sp.Matrix(V) - C.T * sp.Matrix(wind)
     V_a = sp.sqrt(v_a.dot(v_a))

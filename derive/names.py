@@ -16,7 +16,19 @@ MODE_PARAMS = ("m_s", "x_s", "omega_y", "omega_z", "zeta_y", "zeta_z")
 
 
 def state_names(modes):
-    """State names for a model with ``modes`` slosh modes (13 + 4n entries)."""
+    """State names for a model with ``modes`` slosh modes (13 + 4n entries).
+
+    Parameters
+    ----------
+    modes : int
+        Number of slosh modes ``n``.
+
+    Returns
+    -------
+    tuple of str
+        Length ``13 + 4 n``: ``x_I y_I z_I q_w q_x q_y q_z u v w p q r``, then
+        ``e_y1 e_z1 ... e_yn e_zn`` and ``de_y1 de_z1 ... de_yn de_zn``.
+    """
     e = [f"e_{axis}{i}" for i in range(1, modes + 1) for axis in "yz"]
     return (
         ("x_I", "y_I", "z_I", "q_w", "q_x", "q_y", "q_z", "u", "v", "w", "p", "q", "r")
@@ -26,10 +38,28 @@ def state_names(modes):
 
 
 def input_names():
-    """TVC gimbal angles, pitch then yaw."""
+    """TVC gimbal angles, pitch then yaw.
+
+    Returns
+    -------
+    tuple of str
+        ``("delta_p", "delta_y")``, both rad.
+    """
     return ("delta_p", "delta_y")
 
 
 def param_names(modes):
-    """Parameter names: the rigid set, then six per slosh mode."""
+    """Parameter names: the rigid set, then six per slosh mode.
+
+    Parameters
+    ----------
+    modes : int
+        Number of slosh modes ``n``.
+
+    Returns
+    -------
+    tuple of str
+        Length ``16 + 6 n``: :data:`RIGID_PARAMS`, then :data:`MODE_PARAMS`
+        suffixed ``1`` ... ``n``, mode by mode.
+    """
     return RIGID_PARAMS + tuple(f"{name}{i}" for i in range(1, modes + 1) for name in MODE_PARAMS)

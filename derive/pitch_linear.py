@@ -60,7 +60,19 @@ class PitchLinearization:
 
 
 def linearize_pitch(eom):
-    """Linearize an :class:`~.equations_of_motion.EquationsOfMotion` in pitch."""
+    """Linearize an :class:`~.equations_of_motion.EquationsOfMotion` in pitch.
+
+    Parameters
+    ----------
+    eom : EquationsOfMotion
+        From :func:`~.equations_of_motion.derive`, ``n = eom.modes``.
+
+    Returns
+    -------
+    PitchLinearization
+        States ``[w, q, e_z1..e_zn, de_z1..de_zn]`` (``2 + 2 n``), input ``delta_p``,
+        output ``q``; ``num`` and ``den`` only for ``n = 1``.
+    """
     n = eom.modes
     x = {s.name: s for s in eom.x}
     p = {s.name: s for s in eom.p}

@@ -98,9 +98,16 @@ def quasi_lagrange(L, V, omega, q, qdot, F, M, Q, dissipation=0):
 def mass_matrix_form(residual, accelerations):
     """Split ``residual(a) = 0``, linear in ``a``, into ``M a = f``.
 
+    Parameters
+    ----------
+    residual : sympy.Matrix, shape (n, 1)
+        Equations ``residual == 0``, e.g. :attr:`QuasiLagrange.residual`.
+    accelerations : sequence of sympy.Symbol, length k
+        The symbols ``a``, e.g. :attr:`QuasiLagrange.accelerations`.
+
     Returns
     -------
-    M, f : sympy.Matrix
+    M, f : sympy.Matrix, shapes (n, k) and (n, 1)
         ``M = d residual / d a`` and ``f = -residual(a = 0)``.
     """
     M = residual.jacobian(list(accelerations))
