@@ -29,23 +29,68 @@ def air(altitude):
 
     Each has the shape of ``altitude``; values beyond the table's band are
     those at its nearest edge.
+
+    Parameters
+    ----------
+    altitude : float or array_like
+        Geometric altitude ``h``, m.
+
+    Returns
+    -------
+    density : numpy.ndarray, shape of ``altitude``
+        kg/m^3.
+    speed_of_sound : numpy.ndarray, shape of ``altitude``
+        m/s.
     """
     h = np.asarray(altitude, float)
     return np.exp(np.interp(h, _GRID, _LOG_DENSITY)), np.interp(h, _GRID, _SOUND)
 
 
 def density(altitude):
-    """Air density, kg/m^3, at geometric altitude ``altitude`` (m); same shape."""
+    """Air density, kg/m^3, at geometric altitude ``altitude`` (m); same shape.
+
+    Parameters
+    ----------
+    altitude : float or array_like
+        Geometric altitude ``h``, m.
+
+    Returns
+    -------
+    numpy.ndarray, shape of ``altitude``
+        Density, kg/m^3.
+    """
     return air(altitude)[0]
 
 
 def speed_of_sound(altitude):
-    """Speed of sound, m/s, at geometric altitude ``altitude`` (m); same shape."""
+    """Speed of sound, m/s, at geometric altitude ``altitude`` (m); same shape.
+
+    Parameters
+    ----------
+    altitude : float or array_like
+        Geometric altitude ``h``, m.
+
+    Returns
+    -------
+    numpy.ndarray, shape of ``altitude``
+        Speed of sound, m/s.
+    """
     return air(altitude)[1]
 
 
 def gravity(altitude):
-    """Gravitational acceleration magnitude, m/s^2, at altitude (m)."""
+    """Gravitational acceleration magnitude, m/s^2, at altitude (m).
+
+    Parameters
+    ----------
+    altitude : float or array_like
+        Altitude ``h``, m.
+
+    Returns
+    -------
+    numpy.ndarray, shape of ``altitude``
+        ``G0 (R_E / (R_E + h))**2``, m/s^2.
+    """
     return G0 * (R_E / (R_E + np.asarray(altitude, float))) ** 2
 
 

@@ -62,13 +62,37 @@ def propellant_mass(vehicle, t):
     """Propellant in each tank, kg, shape ``(tanks,) + shape(t)``.
 
     Full before ``t = 0``, empty after burnout.
+
+    Parameters
+    ----------
+    vehicle : slosh.vehicle.definition.Vehicle
+        Physical form.
+    t : float or array_like
+        Flight time, s.
+
+    Returns
+    -------
+    numpy.ndarray, shape ``(tanks,) + shape(t)``
+        Propellant mass, kg, tanks in file order.
     """
     left = np.clip(1 - np.asarray(t, float) / vehicle.burn_time, 0, 1)
     return np.array([tank.mass * left for tank in vehicle.tanks])
 
 
 def fill_height(tank, mass):
-    """Fill height, m, of ``mass`` kg of propellant in ``tank``."""
+    """Fill height, m, of ``mass`` kg of propellant in ``tank``.
+
+    Parameters
+    ----------
+    tank : slosh.vehicle.definition.Tank
+    mass : float or array_like
+        Propellant mass, kg.
+
+    Returns
+    -------
+    numpy.ndarray, shape of ``mass``
+        Liquid height above the tank bottom, m.
+    """
     return np.asarray(mass, float) / (tank.density * np.pi * tank.radius**2)
 
 

@@ -47,7 +47,7 @@ class Schedule:
 
     Raises
     ------
-    slosh.vehicle.definition.InputError
+    slosh.errors.InputError
         If the vehicle is invalid or no plant was generated for its mode count.
 
     Attributes
@@ -102,35 +102,123 @@ class Schedule:
         return np.interp(t, self.trajectory.t, getattr(self.trajectory, name))
 
     def altitude(self, t):
-        """Nominal altitude, m."""
+        """Nominal altitude, m.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s; outside the span the end value is held.
+
+        Returns
+        -------
+        float or numpy.ndarray, shape of ``t``
+            ``h = -z_I``, m.
+        """
         return self._along("altitude", t)
 
     def speed(self, t):
-        """Nominal inertial speed, m/s."""
+        """Nominal inertial speed, m/s.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s; outside the span the end value is held.
+
+        Returns
+        -------
+        float or numpy.ndarray, shape of ``t``
+            ``|v_B|``, m/s.
+        """
         return self._along("speed", t)
 
     def mach(self, t):
-        """Nominal Mach number."""
+        """Nominal Mach number.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s; outside the span the end value is held.
+
+        Returns
+        -------
+        float or numpy.ndarray, shape of ``t``
+            Air-relative Mach number.
+        """
         return self._along("mach", t)
 
     def qbar(self, t):
-        """Nominal dynamic pressure, Pa."""
+        """Nominal dynamic pressure, Pa.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s; outside the span the end value is held.
+
+        Returns
+        -------
+        float or numpy.ndarray, shape of ``t``
+            Air-relative dynamic pressure, Pa.
+        """
         return self._along("qbar", t)
 
     def accel(self, t):
-        """Nominal axial specific force, m/s^2."""
+        """Nominal axial specific force, m/s^2.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s; outside the span the end value is held.
+
+        Returns
+        -------
+        float or numpy.ndarray, shape of ``t``
+            ``(T - axial aerodynamic force) / total mass``, m/s^2.
+        """
         return self._along("accel", t)
 
     def theta(self, t):
-        """Commanded pitch angle, rad."""
+        """Commanded pitch angle, rad.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s; outside the span the end value is held.
+
+        Returns
+        -------
+        float or numpy.ndarray, shape of ``t``
+            Pitch angle ``theta`` of the program, rad.
+        """
         return self._along("theta", t)
 
     def pitch_rate(self, t):
-        """Rate of the commanded pitch angle, rad/s (finite differences of the trajectory)."""
+        """Rate of the commanded pitch angle, rad/s (finite differences of the trajectory).
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s; outside the span the end value is held.
+
+        Returns
+        -------
+        float or numpy.ndarray, shape of ``t``
+            ``dtheta/dt``, rad/s.
+        """
         return np.interp(t, self.trajectory.t, np.gradient(self.trajectory.theta, self.trajectory.t))
 
     def body_velocity(self, t):
-        """Nominal body velocity components ``(u, w)``, m/s."""
+        """Nominal body velocity components ``(u, w)``, m/s.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s; outside the span the end value is held.
+
+        Returns
+        -------
+        u, w : float or numpy.ndarray, shape of ``t``
+            Velocity of O along ``x_B`` and ``z_B``, m/s.
+        """
         return self._along("u", t), self._along("w", t)
 
     def params(self, t):
