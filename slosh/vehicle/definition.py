@@ -55,7 +55,18 @@ VEHICLE_DIR = resources.files("slosh") / "data" / "vehicles"
 
 @dataclass(frozen=True)
 class RigidItem:
-    """A rigid structural item: mass (kg), CG station (m), inertias about its CG (kg m^2)."""
+    """A rigid structural item: mass (kg), CG station (m), inertias about its CG (kg m^2).
+
+    Attributes
+    ----------
+    name : str
+    mass : float
+        kg.
+    x_cg : float
+        Station of the item's CG, from the vehicle base, + forward, m.
+    I_xx, I_yy, I_zz : float
+        Principal inertias about the item's own CG, kg m^2.
+    """
 
     name: str
     mass: float
@@ -67,7 +78,26 @@ class RigidItem:
 
 @dataclass(frozen=True)
 class Tank:
-    """Upright cylindrical tank with a flat bottom at station ``bottom`` (m)."""
+    """Upright cylindrical tank with a flat bottom at station ``bottom`` (m).
+
+    Attributes
+    ----------
+    name : str
+    radius : float
+        Inner radius, m.
+    bottom : float
+        Station of the flat bottom, from the vehicle base, + forward, m.
+    length : float
+        Cylinder length, m.
+    density : float
+        Propellant density, kg/m^3.
+    mass : float
+        Propellant at lift-off, kg.
+    damping : float
+        Slosh damping ratio of every mode, in [0, 1).
+    modes : int
+        Number of SP-106 slosh modes, >= 1.
+    """
 
     name: str
     radius: float
@@ -81,7 +111,17 @@ class Tank:
 
 @dataclass(frozen=True)
 class Engine:
-    """Constant thrust (N) and mass flow (kg/s), gimbal station (m)."""
+    """Constant thrust (N) and mass flow (kg/s), gimbal station (m).
+
+    Attributes
+    ----------
+    thrust : float
+        N.
+    mass_flow : float
+        kg/s (``thrust / (isp g0)`` when the file gives ``isp``).
+    gimbal_station : float
+        From the vehicle base, + forward, m.
+    """
 
     thrust: float
     mass_flow: float
@@ -90,7 +130,19 @@ class Engine:
 
 @dataclass(frozen=True)
 class Actuator:
-    """TVC actuator: limits in rad and rad/s, second-order natural frequency (rad/s) and damping."""
+    """TVC actuator: limits in rad and rad/s, second-order natural frequency (rad/s) and damping.
+
+    Attributes
+    ----------
+    gimbal_limit : float
+        Gimbal angle limit, rad.
+    rate_limit : float
+        Gimbal rate limit, rad/s.
+    natural_frequency : float
+        rad/s.
+    damping : float
+        Damping ratio.
+    """
 
     gimbal_limit: float
     rate_limit: float
@@ -100,7 +152,21 @@ class Actuator:
 
 @dataclass(frozen=True)
 class Aero:
-    """Reference area (m^2) and tables against Mach; ``x_cp`` is a station (m)."""
+    """Reference area (m^2) and tables against Mach; ``x_cp`` is a station (m).
+
+    Attributes
+    ----------
+    S_ref : float
+        Reference area, m^2.
+    mach : numpy.ndarray, shape (n_mach,)
+        Mach numbers, strictly increasing.
+    C_A : numpy.ndarray, shape (n_mach,)
+        Axial-force coefficient.
+    C_N_alpha : numpy.ndarray, shape (n_mach,)
+        Normal-force slope, 1/rad.
+    x_cp : numpy.ndarray, shape (n_mach,)
+        Centre-of-pressure station from the vehicle base, + forward, m.
+    """
 
     S_ref: float
     mach: np.ndarray
@@ -111,7 +177,17 @@ class Aero:
 
 @dataclass(frozen=True)
 class Sensors:
-    """Rate gyro: noise density (rad/s/sqrt(Hz)), bias (rad/s), sample period (s)."""
+    """Rate gyro: noise density (rad/s/sqrt(Hz)), bias (rad/s), sample period (s).
+
+    Attributes
+    ----------
+    gyro_noise_density : float
+        rad/s/sqrt(Hz).
+    gyro_bias : float
+        rad/s.
+    sample_period : float
+        s.
+    """
 
     gyro_noise_density: float
     gyro_bias: float
@@ -120,7 +196,21 @@ class Sensors:
 
 @dataclass(frozen=True)
 class PitchProgram:
-    """Vertical rise, linear pitch kick, then a commanded-pitch table (s, rad)."""
+    """Vertical rise, linear pitch kick, then a commanded-pitch table (s, rad).
+
+    Attributes
+    ----------
+    vertical_rise : float
+        Time held at 90 deg from lift-off, s.
+    kick : float
+        Pitch decrease of the kick, rad.
+    kick_duration : float
+        Duration of the linear kick, s.
+    time : numpy.ndarray, shape (k,)
+        Table times, strictly increasing, after ``vertical_rise + kick_duration``, s.
+    pitch : numpy.ndarray, shape (k,)
+        Commanded pitch ``theta`` at ``time``, rad.
+    """
 
     vertical_rise: float
     kick: float
@@ -131,7 +221,17 @@ class PitchProgram:
 
 @dataclass(frozen=True)
 class Gust:
-    """1-cosine gust along ``x_I``: amplitude (m/s), start altitude (m), length (m)."""
+    """1-cosine gust along ``x_I``: amplitude (m/s), start altitude (m), length (m).
+
+    Attributes
+    ----------
+    amplitude : float
+        Peak wind speed along ``x_I``, signed, m/s.
+    start : float
+        Altitude where the gust begins, m.
+    length : float
+        Altitude span of the gust, m.
+    """
 
     amplitude: float
     start: float
@@ -140,7 +240,16 @@ class Gust:
 
 @dataclass(frozen=True)
 class Wind:
-    """Wind velocity in I (m/s) against altitude (m), plus an optional gust."""
+    """Wind velocity in I (m/s) against altitude (m), plus an optional gust.
+
+    Attributes
+    ----------
+    altitude : numpy.ndarray, shape (k,)
+        Strictly increasing, m.
+    wind_x, wind_y : numpy.ndarray, shape (k,)
+        Wind velocity along ``x_I`` and ``y_I``, m/s.
+    gust : Gust or None
+    """
 
     altitude: np.ndarray
     wind_x: np.ndarray
@@ -150,7 +259,19 @@ class Wind:
 
 @dataclass(frozen=True)
 class LumpedMode:
-    """Tables of one slosh mode against ``Lumped.time``."""
+    """Tables of one slosh mode against ``Lumped.time``.
+
+    Attributes
+    ----------
+    m_s : numpy.ndarray, shape (n_t,)
+        Slosh mass, kg.
+    x_s : numpy.ndarray, shape (n_t,)
+        Station relative to O, + forward, m.
+    omega : numpy.ndarray, shape (n_t,)
+        Natural frequency, rad/s (``omega_y = omega_z``).
+    zeta : numpy.ndarray, shape (n_t,)
+        Damping ratio (``zeta_y = zeta_z``).
+    """
 
     m_s: np.ndarray
     x_s: np.ndarray
@@ -160,7 +281,23 @@ class LumpedMode:
 
 @dataclass(frozen=True)
 class Lumped:
-    """Tables of the parameters of ``docs/conventions.md`` against flight time (s)."""
+    """Tables of the parameters of ``docs/conventions.md`` against flight time (s).
+
+    Attributes
+    ----------
+    time : numpy.ndarray, shape (n_t,)
+        Flight time, strictly increasing, s.
+    m : numpy.ndarray, shape (n_t,)
+        Rigid-part mass (slosh masses excluded), kg.
+    I_xx, I_yy, I_zz : numpy.ndarray, shape (n_t,)
+        Rigid-part principal inertias about O, kg m^2.
+    T : numpy.ndarray, shape (n_t,)
+        Thrust, N.
+    x_g : numpy.ndarray, shape (n_t,)
+        Gimbal station relative to O, + forward (negative), m.
+    modes : tuple of LumpedMode
+        In file order.
+    """
 
     time: np.ndarray
     m: np.ndarray
@@ -174,7 +311,37 @@ class Lumped:
 
 @dataclass(frozen=True)
 class Vehicle:
-    """A validated vehicle. Form-specific sections of the other form are ``None``."""
+    """A validated vehicle. Form-specific sections of the other form are ``None``.
+
+    Attributes
+    ----------
+    name : str
+        Vehicle name (the file's stem).
+    source : str
+        File label used in error messages.
+    form : str
+        ``"physical"`` or ``"lumped"``.
+    description : str
+        Empty if the file has none.
+    actuator : Actuator
+    sensors : Sensors
+    pitch_program : PitchProgram or None
+        ``None``: vertical flight.
+    wind : Wind or None
+        ``None``: calm air.
+    length, diameter : float or None
+        Vehicle length and diameter, m (physical).
+    structure : tuple of RigidItem
+        Physical; empty for lumped.
+    tanks : tuple of Tank
+        Physical, in file order; empty for lumped.
+    engine : Engine or None
+        Physical.
+    aero : Aero or None
+        Physical.
+    lumped : Lumped or None
+        Lumped.
+    """
 
     name: str
     source: str
@@ -204,7 +371,26 @@ class Vehicle:
 
 
 class TableReader:
-    """Typed, range-checked access to one TOML table, naming fields for errors."""
+    """Typed, range-checked access to one TOML table, naming fields for errors.
+
+    Parameters
+    ----------
+    source : str
+        File label for error messages.
+    prefix : str
+        Field name of the table, e.g. ``"tanks[1]"``; ``""`` for the top level.
+    table : dict
+        The parsed TOML table.
+    required : sequence of str
+        Keys that must be present.
+    optional : sequence of str
+        Keys that may be present; any other key is rejected.
+
+    Raises
+    ------
+    InputError
+        If ``table`` is not a table, has an unknown key or lacks a required one.
+    """
 
     def __init__(self, source, prefix, table, required, optional=()):
         self.source, self.prefix = source, prefix
@@ -219,33 +405,138 @@ class TableReader:
         self.table = table
 
     def name(self, key):
+        """Field name of ``key`` for messages.
+
+        Parameters
+        ----------
+        key : str
+            Key in the table.
+
+        Returns
+        -------
+        str
+            ``"<prefix>.<key>"``, or ``key`` at the top level.
+        """
         return f"{self.prefix}.{key}" if self.prefix else key
 
     def fail(self, key, rule):
+        """Raise the :class:`InputError` of ``key`` breaking ``rule``.
+
+        Parameters
+        ----------
+        key : str
+            Key in the table.
+        rule : str
+            The rule broken, e.g. ``"must be > 0"``.
+
+        Raises
+        ------
+        InputError
+            Always, with the key's value (``<missing>`` if absent).
+        """
         raise InputError(self.source, self.name(key), self.table.get(key, MISSING), rule)
 
     def has(self, key):
+        """Whether the table has ``key``.
+
+        Parameters
+        ----------
+        key : str
+            Key in the table.
+
+        Returns
+        -------
+        bool
+        """
         return key in self.table
 
     def child(self, key, required, optional=()):
+        """Reader of the sub-table ``key``.
+
+        Parameters
+        ----------
+        key : str
+            Key in the table.
+        required, optional : sequence of str
+            Keys of the sub-table, as for :class:`TableReader`.
+
+        Returns
+        -------
+        TableReader
+        """
         return TableReader(self.source, self.name(key), self.table[key], required, optional)
 
     def children(self, key, required, optional=()):
+        """Readers of the array of tables ``key``.
+
+        Parameters
+        ----------
+        key : str
+            Key in the table.
+        required, optional : sequence of str
+            Keys of every item, as for :class:`TableReader`.
+
+        Returns
+        -------
+        list of TableReader
+            One per item, named ``"<key>[i]"``.
+
+        Raises
+        ------
+        InputError
+            If ``key`` is not a non-empty array of tables.
+        """
         items = self.table[key]
         if not isinstance(items, list) or not items:
             self.fail(key, "must be a non-empty array of tables")
         return [TableReader(self.source, f"{self.name(key)}[{i}]", item, required, optional) for i, item in enumerate(items)]
 
     def string(self, key):
+        """The string at ``key``.
+
+        Parameters
+        ----------
+        key : str
+            Key in the table.
+
+        Returns
+        -------
+        str
+        """
         value = self.table[key]
         if not isinstance(value, str):
             self.fail(key, "must be a string")
         return value
 
     def number(self, key, **bounds):
+        """The finite number at ``key``, within ``bounds``.
+
+        Parameters
+        ----------
+        key : str
+            Key in the table.
+        **bounds : float
+            Limits by rule name, ``gt``, ``ge``, ``lt``, ``le`` (as :func:`read_number`).
+
+        Returns
+        -------
+        float
+        """
         return read_number(self.source, self.name(key), self.table[key], bounds)
 
     def integer(self, key, minimum):
+        """The integer at ``key``, at least ``minimum``.
+
+        Parameters
+        ----------
+        key : str
+            Key in the table.
+        minimum : int
+
+        Returns
+        -------
+        int
+        """
         value = self.table[key]
         if isinstance(value, bool) or not isinstance(value, int):
             self.fail(key, "must be an integer")
@@ -254,6 +545,24 @@ class TableReader:
         return value
 
     def array(self, key, length=None, increasing=False, **bounds):
+        """The non-empty array of numbers at ``key``, each within ``bounds``.
+
+        Parameters
+        ----------
+        key : str
+            Key in the table.
+        length : int, optional
+            Required number of entries.
+        increasing : bool
+            Require strictly increasing entries.
+        **bounds : float
+            Limits by rule name, ``gt``, ``ge``, ``lt``, ``le`` (as :func:`read_number`).
+
+        Returns
+        -------
+        numpy.ndarray, shape (length,)
+            Read-only, float.
+        """
         values = self.table[key]
         field = self.name(key)
         if not isinstance(values, list) or not values:
