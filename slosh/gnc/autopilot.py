@@ -140,6 +140,10 @@ class LoopConfig:
         source : str
             Named first in error messages (e.g. the scenario file).
 
+        Returns
+        -------
+        LoopConfig
+
         Raises
         ------
         ValueError
@@ -192,12 +196,30 @@ def second_order_lowpass(omega, zeta, dt):
 
 
 def rate_filter_state_names():
-    """Names of the rate-filter state: transposed direct form II states of the two sections."""
+    """Names of the rate-filter state: transposed direct form II states of the two sections.
+
+    Returns
+    -------
+    tuple of str
+        ``("gyro_1", "gyro_2", "bending_1", "bending_2")``.
+    """
     return ("gyro_1", "gyro_2", "bending_1", "bending_2")
 
 
 def initial_rate_filter_state(config, rate=0.0):
-    """Rate-filter state of ``config`` in steady state at a constant body rate ``rate`` (rad/s)."""
+    """Rate-filter state of ``config`` in steady state at a constant body rate ``rate`` (rad/s).
+
+    Parameters
+    ----------
+    config : LoopConfig
+    rate : float or numpy.ndarray, shape (N,)
+        Constant gyro input, rad/s.
+
+    Returns
+    -------
+    numpy.ndarray, shape (4,) or (4, N)
+        In the order of :func:`rate_filter_state_names`, rad/s.
+    """
     state = []
     for b, a in _sections(config):
         # steady state of transposed DF II with unit DC gain: output = input = rate
@@ -227,8 +249,10 @@ def rate_filter_update(state, rate, config, ops=NUMPY_OPS):
 
     Returns
     -------
-    new_state : same kind as ``state``
-    filtered : bending-filtered rate, rad/s (the notch's input).
+    new_state : numpy.ndarray, shape (4,) or (4, N), or casadi.SX, shape (4, 1)
+        As ``state``.
+    filtered : float or numpy.ndarray, shape (N,), or casadi.SX
+        Bending-filtered rate, rad/s (the notch's input).
     """
     v, new = rate, []
     for i, (b, a) in enumerate(_sections(config)):
@@ -240,7 +264,18 @@ def rate_filter_update(state, rate, config, ops=NUMPY_OPS):
 
 
 def initial_pid_state(integral=0.0):
-    """PID state: the integral term in gimbal units, rad (e.g. a trim gimbal angle)."""
+    """PID state: the integral term in gimbal units, rad (e.g. a trim gimbal angle).
+
+    Parameters
+    ----------
+    integral : float
+        Initial integral term, rad.
+
+    Returns
+    -------
+    numpy.ndarray, shape (1,)
+        ``[i]``, rad.
+    """
     return np.array([integral], dtype=float)
 
 
@@ -269,7 +304,10 @@ def pid_update(state, theta_cmd, theta_nav, rate_filtered, gains, limit, ops=NUM
 
     Returns
     -------
-    new_state, delta_cmd
+    new_state : numpy.ndarray, shape (1,) or (1, N), or casadi.SX, shape (1, 1)
+        ``[i]``, rad.
+    delta_cmd : float or numpy.ndarray, shape (N,), or casadi.SX
+        Gimbal command, rad, within ``+-limit``.
     """
     kp, ki_dt, kd = gains
     e = theta_cmd - theta_nav

@@ -51,11 +51,33 @@ class GainSchedule:
     skipped: tuple = ()
 
     def at(self, t):
-        """``(kp, ki, kd)`` at time(s) ``t`` (held outside the design span)."""
+        """``(kp, ki, kd)`` at time(s) ``t`` (held outside the design span).
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s.
+
+        Returns
+        -------
+        kp, ki, kd : float or numpy.ndarray, shape of ``t``
+            rad/rad, rad/(rad s), rad/(rad/s).
+        """
         return tuple(np.interp(t, self.t, g) for g in (self.kp, self.ki, self.kd))
 
     def pid_gains(self, t):
-        """``(kp, ki * dt, kd)`` at time ``t``, the ``gains`` of :func:`pid_update`."""
+        """``(kp, ki * dt, kd)`` at time ``t``, the ``gains`` of :func:`slosh.gnc.autopilot.pid_update`.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s.
+
+        Returns
+        -------
+        kp, ki_dt, kd : float or numpy.ndarray, shape of ``t``
+            rad/rad, rad/rad per sample, rad/(rad/s).
+        """
         kp, ki, kd = self.at(t)
         return kp, ki * self.dt, kd
 
@@ -76,12 +98,15 @@ def place_gains(num, den, omega_c, zeta_c, integral_fraction):
     num, den : array_like
         ``N`` and ``D``, highest power first, ``deg N < deg D``.
     omega_c, zeta_c, integral_fraction : float
+        Target pair (rad/s, damping ratio) and integral pole ``-f omega_c``,
+        as in :class:`~slosh.gnc.autopilot.LoopConfig`.
 
     Returns
     -------
     kp, ki, kd : float
-    extra_poles : ndarray
-        Roots of ``R``.
+        rad/rad, rad/(rad s), rad/(rad/s).
+    extra_poles : ndarray, shape (deg D - 1,)
+        Roots of ``R``, 1/s.
 
     Raises
     ------
