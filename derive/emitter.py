@@ -131,7 +131,9 @@ class Model:
     Attributes
     ----------
     eom : EquationsOfMotion
+        From :func:`~.equations_of_motion.derive`.
     pitch : PitchLinearization
+        From :func:`~.pitch_linear.linearize_pitch` of ``eom``.
     blocks : dict of str to CseBlock
         ``mass_matrix``, ``forcing``, ``dynamics`` (M, f and the kinematics under
         one CSE, as the rhs uses them), ``pitch_state_space`` and, for one mode,

@@ -41,9 +41,12 @@ class PitchLinearization:
     Attributes
     ----------
     states : tuple of sympy.Symbol
+        ``(w, q, e_z1..e_zn, de_z1..de_zn)``, ``2 + 2 n`` of them.
     E, A, B, C : sympy.Matrix
-        Written with ``a_x`` as a symbol; ``a_x_definition`` gives it.
+        Shapes ``(2 + 2 n, 2 + 2 n)``, same, ``(2 + 2 n, 1)``, ``(1, 2 + 2 n)``;
+        written with ``a_x`` as a symbol; ``a_x_definition`` gives it.
     a_x_definition : sympy.Expr
+        Axial acceleration of the reference motion, m/s^2, in ``p`` and ``u0``.
     num, den : tuple of sympy.Expr or None
         Coefficients of ``q/delta_p``, highest power of ``s`` first; ``None``
         for more than one mode.

@@ -79,8 +79,12 @@ def pitch_knots(program):
 
     Returns
     -------
-    (numpy.ndarray, numpy.ndarray, numpy.ndarray)
-        The slope of each segment starting at a point; zero after the last one.
+    times : numpy.ndarray, shape (k,)
+        Knot times, increasing, s; the first is 0.
+    angles : numpy.ndarray, shape (k,)
+        Pitch ``theta`` at the knots, rad.
+    slopes : numpy.ndarray, shape (k,)
+        Slope of the segment starting at each knot, rad/s; zero after the last one.
     """
     if program is None:
         times, angles = np.array([0.0]), np.array([np.pi / 2])
@@ -98,17 +102,18 @@ def pitch_command(knots, t):
 
     Parameters
     ----------
-    knots : tuple
-        From :func:`pitch_knots`.
+    knots : tuple of 3 numpy.ndarray
+        ``(times, angles, slopes)`` from :func:`pitch_knots`.
     t : float or array_like
         Time, s.
 
     Returns
     -------
-    (numpy.ndarray, numpy.ndarray)
-        ``theta`` (rad) and ``dtheta/dt`` (rad/s), the slope of the segment
-        that starts at or before ``t`` (zero before the first and after the last
-        point).
+    theta : numpy.ndarray, shape of ``t``
+        Commanded pitch, rad.
+    rate : numpy.ndarray, shape of ``t``
+        ``dtheta/dt``, rad/s: the slope of the segment that starts at or
+        before ``t`` (zero before the first and after the last point).
     """
     times, angles, slopes = knots
     segment = np.searchsorted(times, t, side="right") - 1
