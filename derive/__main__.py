@@ -18,7 +18,7 @@ def _mode_count(text):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m slosh.derive", description=__doc__)
-    parser.add_argument("--out", default="generated", help="output folder (replaced as a whole)")
+    parser.add_argument("--out", default="generated", help="output folder: new, empty, or one this generator wrote (replaced as a whole)")
     parser.add_argument("modes", nargs="+", help="slosh mode counts, e.g. 1 2 3")
     args = parser.parse_args(argv)
     try:
@@ -26,7 +26,11 @@ def main(argv=None):
     except ValueError as exc:
         print(exc, file=sys.stderr)
         return 2
-    write(generate(modes), args.out)
+    try:
+        write(generate(modes), args.out)
+    except ValueError as exc:  # slosh.errors.InputError: a folder the generator may not replace
+        print(exc, file=sys.stderr)
+        return 2
     print(f"wrote {args.out}/ for modes {' '.join(map(str, modes))}")
     return 0
 

@@ -1,17 +1,18 @@
 """Write every backend for a set of mode counts, atomically, with a manifest."""
 
 import json
-import os
-import shutil
-import tempfile
-from pathlib import Path
+
+from slosh.output import Marker, write_folder
 
 from .emit_casadi import CasadiEmitter
 from .emit_markdown import EquationsEmitter
 from .emit_numpy import NumpyEmitter
 from .emitter import build_model, header_lines, source_hash
 
-__all__ = ["EMITTERS", "generate", "write"]
+__all__ = ["EMITTERS", "MARKER", "generate", "write"]
+
+#: A folder is the generator's own when its ``manifest.json`` holds the source hash.
+MARKER = Marker("manifest.json", '"source_sha256"')
 
 EMITTERS = (NumpyEmitter(), CasadiEmitter(), EquationsEmitter())
 
@@ -39,20 +40,23 @@ def generate(modes):
 
 
 def write(files, out):
-    """Replace directory ``out`` by ``files``; on failure ``out`` is left as it was."""
-    out = Path(out).resolve()
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
-    tmp.chmod(0o755)  # mkdtemp makes it private
-    try:
+    """Replace folder ``out`` by ``files`` in one rename, by the write rule of :mod:`slosh.output`.
+
+    Parameters
+    ----------
+    files : dict of str to str
+        File name to text, as :func:`generate` returns them (``manifest.json`` included).
+    out : str or os.PathLike
+        The folder: new, empty, or one this generator wrote (it holds its ``manifest.json``).
+
+    Raises
+    ------
+    slosh.errors.InputError
+        If ``out`` is a file or a folder the generator did not write; nothing is written then.
+    """
+
+    def fill(folder):
         for name, text in files.items():
-            (tmp / name).write_text(text, encoding="utf-8")
-        old = None
-        if out.exists():
-            old = out.with_name(f".{out.name}-old-{os.getpid()}")
-            out.rename(old)
-        tmp.rename(out)
-        if old is not None:
-            shutil.rmtree(old)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
+            (folder / name).write_text(text, encoding="utf-8")
+
+    write_folder(out, fill, MARKER, label="--out")

@@ -3,15 +3,11 @@
 The cases (:data:`slosh.sim.closed_loop.CASES`) share the schedule, the gains and
 the noise seed, so their differences are the slosh and the notch alone.
 :func:`summary` computes the ``summary.json`` contract; :func:`write` writes a
-results folder atomically (into a temporary folder, then moved into place).
+results folder by the write rule of :mod:`slosh.output`.
 """
 
 import json
-import os
-import shutil
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -21,6 +17,7 @@ from slosh.sim.closed_loop import CASES, Loop, lift_off_frequency, run
 from slosh.sim.metrics import db, estimator_accuracy, slosh_band_rms
 from slosh.vehicle.schedule import Schedule
 from slosh.gnc.stability import rigid_margins, slosh_damping
+from slosh.output import write_folder
 
 __all__ = ["Simulation", "simulate", "summary", "write", "timeseries"]
 
@@ -156,20 +153,32 @@ def timeseries(sim):
 
 
 def write(sim, out, figures=True):
-    """Write ``timeseries.csv``, ``summary.json`` and the figures into ``out`` (replaced whole).
+    """Write ``timeseries.csv``, ``summary.json`` and the figures as the folder ``out``.
+
+    The folder follows the write rule of :mod:`slosh.output`: it must be new,
+    empty or a results folder of an earlier run, which it replaces whole in
+    one rename; on failure ``out`` is left as it was.
+
+    Parameters
+    ----------
+    sim : Simulation
+    out : str or os.PathLike
+    figures : bool
+        Also draw the figures.
 
     Returns
     -------
     dict
         The summary.
+
+    Raises
+    ------
+    slosh.errors.InputError
+        If the rule forbids writing ``out`` (checked before anything is computed).
     """
     from slosh.sim import figures as fig
 
-    out = Path(out).resolve()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
-    tmp.chmod(0o755)
-    try:
+    def fill(tmp):
         data, analysis = summary(sim)
         (tmp / "summary.json").write_text(json.dumps(data, indent=2) + "\n")
         header, blocks = timeseries(sim)
@@ -180,14 +189,6 @@ def write(sim, out, figures=True):
                     fh.write(case + "," + ",".join(f"{v:.9g}" for v in row) + "\n")
         if figures:
             fig.write_all(sim, analysis, tmp)
-        old = None
-        if out.exists():
-            old = out.with_name(f".{out.name}-old-{os.getpid()}")
-            out.rename(old)
-        tmp.rename(out)
-        if old is not None:
-            shutil.rmtree(old)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
-    return data
+        return data
+
+    return write_folder(out, fill)
