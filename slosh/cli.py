@@ -10,7 +10,8 @@
   (:mod:`slosh.campaign.montecarlo`).
 
 Exit status 0 on success, 2 on a usage error or invalid input (one line on
-stderr, nothing on stdout, no file written).
+stderr, nothing on stdout, no file written). Output folders follow the write
+rule of :mod:`slosh.output`.
 """
 
 import argparse
@@ -19,9 +20,11 @@ import sys
 
 import numpy as np
 
+from slosh.campaign.montecarlo import MAX_RUNS, bounded_integer, main_montecarlo
 from slosh.campaign.montecarlo import add_parser as add_montecarlo_parser
-from slosh.campaign.montecarlo import main_montecarlo
 from slosh.errors import InputError
+from slosh.output import check_folder, safe_name
+from slosh.sim.scenario import MAX_SEED
 
 __all__ = ["main"]
 
@@ -135,9 +138,22 @@ def _linear_report(lin, schedule):
         "poles": _complex_pairs(lin.poles), "zeros": _complex_pairs(lin.zeros),
         "rigid": {"num": [float(c) for c in rigid.num[0][0]], "den": [float(c) for c in rigid.den[0][0]],
                   "poles": _complex_pairs(rigid.poles())},
-        "slosh_modes": [{"label": label, "frequency_hz": float(f), "damping": float(z)}
-                        for label, f, z in zip(schedule.mode_labels, lin.slosh_frequency, lin.slosh_damping)],
+        "slosh_modes": [{"label": label, "empty": bool(e), "frequency_hz": None if e else float(f),
+                         "damping": None if e else float(z)}
+                        for label, e, f, z in zip(schedule.mode_labels, _empty_modes(schedule, lin.t),
+                                                  lin.slosh_frequency, lin.slosh_damping)],
     }
+
+
+def _empty_modes(schedule, t):
+    """Per slosh mode, whether its tank is empty at ``t`` (at and after burnout): no mode to report."""
+    from slosh.vehicle.mass_properties import propellant_mass
+
+    v = schedule.vehicle
+    if v.form != "physical":
+        return [False] * schedule.modes
+    left = propellant_mass(v, t)
+    return [bool(m <= 0) for m, tank in zip(left, v.tanks) for _ in range(tank.modes)]
 
 
 def _linear_text(report):
@@ -148,7 +164,8 @@ def _linear_text(report):
              f"  num: {poly(report['num'])}", f"  den: {poly(report['den'])}",
              f"poles: {fmt(report['poles'])}", f"zeros: {fmt(report['zeros'])}",
              f"rigid poles: {fmt(report['rigid']['poles'])}"]
-    lines += [f"slosh {m['label']}: {m['frequency_hz']:.4f} Hz, damping {m['damping']:.4g}"
+    lines += [f"slosh {m['label']}: tank empty, no slosh" if m["empty"] else
+              f"slosh {m['label']}: {m['frequency_hz']:.4f} Hz, damping {m['damping']:.4g}"
               for m in report["slosh_modes"]]
     return lines
 
@@ -205,6 +222,9 @@ def _replay(args):
     from slosh.campaign.montecarlo import replay
 
     try:
+        bounded_integer("command line", "--mc-run", args.mc_run, 0, MAX_RUNS - 1)
+        if args.mc_seed is not None:
+            bounded_integer("command line", "--mc-seed", args.mc_seed, 0, MAX_SEED)
         campaign = load_campaign(args.scenario)
         flight = replay(args.scenario, args.mc_seed, args.mc_run)
     except ValueError as error:
@@ -225,7 +245,8 @@ def _sim(args):
 
     try:
         scenario = load_scenario(args.scenario)
-        out = args.out or f"results/{scenario.name}"
+        out = args.out or f"results/{safe_name(scenario.name)}"
+        check_folder(out)  # before the flights: a folder slosh may not write is refused now
 
         def progress(case, fraction):
             print(f"\r  {case:>8}: {100 * fraction:5.1f} %", end="" if fraction < 1 else "\n",
@@ -261,4 +282,8 @@ def main(argv=None):
     """
     args = _parser().parse_args(argv)
     commands = {"vehicle": _vehicle_show, "linearize": _linearize, "sim": _sim, "montecarlo": main_montecarlo}
-    return commands[args.command](args)
+    try:
+        return commands[args.command](args)
+    except InputError as error:  # e.g. the results folder changed under a running simulation
+        print(error, file=sys.stderr)
+        return 2

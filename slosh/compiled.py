@@ -12,7 +12,7 @@ C compiler turns into a shared library that ``casadi.external`` loads back as a
 ``casadi.Function`` with the same inputs and outputs. CasADi has no compile
 cache, so :func:`compiled` keys each library by a SHA-256 hash of the generated
 C, the compiler and its flags, and reuses it on later calls and in later
-processes.
+processes once the library's bytes match the SHA-256 digest in its name.
 
 The cache directory is ``$SLOSH_CACHE`` if set, else
 ``$XDG_CACHE_HOME/slosh``, else ``~/.cache/slosh``. Libraries are written to a
@@ -97,27 +97,54 @@ def _key(source, compiler):
     return digest.hexdigest()[:24]
 
 
-def _build(source, compiler, target):
-    """Compile ``source`` into ``target`` atomically (temporary files, then ``os.replace``)."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, c_path = tempfile.mkstemp(suffix=".c", prefix=".build-", dir=target.parent)
-    so_path = c_path[:-2] + ".so"
+def _digest(path):
+    """First 16 hex digits of the SHA-256 of a file's bytes."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()[:16]
+
+
+def _cached(stem, directory):
+    """The library ``<stem>-<digest>.so`` whose bytes have that digest, or ``None``.
+
+    A library whose bytes no longer match its name (truncated, overwritten) is
+    removed, to be compiled again.
+    """
+    for path in sorted(directory.glob(f"{stem}-*.so")):
+        try:
+            if _digest(path) == path.name[len(stem) + 1:-3]:
+                return path
+            path.unlink()
+        except FileNotFoundError:
+            pass
+    return None
+
+
+def _build(source, compiler, directory, stem):
+    """Compile ``source`` into ``<directory>/<stem>-<digest>.so`` atomically; returns its path.
+
+    The compiler runs in a private temporary folder on the relative name
+    ``<stem>.c``, so two processes building the same function make the same
+    bytes, hence the same name, and the second ``os.replace`` changes nothing.
+    """
+    directory.mkdir(mode=0o700, parents=True, exist_ok=True)
+    build = Path(tempfile.mkdtemp(prefix=".build-", dir=directory))
     try:
-        with os.fdopen(fd, "w") as handle:
-            handle.write(source)
-        done = subprocess.run([compiler, *FLAGS, c_path, "-o", so_path, "-lm"], capture_output=True, text=True)
+        (build / f"{stem}.c").write_text(source)
+        done = subprocess.run([compiler, *FLAGS, f"{stem}.c", "-o", f"{stem}.so", "-lm"], capture_output=True,
+                              text=True, cwd=build)
         if done.returncode != 0:
             raise RuntimeError(
-                f"compiled: {compiler} failed (exit {done.returncode}) on the C of {target.stem}:\n{done.stderr}"
+                f"compiled: {compiler} failed (exit {done.returncode}) on the C of {stem}:\n{done.stderr}"
             )
-        os.replace(so_path, target)
+        target = directory / f"{stem}-{_digest(build / f'{stem}.so')}.so"
+        os.replace(build / f"{stem}.so", target)
     finally:
-        for leftover in (c_path, so_path):
-            try:
-                os.unlink(leftover)
-            except FileNotFoundError:
-                pass
+        shutil.rmtree(build, ignore_errors=True)
     stats["compiles"] += 1
+    return target
 
 
 def compiled(function):
@@ -147,9 +174,13 @@ def compiled(function):
 
     Notes
     -----
-    The library is ``<cache_dir()>/<name>_<hash>.so``, the hash taken over the
-    generated C, the compiler path, :data:`FLAGS`, the CasADi version and the
-    machine type. An existing library is loaded without compiling.
+    The library is ``<cache_dir()>/<name>_<hash>-<digest>.so``, the hash taken
+    over the generated C, the compiler path, :data:`FLAGS`, the CasADi version
+    and the machine type, the digest over the library's own bytes. An existing
+    library is loaded without compiling only if its bytes still have its digest;
+    else it is removed and compiled again. This catches a truncated or replaced
+    file, not someone who can write the cache on purpose: the cache folder is
+    made private (mode 700).
     """
     global _warned_no_compiler
     if not isinstance(function, ca.Function):
@@ -168,9 +199,10 @@ def compiled(function):
         return function
     source = _c_source(function)
     name = function.name()
-    target = cache_dir() / f"{name}_{_key(source, compiler)}.so"
-    if target.exists():
+    stem = f"{name}_{_key(source, compiler)}"
+    target = _cached(stem, cache_dir())
+    if target is not None:
         stats["hits"] += 1
     else:
-        _build(source, compiler, target)
+        target = _build(source, compiler, cache_dir(), stem)
     return ca.external(name, str(target))

@@ -10,9 +10,12 @@ are the same equations as ``casadi.Function`` objects.
 """
 
 import importlib
+import operator
 from functools import cached_property
 
 import numpy as np
+
+from slosh.errors import InputError
 
 __all__ = ["Plant"]
 
@@ -28,21 +31,24 @@ class Plant:
 
     Raises
     ------
-    ValueError
-        If ``modes`` is not a positive integer or was not generated.
+    slosh.errors.InputError
+        If ``modes`` is not a positive integer (NumPy integers are accepted) or
+        was not generated.
     """
 
     def __init__(self, modes=1):
-        if not isinstance(modes, int) or isinstance(modes, bool) or modes < 1:
-            raise ValueError(f"Plant: modes = {modes!r}: must be an integer >= 1")
+        try:
+            modes = None if isinstance(modes, bool) else operator.index(modes)
+        except TypeError:
+            modes = None
+        if modes is None or modes < 1:
+            raise InputError("Plant", "modes", modes, "must be an integer >= 1")
         try:
             self._numpy = importlib.import_module(f"slosh.generated.plant_{modes}")
             self._casadi_module = importlib.import_module(f"slosh.generated.casadi_plant_{modes}")
         except ModuleNotFoundError:
-            raise ValueError(
-                f"Plant: no generated model for modes = {modes}: "
-                f'run `make derive MODES="1 2 3 {modes}"` to generate it'
-            ) from None
+            raise InputError("Plant", "modes", modes, f'no generated model: run `make derive MODES="1 2 3 {modes}"` '
+                                                      "to generate it") from None
         self.modes = modes
 
     @property
@@ -79,17 +85,84 @@ class Plant:
             raise ValueError(f"Plant(modes={self.modes}).params: " + "; ".join(parts))
         return np.array([values[n] for n in self.param_names], dtype=float)
 
+    def _arrays(self, method, **arrays):
+        """The arguments as float arrays of shape ``(n,)`` or ``(n, N)`` with one ``N``, else InputError."""
+        sizes = {"x": len(self.state_names), "u": len(self.input_names), "p": len(self.param_names)}
+        out, batch = [], set()
+        for name, value in arrays.items():
+            try:
+                a = np.asarray(value, dtype=float)
+            except (TypeError, ValueError):
+                raise InputError(f"Plant.{method}", name, value, "must be an array of numbers") from None
+            if a.ndim not in (1, 2) or a.shape[0] != sizes[name]:
+                raise InputError(f"Plant.{method}", f"{name}.shape", a.shape,
+                                 f"must be ({sizes[name]},) or ({sizes[name]}, N)")
+            if a.ndim == 2:
+                batch.add(a.shape[1])
+            out.append(a)
+        if len(batch) > 1:
+            raise InputError(f"Plant.{method}", "batch", sorted(batch), "every argument's N must be the same")
+        return out
+
     def rhs(self, x, u, p):
-        """State derivative; ``x``, ``u``, ``p`` may carry a trailing batch axis."""
-        return self._numpy.rhs(x, u, p)
+        """State derivative.
+
+        Parameters
+        ----------
+        x : array_like, shape ``(n_x,)`` or ``(n_x, N)``
+        u : array_like, shape ``(2,)`` or ``(2, N)``
+        p : array_like, shape ``(n_p,)`` or ``(n_p, N)``
+            In ``state_names``, ``input_names`` and ``param_names`` order; a
+            trailing batch axis ``N`` is shared.
+
+        Returns
+        -------
+        numpy.ndarray, shape ``(n_x,)`` or ``(n_x, N)``
+
+        Raises
+        ------
+        slosh.errors.InputError
+            If a shape is wrong.
+        """
+        return self._numpy.rhs(*self._arrays("rhs", x=x, u=u, p=p))
 
     def mass_matrix(self, x, p):
-        """Mass matrix ``M(e)`` for ``nu = [V, omega, de]``."""
-        return self._numpy.mass_matrix(x, p)
+        """Mass matrix ``M(e)`` for ``nu = [V, omega, de]``.
+
+        Parameters
+        ----------
+        x : array_like, shape ``(n_x,)`` or ``(n_x, N)``
+        p : array_like, shape ``(n_p,)`` or ``(n_p, N)``
+
+        Returns
+        -------
+        numpy.ndarray, shape ``(k, k)`` or ``(k, k, N)``, ``k = 6 + 2 modes``
+
+        Raises
+        ------
+        slosh.errors.InputError
+            If a shape is wrong.
+        """
+        return self._numpy.mass_matrix(*self._arrays("mass_matrix", x=x, p=p))
 
     def forcing(self, x, u, p):
-        """Forcing ``f`` of ``M nu_dot = f``."""
-        return self._numpy.forcing(x, u, p)
+        """Forcing ``f`` of ``M nu_dot = f``.
+
+        Parameters
+        ----------
+        x, u, p : array_like
+            As for :meth:`rhs`.
+
+        Returns
+        -------
+        numpy.ndarray, shape ``(k,)`` or ``(k, N)``
+
+        Raises
+        ------
+        slosh.errors.InputError
+            If a shape is wrong.
+        """
+        return self._numpy.forcing(*self._arrays("forcing", x=x, u=u, p=p))
 
     @property
     def pitch_param_names(self):

@@ -80,7 +80,7 @@ MALFORMED = [
     (DEFAULT, 'name = "upper stage + payload"', "name = 3", "structure[0].name", "a string"),
     (DEFAULT, "radius = 1.5\nbottom = 4.0", "radius = -1.5\nbottom = 4.0", "tanks[1].radius", "> 0"),
     (DEFAULT, "radius = 1.5         # m", "radius = 2.0", "tanks[0].radius", "<= 1.5"),
-    (DEFAULT, "mass = 63000.0", "mass = 70000.0", "tanks[0].mass", "<= 68"),
+    (DEFAULT, "mass = 63000.0", "mass = 70000.0", "tanks[0].mass", "capacity density * pi * radius^2 * length = 68"),
     (DEFAULT, "damping = 0.005      #", "damping = 1.0 #", "tanks[0].damping", "< 1"),
     (DEFAULT, "damping = 0.005\n\n[engine]", "damping = -0.1\n\n[engine]", "tanks[1].damping", ">= 0"),
     (DEFAULT, 'name = "LOX"', 'name = "LOX"\nmodes = 0', "tanks[0].modes", ">= 1"),

@@ -36,11 +36,11 @@ from scipy.special import ndtr, ndtri
 
 from slosh.sim.closed_loop import CASES
 from slosh.vehicle.environment import wind_velocity
-from slosh.sim.scenario import loads_scenario, read_scenario
+from slosh.sim.scenario import MAX_SEED, loads_scenario, read_scenario
 from slosh.errors import InputError
 from slosh.vehicle.definition import read_number
 
-__all__ = ["PARAMETERS", "PER_MODE", "LIMITS", "Distribution", "Campaign", "base_name", "load_campaign",
+__all__ = ["PARAMETERS", "PER_MODE", "LIMITS", "MAX_CHUNK", "Distribution", "Campaign", "base_name", "load_campaign",
            "loads_campaign", "draw", "noise_rng", "disperse_params"]
 
 #: Dispersible parameters: name -> (kind, unit, what it does to the plant parameters).
@@ -75,6 +75,9 @@ LIMITS = {
     "max_frequency_error_pct": ("frequency_error_pct", "max"),
     "max_convergence_s": ("convergence_time_s", "max"),
 }
+
+#: Largest ``[montecarlo] chunk``: the runs of a chunk are flown as one batch, in memory at once.
+MAX_CHUNK = 1024
 
 # Physical floor of each scale after the draw: a run whose draw breaks it fails with that error.
 _POSITIVE = {"thrust", "mass", "inertia", "slosh_frequency"}
@@ -264,8 +267,8 @@ def _distribution(label, name, spec):
 
 def _value(label, field, value, integer):
     if integer:
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise InputError(label, field, value, "must be an integer >= 0")
+        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < MAX_SEED:
+            raise InputError(label, field, value, f"must be an integer in 0 .. {MAX_SEED - 1}")
         return value
     return read_number(label, field, value, {})
 
@@ -281,10 +284,10 @@ def _montecarlo(label, table, default_seed):
     if case not in CASES[1:]:
         raise InputError(label, "montecarlo.case", case, "must be one of " + ", ".join(CASES[1:]))
     ints = {}
-    for key, default, low in (("chunk", 16, 1), ("seed", default_seed, 0)):
+    for key, default, low, high in (("chunk", 16, 1, MAX_CHUNK), ("seed", default_seed, 0, MAX_SEED)):
         value = table.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise InputError(label, f"montecarlo.{key}", value, f"must be an integer >= {low}")
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            raise InputError(label, f"montecarlo.{key}", value, f"must be an integer in {low} .. {high}")
         ints[key] = value
     limits = {key: read_number(label, f"montecarlo.{key}", table[key], {}) for key in LIMITS if key in table}
     return case, ints["chunk"], ints["seed"], limits

@@ -12,14 +12,32 @@ the figures (:func:`report`). See ``docs/montecarlo.md``.
 
 import argparse
 import json
+import operator
 import os
+import re
 import sys
 from pathlib import Path
 
+from slosh.errors import InputError
+from slosh.output import Marker, check_folder, safe_name
+from slosh.sim.scenario import MAX_SEED
+
 __all__ = ["execute", "finished_runs", "read_rows", "report", "replay", "add_parser", "main_montecarlo",
-           "cli_main", "replay_command"]
+           "cli_main", "replay_command", "bounded_integer", "MARKER", "MAX_RUNS", "MAX_WORKERS"]
 
 _META = "campaign.json"
+
+#: A campaign folder is slosh's own when its ``campaign.json`` holds the campaign's digest.
+MARKER = Marker(_META, '"digest"')
+
+#: Largest ``--runs``.
+MAX_RUNS = 1_000_000
+
+#: Largest ``--workers``.
+MAX_WORKERS = 256
+
+_CHUNK = re.compile(r"chunk-(\d{5,})\.parquet")
+_TEMPORARY = re.compile(r"\..+\.(\d+)\.tmp(?:\.\w+)?")
 
 
 def replay(scenario, seed, i):
@@ -48,6 +66,8 @@ def replay(scenario, seed, i):
     from slosh.campaign.batch import fly, nominal, run_inputs
     from slosh.campaign.dispersion import load_campaign
 
+    i = bounded_integer("replay", "i", i, 0, MAX_SEED)
+    seed = None if seed is None else bounded_integer("replay", "seed", seed, 0, MAX_SEED)
     campaign = load_campaign(scenario)
     nom = nominal(campaign)
     _, inputs, freq = run_inputs(nom, campaign.seed if seed is None else seed, i)
@@ -64,22 +84,102 @@ def _chunk_path(out, chunk):
     return Path(out) / f"chunk-{chunk:05d}.parquet"
 
 
+def _chunk_files(out):
+    """The chunk files of a folder as ``{chunk: path}``; a stray ``chunk-*`` name is an InputError."""
+    files = {}
+    for path in sorted(Path(out).glob("chunk-*")):
+        match = _CHUNK.fullmatch(path.name)
+        if not match or not path.is_file():
+            raise InputError(str(path), "file", path.name, "is not a chunk file slosh wrote (chunk-NNNNN.parquet): "
+                                                           "delete or move it")
+        files[int(match[1])] = path
+    return files
+
+
 def read_rows(out):
-    """All rows of a campaign folder, as ``{column: numpy array}`` sorted by run (empty dict if none)."""
+    """All rows of a campaign folder, as ``{column: numpy array}`` sorted by run (empty dict if none).
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        Campaign folder.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        One array per column, each of shape ``(runs,)``.
+
+    Raises
+    ------
+    slosh.errors.InputError
+        If a chunk file cannot be read, naming the file to delete.
+    """
     import numpy as np
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
-    files = sorted(Path(out).glob("chunk-*.parquet"))
+    files = _chunk_files(out)
     if not files:
         return {}
-    table = pa.concat_tables([pq.read_table(f) for f in files])
+    table = pa.concat_tables([_read_chunk(path) for path in files.values()], promote_options="default")
     order = np.argsort(table.column("run").to_numpy(), kind="stable")
     return {name: np.asarray(table.column(name).to_numpy(zero_copy_only=False))[order] for name in table.column_names}
 
 
+def _read_chunk(path):
+    import pyarrow.parquet as pq
+
+    try:
+        return pq.read_table(path)
+    except Exception as error:  # pyarrow raises several types for a damaged file
+        raise InputError(str(path), "file", path.name, f"is not a readable chunk ({type(error).__name__}): "
+                                                       "delete it and --resume flies its runs again") from None
+
+
+def _check_chunks(out, campaign, seed):
+    """Validate every chunk file of ``out`` against the campaign; returns the finished runs.
+
+    Each file must hold exactly the columns this campaign writes, the seed, its
+    own chunk number and runs inside its chunk's range, each once; so no run
+    can be counted twice.
+    """
+    from slosh.campaign.batch import METRICS
+
+    columns = {"run", "seed", "chunk", "failed", "passed", "error", *METRICS, *(d.name for d in campaign.dispersions)}
+    size, done = campaign.chunk, set()
+    for chunk, path in _chunk_files(out).items():
+        table = _read_chunk(path)
+        delete = f"delete {path} and --resume flies its runs again"
+        if set(table.column_names) != columns:
+            odd = sorted(set(table.column_names) ^ columns)
+            raise InputError(str(path), "columns", odd[:3], f"not this campaign's schema: {delete}")
+        runs = [int(i) for i in table.column("run").to_pylist()]
+        for name, want in (("chunk", chunk), ("seed", seed)):
+            values = set(table.column(name).to_pylist())
+            if values != {want}:
+                raise InputError(str(path), name, sorted(values - {want})[:3] or None,
+                                 f"must be {want} in every row: {delete}")
+        bad = [i for i in runs if not chunk * size <= i < (chunk + 1) * size]
+        if bad:
+            raise InputError(str(path), "run", bad[0], f"must lie in chunk {chunk}'s runs {chunk * size} .. "
+                                                       f"{(chunk + 1) * size - 1}: {delete}")
+        if len(set(runs)) != len(runs):
+            twice = next(i for i in runs if runs.count(i) > 1)
+            raise InputError(str(path), "run", twice, f"appears twice: {delete}")
+        done.update(runs)
+    return done
+
+
 def finished_runs(out):
-    """Run indices present in a campaign folder's chunk files."""
+    """Run indices present in a campaign folder's chunk files.
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+
+    Returns
+    -------
+    set of int
+    """
     rows = read_rows(out)
     return set(int(i) for i in rows.get("run", []))
 
@@ -92,28 +192,67 @@ def _write_chunk(out, chunk, rows):
     table = pa.table({key: pa.array(values, type=pa.string() if key == "error" else None)
                       for key, values in columns.items()})
     path = _chunk_path(out, chunk)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp = _temporary(path)
     pq.write_table(table, tmp)
     os.replace(tmp, path)
 
 
-def _prepare(out, campaign, seed, resume):
-    """Create or check the folder; returns the set of finished runs. Raises ValueError on a mismatch."""
-    out = Path(out)
+def _temporary(path):
+    """The temporary name of ``path`` while it is written: ``.<name>.<pid>.tmp<suffix>``."""
+    return path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
+
+
+def _clean_temporaries(out):
+    """Remove the temporary files that killed processes left in the campaign folder."""
+    for path in Path(out).glob(".*.tmp*"):
+        match = _TEMPORARY.fullmatch(path.name)
+        if match and path.is_file() and not _alive(int(match[1])):
+            path.unlink()
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _prepare(out, campaign, seed, resume, label="--out"):
+    """Create or check the folder by the write rule; returns the set of finished runs.
+
+    Raises
+    ------
+    slosh.errors.InputError
+        If ``out`` may not be written (:func:`slosh.output.check_folder`), holds
+        a campaign and ``resume`` is false, holds another campaign, or a chunk
+        file is not this campaign's.
+    """
+    out = check_folder(out, MARKER, label)
     meta = {"scenario": campaign.label, "digest": campaign.digest, "seed": seed, "chunk": campaign.chunk,
             "case": campaign.case}
     meta_path = out / _META
-    if meta_path.exists() or any(out.glob("chunk-*.parquet")):
+    if meta_path.exists():
         if not resume:
-            raise ValueError(f"{out}: holds a campaign: pass --resume to continue it, or choose another --out")
-        old = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+            raise InputError(label, "folder", str(out), "holds a campaign: pass --resume to continue it, or choose "
+                                                        "another --out")
+        try:
+            old = json.loads(meta_path.read_text(encoding="utf-8"))
+            if not isinstance(old, dict):
+                raise ValueError("not an object")
+        except (ValueError, OSError) as error:
+            raise InputError(str(meta_path), "file", _META, f"is not a campaign record ({type(error).__name__}): "
+                                                            "delete the folder or choose another --out") from None
         for key in ("digest", "seed", "chunk"):
             if old.get(key) != meta[key]:
-                raise ValueError(f"{out}: --resume: {key} = {old.get(key)!r} in {_META}, {meta[key]!r} now: "
-                                 "not the same campaign")
-        return finished_runs(out)
+                raise InputError(str(meta_path), key, old.get(key), f"is {meta[key]!r} now: not the same campaign; "
+                                                                    "choose another --out")
+        _clean_temporaries(out)
+        return _check_chunks(out, campaign, seed)
     out.mkdir(parents=True, exist_ok=True)
-    tmp = meta_path.with_name(f".{_META}.tmp")
+    tmp = _temporary(meta_path)
     tmp.write_text(json.dumps(meta, indent=2) + "\n")
     os.replace(tmp, meta_path)
     return set()
@@ -148,8 +287,11 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
 
     Raises
     ------
-    ValueError
-        If ``out`` holds another campaign, or holds one and ``resume`` is false.
+    slosh.errors.InputError
+        If an argument is out of range, ``out`` may not be written, holds another
+        campaign, holds one and ``resume`` is false, or holds a chunk file that
+        is not this campaign's (the message names the file to delete). All
+        before anything is flown.
     """
     import logging
 
@@ -158,7 +300,9 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
 
     from slosh.campaign.batch import chunk_runs, nominal, run_chunk
 
-    seed = campaign.seed if seed is None else seed
+    runs = bounded_integer("execute", "runs", runs, 1, MAX_RUNS)
+    workers = bounded_integer("execute", "workers", workers, 1, MAX_WORKERS)
+    seed = campaign.seed if seed is None else bounded_integer("execute", "seed", seed, 0, MAX_SEED)
     done = _prepare(out, campaign, seed, resume)
     size = campaign.chunk
     todo = [c for c in range(-(-runs // size)) if not set(chunk_runs(c, size, runs)) <= done]
@@ -199,6 +343,31 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
     keep = rows["run"] < runs
     return {"runs": int(keep.sum()), "failed": int(rows["failed"][keep].sum()),
             "passed": int(rows["passed"][keep].sum()), "flown": flown}
+
+
+def bounded_integer(source, field, value, low, high):
+    """``value`` as an int in ``low .. high`` (NumPy integers accepted), else :class:`slosh.errors.InputError`.
+
+    Parameters
+    ----------
+    source, field : str
+        Names for the message (a command or function, an option or argument).
+    value : object
+    low, high : int
+
+    Returns
+    -------
+    int
+    """
+    if isinstance(value, bool):
+        raise InputError(source, field, value, "must be an integer")
+    try:
+        number = operator.index(value)
+    except TypeError:
+        raise InputError(source, field, value, "must be an integer") from None
+    if not low <= number <= high:
+        raise InputError(source, field, number, f"must be in {low} .. {high}")
+    return number
 
 
 def _stats(values):
@@ -294,14 +463,14 @@ def report(out, campaign, seed, runs):
     _histograms(out / "histograms.png", rows, ok, limit_of)
     _scatter(out / "scatter.png", rows, ok, names, limit_of)
     path = out / "summary.md"
-    tmp = path.with_name(".summary.md.tmp")
+    tmp = _temporary(path)
     tmp.write_text("\n".join(lines))
     os.replace(tmp, path)
     return path
 
 
 def _save(fig, path):
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    tmp = _temporary(path)
     fig.tight_layout()
     fig.savefig(tmp, dpi=90)
     os.replace(tmp, path)
@@ -355,7 +524,9 @@ def add_parser(subparsers):
     p.add_argument("--runs", type=int, required=True, metavar="N")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="K",
                    help="worker processes of the embedded cluster (default: the CPU count)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask scheduler instead")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="use an existing Dask scheduler instead; its results are unpickled, so give only a "
+                        "scheduler you trust")
     p.add_argument("--out", metavar="DIR", help="results folder (default results/<scenario>-mc)")
     p.add_argument("--resume", action="store_true", help="continue the campaign in --out")
     p.add_argument("--seed", type=int, metavar="S", help="campaign seed (default [montecarlo] seed, else the "
@@ -364,20 +535,29 @@ def add_parser(subparsers):
 
 
 def main_montecarlo(args):
-    """Run the ``montecarlo`` subcommand; returns the exit status (2 on invalid input)."""
+    """Run the ``montecarlo`` subcommand.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        From the parser of :func:`add_parser`.
+
+    Returns
+    -------
+    int
+        Exit status: 0, or 2 on invalid input (one line on stderr, nothing flown).
+    """
     from slosh.campaign.dispersion import load_campaign
 
-    for name, low in (("runs", 1), ("workers", 1), ("seed", 0)):
-        value = getattr(args, name)
-        if value is not None and value < low:
-            print(f"--{name} = {value}: must be >= {low}", file=sys.stderr)
-            return 2
     try:
+        for name, low, high in (("runs", 1, MAX_RUNS), ("workers", 1, MAX_WORKERS), ("seed", 0, MAX_SEED)):
+            if getattr(args, name) is not None:
+                bounded_integer("command line", f"--{name}", getattr(args, name), low, high)
         campaign = load_campaign(args.scenario)
-        out = args.out or f"results/{campaign.scenario.name}-mc"
+        out = args.out or f"results/{safe_name(campaign.scenario.name)}-mc"
         result = execute(campaign, args.runs, out, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
                          resume=args.resume)
-    except ValueError as error:  # InputError and folder mismatches
+    except InputError as error:
         print(error, file=sys.stderr)
         return 2
     print(f"wrote {out}/: {result['runs']} runs ({result['flown']} flown now), {result['failed']} failed, "

@@ -19,6 +19,7 @@ import control
 import numpy as np
 from scipy.linalg import eigvals
 
+from slosh.errors import InputError
 from slosh.plant import Plant
 
 __all__ = ["pitch_coefficients", "pitch_tf", "slosh_modes", "Linearization", "linearize", "Trim", "TrimError", "trim",
@@ -187,6 +188,8 @@ def _as_schedule(vehicle):
 
 def _check_times(schedule, t):
     t = np.asarray(t, dtype=float)
+    if t.ndim > 1:
+        raise InputError("linearize", "t.shape", t.shape, "must be a scalar or 1-D")
     bad = t[(t < schedule.t_start) | (t > schedule.t_end) | ~np.isfinite(t)]
     if bad.size:
         raise ValueError(f"t = {bad.flat[0]:g}: must lie in the schedule span "

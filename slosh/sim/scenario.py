@@ -2,12 +2,15 @@
 
 A scenario file (``scenarios/*.toml``) names a vehicle and may override its
 ``[pitch_program]`` and ``[wind]`` tables (same keys as in a vehicle file).
-``[simulation]`` sets the step, the end time and the noise seed; ``[autopilot]``
+``[simulation]`` sets the step (the vehicle's gyro sample period, which it
+must equal if given), the end time (inside the vehicle's span) and the noise
+seed; ``[autopilot]``
 the loop of :mod:`slosh.gnc.autopilot`; ``[notch]`` the adaptive and fixed notches
 of :mod:`slosh.gnc.notch`.  Errors read ``file: field = value: rule``.
 """
 
 import dataclasses
+import os
 import re
 from importlib import resources
 import tomllib
@@ -15,11 +18,18 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from slosh.errors import InputError
-from slosh.vehicle.definition import TableReader, load, read_pitch_program, read_wind
+from slosh.vehicle.definition import TableReader, load, read_file, read_pitch_program, read_wind
 
-__all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "read_scenario", "resolve_scenario", "SCENARIO_DIR"]
+__all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "read_scenario", "resolve_scenario", "SCENARIO_DIR",
+           "MAX_SEED", "MAX_STEPS", "flight_bytes"]
 
 SCENARIO_DIR = resources.files("slosh") / "data" / "scenarios"
+
+#: Largest seed (NumPy and Dask keep seeds in 64-bit integers).
+MAX_SEED = 2**63 - 1
+
+#: Largest number of loop steps of one flight.
+MAX_STEPS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -51,7 +61,9 @@ class Scenario:
     vehicle : slosh.vehicle.definition.Vehicle
         With the scenario's pitch program and wind in place.
     dt, t_end : float
-        Step and end time, s; ``t_end`` of ``None`` flies to burnout.
+        Step and end time, s; ``t_end`` of ``None`` flies to burnout. ``dt`` is the
+        vehicle's ``[sensors] sample_period`` (the loop reads the gyro once per
+        step); a ``[simulation] dt`` must equal it.
     seed : int
         Seed of the gyro and navigation noise.
     nav_noise : float
@@ -89,15 +101,11 @@ def read_scenario(scenario):
     Raises
     ------
     slosh.vehicle.definition.InputError
-        If the file cannot be read or is not UTF-8.
+        If the file cannot be read, is not a regular file, is too large
+        (:data:`slosh.vehicle.definition.MAX_FILE_BYTES`) or is not UTF-8.
     """
     path, label = resolve_scenario(scenario)
-    try:
-        return path.read_text(encoding="utf-8"), label, path.stem
-    except OSError as error:
-        raise InputError(label, "file", str(path), f"cannot be read ({error.strerror})") from None
-    except UnicodeDecodeError as error:
-        raise InputError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
+    return read_file(path, label), label, path.stem
 
 
 def resolve_scenario(scenario):
@@ -106,6 +114,39 @@ def resolve_scenario(scenario):
     if re.fullmatch(r"[A-Za-z0-9_-]+", text):
         return SCENARIO_DIR / f"{text}.toml", f"scenarios/{text}.toml"
     return Path(text), text
+
+
+def _span(vehicle):
+    if vehicle.form == "physical":
+        return 0.0, vehicle.burn_time
+    return float(vehicle.lumped.time[0]), float(vehicle.lumped.time[-1])
+
+
+def _memory():
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return 8e9
+
+
+def flight_bytes(vehicle, steps):
+    """Memory the four cases of a flight hold at once, estimated from its array sizes.
+
+    Parameters
+    ----------
+    vehicle : slosh.vehicle.definition.Vehicle
+    steps : float
+        Loop steps of one case.
+
+    Returns
+    -------
+    float
+        Bytes: per step, every case's loop state (about 64 + 30 per slosh mode
+        doubles), outputs and true frequencies, plus one case's per-step inputs
+        and reference matrices (about 150 doubles).
+    """
+    modes = sum(t.modes for t in vehicle.tanks) if vehicle.form == "physical" else len(vehicle.lumped.modes)
+    return 8.0 * steps * (4 * (64 + 30 * modes) + 150)
 
 
 def loads_scenario(text, label, name):
@@ -131,9 +172,27 @@ def loads_scenario(text, label, name):
 
     sim = top.child("simulation", (), ("dt", "t_end", "seed", "nav_noise_deg")) if top.has("simulation") else None
     get = lambda reader, key, default, **rule: reader.number(key, **rule) if reader and reader.has(key) else default  # noqa: E731
-    dt = get(sim, "dt", 0.01, gt=0, le=0.05)
-    t_end = get(sim, "t_end", None, gt=10 * dt)
+    period = vehicle.sensors.sample_period
+    dt = get(sim, "dt", period, gt=0, le=0.05)
+    if dt != period:  # one loop step per gyro sample
+        sim.fail("dt", f"must equal the vehicle's sensors.sample_period = {period:g} s (the loop reads the gyro "
+                       "once per step)")
+    t_start, t_stop = _span(vehicle)
+    t_end = get(sim, "t_end", None, gt=t_start + 10 * dt, le=t_stop)
+    steps = ((t_end or t_stop) - t_start) / dt
+    if steps > MAX_STEPS:
+        field = "t_end" if t_end else "dt"
+        raise InputError(label, f"simulation.{field}", t_end or dt,
+                         f"gives {steps:.4g} steps: at most {MAX_STEPS} per flight")
+    need, memory = flight_bytes(vehicle, steps), _memory()
+    if need > memory / 2:
+        field = "t_end" if t_end else "dt"
+        raise InputError(label, f"simulation.{field}", t_end or dt,
+                         f"the flight needs about {need / 1e9:.3g} GB: more than half this machine's "
+                         f"{memory / 1e9:.3g} GB")
     seed = sim.integer("seed", 0) if sim and sim.has("seed") else 0
+    if seed > MAX_SEED:
+        sim.fail("seed", f"must be <= {MAX_SEED} (64-bit)")
     nav_noise = get(sim, "nav_noise_deg", 0.01, ge=0) * 3.141592653589793 / 180
 
     autopilot = data.get("autopilot", {})

@@ -16,7 +16,9 @@ zero-based. ``docs/vehicles.md`` lists every key.
 """
 
 import math
+import os
 import re
+import stat
 from importlib import resources
 import tomllib
 from dataclasses import dataclass
@@ -29,6 +31,11 @@ from slosh.vehicle.environment import G0
 
 __all__ = [
     "VEHICLE_DIR",
+    "MAX_FILE_BYTES",
+    "MIN_FLIGHT_S",
+    "MAX_FLIGHT_S",
+    "MAX_THRUST_TO_WEIGHT",
+    "read_file",
     "TableReader",
     "read_number",
     "read_pitch_program",
@@ -51,6 +58,16 @@ __all__ = [
 ]
 
 VEHICLE_DIR = resources.files("slosh") / "data" / "vehicles"
+
+#: Largest vehicle, scenario or campaign file read, bytes; reading stops there.
+MAX_FILE_BYTES = 1 << 20
+
+#: Bounds of a vehicle's flight span (burn time, or the lumped table's span), s:
+#: the nominal trajectory is flown over it at 0.1 s steps before anything else.
+MIN_FLIGHT_S, MAX_FLIGHT_S = 1.0, 1000.0
+
+#: Largest thrust-to-weight ratio at lift-off accepted.
+MAX_THRUST_TO_WEIGHT = 100.0
 
 
 @dataclass(frozen=True)
@@ -111,7 +128,7 @@ class Aero:
 
 @dataclass(frozen=True)
 class Sensors:
-    """Rate gyro: noise density (rad/s/sqrt(Hz)), bias (rad/s), sample period (s)."""
+    """Rate gyro: noise density (rad/s/sqrt(Hz)), bias (rad/s), sample period (s): the closed loop's step."""
 
     gyro_noise_density: float
     gyro_bias: float
@@ -338,11 +355,50 @@ def load(vehicle):
         If the file is missing, unreadable, not TOML or breaks a rule.
     """
     path, label = resolve(vehicle)
+    return loads(read_file(path, label), source=label, name=path.stem)
+
+
+def read_file(path, label):
+    """The text of an input file, read with a size cap.
+
+    Parameters
+    ----------
+    path : str or os.PathLike or importlib.resources.abc.Traversable
+    label : str
+        The file's name in messages.
+
+    Returns
+    -------
+    str
+        Decoded as UTF-8, a leading byte-order mark dropped.
+
+    Raises
+    ------
+    slosh.errors.InputError
+        If the file cannot be read, is not a regular file (a FIFO or a device is
+        never opened, so it cannot block), exceeds :data:`MAX_FILE_BYTES` (reading
+        stops there) or is not UTF-8.
+    """
     try:
-        data = path.read_bytes()
+        if isinstance(path, (str, os.PathLike)):
+            mode = os.stat(path).st_mode
+            if not stat.S_ISREG(mode):
+                raise InputError(label, "file", str(path), "must be a regular file")
+        with path.open("rb") if not isinstance(path, (str, os.PathLike)) else open(path, "rb") as handle:
+            data = handle.read(MAX_FILE_BYTES + 1)
     except OSError as error:
         raise InputError(label, "file", str(path), f"cannot be read ({error.strerror})") from None
-    return loads(data, source=label, name=path.stem)
+    if len(data) > MAX_FILE_BYTES:
+        raise InputError(label, "file", str(path), f"must be at most {MAX_FILE_BYTES} bytes")
+    return _decode(data, label)
+
+
+def _decode(data, source):
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise InputError(source, "file", error.object[error.start : error.end], "must be UTF-8") from None
+    return text.removeprefix("\ufeff")
 
 
 def loads(text, source="<string>", name="vehicle"):
@@ -365,11 +421,7 @@ def loads(text, source="<string>", name="vehicle"):
     ------
     InputError
     """
-    if isinstance(text, bytes):
-        try:
-            text = text.decode("utf-8")
-        except UnicodeDecodeError as error:
-            raise InputError(source, "file", error.object[error.start : error.end], "must be UTF-8") from None
+    text = _decode(text, source) if isinstance(text, bytes) else text.removeprefix("\ufeff")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
@@ -400,7 +452,7 @@ def _common(top):
         sensors=Sensors(
             gyro_noise_density=sensors.number("gyro_noise_density", ge=0),
             gyro_bias=sensors.number("gyro_bias"),
-            sample_period=sensors.number("sample_period", gt=0),
+            sample_period=sensors.number("sample_period", gt=0, le=0.05),
         ),
         pitch_program=read_pitch_program(top) if top.has("pitch_program") else None,
         wind=read_wind(top) if top.has("wind") else None,
@@ -483,13 +535,17 @@ def _physical(source, name, data):
         tank_length = tank.number("length", gt=0, le=length - bottom)
         density = tank.number("density", gt=0)
         capacity = density * math.pi * radius**2 * tank_length
+        mass = tank.number("mass", gt=0)
+        if not mass <= capacity:
+            tank.fail("mass", f"must fit the tank: at most its capacity density * pi * radius^2 * length "
+                              f"= {capacity:.6g} kg")
         new = Tank(
             name=tank.string("name"),
             radius=radius,
             bottom=bottom,
             length=tank_length,
             density=density,
-            mass=tank.number("mass", gt=0, le=capacity),
+            mass=mass,
             damping=tank.number("damping", ge=0, lt=1),
             modes=tank.integer("modes", 1) if tank.has("modes") else 1,
         )
@@ -507,13 +563,16 @@ def _physical(source, name, data):
     else:
         mass_flow = thrust / (engine.number("isp", gt=0) * G0)
     weight = G0 * (sum(i.mass for i in structure) + sum(t.mass for t in tanks))
-    if thrust <= weight:
-        engine.fail("thrust", f"must exceed the lift-off weight {weight:.6g} N")
+    _check_thrust(source, "engine.thrust", engine.table["thrust"], weight)
+    burn = sum(t.mass for t in tanks) / mass_flow
+    if not MIN_FLIGHT_S <= burn <= MAX_FLIGHT_S:
+        engine.fail("mass_flow" if engine.has("mass_flow") else "isp",
+                    f"gives a burn time of {burn:.6g} s: must give {MIN_FLIGHT_S:g} .. {MAX_FLIGHT_S:g} s")
 
     aero = top.child("aero", ("S_ref", "mach", "C_A", "C_N_alpha", "x_cp"))
     mach = aero.array("mach", increasing=True, ge=0)
     n = len(mach)
-    return Vehicle(
+    vehicle = Vehicle(
         name=name,
         source=source,
         form="physical",
@@ -521,7 +580,8 @@ def _physical(source, name, data):
         diameter=diameter,
         structure=tuple(structure),
         tanks=tuple(tanks),
-        engine=Engine(thrust=thrust, mass_flow=mass_flow, gimbal_station=engine.number("gimbal_station", ge=0, le=length)),
+        engine=Engine(thrust=thrust, mass_flow=mass_flow, gimbal_station=engine.number("gimbal_station", ge=0,
+                                                                                     le=length)),
         aero=Aero(
             S_ref=aero.number("S_ref", gt=0),
             mach=mach,
@@ -531,6 +591,25 @@ def _physical(source, name, data):
         ),
         **_common(top),
     )
+    _check_gimbal_aft(engine, vehicle)
+    return vehicle
+
+
+def _check_thrust(source, field, thrust, weight):
+    if thrust <= weight:
+        raise InputError(source, field, thrust, f"must exceed the lift-off weight {weight:.6g} N")
+    if thrust > MAX_THRUST_TO_WEIGHT * weight:
+        raise InputError(source, field, thrust, f"must be at most {MAX_THRUST_TO_WEIGHT:g} times the lift-off "
+                                                f"weight {weight:.6g} N")
+
+
+def _check_gimbal_aft(engine, vehicle):
+    """The gimbal must lie aft of O, the rigid-part CG, over the whole burn (``x_g < 0``, as the lumped form)."""
+    from slosh.vehicle.mass_properties import mass_properties
+
+    x_cg = mass_properties(vehicle, np.linspace(0.0, vehicle.burn_time, 101)).x_cg
+    if not vehicle.engine.gimbal_station < x_cg.min():
+        engine.fail("gimbal_station", f"must lie aft of the rigid-part CG, which reaches station {x_cg.min():.6g} m")
 
 
 def _lumped(source, name, data):
@@ -540,6 +619,8 @@ def _lumped(source, name, data):
     n = len(time)
     if n < 2:
         tables.fail("time", "must have at least 2 entries")
+    if not MIN_FLIGHT_S <= time[-1] - time[0] <= MAX_FLIGHT_S:
+        tables.fail("time", f"spans {time[-1] - time[0]:.6g} s: must span {MIN_FLIGHT_S:g} .. {MAX_FLIGHT_S:g} s")
     modes = tuple(
         LumpedMode(
             m_s=mode.array("m_s", length=n, gt=0),
@@ -552,8 +633,7 @@ def _lumped(source, name, data):
     m = tables.array("m", length=n, gt=0)
     thrust = tables.array("T", length=n, gt=0)
     weight = G0 * (m[0] + sum(mode.m_s[0] for mode in modes))
-    if thrust[0] <= weight:
-        raise InputError(source, "lumped.T[0]", data["lumped"]["T"][0], f"must exceed the lift-off weight {weight:.6g} N")
+    _check_thrust(source, "lumped.T[0]", data["lumped"]["T"][0], weight)
     return Vehicle(
         name=name,
         source=source,
