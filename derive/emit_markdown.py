@@ -88,7 +88,8 @@ class EquationsEmitter(Emitter):
             "- $G = \\tilde e\\,\\tilde e^T$: the inertia of the displacement, the $m_s e^2$ terms of M.",
             "- $D$: the $r_0$-$e$ cross products, the $-m_s x_s e_y$ and $-m_s x_s e_z$ entries",
             "  of M (the rows of $\\omega$ with $\\omega$).",
-            "- $\\Omega = \\mathrm{diag}(2 m_s \\zeta \\omega)$: the damping, $\\partial \\mathcal{D}/\\partial \\dot e$.",
+            "- $\\Omega = \\mathrm{diag}(2 m_s \\zeta \\omega)$: the damping, "
+            "$\\partial \\mathcal{D}/\\partial \\dot e$.",
             "- $K = \\mathrm{diag}(m_s \\omega^2)$: the stiffness, $\\partial U/\\partial e$.",
             "",
             "## Energies (paper eqs. 2, 4, 5)",

@@ -20,6 +20,11 @@ EMITTERS = (NumpyEmitter(), CasadiEmitter(), EquationsEmitter())
 def generate(modes):
     """Render every file for ``modes`` (a sequence of mode counts).
 
+    Parameters
+    ----------
+    modes : sequence of int
+        Slosh mode counts, each ``>= 1``, in the order they are written.
+
     Returns
     -------
     dict of str to str

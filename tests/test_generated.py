@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sympy as sp
-
 from slosh.derive.equations_of_motion import derive
 from slosh.derive.generate import generate, write
+
 from slosh.plant import Plant
 
 GENERATED = Path(__file__).resolve().parent.parent / "generated"

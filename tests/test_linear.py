@@ -12,8 +12,8 @@ from scipy.linalg import eigvals
 
 from slosh.gnc.linear import TrimError, linearize, pitch_coefficients, pitch_tf, reference_state, trim
 from slosh.plant import Plant
-from slosh.vehicle.schedule import Schedule
 from slosh.vehicle.definition import VEHICLE_DIR
+from slosh.vehicle.schedule import Schedule
 
 
 @pytest.fixture(scope="module")
@@ -125,8 +125,8 @@ def rigid_closed_form(v, u0):
     """q/delta of the rigid vehicle, written out by hand from m w' = Z_w w + m u0 q + T d, I q' = M_w w - T x_g d."""
     Z_w = -0.5 * v["rho"] * u0 * v["S_ref"] * v["C_N_alpha"]
     M_w = -Z_w * v["x_cp"]
-    m, I, T, x_g = v["m"], v["I_yy"], v["T"], v["x_g"]
-    return control.tf([-T * x_g * m, T * (M_w + x_g * Z_w)], [I * m, -I * Z_w, -M_w * m * u0])
+    m, I_yy, T, x_g = v["m"], v["I_yy"], v["T"], v["x_g"]
+    return control.tf([-T * x_g * m, T * (M_w + x_g * Z_w)], [I_yy * m, -I_yy * Z_w, -M_w * m * u0])
 
 
 def test_vanishing_slosh_mass_recovers_the_rigid_transfer_function():
@@ -140,7 +140,7 @@ def test_vanishing_slosh_mass_recovers_the_rigid_transfer_function():
         np.testing.assert_allclose(full, rigid, rtol=1e-6)
 
 
-def coupled_slosh_frequency(m, I, m_s, x_s, omega, zeta, T):
+def coupled_slosh_frequency(m, I_yy, m_s, x_s, omega, zeta, T):
     """Slosh pole of a rigid body without aerodynamics carrying one spring mass, reduced by hand.
 
     With the normal acceleration ``a = w' - u0 q`` of O and ``mu = m_s/(m + m_s)``,
@@ -151,8 +151,8 @@ def coupled_slosh_frequency(m, I, m_s, x_s, omega, zeta, T):
     ``J = I + (1 - mu) m_s x_s^2``, ``a_x = T / (m + m_s)``.
     """
     mu, a_x = m_s / (m + m_s), T / (m + m_s)
-    J = I + (1 - mu) * m_s * x_s**2
-    mass, stiffness = (1 - mu) * I / J, omega**2 + (1 - mu) * m_s * x_s * a_x / J
+    J = I_yy + (1 - mu) * m_s * x_s**2
+    mass, stiffness = (1 - mu) * I_yy / J, omega**2 + (1 - mu) * m_s * x_s * a_x / J
     frequency = np.sqrt(stiffness / mass)
     return frequency, 2 * zeta * omega / (2 * frequency * mass)
 

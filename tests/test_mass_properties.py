@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from slosh.vehicle.mass_properties import fill_height, mass_properties, propellant_mass
 from slosh.vehicle.definition import load
+from slosh.vehicle.mass_properties import fill_height, mass_properties, propellant_mass
 
 V = load("default")
 DRY = 22000.0 + 8000.0

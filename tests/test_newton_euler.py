@@ -1,8 +1,7 @@
 """The derived plant against an independent Newton-Euler formulation."""
 
-import numpy as np
-
 import newton_euler
+import numpy as np
 import pytest
 from conftest import random_case
 

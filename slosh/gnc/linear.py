@@ -74,7 +74,7 @@ def pitch_coefficients(p, u0, modes):
     p : array_like, shape ``(n_p,)`` or ``(n_p, N)``
         In ``Plant(modes).param_names`` order.
     u0 : float or array_like, shape ``(N,)``
-        Reference axial speed, m/s.
+        Reference speed: the air-relative axial speed, m/s.
     modes : int
 
     Returns
@@ -107,8 +107,16 @@ def pitch_tf(params, u0, modes=1):
     params : mapping of str to float
         Names of ``docs/conventions.md`` to values; names the pitch model does not read may be omitted.
     u0 : float
-        Reference axial speed, m/s.
+        Reference speed: the air-relative axial speed, m/s.
     modes : int
+        Number of slosh modes of the model.
+
+    Returns
+    -------
+    control.TransferFunction
+        SISO ``q/delta_p`` (rad/s per rad), numerator of order ``2 modes + 1``
+        and denominator of order ``2 modes + 2`` (less any exact factors of
+        ``s`` shared without aerodynamics).
 
     Raises
     ------
@@ -167,7 +175,8 @@ class Linearization:
     ----------
     t : float or ndarray
     u0 : float or ndarray
-        Reference speed, m/s.
+        Reference speed of the pitch model: the nominal air-relative axial
+        speed ``u - (C^T wind)_x``, m/s.
     pitch_tf, pitch_tf_rigid : control.TransferFunction or list
         ``q/delta_p`` with and without slosh.
     ss : control.StateSpace or list
@@ -239,7 +248,7 @@ def slosh_modes(p, u0, modes):
     p : ndarray, shape ``(n_p, N)``
         Parameter vectors in ``Plant(modes).param_names`` order.
     u0 : ndarray, shape ``(N,)``
-        Reference speeds, m/s.
+        Reference speeds (air-relative axial), m/s.
     modes : int
 
     Returns
@@ -356,6 +365,19 @@ def trim(vehicle, t):
     attitude prescribed and no gimbal, so this asks what gimbal angle holds that
     attitude and how much the angle of attack must change to keep the flight
     path.  Pitch plane only: the yaw-plane states and ``delta_y`` stay zero.
+
+    Parameters
+    ----------
+    vehicle : slosh.vehicle.schedule.Schedule or slosh.vehicle.definition.Vehicle or str
+        A schedule, or anything ``Schedule`` accepts.
+    t : float
+        Flight time, s, inside the schedule span.
+
+    Returns
+    -------
+    Trim
+        Gimbal angle, angles of attack, static slosh displacements (shape
+        ``(modes,)``) and the trimmed state (shape ``(13 + 4 modes,)``).
 
     Raises
     ------

@@ -24,12 +24,12 @@ file order). Times outside the span hold the end values.
 import casadi as ca
 import numpy as np
 
+from slosh.errors import InputError
+from slosh.plant import Plant
+from slosh.vehicle.definition import Vehicle, load
 from slosh.vehicle.environment import G0, R_E, air, density, wind_velocity
 from slosh.vehicle.mass_properties import mass_properties, tank_slosh
-from slosh.plant import Plant
 from slosh.vehicle.trajectory import fly
-from slosh.errors import InputError
-from slosh.vehicle.definition import Vehicle, load
 
 __all__ = ["Schedule", "SLOSH_MASS_FLOOR", "FLOWN_CONDITION_PARAMS"]
 
@@ -358,7 +358,8 @@ class Schedule:
             # burnout: keep a floor of 1e-6 of the tank's load, far below any physical effect
             floor = [SLOSH_MASS_FLOOR * tank.mass for tank in v.tanks for _ in range(tank.modes)]
             for i, (m_s, station, z, lo) in enumerate(zip(mp.slosh_mass, mp.slosh_station, zeta, floor), start=1):
-                values.update({f"m_s{i}": np.maximum(m_s, lo), f"x_s{i}": station - mp.x_cg, f"zeta_y{i}": z, f"zeta_z{i}": z})
+                values.update({f"m_s{i}": np.maximum(m_s, lo), f"x_s{i}": station - mp.x_cg,
+                               f"zeta_y{i}": z, f"zeta_z{i}": z})
             return values
         tab = v.lumped
         for key in ("m", "I_xx", "I_yy", "I_zz", "T", "x_g"):
