@@ -3,7 +3,9 @@
 import argparse
 import sys
 
-from .generate import generate, write
+from slosh.output import check_folder
+
+from .generate import MARKER, generate, write
 
 
 def _mode_count(text):
@@ -27,6 +29,7 @@ def main(argv=None):
         print(exc, file=sys.stderr)
         return 2
     try:
+        check_folder(args.out, MARKER, "python -m slosh.derive", "--out")  # before the derivation's minutes
         write(generate(modes), args.out)
     except ValueError as exc:  # slosh.errors.InputError: a folder the generator may not replace
         print(exc, file=sys.stderr)

@@ -59,4 +59,4 @@ def write(files, out):
         for name, text in files.items():
             (folder / name).write_text(text, encoding="utf-8")
 
-    write_folder(out, fill, MARKER, label="--out")
+    write_folder(out, fill, MARKER, source="python -m slosh.derive", field="--out")

@@ -103,7 +103,7 @@ def is_marked(folder, marker):
         return False
 
 
-def check_folder(out, marker=RESULTS, label="--out"):
+def check_folder(out, marker=RESULTS, source="command line", field="--out"):
     """Refuse an output folder the write rule forbids, before any work.
 
     Parameters
@@ -112,8 +112,9 @@ def check_folder(out, marker=RESULTS, label="--out"):
         The folder to write.
     marker : Marker
         The marker an earlier run of the same tool left there.
-    label : str
-        Where ``out`` came from, first in the message (an option or a file).
+    source, field : str
+        Where ``out`` came from, for the message: the command line and its
+        option, or a function and its argument.
 
     Returns
     -------
@@ -128,29 +129,29 @@ def check_folder(out, marker=RESULTS, label="--out"):
     """
     text = str(out)
     if not text or "\0" in text:
-        raise InputError(label, "folder", text, "must be a path")
+        raise InputError(source, field, text, "must be a path")
     path = Path(os.path.abspath(Path(text).expanduser()))
     if path.parent == path:
-        raise InputError(label, "folder", text, "must not be a file-system root")
+        raise InputError(source, field, text, "must not be a file-system root")
     if path.is_symlink() or (path.exists() and not path.is_dir()):
-        raise InputError(label, "folder", text, "is an existing file: slosh writes only folders it made")
+        raise InputError(source, field, text, "is an existing file: slosh writes only folders it made")
     if path.is_dir():
         try:
             empty = not any(path.iterdir())
         except OSError as error:
-            raise InputError(label, "folder", text, f"cannot be read ({error.strerror})") from None
+            raise InputError(source, field, text, f"cannot be read ({error.strerror})") from None
         if not empty and not is_marked(path, marker):
-            raise InputError(label, "folder", text, f"is a non-empty folder slosh did not make (no {marker.name}): "
+            raise InputError(source, field, text, f"is a non-empty folder slosh did not make (no {marker.name}): "
                                                     "choose an empty or new folder")
     ancestor = path.parent
     while not ancestor.exists() and not ancestor.is_symlink():
         ancestor = ancestor.parent
     if not ancestor.is_dir():
-        raise InputError(label, "folder", text, f"lies under {ancestor}, which is not a folder")
+        raise InputError(source, field, text, f"lies under {ancestor}, which is not a folder")
     try:  # the one sure test that a folder can be made there
         os.rmdir(tempfile.mkdtemp(prefix=".slosh-probe-", dir=ancestor))
     except OSError as error:
-        raise InputError(label, "folder", text, f"no folder can be made in {ancestor} ({error.strerror})") from None
+        raise InputError(source, field, text, f"no folder can be made in {ancestor} ({error.strerror})") from None
     return path
 
 
@@ -178,7 +179,7 @@ def _clean_siblings(path, marker):
             shutil.rmtree(sibling, ignore_errors=True)
 
 
-def write_folder(out, fill, marker=RESULTS, label="--out"):
+def write_folder(out, fill, marker=RESULTS, source="command line", field="--out"):
     """Build a folder with ``fill`` and put it in place of ``out`` in one rename.
 
     Parameters
@@ -191,8 +192,8 @@ def write_folder(out, fill, marker=RESULTS, label="--out"):
     marker : Marker
         Written first (unless ``fill`` writes a file of that name itself, as the
         code generator's manifest is).
-    label : str
-        Names ``out`` in messages.
+    source, field : str
+        Name ``out`` in messages, as for :func:`check_folder`.
 
     Returns
     -------
@@ -204,7 +205,7 @@ def write_folder(out, fill, marker=RESULTS, label="--out"):
     slosh.errors.InputError
         If the rule forbids writing ``out``; nothing is written then.
     """
-    path = check_folder(out, marker, label)
+    path = check_folder(out, marker, source, field)
     _clean_siblings(path, marker)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.slosh-tmp-{os.getpid()}")
@@ -218,7 +219,7 @@ def write_folder(out, fill, marker=RESULTS, label="--out"):
         tmp.chmod(0o755)
         (tmp / marker.name).write_text(marker.text, encoding="utf-8")
         result = fill(tmp)
-        check_folder(path, marker, label)  # again: the user may have put something there meanwhile
+        check_folder(path, marker, source, field)  # again: the user may have put something there meanwhile
         if path.is_dir():
             if any(path.iterdir()):
                 path.rename(old)

@@ -220,7 +220,7 @@ def _alive(pid):
     return True
 
 
-def _prepare(out, campaign, seed, resume, label="--out"):
+def _prepare(out, campaign, seed, resume):
     """Create or check the folder by the write rule; returns the set of finished runs.
 
     Raises
@@ -230,13 +230,13 @@ def _prepare(out, campaign, seed, resume, label="--out"):
         a campaign and ``resume`` is false, holds another campaign, or a chunk
         file is not this campaign's.
     """
-    out = check_folder(out, MARKER, label)
+    given, out = str(out), check_folder(out, MARKER)
     meta = {"scenario": campaign.label, "digest": campaign.digest, "seed": seed, "chunk": campaign.chunk,
             "case": campaign.case}
     meta_path = out / _META
     if meta_path.exists():
         if not resume:
-            raise InputError(label, "folder", str(out), "holds a campaign: pass --resume to continue it, or choose "
+            raise InputError("command line", "--out", given, "holds a campaign: pass --resume to continue it, or choose "
                                                         "another --out")
         try:
             old = json.loads(meta_path.read_text(encoding="utf-8"))

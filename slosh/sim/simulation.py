@@ -191,4 +191,4 @@ def write(sim, out, figures=True):
             fig.write_all(sim, analysis, tmp)
         return data
 
-    return write_folder(out, fill)
+    return write_folder(out, fill, source="write", field="out")

@@ -35,6 +35,7 @@ __all__ = [
     "MIN_FLIGHT_S",
     "MAX_FLIGHT_S",
     "MAX_THRUST_TO_WEIGHT",
+    "MAX_TANK_MODES",
     "read_file",
     "TableReader",
     "read_number",
@@ -65,6 +66,9 @@ MAX_FILE_BYTES = 1 << 20
 #: Bounds of a vehicle's flight span (burn time, or the lumped table's span), s:
 #: the nominal trajectory is flown over it at 0.1 s steps before anything else.
 MIN_FLIGHT_S, MAX_FLIGHT_S = 1.0, 1000.0
+
+#: Most slosh modes of one tank.
+MAX_TANK_MODES = 100
 
 #: Largest thrust-to-weight ratio at lift-off accepted.
 MAX_THRUST_TO_WEIGHT = 100.0
@@ -262,12 +266,14 @@ class TableReader:
     def number(self, key, **bounds):
         return read_number(self.source, self.name(key), self.table[key], bounds)
 
-    def integer(self, key, minimum):
+    def integer(self, key, minimum, maximum=None):
         value = self.table[key]
         if isinstance(value, bool) or not isinstance(value, int):
             self.fail(key, "must be an integer")
         if value < minimum:
             self.fail(key, f"must be >= {minimum}")
+        if maximum is not None and value > maximum:
+            self.fail(key, f"must be <= {maximum}")
         return value
 
     def array(self, key, length=None, increasing=False, **bounds):
@@ -547,7 +553,7 @@ def _physical(source, name, data):
             density=density,
             mass=mass,
             damping=tank.number("damping", ge=0, lt=1),
-            modes=tank.integer("modes", 1) if tank.has("modes") else 1,
+            modes=tank.integer("modes", 1, MAX_TANK_MODES) if tank.has("modes") else 1,
         )
         for i, other in enumerate(tanks):
             if new.bottom < other.bottom + other.length and other.bottom < new.bottom + new.length:
