@@ -16,7 +16,9 @@ rule of :mod:`slosh.output`.
 
 import argparse
 import json
+import os
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -100,13 +102,38 @@ def _plot(schedule, path):
     plt.close(fig)
 
 
+_PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _check_plot(path):
+    """Refuse a ``--plot`` target before the work: only a new file, or a PNG (an earlier plot), is replaced."""
+    if path is None:
+        return
+    target = Path(path)
+    if target.is_dir() or target.is_symlink() or (target.exists() and not target.is_file()):
+        raise InputError("command line", "--plot", path, "must be a PNG file, not a folder or a link")
+    if target.exists():
+        with open(target, "rb") as handle:
+            if handle.read(len(_PNG)) != _PNG:
+                raise InputError("command line", "--plot", path, "is an existing file that is not a PNG: slosh "
+                                                                 "replaces only a plot")
+    if not target.absolute().parent.is_dir():
+        raise InputError("command line", "--plot", path, "must be in an existing folder")
+
+
 def _plotted(draw, subject, path):
-    """Draw ``subject`` into ``path``; on an OS error say so in one line and return False."""
+    """Draw ``subject`` into ``path`` (a temporary file, then one rename); on an OS error say so and return False."""
+    target = Path(path).absolute()
+    tmp = target.with_name(f".{target.stem}.{os.getpid()}.tmp{target.suffix}")
     try:
-        draw(subject, path)
+        draw(subject, tmp)
+        os.replace(tmp, target)
     except OSError as error:
         print(f"{path}: cannot write the plot ({error.strerror})", file=sys.stderr)
         return False
+    finally:
+        if tmp.exists():
+            tmp.unlink()
     return True
 
 
@@ -114,6 +141,7 @@ def _vehicle_show(args):
     from slosh.vehicle.schedule import Schedule
 
     try:
+        _check_plot(args.plot)
         schedule = Schedule(args.vehicle)
     except InputError as error:
         print(error, file=sys.stderr)
@@ -204,6 +232,7 @@ def _linearize(args):
     from slosh.vehicle.schedule import Schedule
 
     try:
+        _check_plot(args.plot)
         schedule = Schedule(args.vehicle)
         lin = linearize(schedule, args.t)
     except ValueError as error:  # InputError is one

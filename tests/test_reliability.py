@@ -242,6 +242,13 @@ def meta_text(text):
     return prepare
 
 
+def plot_over(prepare, target):
+    def build(d):
+        prepare(d)
+        return ["vehicle", "show", "textbook", "--plot", target]
+    return build
+
+
 def derive(out, prepare):
     def build(d):
         prepare(d)
@@ -381,7 +388,15 @@ REFUSED = [
     ("linearize-t-nan", linearize("nan"), "t = nan", "span"),
     ("linearize-t-outside", linearize("-1"), "t = -1", "span"),
     ("show-plot-proc", lambda d: ["vehicle", "show", "textbook", "--plot", "/proc/x/y.png"], "/proc/x/y.png",
-     "cannot write the plot"),
+     "existing folder"),
+    ("show-plot-over-thesis", plot_over(thesis, "v/thesis.tex"), "--plot = 'v/thesis.tex'", "not a PNG"),
+    ("show-plot-folder", plot_over(thesis, "v"), "--plot = 'v'", "not a folder"),
+    ("linearize-plot-over-file", lambda d: (a_file(d), ["linearize", "--t", "10", "--plot", "existing"])[1],
+     "--plot = 'existing'", "not a PNG"),
+    # the [autopilot] table is checked when the file is read, not in a worker after the campaign began
+    ("autopilot-400-digits", campaign([], text=_edit(SMALL, "bending_omega = 10.0", f"bending_omega = {BIG}")),
+     "autopilot.bending_omega", "finite number"),
+    ("autopilot-unknown-key", scenario(_edit(SC, "[autopilot]", "[autopilot]\ngain = 2.0")), "autopilot.gain", "unknown key"),
 ]
 
 
@@ -463,9 +478,9 @@ def test_byte_order_mark_is_read_as_utf8(folder):
 def test_sample_period_is_the_loop_step(folder):
     from slosh.sim.scenario import loads_scenario
 
-    (folder / "x.toml").write_text(DEFAULT.replace("sample_period = 0.01", "sample_period = 0.02"))
+    (folder / "x.toml").write_text(DEFAULT.replace("sample_period = 0.01", "sample_period = 0.005"))
     text = _edit(SCENARIO, "dt = 0.01 ", "").replace('vehicle = "default"', 'vehicle = "x.toml"')
-    assert loads_scenario(text, "s.toml", "s").dt == 0.02  # a 50 Hz gyro: the loop steps at 0.02 s
+    assert loads_scenario(text, "s.toml", "s").dt == 0.005  # a 200 Hz gyro: the loop steps at 5 ms
     assert loads_scenario(SCENARIO, "s.toml", "s").dt == 0.01
 
 
@@ -673,6 +688,15 @@ def test_a_damaged_library_is_compiled_again(tmp_path, monkeypatch):
     assert sc.stats["compiles"] == before + 1
     (again,) = tmp_path.glob("*.so")
     assert again.name == library.name and again.stat().st_size > 100
+
+
+def test_a_plot_replaces_only_an_earlier_plot(folder):
+    png = folder / "t.png"
+    assert _run(["vehicle", "show", "textbook", "--plot", "t.png"])[0] == 0
+    first = png.read_bytes()
+    assert first.startswith(b"\x89PNG")
+    assert _run(["vehicle", "show", "textbook", "--plot", "t.png"])[0] == 0
+    assert png.read_bytes().startswith(b"\x89PNG") and sorted(p.name for p in folder.iterdir()) == ["t.png"]
 
 
 def test_the_table_covers_the_issue():

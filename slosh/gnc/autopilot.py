@@ -36,6 +36,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from slosh.errors import InputError
 from slosh.gnc.notch import NUMPY_OPS
 
 __all__ = [
@@ -51,6 +52,13 @@ __all__ = [
 _INT_KEYS = ("delay_steps",)
 
 
+def _finite(value):
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an integer too large for a float
+        return False
+
+
 def _violation(values):
     """First ``(key, rule)`` that ``values`` (a full field mapping) breaks, or None."""
     dt = values["dt"]
@@ -60,7 +68,7 @@ def _violation(values):
         if key in _INT_KEYS:
             if not (isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 10):
                 return key, "must be an integer in 0 .. 10"
-        elif isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        elif isinstance(value, bool) or not isinstance(value, (int, float)) or not _finite(value):
             return key, "must be a finite number"
     nyquist = math.pi / dt
     for key in ("gyro_omega", "bending_omega"):
@@ -142,14 +150,14 @@ class LoopConfig:
 
         Raises
         ------
-        ValueError
+        slosh.errors.InputError
             One line, ``"<source>: autopilot.<key> = <value>: <rule>"``, for the
             first unknown key or broken rule.
         """
         names = [f.name for f in fields(cls)]
         for key, value in mapping.items():
             if key not in names:
-                raise ValueError(f"{source}: autopilot.{key} = {value!r}: unknown key; known: {', '.join(names)}")
+                raise InputError(source, f"autopilot.{key}", value, f"unknown key; known: {', '.join(names)}")
         values = {name: getattr(cls, name) for name in names} | dict(mapping)
         _raise_on_violation(values, source)
         return cls(**values)
@@ -159,7 +167,7 @@ def _raise_on_violation(values, source):
     found = _violation(values)
     if found is not None:
         key, rule = found
-        raise ValueError(f"{source}: autopilot.{key} = {values[key]!r}: {rule}")
+        raise InputError(source, f"autopilot.{key}", values[key], rule)
 
 
 @lru_cache(maxsize=64)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from slosh.errors import InputError
+from slosh.gnc.autopilot import LoopConfig
 from slosh.vehicle.definition import TableReader, load, read_file, read_pitch_program, read_wind
 
 __all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "read_scenario", "resolve_scenario", "SCENARIO_DIR",
@@ -198,6 +199,7 @@ def loads_scenario(text, label, name):
     autopilot = data.get("autopilot", {})
     if not isinstance(autopilot, dict):
         raise InputError(label, "autopilot", autopilot, "must be a table")
+    LoopConfig.from_mapping(autopilot | {"dt": dt}, label)  # checked now, not in a worker after the work began
 
     notch = NotchOptions()
     if top.has("notch"):
