@@ -232,6 +232,8 @@ def _linearize(args):
     from slosh.vehicle.schedule import Schedule
 
     try:
+        if not np.isfinite(args.t):
+            raise InputError("command line", "--t", args.t, "must be a finite flight time, s")
         _check_plot(args.plot)
         schedule = Schedule(args.vehicle)
         lin = linearize(schedule, args.t)

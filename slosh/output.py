@@ -142,7 +142,7 @@ def check_folder(out, marker=RESULTS, source="command line", field="--out"):
             raise InputError(source, field, text, f"cannot be read ({error.strerror})") from None
         if not empty and not is_marked(path, marker):
             raise InputError(source, field, text, f"is a non-empty folder slosh did not make (no {marker.name}): "
-                                                    "choose an empty or new folder")
+                                                    "move its contents away or choose another folder")
     ancestor = path.parent
     while not ancestor.exists() and not ancestor.is_symlink():
         ancestor = ancestor.parent

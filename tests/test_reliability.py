@@ -384,8 +384,8 @@ REFUSED = [
      "schema"),
     ("resume-chunk-damaged", campaign(["--resume"], damaged_chunk), "chunk-00000.parquet: file", "delete it"),
     # linearize options
-    ("linearize-t-inf", linearize("1e400"), "t = inf", "span"),
-    ("linearize-t-nan", linearize("nan"), "t = nan", "span"),
+    ("linearize-t-inf", linearize("1e400"), "--t = inf", "finite"),
+    ("linearize-t-nan", linearize("nan"), "--t = nan", "finite"),
     ("linearize-t-outside", linearize("-1"), "t = -1", "span"),
     ("show-plot-proc", lambda d: ["vehicle", "show", "textbook", "--plot", "/proc/x/y.png"], "/proc/x/y.png",
      "existing folder"),
@@ -493,12 +493,17 @@ def test_derived_names_are_safe():
 
 
 def test_linearize_reports_empty_tanks_at_burnout(folder):
+    from types import SimpleNamespace
+
+    from slosh.cli import _empty_modes
+
     status, out, _, _ = _run(["linearize", "--vehicle", "default", "--t", "150", "--json"])
     assert status == 0
     modes = json.loads(out)["slosh_modes"]
     assert [m["empty"] for m in modes] == [True, True] and all(m["frequency_hz"] is None for m in modes)
-    status, out, _, _ = _run(["linearize", "--vehicle", "default", "--t", "140"])
-    assert status == 0 and "tank empty" not in out and out.count(" Hz, damping ") == 2
+    default, textbook = (SimpleNamespace(vehicle=load(name), modes=m) for name, m in (("default", 2), ("textbook", 1)))
+    assert _empty_modes(default, 149.9) == [False, False] and _empty_modes(default, 150.0) == [True, True]
+    assert _empty_modes(textbook, 100.0) == [False]  # lumped tables give the slosh mass itself
 
 
 # --- the write rule --------------------------------------------------------------------------------------------------
@@ -692,11 +697,10 @@ def test_a_damaged_library_is_compiled_again(tmp_path, monkeypatch):
 
 def test_a_plot_replaces_only_an_earlier_plot(folder):
     png = folder / "t.png"
+    png.write_bytes(b"\x89PNG\r\n\x1a\n an earlier plot")
     assert _run(["vehicle", "show", "textbook", "--plot", "t.png"])[0] == 0
-    first = png.read_bytes()
-    assert first.startswith(b"\x89PNG")
-    assert _run(["vehicle", "show", "textbook", "--plot", "t.png"])[0] == 0
-    assert png.read_bytes().startswith(b"\x89PNG") and sorted(p.name for p in folder.iterdir()) == ["t.png"]
+    assert png.read_bytes().startswith(b"\x89PNG") and png.stat().st_size > 1000
+    assert sorted(p.name for p in folder.iterdir()) == ["t.png"]  # no temporary file left
 
 
 def test_the_table_covers_the_issue():
