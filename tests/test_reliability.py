@@ -673,6 +673,16 @@ def test_integer_arguments_accept_numpy_and_refuse_the_rest():
         replay("montecarlo_small", None, -1)
 
 
+def test_loop_config_takes_numpy_numbers():
+    from slosh.gnc.autopilot import LoopConfig
+
+    config = LoopConfig(dt=np.float32(0.01), delay_steps=np.int64(2), omega_c=np.int32(1))
+    assert config.delay_steps == 2 and config.omega_c == 1
+    for bad in (dict(delay_steps=2.0), dict(delay_steps=np.int64(11)), dict(omega_c=10**400), dict(dt=np.bool_(True))):
+        with pytest.raises(InputError, match="^LoopConfig: autopilot."):
+            LoopConfig(**bad)
+
+
 # --- the compiled cache ----------------------------------------------------------------------------------------------
 
 def test_a_damaged_library_is_compiled_again(tmp_path, monkeypatch):

@@ -31,6 +31,7 @@ omega_c``, then checks the margins of the sampled loop with every lag in it.
 """
 
 import math
+import numbers
 from dataclasses import dataclass, fields
 from functools import lru_cache
 
@@ -62,13 +63,13 @@ def _finite(value):
 def _violation(values):
     """First ``(key, rule)`` that ``values`` (a full field mapping) breaks, or None."""
     dt = values["dt"]
-    if not (isinstance(dt, (int, float)) and not isinstance(dt, bool) and 0 < dt <= 1):
+    if not (isinstance(dt, numbers.Real) and not isinstance(dt, bool) and 0 < dt <= 1):
         return "dt", "must be a number in (0, 1] s"
     for key, value in values.items():
         if key in _INT_KEYS:
-            if not (isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 10):
+            if not (isinstance(value, numbers.Integral) and not isinstance(value, bool) and 0 <= value <= 10):
                 return key, "must be an integer in 0 .. 10"
-        elif isinstance(value, bool) or not isinstance(value, (int, float)) or not _finite(value):
+        elif isinstance(value, bool) or not isinstance(value, numbers.Real) or not _finite(value):
             return key, "must be a finite number"
     nyquist = math.pi / dt
     for key in ("gyro_omega", "bending_omega"):
