@@ -41,9 +41,12 @@ class PitchLinearization:
     Attributes
     ----------
     states : tuple of sympy.Symbol
+        ``(w, q, e_z1..e_zn, de_z1..de_zn)``, ``2 + 2 n`` of them.
     E, A, B, C : sympy.Matrix
-        Written with ``a_x`` as a symbol; ``a_x_definition`` gives it.
+        Shapes ``(2 + 2 n, 2 + 2 n)``, same, ``(2 + 2 n, 1)``, ``(1, 2 + 2 n)``;
+        written with ``a_x`` as a symbol; ``a_x_definition`` gives it.
     a_x_definition : sympy.Expr
+        Axial acceleration of the reference motion, m/s^2, in ``p`` and ``u0``.
     num, den : tuple of sympy.Expr or None
         Coefficients of ``q/delta_p``, highest power of ``s`` first; ``None``
         for more than one mode.
@@ -60,7 +63,19 @@ class PitchLinearization:
 
 
 def linearize_pitch(eom):
-    """Linearize an :class:`~.equations_of_motion.EquationsOfMotion` in pitch."""
+    """Linearize an :class:`~.equations_of_motion.EquationsOfMotion` in pitch.
+
+    Parameters
+    ----------
+    eom : EquationsOfMotion
+        From :func:`~.equations_of_motion.derive`, ``n = eom.modes``.
+
+    Returns
+    -------
+    PitchLinearization
+        States ``[w, q, e_z1..e_zn, de_z1..de_zn]`` (``2 + 2 n``), input ``delta_p``,
+        output ``q``; ``num`` and ``den`` only for ``n = 1``.
+    """
     n = eom.modes
     x = {s.name: s for s in eom.x}
     p = {s.name: s for s in eom.p}

@@ -66,8 +66,51 @@ class Plant:
         """Parameter names, in the order of ``p``."""
         return self._numpy.PARAM_NAMES
 
+    def index(self, name):
+        """Position of a named state, input or parameter, or the slice of a named group.
+
+        >>> Plant(2).index("w"), Plant(2).index("m_s")
+        (9, slice(16, 28, 6))
+
+        Parameters
+        ----------
+        name : str
+            A state name (indexes ``x``), an input name (``u``), a parameter name
+            (``p``); or a group: ``position``, ``quaternion``, ``velocity``,
+            ``rates``, ``e``, ``de``, ``e_y``, ``e_z``, ``de_y``, ``de_z`` (of
+            ``x``), or a per-mode parameter ``m_s``, ``x_s``, ``omega_y``,
+            ``omega_z``, ``zeta_y``, ``zeta_z`` (of ``p``, mode 1 first). The
+            names of ``x``, ``u`` and ``p`` are disjoint.
+
+        Returns
+        -------
+        int or slice
+            An ``int`` for a single name, a ``slice`` for a group.
+
+        Raises
+        ------
+        ValueError
+            For a name that is none of these.
+        """
+        g = self._numpy
+        for table in (g.STATE_INDEX, g.INPUT_INDEX, g.PARAM_INDEX, g.STATE_SLICES, g.PARAM_SLICES):
+            if name in table:
+                return table[name]
+        raise ValueError(f"Plant(modes={self.modes}).index: name = {name!r}: not a state, input, parameter "
+                         "or group name (docs/conventions.md)")
+
     def params(self, **values):
         """Parameter vector in ``param_names`` order.
+
+        Parameters
+        ----------
+        **values : float or array_like
+            One value per name of ``param_names``, each a scalar or shape ``(N,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(n_p,)``, or ``(n_p, N)`` for arrays of values.
 
         Raises
         ------
@@ -171,6 +214,13 @@ class Plant:
 
     def pitch_state_space(self, p, u0):
         """Pitch plane ``E x_dot = A x + B delta_p`` about ``u = u0``; see ``slosh.gnc.linear``.
+
+        Parameters
+        ----------
+        p : array_like, shape ``(n_p,)`` or ``(n_p, N)``
+            Parameters, in ``param_names`` order.
+        u0 : float or array_like, shape ``(N,)``
+            Air-relative axial speed of the reference motion, m/s.
 
         Returns
         -------

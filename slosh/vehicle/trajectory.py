@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from slosh.rk4 import rk4_step
 from slosh.vehicle.environment import air, wind_velocity
 
 __all__ = ["Trajectory", "pitch_knots", "pitch_command", "fly"]
@@ -79,8 +80,12 @@ def pitch_knots(program):
 
     Returns
     -------
-    (numpy.ndarray, numpy.ndarray, numpy.ndarray)
-        The slope of each segment starting at a point; zero after the last one.
+    times : numpy.ndarray, shape (k,)
+        Knot times, increasing, s; the first is 0.
+    angles : numpy.ndarray, shape (k,)
+        Pitch ``theta`` at the knots, rad.
+    slopes : numpy.ndarray, shape (k,)
+        Slope of the segment starting at each knot, rad/s; zero after the last one.
     """
     if program is None:
         times, angles = np.array([0.0]), np.array([np.pi / 2])
@@ -98,17 +103,18 @@ def pitch_command(knots, t):
 
     Parameters
     ----------
-    knots : tuple
-        From :func:`pitch_knots`.
+    knots : tuple of 3 numpy.ndarray
+        ``(times, angles, slopes)`` from :func:`pitch_knots`.
     t : float or array_like
         Time, s.
 
     Returns
     -------
-    (numpy.ndarray, numpy.ndarray)
-        ``theta`` (rad) and ``dtheta/dt`` (rad/s), the slope of the segment
-        that starts at or before ``t`` (zero before the first and after the last
-        point).
+    theta : numpy.ndarray, shape of ``t``
+        Commanded pitch, rad.
+    rate : numpy.ndarray, shape of ``t``
+        ``dtheta/dt``, rad/s: the slope of the segment that starts at or
+        before ``t`` (zero before the first and after the last point).
     """
     times, angles, slopes = knots
     segment = np.searchsorted(times, t, side="right") - 1
@@ -174,10 +180,5 @@ def fly(plant, params, program, wind, t_start, t_end, dt=0.1):
                      (p[i_T] - axial) / total, theta))
         if k + 1 == len(times):
             break
-        step = times[k + 1] - t
-        k1 = deriv(t, y, p)
-        k2 = deriv(t + step / 2, y + step / 2 * k1, p)
-        k3 = deriv(t + step / 2, y + step / 2 * k2, p)
-        k4 = deriv(t + step, y + step * k3, p)
-        y = y + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        y = rk4_step(lambda z, tau, t=t, p=p: deriv(t + tau, z, p), y, times[k + 1] - t)
     return Trajectory(*(np.array(column, float) for column in zip(*rows)))
