@@ -14,6 +14,7 @@ from sympy.printing.pycode import PythonCodePrinter
 
 from .equations_of_motion import derive
 from .pitch_linear import a_x_symbol, linearize_pitch, u0_symbol
+from .rotation import dcm
 
 __all__ = ["Emitter", "Model", "CseBlock", "cse_block", "build_model", "source_hash", "header_lines", "print_expr",
            "read_arguments"]
@@ -25,6 +26,14 @@ def print_expr(expr):
     """Python text of ``expr`` using bare ``sin``, ``cos`` and ``sqrt``.
 
     NumPy and CasADi both export those names, so one text serves both backends.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+
+    Returns
+    -------
+    str
     """
     return _PRINTER.doprint(expr)
 
@@ -34,6 +43,18 @@ def read_arguments(block, eom):
 
     Arguments arrive as ``_x``, ``_u``, ``_p`` and ``_u0``: the state names
     ``u``, ``p`` and ``q`` would shadow undecorated ones.
+
+    Parameters
+    ----------
+    block : CseBlock
+    eom : EquationsOfMotion
+        Its ``x``, ``u`` and ``p`` give each symbol's position in its argument.
+
+    Returns
+    -------
+    list of str
+        One indented line per symbol of ``block.free_symbols()``, in that
+        order, e.g. ``"    m = _p[0]"``.
     """
     where = {s: f"_{arg}[{k}]" for arg, vec in (("x", eom.x), ("u", eom.u), ("p", eom.p)) for k, s in enumerate(vec)}
     where[u0_symbol] = "_u0"
@@ -51,6 +72,7 @@ class CseBlock:
     args : tuple of str
         Argument names: the vectors ``"x"``, ``"u"``, ``"p"`` and the scalar ``"u0"``.
     replacements : list of (sympy.Symbol, sympy.Expr)
+        Subexpressions in evaluation order; each reads only earlier ones.
     outputs : dict of str to sympy.Matrix
         Outputs after substitution of the replacements.
     ops : int
@@ -64,7 +86,14 @@ class CseBlock:
     ops: int
 
     def free_symbols(self):
-        """Symbols the block reads, sorted by name for stable output."""
+        """Symbols the block reads, sorted by name for stable output.
+
+        Returns
+        -------
+        list of sympy.Symbol
+            State, input and parameter symbols (and ``u0``) of the outputs and
+            replacements, without the replacement symbols.
+        """
         found = set()
         for _, expr in self.replacements:
             found |= expr.free_symbols
@@ -75,7 +104,21 @@ class CseBlock:
 
 
 def cse_block(name, args, outputs):
-    """Apply CSE jointly to every matrix in ``outputs``."""
+    """Apply CSE jointly to every matrix in ``outputs``.
+
+    Parameters
+    ----------
+    name : str
+        Function name.
+    args : tuple of str
+        Argument names, as :attr:`CseBlock.args`.
+    outputs : dict of str to sympy.Matrix
+        Output name to matrix, in the order the function returns them.
+
+    Returns
+    -------
+    CseBlock
+    """
     mats = list(outputs.values())
     replacements, reduced = sp.cse(mats, symbols=sp.numbered_symbols("_c"), order="canonical")
     ops = sum(sp.count_ops(e) for _, e in replacements) + sum(sp.count_ops(m) for m in reduced)
@@ -89,11 +132,13 @@ class Model:
     Attributes
     ----------
     eom : EquationsOfMotion
+        From :func:`~.equations_of_motion.derive`.
     pitch : PitchLinearization
+        From :func:`~.pitch_linear.linearize_pitch` of ``eom``.
     blocks : dict of str to CseBlock
         ``mass_matrix``, ``forcing``, ``dynamics`` (M, f and the kinematics under
-        one CSE, as the rhs uses them), ``pitch_state_space`` and, for one mode,
-        ``pitch_tf``.
+        one CSE, as the rhs uses them), ``attitude`` (the DCM ``C(q)`` of the
+        state's quaternion), ``pitch_state_space`` and, for one mode, ``pitch_tf``.
     """
 
     eom: object
@@ -107,7 +152,17 @@ class Model:
 
 
 def build_model(modes):
-    """Derive, linearize and CSE everything for ``modes`` slosh modes."""
+    """Derive, linearize and CSE everything for ``modes`` slosh modes.
+
+    Parameters
+    ----------
+    modes : int
+        Number of slosh modes, ``>= 1``.
+
+    Returns
+    -------
+    Model
+    """
     eom = derive(modes)
     pitch = linearize_pitch(eom)
     f = eom.f
@@ -116,6 +171,7 @@ def build_model(modes):
         cse_block("mass_matrix", ("x", "p"), {"M": eom.M}),
         cse_block("forcing", ("x", "u", "p"), {"f": f}),
         cse_block("dynamics", ("x", "u", "p"), {"M": eom.M, "f": f, "kinematics": eom.kinematics}),
+        cse_block("attitude", ("x",), {"C": dcm(*(s for s in eom.x if s.name in ("q_w", "q_x", "q_y", "q_z")))}),
         cse_block("pitch_state_space", ("p", "u0"),
                   {"E": pitch.E, "A": pitch.A.xreplace(a_x), "B": pitch.B}),
     ]
@@ -126,7 +182,13 @@ def build_model(modes):
 
 
 def source_hash():
-    """SHA-256 over the ``derive/`` sources, by relative path then bytes."""
+    """SHA-256 over the ``derive/`` sources, by relative path then bytes.
+
+    Returns
+    -------
+    str
+        Hex digest, 64 characters.
+    """
     h = hashlib.sha256()
     root = Path(__file__).resolve().parent
     for path in sorted(root.glob("*.py")):
@@ -136,7 +198,20 @@ def source_hash():
 
 
 def header_lines(digest, ops):
-    """The 'do not edit' header, without comment markers."""
+    """The 'do not edit' header, without comment markers.
+
+    Parameters
+    ----------
+    digest : str
+        From :func:`source_hash`.
+    ops : dict of str to int
+        Operation count per block name (:attr:`Model.ops`); empty writes ``ops: -``.
+
+    Returns
+    -------
+    list of str
+        Three lines.
+    """
     counts = ", ".join(f"{name}={n}" for name, n in ops.items())
     return [
         "generated by make derive — do not edit",
@@ -149,7 +224,18 @@ class Emitter:
     """One backend: file name and text for one mode count."""
 
     def filename(self, modes):
-        """Name of the file written for ``modes`` slosh modes."""
+        """Name of the file written for ``modes`` slosh modes.
+
+        Parameters
+        ----------
+        modes : int
+            Number of slosh modes.
+
+        Returns
+        -------
+        str
+            File name inside ``generated/``.
+        """
         raise NotImplementedError
 
     def render(self, model, digest):
@@ -161,5 +247,10 @@ class Emitter:
             From :func:`build_model`.
         digest : str
             From :func:`source_hash`.
+
+        Returns
+        -------
+        str
+            Complete file text.
         """
         raise NotImplementedError

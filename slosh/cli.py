@@ -10,18 +10,23 @@
   (:mod:`slosh.campaign.montecarlo`).
 
 Exit status 0 on success, 2 on a usage error or invalid input (one line on
-stderr, nothing on stdout, no file written).
+stderr, nothing on stdout, no file written). Output folders follow the write
+rule of :mod:`slosh.output`.
 """
 
 import argparse
 import json
+import os
 import sys
+from pathlib import Path
 
 import numpy as np
 
+from slosh.campaign.montecarlo import MAX_RUNS, bounded_integer, main_montecarlo
 from slosh.campaign.montecarlo import add_parser as add_montecarlo_parser
-from slosh.campaign.montecarlo import main_montecarlo
 from slosh.errors import InputError
+from slosh.output import check_folder, safe_name
+from slosh.sim.scenario import MAX_SEED
 
 __all__ = ["main"]
 
@@ -97,13 +102,38 @@ def _plot(schedule, path):
     plt.close(fig)
 
 
+_PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _check_plot(path):
+    """Refuse a ``--plot`` target before the work: only a new file, or a PNG (an earlier plot), is replaced."""
+    if path is None:
+        return
+    target = Path(path)
+    if target.is_dir() or target.is_symlink() or (target.exists() and not target.is_file()):
+        raise InputError("command line", "--plot", path, "must be a PNG file, not a folder or a link")
+    if target.exists():
+        with open(target, "rb") as handle:
+            if handle.read(len(_PNG)) != _PNG:
+                raise InputError("command line", "--plot", path, "is an existing file that is not a PNG: slosh "
+                                                                 "replaces only a plot")
+    if not target.absolute().parent.is_dir():
+        raise InputError("command line", "--plot", path, "must be in an existing folder")
+
+
 def _plotted(draw, subject, path):
-    """Draw ``subject`` into ``path``; on an OS error say so in one line and return False."""
+    """Draw ``subject`` into ``path`` (a temporary file, then one rename); on an OS error say so and return False."""
+    target = Path(path).absolute()
+    tmp = target.with_name(f".{target.stem}.{os.getpid()}.tmp{target.suffix}")
     try:
-        draw(subject, path)
+        draw(subject, tmp)
+        os.replace(tmp, target)
     except OSError as error:
         print(f"{path}: cannot write the plot ({error.strerror})", file=sys.stderr)
         return False
+    finally:
+        if tmp.exists():
+            tmp.unlink()
     return True
 
 
@@ -111,6 +141,7 @@ def _vehicle_show(args):
     from slosh.vehicle.schedule import Schedule
 
     try:
+        _check_plot(args.plot)
         schedule = Schedule(args.vehicle)
     except InputError as error:
         print(error, file=sys.stderr)
@@ -135,9 +166,22 @@ def _linear_report(lin, schedule):
         "poles": _complex_pairs(lin.poles), "zeros": _complex_pairs(lin.zeros),
         "rigid": {"num": [float(c) for c in rigid.num[0][0]], "den": [float(c) for c in rigid.den[0][0]],
                   "poles": _complex_pairs(rigid.poles())},
-        "slosh_modes": [{"label": label, "frequency_hz": float(f), "damping": float(z)}
-                        for label, f, z in zip(schedule.mode_labels, lin.slosh_frequency, lin.slosh_damping)],
+        "slosh_modes": [{"label": label, "empty": bool(e), "frequency_hz": None if e else float(f),
+                         "damping": None if e else float(z)}
+                        for label, e, f, z in zip(schedule.mode_labels, _empty_modes(schedule, lin.t),
+                                                  lin.slosh_frequency, lin.slosh_damping)],
     }
+
+
+def _empty_modes(schedule, t):
+    """Per slosh mode, whether its tank is empty at ``t`` (at and after burnout): no mode to report."""
+    from slosh.vehicle.mass_properties import propellant_mass
+
+    v = schedule.vehicle
+    if v.form != "physical":
+        return [False] * schedule.modes
+    left = propellant_mass(v, t)
+    return [bool(m <= 0) for m, tank in zip(left, v.tanks) for _ in range(tank.modes)]
 
 
 def _linear_text(report):
@@ -148,7 +192,8 @@ def _linear_text(report):
              f"  num: {poly(report['num'])}", f"  den: {poly(report['den'])}",
              f"poles: {fmt(report['poles'])}", f"zeros: {fmt(report['zeros'])}",
              f"rigid poles: {fmt(report['rigid']['poles'])}"]
-    lines += [f"slosh {m['label']}: {m['frequency_hz']:.4f} Hz, damping {m['damping']:.4g}"
+    lines += [f"slosh {m['label']}: tank empty, no slosh" if m["empty"] else
+              f"slosh {m['label']}: {m['frequency_hz']:.4f} Hz, damping {m['damping']:.4g}"
               for m in report["slosh_modes"]]
     return lines
 
@@ -187,6 +232,9 @@ def _linearize(args):
     from slosh.vehicle.schedule import Schedule
 
     try:
+        if not np.isfinite(args.t):
+            raise InputError("command line", "--t", args.t, "must be a finite flight time, s")
+        _check_plot(args.plot)
         schedule = Schedule(args.vehicle)
         lin = linearize(schedule, args.t)
     except ValueError as error:  # InputError is one
@@ -205,6 +253,9 @@ def _replay(args):
     from slosh.campaign.montecarlo import replay
 
     try:
+        bounded_integer("command line", "--mc-run", args.mc_run, 0, MAX_RUNS - 1)
+        if args.mc_seed is not None:
+            bounded_integer("command line", "--mc-seed", args.mc_seed, 0, MAX_SEED)
         campaign = load_campaign(args.scenario)
         flight = replay(args.scenario, args.mc_seed, args.mc_run)
     except ValueError as error:
@@ -225,7 +276,8 @@ def _sim(args):
 
     try:
         scenario = load_scenario(args.scenario)
-        out = args.out or f"results/{scenario.name}"
+        out = args.out or f"results/{safe_name(scenario.name)}"
+        check_folder(out)  # before the flights: a folder slosh may not write is refused now
 
         def progress(case, fraction):
             print(f"\r  {case:>8}: {100 * fraction:5.1f} %", end="" if fraction < 1 else "\n",
@@ -261,4 +313,8 @@ def main(argv=None):
     """
     args = _parser().parse_args(argv)
     commands = {"vehicle": _vehicle_show, "linearize": _linearize, "sim": _sim, "montecarlo": main_montecarlo}
-    return commands[args.command](args)
+    try:
+        return commands[args.command](args)
+    except InputError as error:  # e.g. the results folder changed under a running simulation
+        print(error, file=sys.stderr)
+        return 2

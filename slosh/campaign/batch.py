@@ -121,7 +121,7 @@ def nominal(campaign):
                    t=fi.t, inputs=np.ascontiguousarray(fi.inputs.T), x0=cl.initial_state(loop, schedule, scenario),
                    altitude=schedule.altitude(fi.t), accel=schedule.accel(fi.t), grid=grid,
                    grid_params=schedule.params(grid), grid_altitude=schedule.altitude(grid),
-                   grid_speed=schedule.speed(grid), grid_accel=schedule.accel(grid), reference_db=band,
+                   grid_speed=schedule.axial_air_speed(grid), grid_accel=schedule.accel(grid), reference_db=band,
                    first_excitation_s=first)
 
 

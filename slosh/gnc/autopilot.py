@@ -31,11 +31,13 @@ omega_c``, then checks the margins of the sampled loop with every lag in it.
 """
 
 import math
+import numbers
 from dataclasses import dataclass, fields
 from functools import lru_cache
 
 import numpy as np
 
+from slosh.errors import InputError
 from slosh.gnc.notch import NUMPY_OPS
 
 __all__ = [
@@ -51,16 +53,23 @@ __all__ = [
 _INT_KEYS = ("delay_steps",)
 
 
+def _finite(value):
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an integer too large for a float
+        return False
+
+
 def _violation(values):
     """First ``(key, rule)`` that ``values`` (a full field mapping) breaks, or None."""
     dt = values["dt"]
-    if not (isinstance(dt, (int, float)) and not isinstance(dt, bool) and 0 < dt <= 1):
+    if not (isinstance(dt, numbers.Real) and not isinstance(dt, bool) and 0 < dt <= 1):
         return "dt", "must be a number in (0, 1] s"
     for key, value in values.items():
         if key in _INT_KEYS:
-            if not (isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 10):
+            if not (isinstance(value, numbers.Integral) and not isinstance(value, bool) and 0 <= value <= 10):
                 return key, "must be an integer in 0 .. 10"
-        elif isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        elif isinstance(value, bool) or not isinstance(value, numbers.Real) or not _finite(value):
             return key, "must be a finite number"
     nyquist = math.pi / dt
     for key in ("gyro_omega", "bending_omega"):
@@ -140,16 +149,20 @@ class LoopConfig:
         source : str
             Named first in error messages (e.g. the scenario file).
 
+        Returns
+        -------
+        LoopConfig
+
         Raises
         ------
-        ValueError
+        slosh.errors.InputError
             One line, ``"<source>: autopilot.<key> = <value>: <rule>"``, for the
             first unknown key or broken rule.
         """
         names = [f.name for f in fields(cls)]
         for key, value in mapping.items():
             if key not in names:
-                raise ValueError(f"{source}: autopilot.{key} = {value!r}: unknown key; known: {', '.join(names)}")
+                raise InputError(source, f"autopilot.{key}", value, f"unknown key; known: {', '.join(names)}")
         values = {name: getattr(cls, name) for name in names} | dict(mapping)
         _raise_on_violation(values, source)
         return cls(**values)
@@ -159,7 +172,7 @@ def _raise_on_violation(values, source):
     found = _violation(values)
     if found is not None:
         key, rule = found
-        raise ValueError(f"{source}: autopilot.{key} = {values[key]!r}: {rule}")
+        raise InputError(source, f"autopilot.{key}", values[key], rule)
 
 
 @lru_cache(maxsize=64)
@@ -192,12 +205,30 @@ def second_order_lowpass(omega, zeta, dt):
 
 
 def rate_filter_state_names():
-    """Names of the rate-filter state: transposed direct form II states of the two sections."""
+    """Names of the rate-filter state: transposed direct form II states of the two sections.
+
+    Returns
+    -------
+    tuple of str
+        ``("gyro_1", "gyro_2", "bending_1", "bending_2")``.
+    """
     return ("gyro_1", "gyro_2", "bending_1", "bending_2")
 
 
 def initial_rate_filter_state(config, rate=0.0):
-    """Rate-filter state of ``config`` in steady state at a constant body rate ``rate`` (rad/s)."""
+    """Rate-filter state of ``config`` in steady state at a constant body rate ``rate`` (rad/s).
+
+    Parameters
+    ----------
+    config : LoopConfig
+    rate : float or numpy.ndarray, shape (N,)
+        Constant gyro input, rad/s.
+
+    Returns
+    -------
+    numpy.ndarray, shape (4,) or (4, N)
+        In the order of :func:`rate_filter_state_names`, rad/s.
+    """
     state = []
     for b, a in _sections(config):
         # steady state of transposed DF II with unit DC gain: output = input = rate
@@ -227,8 +258,10 @@ def rate_filter_update(state, rate, config, ops=NUMPY_OPS):
 
     Returns
     -------
-    new_state : same kind as ``state``
-    filtered : bending-filtered rate, rad/s (the notch's input).
+    new_state : numpy.ndarray, shape (4,) or (4, N), or casadi.SX, shape (4, 1)
+        As ``state``.
+    filtered : float or numpy.ndarray, shape (N,), or casadi.SX
+        Bending-filtered rate, rad/s (the notch's input).
     """
     v, new = rate, []
     for i, (b, a) in enumerate(_sections(config)):
@@ -240,7 +273,18 @@ def rate_filter_update(state, rate, config, ops=NUMPY_OPS):
 
 
 def initial_pid_state(integral=0.0):
-    """PID state: the integral term in gimbal units, rad (e.g. a trim gimbal angle)."""
+    """PID state: the integral term in gimbal units, rad (e.g. a trim gimbal angle).
+
+    Parameters
+    ----------
+    integral : float
+        Initial integral term, rad.
+
+    Returns
+    -------
+    numpy.ndarray, shape (1,)
+        ``[i]``, rad.
+    """
     return np.array([integral], dtype=float)
 
 
@@ -269,7 +313,10 @@ def pid_update(state, theta_cmd, theta_nav, rate_filtered, gains, limit, ops=NUM
 
     Returns
     -------
-    new_state, delta_cmd
+    new_state : numpy.ndarray, shape (1,) or (1, N), or casadi.SX, shape (1, 1)
+        ``[i]``, rad.
+    delta_cmd : float or numpy.ndarray, shape (N,), or casadi.SX
+        Gimbal command, rad, within ``+-limit``.
     """
     kp, ki_dt, kd = gains
     e = theta_cmd - theta_nav

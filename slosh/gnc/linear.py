@@ -18,6 +18,7 @@ import casadi as ca
 import control
 import numpy as np
 
+from slosh.errors import InputError
 from slosh.plant import Plant
 
 __all__ = ["pitch_coefficients", "pitch_tf", "slosh_modes", "Linearization", "linearize", "Trim", "TrimError", "trim",
@@ -72,7 +73,7 @@ def pitch_coefficients(p, u0, modes):
     p : array_like, shape ``(n_p,)`` or ``(n_p, N)``
         In ``Plant(modes).param_names`` order.
     u0 : float or array_like, shape ``(N,)``
-        Reference axial speed, m/s.
+        Reference speed: the air-relative axial speed, m/s.
     modes : int
 
     Returns
@@ -105,8 +106,16 @@ def pitch_tf(params, u0, modes=1):
     params : mapping of str to float
         Names of ``docs/conventions.md`` to values; names the pitch model does not read may be omitted.
     u0 : float
-        Reference axial speed, m/s.
+        Reference speed: the air-relative axial speed, m/s.
     modes : int
+        Number of slosh modes of the model.
+
+    Returns
+    -------
+    control.TransferFunction
+        SISO ``q/delta_p`` (rad/s per rad), numerator of order ``2 modes + 1``
+        and denominator of order ``2 modes + 2`` (less any exact factors of
+        ``s`` shared without aerodynamics).
 
     Raises
     ------
@@ -118,24 +127,39 @@ def pitch_tf(params, u0, modes=1):
     return _tf(num, den)
 
 
-def _rigid(p, modes):
+def _rigid(p, plant):
     """The same parameters with every slosh mass removed."""
     p = np.array(p, dtype=float, copy=True)
-    p[16::6] = 0.0
+    p[plant.index("m_s")] = 0.0
     return p
 
 
 def reference_state(schedule, t, modes):
-    """Nominal state at time(s) ``t``: trajectory position, attitude and velocity, slosh at rest."""
+    """Nominal state at time(s) ``t``: trajectory position, attitude and velocity, slosh at rest.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+    t : float or array_like, shape ``(N,)``
+        Flight time(s), s.
+    modes : int
+        Slosh modes of the state.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(13 + 4 modes, N)`` (``N = 1`` for a scalar ``t``), rows in ``Plant(modes).state_names`` order.
+    """
+    plant = Plant(modes)
     t = np.atleast_1d(np.asarray(t, dtype=float))
     theta = schedule.theta(t)
     u, w = schedule.body_velocity(t)
-    x = np.zeros((13 + 4 * modes, t.size))
-    x[0] = np.interp(t, schedule.trajectory.t, schedule.trajectory.downrange)
-    x[2] = -schedule.altitude(t)
-    x[3], x[5] = np.cos(theta / 2), np.sin(theta / 2)  # rotation about y_I by theta
-    x[7], x[9] = u, w
-    x[11] = schedule.pitch_rate(t)  # q = theta_dot for a rotation about y_I
+    x = np.zeros((len(plant.state_names), t.size))
+    x[plant.index("x_I")] = np.interp(t, schedule.trajectory.t, schedule.trajectory.downrange)
+    x[plant.index("z_I")] = -schedule.altitude(t)
+    x[plant.index("q_w")], x[plant.index("q_y")] = np.cos(theta / 2), np.sin(theta / 2)  # about y_I by theta
+    x[plant.index("u")], x[plant.index("w")] = u, w
+    x[plant.index("q")] = schedule.pitch_rate(t)  # q = theta_dot for a rotation about y_I
     return x
 
 
@@ -150,7 +174,8 @@ class Linearization:
     ----------
     t : float or ndarray
     u0 : float or ndarray
-        Reference speed, m/s.
+        Reference speed of the pitch model: the nominal air-relative axial
+        speed ``u - (C^T wind)_x``, m/s.
     pitch_tf, pitch_tf_rigid : control.TransferFunction or list
         ``q/delta_p`` with and without slosh.
     ss : control.StateSpace or list
@@ -186,6 +211,8 @@ def _as_schedule(vehicle):
 
 def _check_times(schedule, t):
     t = np.asarray(t, dtype=float)
+    if t.ndim > 1:
+        raise InputError("linearize", "t.shape", t.shape, "must be a scalar or 1-D")
     bad = t[(t < schedule.t_start) | (t > schedule.t_end) | ~np.isfinite(t)]
     if bad.size:
         raise ValueError(f"t = {bad.flat[0]:g}: must lie in the schedule span "
@@ -220,7 +247,7 @@ def slosh_modes(p, u0, modes):
     p : ndarray, shape ``(n_p, N)``
         Parameter vectors in ``Plant(modes).param_names`` order.
     u0 : ndarray, shape ``(N,)``
-        Reference speeds, m/s.
+        Reference speeds (air-relative axial), m/s.
     modes : int
 
     Returns
@@ -232,8 +259,7 @@ def slosh_modes(p, u0, modes):
     E, A, _ = plant.pitch_state_space(p, u0)
     # E is the pitch model's mass matrix (invertible): one batched eigenvalue call for all columns
     poles = np.linalg.eigvals(np.linalg.solve(np.moveaxis(E, -1, 0), np.moveaxis(A, -1, 0)))
-    omegas = p[[plant.param_names.index(f"omega_z{i}") for i in range(1, modes + 1)]].T
-    return _slosh_poles(poles, omegas)
+    return _slosh_poles(poles, p[plant.index("omega_z")].T)
 
 
 def linearize(vehicle, t):
@@ -261,16 +287,15 @@ def linearize(vehicle, t):
     tt = np.atleast_1d(t)
     modes = schedule.modes
     p = schedule.params(tt).reshape(len(schedule.param_names), tt.size)
-    u0 = schedule.speed(tt)
+    u0 = schedule.axial_air_speed(tt)
     num, den = pitch_coefficients(p, u0, modes)
     num_r, den_r = _numeric_coefficients(*(a[:2, :2] if a.ndim == 3 else a[:2]
-                                           for a in Plant(modes).pitch_state_space(_rigid(p, modes), u0)))
+                                           for a in Plant(modes).pitch_state_space(_rigid(p, Plant(modes)), u0)))
     tfs = [_tf(num[:, k], den[:, k]) for k in range(tt.size)]
     rigid = [_tf(num_r[:, k], den_r[:, k]) for k in range(tt.size)]
-    poles = np.array([np.sort_complex(np.roots(den[:, k])) for k in range(tt.size)])
-    zeros = np.array([np.sort_complex(np.roots(np.trim_zeros(num[:, k], "f"))) for k in range(tt.size)])
-    omegas = p[[schedule.param_names.index(f"omega_z{i}") for i in range(1, modes + 1)]].T
-    freq, damp = _slosh_poles(poles, omegas)
+    poles = np.array([np.sort_complex(tf.poles()) for tf in tfs])
+    zeros = np.array([np.sort_complex(tf.zeros()) for tf in tfs])
+    freq, damp = _slosh_poles(poles, p[schedule.plant.index("omega_z")].T)
 
     plant = schedule.plant
     x, u, pp = ca.SX.sym("x", len(plant.state_names)), ca.SX.sym("u", 2), ca.SX.sym("p", len(plant.param_names))
@@ -341,6 +366,19 @@ def trim(vehicle, t):
     attitude and how much the angle of attack must change to keep the flight
     path.  Pitch plane only: the yaw-plane states and ``delta_y`` stay zero.
 
+    Parameters
+    ----------
+    vehicle : slosh.vehicle.schedule.Schedule or slosh.vehicle.definition.Vehicle or str
+        A schedule, or anything ``Schedule`` accepts.
+    t : float
+        Flight time, s, inside the schedule span.
+
+    Returns
+    -------
+    Trim
+        Gimbal angle, angles of attack, static slosh displacements (shape
+        ``(modes,)``) and the trimmed state (shape ``(13 + 4 modes,)``).
+
     Raises
     ------
     TrimError
@@ -353,21 +391,24 @@ def trim(vehicle, t):
     x0 = reference_state(schedule, t, n)[:, 0]
     traj = schedule.trajectory
     w_dot_nominal = float(np.interp(t, traj.t, np.gradient(traj.w, traj.t)))
-    speed = float(np.hypot(x0[7], x0[9]))
+    i_u, i_w = plant.index("u"), plant.index("w")
+    speed = float(np.hypot(x0[i_u], x0[i_w]))
     if speed < 1.0:
         raise TrimError(f"trim at t = {t:g} s of vehicle {schedule.vehicle.name}: speed {speed:.3g} m/s, "
                         "the angle of attack is undefined below 1 m/s")
     z = ca.SX.sym("z", 2 + n)  # alpha, delta_p, e_z1..
-    x = ca.vertcat(ca.DM(x0[:7]), speed * ca.cos(z[0]), 0, speed * ca.sin(z[0]), ca.DM(x0[10:13]),
-                   *[v for i in range(n) for v in (0, z[2 + i])], ca.DM.zeros(2 * n))
+    x = ca.SX(ca.DM(x0))
+    x[i_u], x[i_w] = speed * ca.cos(z[0]), speed * ca.sin(z[0])
+    for i, k in enumerate(range(len(x0))[plant.index("e_z")]):
+        x[k] = z[2 + i]
     xdot = plant.casadi_rhs(x, ca.vertcat(z[1], 0), p)
-    rows = [9, 11] + [13 + 2 * n + 2 * i + 1 for i in range(n)]
+    rows = [i_w, plant.index("q"), *range(len(x0))[plant.index("de_z")]]
     residual = ca.Function("trim_residual", [z], [xdot[rows] - ca.vertcat(w_dot_nominal, ca.DM.zeros(1 + n))])
     solver = ca.rootfinder("trim", "newton", residual, {"abstol": 1e-12, "max_iter": 50, "error_on_fail": False})
-    guess = np.concatenate([[np.arctan2(x0[9], x0[7]), 0.0], np.zeros(n)])
+    guess = np.concatenate([[np.arctan2(x0[i_w], x0[i_u]), 0.0], np.zeros(n)])
     sol = np.asarray(solver(guess)).ravel()
     res = float(np.max(np.abs(np.asarray(residual(sol)))))
-    stiffness = p[[schedule.param_names.index(f"omega_z{i}") for i in range(1, n + 1)]]
+    stiffness = p[plant.index("omega_z")]
     if np.any(stiffness <= 0):
         raise TrimError(f"trim at t = {t:g} s of vehicle {schedule.vehicle.name}: a slosh mode has no restoring "
                         "stiffness (omega_z = 0: empty tank), so its static displacement is undefined")
@@ -379,9 +420,7 @@ def trim(vehicle, t):
         raise TrimError(f"trim at t = {t:g} s of vehicle {schedule.vehicle.name}: needs delta_p = "
                         f"{np.degrees(sol[1]):.2f} deg, outside the gimbal limit of +-{np.degrees(limit):.2f} deg")
     state = np.asarray(ca.Function("trim_state", [z], [x])(sol)).ravel()
-    wind = np.array([p[schedule.param_names.index(k)] for k in ("wind_x", "wind_y", "wind_z")])
-    qw, qy = state[3], state[5]
-    C = np.array([[1 - 2 * qy**2, 0, 2 * qw * qy], [0, 1, 0], [-2 * qw * qy, 0, 1 - 2 * qy**2]])
-    v_air = state[7:10] - C.T @ wind
+    wind = p[[plant.index(k) for k in ("wind_x", "wind_y", "wind_z")]]
+    v_air = state[plant.index("velocity")] - plant.dcm(state).T @ wind
     return Trim(t=t, delta_p=float(sol[1]), alpha=float(sol[0]), alpha_air=float(np.arctan2(v_air[2], v_air[0])),
                 e_z=sol[2:], state=state, residual=res)

@@ -93,6 +93,9 @@ class Loop:
     gimbal_limit, rate_limit, omega_a, zeta_a : float
         TVC actuator: limits (rad, rad/s), natural frequency and damping.
     dt : float
+    conditions : casadi.Function or None
+        ``Schedule.flown_conditions()`` when the scenario takes the flight
+        condition from the flown state; ``None`` keeps the scheduled one.
     """
 
     case: str
@@ -107,6 +110,7 @@ class Loop:
     omega_a: float
     zeta_a: float
     dt: float
+    conditions: object = None
 
     @property
     def n_notch(self):
@@ -214,6 +218,9 @@ def step(loop, state, inputs, ops):
     s = _split(state, loop.state_layout)
     i = _split(inputs, loop.input_layout)
     x, p, dt = s["x"], i["p"], loop.dt
+    if loop.conditions is not None:  # density, wind and aerodynamics at the flown altitude and Mach
+        p = loop.conditions(x, p)
+        p = p if isinstance(p, ca.SX) else np.asarray(p).ravel()
     gains = (i["gains"][0], i["gains"][1], i["gains"][2])
     theta_cmd = i["theta_cmd"][0]
 
@@ -275,7 +282,7 @@ def reference_matrices(schedule, t, loop):
 
     States ``[w, q, theta, delta, delta_dot]``, inputs ``[delta_cmd, q_nom]``:
     the rigid pitch dynamics of ``Plant.pitch_state_space`` with the slosh
-    masses removed, about the nominal speed, plus the linear TVC actuator.
+    masses removed, about the nominal air-relative axial speed, plus the linear TVC actuator.
     ``w`` is driven by ``q - q_nom`` so the nominal turn of the trajectory does
     not count as angle of attack.
 
@@ -294,7 +301,7 @@ def reference_matrices(schedule, t, loop):
     """
     p = schedule.params(t).copy()
     p[16::6] = 0.0
-    E, A, B = schedule.plant.pitch_state_space(p, schedule.speed(t))
+    E, A, B = schedule.plant.pitch_state_space(p, schedule.axial_air_speed(t))
     E_inv = np.linalg.inv(np.moveaxis(E[:2, :2], -1, 0))
     Ar = np.einsum("nij,jkn->nik", E_inv, A[:2, :2])
     Br = np.einsum("nij,jn->ni", E_inv, B[:2])
@@ -329,7 +336,8 @@ def make_loop(case, schedule, scenario, config):
     return Loop(case=case, n_x=len(schedule.plant.state_names), n_p=len(schedule.param_names), config=config,
                 notch_settings=settings, fixed_k0=-float(np.cos(2 * np.pi * fixed * scenario.dt)), rho=opts.rho,
                 gimbal_limit=v.actuator.gimbal_limit, rate_limit=v.actuator.rate_limit,
-                omega_a=v.actuator.natural_frequency, zeta_a=v.actuator.damping, dt=scenario.dt)
+                omega_a=v.actuator.natural_frequency, zeta_a=v.actuator.damping, dt=scenario.dt,
+                conditions=schedule.flown_conditions() if scenario.flight_conditions == "flown" else None)
 
 
 def lift_off_frequency(schedule):
@@ -397,7 +405,7 @@ def slosh_pole_frequency(schedule, t):
     from slosh.gnc.linear import slosh_modes
 
     grid = time_grid(t, FREQUENCY_GRID_S)
-    f, _ = slosh_modes(schedule.params(grid), schedule.speed(grid), schedule.modes)
+    f, _ = slosh_modes(schedule.params(grid), schedule.axial_air_speed(grid), schedule.modes)
     return interpolate_rows(t, grid, f.T)
 
 

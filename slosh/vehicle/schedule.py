@@ -21,18 +21,30 @@ numbered tanks in file order, then modes within a tank, lowest first (lumped:
 file order). Times outside the span hold the end values.
 """
 
+import casadi as ca
 import numpy as np
 
-from slosh.vehicle.environment import G0, R_E, density, wind_velocity
-from slosh.vehicle.mass_properties import mass_properties, tank_slosh
-from slosh.plant import Plant
-from slosh.vehicle.trajectory import fly
 from slosh.errors import InputError
+from slosh.plant import Plant
 from slosh.vehicle.definition import Vehicle, load
+from slosh.vehicle.environment import G0, R_E, air, density, wind_velocity
+from slosh.vehicle.mass_properties import mass_properties, tank_slosh
+from slosh.vehicle.trajectory import fly
 
-__all__ = ["Schedule", "SLOSH_MASS_FLOOR"]
+__all__ = ["Schedule", "SLOSH_MASS_FLOOR", "FLOWN_CONDITION_PARAMS"]
 
 SLOSH_MASS_FLOOR = 1e-6  # fraction of a tank's initial load
+FLOWN_CONDITION_PARAMS = ("rho", "wind_x", "wind_y", "wind_z", "C_A", "C_N_alpha", "x_cp")
+_ATMOSPHERE_STEP = 25.0  # m: table step of the flown-state atmosphere (log-linear density: 1e-6 relative)
+
+
+def _lookup(name, grid, values):
+    """Linear interpolation on SX, held beyond the ends (as ``numpy.interp``)."""
+    grid, values = np.asarray(grid, float), np.asarray(values, float)
+    if grid.size == 1:
+        return lambda z: ca.DM(values[0])
+    table = ca.interpolant(name, "linear", [grid], values)
+    return lambda z: table(ca.fmin(ca.fmax(z, grid[0]), grid[-1]))
 
 
 class Schedule:
@@ -47,7 +59,7 @@ class Schedule:
 
     Raises
     ------
-    slosh.vehicle.definition.InputError
+    slosh.errors.InputError
         If the vehicle is invalid or no plant was generated for its mode count.
 
     Attributes
@@ -102,35 +114,160 @@ class Schedule:
         return np.interp(t, self.trajectory.t, getattr(self.trajectory, name))
 
     def altitude(self, t):
-        """Nominal altitude, m."""
+        """Nominal altitude, m.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s; outside the span the end value is held.
+
+        Returns
+        -------
+        float or numpy.ndarray, shape of ``t``
+            ``h = -z_I``, m.
+        """
         return self._along("altitude", t)
 
     def speed(self, t):
-        """Nominal inertial speed, m/s."""
+        """Nominal inertial speed, m/s.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s; outside the span the end value is held.
+
+        Returns
+        -------
+        float or numpy.ndarray, shape of ``t``
+            ``|v_B|``, m/s.
+        """
         return self._along("speed", t)
 
+    def air_velocity(self, t):
+        """Nominal air-relative velocity in body axes, ``v_B - C(q)^T wind_I`` in the pitch plane.
+
+        Parameters
+        ----------
+        t : float or array_like, shape ``(N,)``
+            Flight time, s.
+
+        Returns
+        -------
+        u_a, w_a : numpy.ndarray
+            Axial and normal components, m/s, each of the shape of ``t``.
+        """
+        t = np.asarray(t, float)
+        theta = self.theta(t)
+        x = np.zeros((len(self.plant.state_names),) + t.shape)
+        x[self.plant.index("q_w")], x[self.plant.index("q_y")] = np.cos(theta / 2), np.sin(theta / 2)
+        wind = np.asarray(wind_velocity(self.vehicle.wind, self.altitude(t)), float)
+        wind_body = np.einsum("ji...,j...->i...", self.plant.dcm(x), wind)
+        u, w = self.body_velocity(t)
+        return u - wind_body[0], w - wind_body[2]
+
+    def axial_air_speed(self, t):
+        """Nominal air-relative axial speed ``u_a``, m/s: the ``u0`` of the pitch linearization.
+
+        Parameters
+        ----------
+        t : float or array_like, shape ``(N,)``
+            Flight time, s.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape of ``t``.
+        """
+        return self.air_velocity(t)[0]
+
     def mach(self, t):
-        """Nominal Mach number."""
+        """Nominal Mach number.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s; outside the span the end value is held.
+
+        Returns
+        -------
+        float or numpy.ndarray, shape of ``t``
+            Air-relative Mach number.
+        """
         return self._along("mach", t)
 
     def qbar(self, t):
-        """Nominal dynamic pressure, Pa."""
+        """Nominal dynamic pressure, Pa.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s; outside the span the end value is held.
+
+        Returns
+        -------
+        float or numpy.ndarray, shape of ``t``
+            Air-relative dynamic pressure, Pa.
+        """
         return self._along("qbar", t)
 
     def accel(self, t):
-        """Nominal axial specific force, m/s^2."""
+        """Nominal axial specific force, m/s^2.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s; outside the span the end value is held.
+
+        Returns
+        -------
+        float or numpy.ndarray, shape of ``t``
+            ``(T - axial aerodynamic force) / total mass``, m/s^2.
+        """
         return self._along("accel", t)
 
     def theta(self, t):
-        """Commanded pitch angle, rad."""
+        """Commanded pitch angle, rad.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s; outside the span the end value is held.
+
+        Returns
+        -------
+        float or numpy.ndarray, shape of ``t``
+            Pitch angle ``theta`` of the program, rad.
+        """
         return self._along("theta", t)
 
     def pitch_rate(self, t):
-        """Rate of the commanded pitch angle, rad/s (finite differences of the trajectory)."""
+        """Rate of the commanded pitch angle, rad/s (finite differences of the trajectory).
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s; outside the span the end value is held.
+
+        Returns
+        -------
+        float or numpy.ndarray, shape of ``t``
+            ``dtheta/dt``, rad/s.
+        """
         return np.interp(t, self.trajectory.t, np.gradient(self.trajectory.theta, self.trajectory.t))
 
     def body_velocity(self, t):
-        """Nominal body velocity components ``(u, w)``, m/s."""
+        """Nominal body velocity components ``(u, w)``, m/s.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s; outside the span the end value is held.
+
+        Returns
+        -------
+        u, w : float or numpy.ndarray, shape of ``t``
+            Velocity of O along ``x_B`` and ``z_B``, m/s.
+        """
         return self._along("u", t), self._along("w", t)
 
     def params(self, t):
@@ -153,6 +290,57 @@ class Schedule:
                                  self.mach(t), self.accel(t))
         return self._vector(values)
 
+    def flown_conditions(self):
+        """The flight condition read from the flown state instead of the nominal trajectory.
+
+        Altitude ``h = -z_I`` gives the density and speed of sound (US Standard
+        Atmosphere 1976, the tables of :mod:`slosh.vehicle.environment`) and the
+        wind; the air-relative speed ``|C(q) v_B - wind_I|`` over the speed of
+        sound gives the Mach number, and with it ``C_A``, ``C_N_alpha`` and the
+        centre of pressure (its station relative to O, ``x_cp - (x_gimbal - x_g)``).
+        Mass properties, thrust and the SP-106 frequencies stay those of the
+        schedule at that time. The wind is tabulated at its profile's
+        breakpoints and every 1/200 of the gust's length.
+
+        Returns
+        -------
+        casadi.Function
+            ``flown_conditions(x, p) -> p_flown``: ``x`` of shape ``(n_x,)``, ``p`` of
+            shape ``(n_p,)``, the same ``p`` with the rows of
+            :data:`FLOWN_CONDITION_PARAMS` replaced (for a lumped vehicle only
+            ``rho`` and the wind; it has no aerodynamics).
+        """
+        plant, v = self.plant, self.vehicle
+        x, p = ca.SX.sym("x", len(plant.state_names)), ca.SX.sym("p", len(plant.param_names))
+        h = -x[plant.index("z_I")]
+        grid = np.arange(-5000.0, 81020.0 + _ATMOSPHERE_STEP, _ATMOSPHERE_STEP)
+        rho_grid, sound_grid = air(grid)
+        rho = ca.exp(_lookup("log_density", grid, np.log(rho_grid))(h))
+        sound = _lookup("speed_of_sound", grid, sound_grid)(h)
+        if v.wind is None:
+            wind = ca.DM.zeros(3)
+        else:
+            heights = [v.wind.altitude]
+            if v.wind.gust is not None:
+                g = v.wind.gust
+                heights.append(np.linspace(g.start, g.start + g.length, 201))
+            heights = np.unique(np.concatenate(heights))
+            table = wind_velocity(v.wind, heights)
+            wind = ca.vertcat(_lookup("wind_x", heights, table[0])(h), _lookup("wind_y", heights, table[1])(h), 0)
+        out = ca.SX(p)
+        out[plant.index("rho")] = rho
+        for k, name in enumerate(("wind_x", "wind_y", "wind_z")):
+            out[plant.index(name)] = wind[k]
+        if v.form == "physical":
+            v_air = ca.mtimes(plant.casadi_attitude(x), x[plant.index("velocity")]) - wind
+            mach = ca.sqrt(ca.dot(v_air, v_air) + 1e-12) / sound  # smooth at rest, as the plant's air speed
+            a = v.aero
+            out[plant.index("C_A")] = _lookup("C_A", a.mach, a.C_A)(mach)
+            out[plant.index("C_N_alpha")] = _lookup("C_N_alpha", a.mach, a.C_N_alpha)(mach)
+            x_cg = v.engine.gimbal_station - p[plant.index("x_g")]
+            out[plant.index("x_cp")] = _lookup("x_cp", a.mach, a.x_cp)(mach) - x_cg
+        return ca.Function("flown_conditions", [x, p], [out], ["x", "p"], ["p_flown"])
+
     def _vector(self, values):
         shape = np.broadcast_shapes(*(np.shape(value) for value in values.values()))
         return np.array([np.broadcast_to(values[name], shape) for name in self.param_names], float)
@@ -170,7 +358,8 @@ class Schedule:
             # burnout: keep a floor of 1e-6 of the tank's load, far below any physical effect
             floor = [SLOSH_MASS_FLOOR * tank.mass for tank in v.tanks for _ in range(tank.modes)]
             for i, (m_s, station, z, lo) in enumerate(zip(mp.slosh_mass, mp.slosh_station, zeta, floor), start=1):
-                values.update({f"m_s{i}": np.maximum(m_s, lo), f"x_s{i}": station - mp.x_cg, f"zeta_y{i}": z, f"zeta_z{i}": z})
+                values.update({f"m_s{i}": np.maximum(m_s, lo), f"x_s{i}": station - mp.x_cg,
+                               f"zeta_y{i}": z, f"zeta_z{i}": z})
             return values
         tab = v.lumped
         for key in ("m", "I_xx", "I_yy", "I_zz", "T", "x_g"):
