@@ -536,6 +536,12 @@ def main():
     import flights
     import rk4
 
+    if sys.argv[1:] == ["--report"]:  # BENCHMARKS.md again from results.json (e.g. after make test-durations)
+        results = json.loads((ROOT / "benchmarks" / "results.json").read_text())
+        results["derive"] = {int(k): v for k, v in results["derive"].items()}
+        (ROOT / "BENCHMARKS.md").write_text(report(results) + "\n".join(end_to_end_lines(results)) + "\n")
+        return
+
     t_start = time.perf_counter()
     results = {"machine": machine(), "date": time.strftime("%Y-%m-%d %H:%M %Z"), "load": {"start": load()}}
     with tempfile.TemporaryDirectory() as tmp:

@@ -25,6 +25,7 @@ In signal order at step ``k`` (``docs/simulation.md``):
    second-order TVC actuator with its rate and position limits.
 """
 
+import dataclasses
 from dataclasses import dataclass
 from functools import lru_cache
 from types import SimpleNamespace
@@ -794,6 +795,9 @@ def _numpy_flight(loop, plant, x0, inputs, progress):
 def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_end=None, progress=None):
     """Fly several cases of one scenario, sharing their per-step inputs.
 
+    On the compiled backend the cases that run the same step code (``rigid`` and
+    ``pid``: the same loop, different inputs) fly as one batch through ``map``.
+
     Parameters
     ----------
     schedule : slosh.vehicle.schedule.Schedule
@@ -819,18 +823,32 @@ def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_en
     t_end = t_end or scenario.t_end or schedule.t_end
     shared = flight_inputs(schedule, scenario, loops[0], gains, t_end) if loops else None
     flights = {}
+    if backend == "numpy":
+        for loop in loops:
+            fi = case_inputs(shared, loop)
+            report = (lambda f, c=loop.case: progress(c, f)) if progress else None
+            states, outputs = _numpy_flight(loop, schedule.plant, initial_state(loop, schedule, scenario),
+                                            fi.inputs, report)
+            flights[loop.case] = finish(loop, schedule.plant, fi, states, outputs)
+        return flights
+    groups = {}  # cases that run the same step code fly as one batch
     for loop in loops:
-        fi = case_inputs(shared, loop)
-        x0 = initial_state(loop, schedule, scenario)
-        report = (lambda f, c=loop.case: progress(c, f)) if progress else None
-        if backend == "compiled":
-            states, outputs = fly_chunks(compiled_flight(loop, schedule.plant), x0[None, :],
-                                         np.ascontiguousarray(fi.inputs.T)[None], report)
-            states, outputs = np.ascontiguousarray(states[0].T), np.ascontiguousarray(outputs[0].T)
-        else:
-            states, outputs = _numpy_flight(loop, schedule.plant, x0, fi.inputs, report)
-        flights[loop.case] = finish(loop, schedule.plant, fi, states, outputs)
-    return flights
+        groups.setdefault(_step_code(loop), []).append(loop)
+    for code, members in groups.items():
+        fis = [case_inputs(shared, loop) for loop in members]
+        report = (lambda f, m=members: [progress(loop.case, f) for loop in m]) if progress else None
+        states, outputs = fly_chunks(compiled_flight(code, schedule.plant, len(members)),
+                                     np.stack([initial_state(loop, schedule, scenario) for loop in members]),
+                                     np.stack([fi.inputs.T for fi in fis]), report)
+        for b, (loop, fi) in enumerate(zip(members, fis)):
+            flights[loop.case] = finish(loop, schedule.plant, fi, np.ascontiguousarray(states[b].T),
+                                        np.ascontiguousarray(outputs[b].T))
+    return {case: flights[case] for case in cases}
+
+
+def _step_code(loop):
+    """The loop whose compiled step a case runs: ``rigid`` is ``pid``'s step (its inputs differ)."""
+    return dataclasses.replace(loop, case="pid") if loop.case == "rigid" else loop
 
 
 def run(schedule, scenario, case, gains, config, backend="compiled", t_end=None, progress=None):
