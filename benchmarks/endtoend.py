@@ -62,6 +62,44 @@ def make_sim(repeats=SIM_REPEATS):
             "load_1min_before": loads, "command": "python -m slosh sim --scenario default"}
 
 
+def sim_stages():
+    """Where the time of ``make sim`` goes: each stage timed in a child process, in order."""
+    code = """
+import json, pathlib, tempfile, time
+t = {}
+t0 = time.perf_counter()
+from slosh.gnc.autopilot import LoopConfig
+from slosh.gnc.design import design
+from slosh.sim import closed_loop as cl, figures, simulation
+from slosh.sim.scenario import load_scenario
+from slosh.vehicle.schedule import Schedule
+t["imports"] = time.perf_counter() - t0
+t0 = time.perf_counter(); sc = load_scenario("default"); schedule = Schedule(sc.vehicle)
+t["scenario and schedule (nominal trajectory)"] = time.perf_counter() - t0
+config = LoopConfig.from_mapping(sc.autopilot | {"dt": sc.dt}, sc.source)
+t0 = time.perf_counter(); gains = design(schedule, config); t["gain design (with its margins)"] = time.perf_counter() - t0
+t0 = time.perf_counter(); flights = cl.run_cases(schedule, sc, cl.CASES, gains, config)
+t["per-step inputs and the flights of every case"] = time.perf_counter() - t0
+sim = simulation.Simulation(sc, schedule, config, gains, flights, "compiled")
+t0 = time.perf_counter(); data, analysis = simulation.summary(sim); t["summary (analysis)"] = time.perf_counter() - t0
+t0 = time.perf_counter()
+with tempfile.TemporaryDirectory() as d:
+    header, blocks = simulation.timeseries(sim)
+    with open(pathlib.Path(d) / "t.csv", "w") as fh:
+        for case, rows in blocks:
+            for row in rows:
+                fh.write(case + "," + ",".join(f"{v:.9g}" for v in row) + "\\n")
+    t["timeseries.csv"] = time.perf_counter() - t0
+    t0 = time.perf_counter(); figures.write_all(sim, analysis, pathlib.Path(d)); t["figures"] = time.perf_counter() - t0
+print(json.dumps(t))
+"""
+    import json
+
+    load0 = load()
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return {"stages_s": json.loads(done.stdout.strip().splitlines()[-1]), "load_1min_before": load0}
+
+
 def campaign(runs=MC_RUNS, workers=MC_WORKERS):
     """Wall time, throughput and peak memory of one whole campaign."""
     with tempfile.TemporaryDirectory() as out:

@@ -510,6 +510,15 @@ def end_to_end_lines(results):
         f"compiled batch's {batch_fs:.0f} (2 threads, {fb['flights']} flights of {fb['flight_s']:.0f} s, same run) "
         f"= **{results['campaign_over_batch']:.2f}**.",
         "",
+        "### Where the time of `make sim` goes",
+        "",
+        f"Each stage timed in one child process (load {e['sim_stages']['load_1min_before']:.1f} before it):",
+        "",
+        "| stage | s |",
+        "| --- | --- |",
+        *(f"| {name} | {v:.2f} |" for name, v in e["sim_stages"]["stages_s"].items()),
+        f"| total | {sum(e['sim_stages']['stages_s'].values()):.2f} |",
+        "",
         f"### Chunk size (one chunk of B runs of `{MC_SCENARIO}` on one thread, in-process)",
         "",
         f"The nominal set-up (schedule, design, the nominal PID-alone flight, the shared inputs) took "
@@ -559,7 +568,7 @@ def main():
         results["pitch_queries"] = flights.pitch_queries(REPEATS)
         results["linearize"] = flights.linearize_time(REPEATS)
     print("timing make sim ...", flush=True)
-    results["end_to_end"] = {"make_sim": endtoend.make_sim()}
+    results["end_to_end"] = {"make_sim": endtoend.make_sim(), "sim_stages": endtoend.sim_stages()}
     print("timing the campaign's chunk sizes ...", flush=True)
     results["end_to_end"]["chunks"] = endtoend.chunk_sizes()
     print(f"timing the {endtoend.MC_RUNS}-run Monte Carlo campaign on {endtoend.MC_WORKERS} workers ...", flush=True)
