@@ -10,7 +10,6 @@ without redoing or duplicating a run. At the end it writes ``summary.md`` and
 the figures (:func:`report`). See ``docs/montecarlo.md``.
 """
 
-import argparse
 import json
 import operator
 import os
@@ -23,7 +22,7 @@ from slosh.output import Marker, check_folder, safe_name
 from slosh.sim.scenario import MAX_SEED
 
 __all__ = ["execute", "finished_runs", "read_rows", "report", "replay", "add_parser", "main_montecarlo",
-           "cli_main", "replay_command", "bounded_integer", "MARKER", "MAX_RUNS", "MAX_WORKERS"]
+           "replay_command", "bounded_integer", "MARKER", "MAX_RUNS", "MAX_WORKERS"]
 
 _META = "campaign.json"
 
@@ -563,13 +562,3 @@ def main_montecarlo(args):
     print(f"wrote {out}/: {result['runs']} runs ({result['flown']} flown now), {result['failed']} failed, "
           f"{result['passed']} passed; summary.md")
     return 0
-
-
-def cli_main(argv=None):
-    """``main_montecarlo`` on a command line (with or without the leading ``montecarlo``)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    parser = argparse.ArgumentParser(prog="python -m slosh")
-    add_parser(parser.add_subparsers(dest="command", required=True))
-    if argv[:1] != ["montecarlo"]:
-        argv = ["montecarlo"] + argv
-    return main_montecarlo(parser.parse_args(argv))
