@@ -103,7 +103,7 @@ def nominal(campaign):
     schedule = Schedule(scenario.vehicle)
     gains = design(schedule, config)
     t_end = scenario.t_end or schedule.t_end
-    loop = cl.make_loop(campaign.case, schedule, scenario, config)
+    loop = cl.make_loop(campaign.case, schedule, scenario, config, gains)
     fi = cl.flight_inputs(schedule, scenario, loop, gains, t_end)
     pid = cl.run(schedule, scenario, "pid", gains, config, t_end=t_end)
     band = db(slosh_band_rms(pid.t, pid.output("delta_cmd_p"), pid.slosh_frequency))

@@ -36,7 +36,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from slosh.gnc.notch import NUMPY_OPS
+from slosh.gnc.notch import NUMPY_OPS, biquads
 
 __all__ = [
     "LoopConfig",
@@ -230,12 +230,8 @@ def rate_filter_update(state, rate, config, ops=NUMPY_OPS):
     new_state : same kind as ``state``
     filtered : bending-filtered rate, rad/s (the notch's input).
     """
-    v, new = rate, []
-    for i, (b, a) in enumerate(_sections(config)):
-        z1, z2 = state[2 * i], state[2 * i + 1]
-        out = b[0] * v + z1
-        new += [b[1] * v - a[1] * out + z2, b[2] * v - a[2] * out]
-        v = out
+    sections = tuple((b[0], b[1], b[2], a[1], a[2]) for b, a in _sections(config))
+    v, new = biquads(sections, rate, [state[i] for i in range(4)])
     return ops.stack(new), v
 
 

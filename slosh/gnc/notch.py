@@ -1,4 +1,4 @@
-"""Adaptive notch filter for slosh modes: the paper's (11)-(16).
+"""Adaptive notch filter for slosh modes: the paper's (11)-(16), and the biquad sections.
 
 The notch (11) with ``a = 1`` is
 
@@ -20,34 +20,44 @@ Additions to the paper, all documented in ``docs/notch.md``:
 
 * **Band clamp.** ``K0`` is clamped to the band ``[f_min, f_max]`` so the notch
   stays stable whatever the data.
+* **Input saturation.** ``u`` and ``y_m`` are clipped to ``+-input_limit`` before
+  anything else, so no finite sample can overflow the sums: one outlier weighs
+  at most as much as a sample at the limit, and is forgotten with ``lam``.
 * **Non-finite input.** A sample whose input or resulting state is not finite is
   rejected: the state is held, the last good output is repeated and a counter
   counts it.
-* **Freeze rule.** The estimate is updated only while ``D(n) > freeze_ratio *
-  D_peak(n)``, where ``D_peak`` is a running peak of ``D`` that forgets with time
-  constant ``peak_time``. When the slosh has been notched away (or the input is
-  zero) ``D`` decays by ``lam`` per step, falls below the threshold and the
-  estimate holds instead of following noise or round-off.
+* **Signal-to-noise gate** (``snr_min > 0``). ``P_u`` and ``P_y``, the
+  forgetting-weighted powers of the estimator's input and of its own notch's
+  output, measure how much of the band's power the notch holds:
+  ``snr = (P_u - P_y) / P_y``. ``K0`` adapts only while ``snr > snr_min``: a
+  slosh tone above the band's noise floor. Scale-free, so no vehicle number.
+* **Relaxation to a prior** (``relax_time``). While the gate is closed the
+  estimate relaxes toward a prior frequency (the schedule's slosh frequency in
+  closed loop, :mod:`slosh.gnc.prior`) with that time constant, instead of
+  freezing or drifting.
 * **Decimated estimator** (``decimate = M > 1``; default 2). At 100 Hz a
   sub-hertz slosh puts ``K0`` within 1e-3 of -1, where ``dw/dK0 = 1/(T_s sin w T_s)``
   is large. The estimator then runs every ``M``-th sample on ``u`` and ``y_m``
-  passed through the same 4th-order Butterworth band-pass ``[f_min, f_max]``
+  passed through the same Butterworth band-pass ``[f_min, f_max]``
   (also the anti-alias filter), with its own ``(rho_est, lam_est)`` chosen to
   keep the notch width in hertz and the memory in seconds. The notch still
-  filters every sample, with ``K0 = -cos(w T_s)`` recomputed from the estimated
-  frequency. ``decimate = 1`` is the paper's plain form, the estimator sharing
-  the notch's own ``x``. ``benchmarks/notch_estimator.py`` measures both: they
-  tie on tones in white noise, but the band-pass keeps the estimate unbiased
-  when the reference model is wrong (-0.2 % against -3.8 % for a 10 % gain
-  error) or a bending mode is present, and ``M = 2`` measured best.
+  filters every sample, with ``K0 = -cos(offset w T_s)`` recomputed from the
+  estimated frequency ``w``: ``offset`` (1 by default) places the applied notch
+  relative to the estimate (:mod:`slosh.gnc.placement` designs it), and 0 applies
+  no filter. ``decimate = 1`` is the paper's plain form, the estimator sharing
+  the notch's own ``x``.
 
 The one-sample update :func:`notch_update` is a pure function of (state, u, y_m,
 settings) written with a small operation namespace, so the same code runs on numpy
 values (:data:`NUMPY_OPS`, also element-wise on arrays) and on ``casadi.SX``
 (:data:`CASADI_OPS`); :func:`notch_function` wraps it into a ``casadi.Function``.
+:func:`biquads` is the one second-order-section cascade of the project: the rate
+filters of :mod:`slosh.gnc.autopilot`, the estimator's prefilter and the fixed
+notch (:func:`notch_section`) all run through it.
 """
 
 import math
+import numbers
 from dataclasses import dataclass
 from types import SimpleNamespace
 
@@ -55,13 +65,18 @@ import casadi as ca
 import numpy as np
 from scipy import signal
 
+from slosh.errors import InputError
+
 __all__ = [
     "NotchSettings",
     "notch_settings",
     "state_names",
     "initial_state",
     "notch_update",
+    "notch_frequencies",
     "notch_function",
+    "notch_section",
+    "biquads",
     "NUMPY_OPS",
     "CASADI_OPS",
     "AdaptiveNotch",
@@ -93,7 +108,52 @@ CASADI_OPS = SimpleNamespace(
 )
 """Operations for ``casadi.SX``/``MX``: ``if_else`` drops the unselected branch's NaN."""
 
-_TINY = 1e-300  # guards -N/D when D == 0; the freeze rule discards that value anyway
+_TINY = 1e-300  # guards -N/D when D == 0; the gate discards that value anyway
+
+
+def biquads(sections, v, z):
+    """Run ``v`` through second-order sections in transposed direct form II.
+
+    Parameters
+    ----------
+    sections : sequence of (b0, b1, b2, a1, a2)
+        Coefficients of each section, ``a0 = 1``, in series.
+    v : float or array or casadi.SX
+        Input sample (arrays: element-wise over a batch).
+    z : sequence, length ``2 * len(sections)``
+        Section states ``(z1, z2)`` in order.
+
+    Returns
+    -------
+    out : same kind as ``v``
+        Output sample.
+    new : list, length ``2 * len(sections)``
+        New section states.
+    """
+    new = []
+    for i, (b0, b1, b2, a1, a2) in enumerate(sections):
+        za, zb = z[2 * i], z[2 * i + 1]
+        out = b0 * v + za
+        new += [b1 * v - a1 * out + zb, b2 * v - a2 * out]
+        v = out
+    return v, new
+
+
+def notch_section(k0, rho):
+    """The notch (11) as one section ``(b0, b1, b2, a1, a2)`` for :func:`biquads`.
+
+    Parameters
+    ----------
+    k0 : float
+        ``-cos(omega_n T_s)``.
+    rho : float
+        Width parameter in (0, 1).
+
+    Returns
+    -------
+    tuple of float, length 5
+    """
+    return (1.0, 2 * k0, 1.0, k0 * (1 + rho), rho)
 
 
 @dataclass(frozen=True)
@@ -114,10 +174,14 @@ class NotchSettings:
         Width and forgetting factor of the estimator at its own rate.
     k_min, k_max : float
         ``-cos(2 pi f T)`` at ``f_min`` and ``f_max`` with ``T = decimate * dt``.
-    peak_decay : float
-        Per-estimator-step decay of the running peak ``D_peak``.
-    freeze_ratio : float
-        The estimate adapts only while ``D > freeze_ratio * D_peak``.
+    snr_min : float
+        The estimate adapts only while ``(P_u - P_y) / P_y > snr_min`` (0: always).
+    relax : float
+        Per-estimator-step pull toward the prior while the gate is closed (0: hold).
+    offset : float
+        Applied notch frequency over the estimate (0: no filter applied).
+    input_limit : float
+        ``u`` and ``y_m`` are clipped to this magnitude, rad/s.
     sos : tuple of tuple of float
         Band-pass prefilter sections ``(b0, b1, b2, a1, a2)`` (empty when plain).
     """
@@ -132,13 +196,27 @@ class NotchSettings:
     lam_est: float
     k_min: float
     k_max: float
-    peak_decay: float
-    freeze_ratio: float
+    snr_min: float
+    relax: float
+    offset: float
+    input_limit: float
     sos: tuple
 
 
-def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2,
-                   freeze_ratio=0.05, peak_time=30.0, prefilter_order=2):
+def _number(source, field, value, rule, ok):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) or not ok(value):
+        raise InputError(source, field, value, rule)
+    return float(value)
+
+
+def _integer(source, field, value, low):
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
+        raise InputError(source, field, value, f"must be an integer >= {low}")
+    return int(value)
+
+
+def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, prefilter_order=2,
+                   snr_min=0.0, relax_time=None, offset=1.0, input_limit=10.0, source="notch_settings"):
     """Validate the options and derive the constant settings.
 
     Parameters
@@ -157,62 +235,91 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2,
         estimator's sampling rate so that the anti-alias band-pass has room.
     decimate : int
         Estimator decimation factor; 1 is the paper's plain estimator.
-    freeze_ratio : float
-        Adaptation stops while ``D < freeze_ratio * D_peak``.
-    peak_time : float
-        Forgetting time constant of the running peak ``D_peak``, s.
     prefilter_order : int
-        Butterworth order of the band-pass prefilter (the band-pass has twice
-        that order). In closed loop the model-reference error holds the rigid
-        loop's noise response and gust mismatch just below the slosh band; a
-        steeper prefilter (4) keeps them from pulling the estimate to ``f_min``.
+        Butterworth order (>= 1) of the band-pass prefilter (the band-pass has twice
+        that order).
+    snr_min : float
+        Signal-to-noise gate of the adaptation, >= 0 (0: the paper's, always adapt).
+    relax_time : float, optional
+        Time constant of the relaxation toward the prior while the gate is
+        closed, s; None holds the estimate.
+    offset : float
+        Applied notch frequency over the estimate, in [0, 1.5]; 0 applies no
+        filter. Must be 1 for the plain estimator, which shares the notch.
+    input_limit : float
+        Clip level of ``u`` and ``y_m``, rad/s (> 0).
+    source : str
+        Named first in error messages (the scenario file, or the caller).
 
     Returns
     -------
     NotchSettings
+
+    Raises
+    ------
+    slosh.errors.InputError
+        One line, ``source: notch.FIELD = VALUE: RULE``.
     """
-    decimate = int(decimate)
-    if not (dt > 0 and 0 < rho < 1 and 0 < lam <= 1 and decimate >= 1):
-        raise ValueError("need dt > 0, 0 < rho < 1, 0 < lam <= 1, decimate >= 1")
+    num = lambda field, value, rule, ok: _number(source, f"notch.{field}", value, rule, ok)  # noqa: E731
+    dt = num("dt", dt, "must be > 0 s", lambda v: v > 0)
+    rho = num("rho", rho, "must be in (0, 1)", lambda v: 0 < v < 1)
+    lam = num("lam", lam, "must be in (0, 1]", lambda v: 0 < v <= 1)
+    decimate = _integer(source, "notch.decimate", decimate, 1)
+    order = _integer(source, "notch.prefilter_order", prefilter_order, 1)
     t_est = decimate * dt
     f_top = (0.5 if decimate == 1 else 0.4) / t_est
-    if not 0 < f_min < f_max < f_top:
-        raise ValueError(f"need 0 < f_min < f_max < {f_top:g} Hz")
-    if not (0 <= freeze_ratio < 1 and peak_time > 0):
-        raise ValueError("need 0 <= freeze_ratio < 1 and peak_time > 0")
+    f_min = num("f_min", f_min, f"must be in (0, {f_top:g}) Hz", lambda v: 0 < v < f_top)
+    f_max = num("f_max", f_max, f"must be in (f_min = {f_min:g}, {f_top:g}) Hz"
+                + (" (0.4 of the estimator's rate)" if decimate > 1 else " (Nyquist)"),
+                lambda v: f_min < v < f_top)
+    snr_min = num("snr_min", snr_min, "must be >= 0", lambda v: v >= 0)
+    relax = 0.0
+    if relax_time is not None:
+        relax = 1 - math.exp(-t_est / num("relax_time", relax_time, "must be > 0 s", lambda v: v > 0))
+    offset = num("offset", offset, "must be in [0, 1.5]", lambda v: 0 <= v <= 1.5)
+    if decimate == 1 and offset != 1:
+        raise InputError(source, "notch.offset", offset, "must be 1 with decimate = 1 (the estimator is the notch)")
+    if offset * f_max >= 0.5 / dt:
+        raise InputError(source, "notch.offset", offset, f"offset * f_max must be below Nyquist ({0.5 / dt:g} Hz)")
+    input_limit = num("input_limit", input_limit, "must be > 0 rad/s", lambda v: v > 0)
     # Same -3 dB width in hertz at the estimator rate: tan(B/2) = (1-rho)/(1+rho).
     half_width = math.atan((1 - rho) / (1 + rho)) * decimate
     if half_width >= math.pi / 4:
-        raise ValueError("notch too wide for this decimation; raise rho")
+        raise InputError(source, "notch.rho", rho, f"too wide for decimate = {decimate}; raise rho")
     t = math.tan(half_width)
     rho_est = (1 - t) / (1 + t)
     sos = ()
     if decimate > 1:
-        sections = signal.butter(int(prefilter_order), [f_min, f_max], btype="bandpass", fs=1 / dt,
-                                 output="sos")
-        sos = tuple(tuple(float(c) for c in (s[0], s[1], s[2], s[4], s[5]))
-                    for s in sections)
+        sections = signal.butter(order, [f_min, f_max], btype="bandpass", fs=1 / dt, output="sos")
+        sos = tuple(tuple(float(c) for c in (s[0], s[1], s[2], s[4], s[5])) for s in sections)
     return NotchSettings(
-        dt=float(dt), rho=float(rho), lam=float(lam), f_min=float(f_min),
-        f_max=float(f_max), decimate=decimate, rho_est=rho_est,
-        lam_est=float(lam) ** decimate,
+        dt=dt, rho=rho, lam=lam, f_min=f_min, f_max=f_max, decimate=decimate, rho_est=rho_est,
+        lam_est=lam ** decimate,
         k_min=-math.cos(2 * math.pi * f_min * t_est),
         k_max=-math.cos(2 * math.pi * f_max * t_est),
-        peak_decay=math.exp(-t_est / peak_time), freeze_ratio=float(freeze_ratio),
-        sos=sos)
+        snr_min=snr_min, relax=relax, offset=offset, input_limit=input_limit, sos=sos)
 
 
 def state_names(settings):
     """Names of the state vector's entries, in order.
 
     ``x1, x2`` are the notch's ``x(n-1), x(n-2)``; ``k0`` its coefficient; ``y``
-    the last good output; ``n, d, d_peak`` the estimator's sums; ``rejected`` the
-    count of rejected samples and ``last_rejected`` 1 if the latest one was. With
-    decimation also ``kd`` (estimator's ``K0`` at its rate), ``xd1, xd2`` (its
-    ``x``), ``phase`` (samples since its last update) and the prefilter states
-    ``pu<i>a, pu<i>b`` (of ``u``) and ``pm<i>a, pm<i>b`` (of ``y_m``) per section.
+    the last good output; ``n, d`` the estimator's sums and ``p_u, p_y`` the
+    powers of the gate; ``rejected`` the count of rejected samples and
+    ``last_rejected`` 1 if the latest one was. With decimation also ``kd``
+    (estimator's ``K0`` at its rate), ``xd1, xd2`` (its ``x``), ``phase``
+    (samples since its last update) and the prefilter states ``pu<i>a, pu<i>b``
+    (of ``u``) and ``pm<i>a, pm<i>b`` (of ``y_m``) per section.
+
+    Parameters
+    ----------
+    settings : NotchSettings
+
+    Returns
+    -------
+    tuple of str
     """
-    names = ["x1", "x2", "k0", "y", "n", "d", "d_peak", "rejected", "last_rejected"]
+    names = ["x1", "x2", "k0", "y", "n", "d", "p_u", "p_y", "rejected", "last_rejected"]
     if settings.decimate > 1:
         names += ["kd", "xd1", "xd2", "phase"]
         for sig in ("pu", "pm"):
@@ -221,50 +328,71 @@ def state_names(settings):
     return tuple(names)
 
 
+_BASE = 10  # entries of the state common to both forms
+
+
+def _k_of(f, t):
+    return -math.cos(2 * math.pi * f * t)
+
+
 def initial_state(settings, f_init):
-    """State vector at rest with the estimate at ``f_init`` Hz (inside the band)."""
-    if not settings.f_min <= f_init <= settings.f_max:
-        raise ValueError(f"f_init={f_init} outside [{settings.f_min}, {settings.f_max}]")
-    s = dict.fromkeys(state_names(settings), 0.0)
-    s["k0"] = -math.cos(2 * math.pi * f_init * settings.dt)
-    if settings.decimate > 1:
-        s["kd"] = -math.cos(2 * math.pi * f_init * settings.dt * settings.decimate)
-    return np.array(list(s.values()))
+    """State vector at rest with the estimate at ``f_init`` Hz.
 
+    Parameters
+    ----------
+    settings : NotchSettings
+    f_init : float
+        Initial estimate, Hz, inside ``[f_min, f_max]``.
 
-def _biquads(sos, v, z, ops):
-    """Transposed direct form II cascade; returns output and new section states."""
-    new = []
-    for i, (b0, b1, b2, a1, a2) in enumerate(sos):
-        za, zb = z[2 * i], z[2 * i + 1]
-        out = b0 * v + za
-        new += [b1 * v - a1 * out + zb, b2 * v - a2 * out]
-        v = out
-    return v, new
+    Returns
+    -------
+    numpy.ndarray, shape ``(len(state_names(settings)),)``
 
-
-def _estimate(k, x, x1, x2, y_m, n, d, d_peak, lam, settings, ops):
-    """One step of (13)-(16) on ``x = u / D(z)``, with the band clamp and freeze rule.
-
-    Returns the new ``(k, n, d, d_peak)``.
+    Raises
+    ------
+    slosh.errors.InputError
+        If ``f_init`` is outside the band.
     """
+    s = settings
+    if isinstance(f_init, bool) or not isinstance(f_init, numbers.Real) or not s.f_min <= f_init <= s.f_max:
+        raise InputError("initial_state", "notch.f_init", f_init, f"must be inside the band [{s.f_min:g}, {s.f_max:g}] Hz")
+    state = dict.fromkeys(state_names(s), 0.0)
+    if s.decimate == 1:
+        state["k0"] = _k_of(f_init, s.dt)
+    else:
+        state["kd"] = _k_of(f_init, s.dt * s.decimate)
+        state["k0"] = _k_of(s.offset * f_init, s.dt)
+    return np.array(list(state.values()))
+
+
+def _estimate(k, x, x1, x2, y_m, n, d, p_u, p_y, u_in, lam, rho, k_prior, settings, ops):
+    """One step of (13)-(16) on ``x = u / D(z)``, with the band clamp, gate and relaxation.
+
+    Returns the new ``(k, n, d, p_u, p_y)``.
+    """
+    s = settings
     a = 2 * x1
     b = x + x2 - y_m
     n = lam * n + a * b
     d = lam * d + a * a
-    d_peak = ops.fmax(settings.peak_decay * d_peak, d)
-    k_new = ops.fmin(ops.fmax(-n / ops.fmax(d, _TINY), settings.k_min), settings.k_max)
-    # d == d_peak == 0 fails the strict test, so zero input never adapts.
-    k = ops.where(d > settings.freeze_ratio * d_peak, k_new, k)
-    return k, n, d, d_peak
+    y_est = x + 2 * k * x1 + x2  # the estimator's own notch output
+    p_u = lam * p_u + u_in * u_in
+    p_y = lam * p_y + y_est * y_est
+    k_new = ops.fmin(ops.fmax(-n / ops.fmax(d, _TINY), s.k_min), s.k_max)
+    # d == 0 (zero input) fails the strict test, so it never adapts.
+    adapt = d > 0
+    if s.snr_min > 0:
+        adapt = adapt * (p_u - p_y > s.snr_min * p_y)
+    hold = k if s.relax == 0 else k + s.relax * (k_prior - k)
+    return ops.where(adapt, k_new, hold), n, d, p_u, p_y
 
 
-def notch_update(state, u, y_m, settings, ops=NUMPY_OPS):
+def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None):
     """Advance one adaptive notch by one sample.
 
     Parameters
     ----------
-    state : sequence
+    state : sequence, length ``len(state_names(settings))``
         State vector laid out as :func:`state_names` (numpy array, optionally with
         a trailing batch axis, or a ``casadi.SX`` column).
     u : float or array or casadi.SX
@@ -275,52 +403,103 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS):
         Constant settings.
     ops : SimpleNamespace
         :data:`NUMPY_OPS` or :data:`CASADI_OPS`.
+    f_prior : float or array or casadi.SX, optional
+        Prior frequency the estimate relaxes toward while the gate is closed,
+        Hz; needed when ``settings.relax > 0``.
 
     Returns
     -------
-    new_state : same kind as ``state``
-    y : notch output, rad/s; the last good output if the sample was rejected.
+    new_state : same kind and shape as ``state``
+    y : same kind as ``u``
+        Notch output, rad/s; the last good output if the sample was rejected.
     """
     s = settings
+    if s.relax > 0 and f_prior is None:
+        raise InputError("notch_update", "f_prior", None, "needed when the settings relax toward a prior")
     old = [state[i] for i in range(len(state_names(s)))]
-    x1, x2, k0, y_old, n, d, d_peak, rejected, _ = old[:9]
+    x1, x2, k0, y_old, n, d, p_u, p_y, rejected, _ = old[:_BASE]
+    finite_in = ops.isfinite(u + y_m)
+    lim = s.input_limit
+    u = ops.fmin(ops.fmax(u, -lim), lim)
+    y_m = ops.fmin(ops.fmax(y_m, -lim), lim)
     x = u - k0 * (1 + s.rho) * x1 - s.rho * x2  # (12)
     y = x + 2 * k0 * x1 + x2  # (13)
+    if s.offset == 0:
+        y = u
     if s.decimate == 1:
-        k0_new, n, d, d_peak = _estimate(k0, x, x1, x2, y_m, n, d, d_peak, s.lam, s, ops)
+        k_prior = 0 if s.relax == 0 else -ops.cos(2 * math.pi * s.dt * f_prior)
+        k0_new, n, d, p_u, p_y = _estimate(k0, x, x1, x2, y_m, n, d, p_u, p_y, u, s.lam, s.rho, k_prior, s, ops)
         est = []
     else:
-        kd, xd1, xd2, phase = old[9:13]
+        kd, xd1, xd2, phase = old[_BASE:_BASE + 4]
         m = 2 * len(s.sos)
-        pu, zu = _biquads(s.sos, u, old[13:13 + m], ops)
-        pm, zm = _biquads(s.sos, y_m, old[13 + m:13 + 2 * m], ops)
+        pu, zu = biquads(s.sos, u, old[_BASE + 4:_BASE + 4 + m])
+        pm, zm = biquads(s.sos, y_m, old[_BASE + 4 + m:_BASE + 4 + 2 * m])
         xd = pu - kd * (1 + s.rho_est) * xd1 - s.rho_est * xd2
-        kd_c, n_c, d_c, dp_c = _estimate(kd, xd, xd1, xd2, pm, n, d, d_peak,
-                                         s.lam_est, s, ops)
+        t_est = s.dt * s.decimate
+        k_prior = 0 if s.relax == 0 else -ops.cos(2 * math.pi * t_est * f_prior)
+        kd_c, n_c, d_c, pu_c, py_c = _estimate(kd, xd, xd1, xd2, pm, n, d, p_u, p_y, pu, s.lam_est, s.rho_est,
+                                               k_prior, s, ops)
         run = phase >= s.decimate - 1
-        # Same frequency at the full rate: w T_s = acos(-kd) / M.
-        k0_c = -ops.cos(ops.acos(-kd_c) / s.decimate)
+        # Applied notch at the full rate: w T_s = offset acos(-kd) / M.
+        k0_c = -ops.cos(ops.acos(-kd_c) * (max(s.offset, 1e-3) / s.decimate))
         # One where() over stacked values: cheap on numpy scalars and on SX alike.
-        picked = ops.where(run, ops.stack([k0_c, n_c, d_c, dp_c, kd_c, xd, xd1, 0 * phase]),
-                           ops.stack([k0, n, d, d_peak, kd, xd1, xd2, phase + 1]))
-        k0_new, n, d, d_peak, kd, xd1, xd2, phase = (picked[i] for i in range(8))
+        picked = ops.where(run, ops.stack([k0_c, n_c, d_c, pu_c, py_c, kd_c, xd, xd1, 0 * phase]),
+                           ops.stack([k0, n, d, p_u, p_y, kd, xd1, xd2, phase + 1]))
+        k0_new, n, d, p_u, p_y, kd, xd1, xd2, phase = (picked[i] for i in range(9))
         est = [kd, xd1, xd2, phase] + zu + zm
-    cand = [x, x1, k0_new, y, n, d, d_peak] + est
+    cand = [x, x1, k0_new, y, n, d, p_u, p_y] + est
     # A sum is finite iff every term is (or it overflows, which deserves rejection too).
-    ok = ops.isfinite(u + y_m + sum(cand))
+    ok = finite_in * ops.isfinite(sum(cand))
     # Accepted: the candidate; rejected: the old state with the counter advanced.
-    new = ops.where(ok, ops.stack(cand[:7] + [rejected, 0 * rejected] + cand[7:]),
-                    ops.stack(old[:7] + [rejected + 1, 0 * rejected + 1] + old[9:]))
+    new = ops.where(ok, ops.stack(cand[:8] + [rejected, 0 * rejected] + cand[8:]),
+                    ops.stack(old[:8] + [rejected + 1, 0 * rejected + 1] + old[_BASE:]))
     return new, new[3]
 
 
+def notch_frequencies(state, settings, ops=NUMPY_OPS):
+    """The estimate and the applied notch frequency of a state, Hz.
+
+    Parameters
+    ----------
+    state : sequence, length ``len(state_names(settings))``
+    settings : NotchSettings
+    ops : SimpleNamespace
+
+    Returns
+    -------
+    f_est : same kind as the state's entries
+        Frequency estimate, Hz.
+    f_notch : same kind
+        Frequency of the applied notch's zeros, Hz (0 when none is applied).
+    """
+    s = settings
+    acos = lambda k: ops.acos(ops.fmin(ops.fmax(-k, -1.0), 1.0))  # noqa: E731
+    f_notch = acos(state[2]) / (2 * math.pi * s.dt)
+    if s.decimate == 1:
+        return f_notch, f_notch
+    f_est = acos(state[_BASE]) / (2 * math.pi * s.dt * s.decimate)
+    return f_est, (f_notch if s.offset > 0 else 0 * f_notch)
+
+
 def notch_function(settings, name="adaptive_notch"):
-    """The one-sample update as ``casadi.Function(name, [state, u, y_m], [state, y])``."""
+    """The one-sample update as ``casadi.Function(name, [state, u, y_m, f_prior], [state, y])``.
+
+    Parameters
+    ----------
+    settings : NotchSettings
+    name : str
+
+    Returns
+    -------
+    casadi.Function
+        Inputs ``state`` (column, ``len(state_names(settings))``), ``u``, ``y_m``,
+        ``f_prior`` (scalars); outputs ``state_next`` and ``y``.
+    """
     state = ca.SX.sym("state", len(state_names(settings)))
-    u = ca.SX.sym("u")
-    y_m = ca.SX.sym("y_m")
-    new, y = notch_update(state, u, y_m, settings, CASADI_OPS)
-    return ca.Function(name, [state, u, y_m], [new, y], ["state", "u", "y_m"],
+    u, y_m, f_prior = ca.SX.sym("u"), ca.SX.sym("y_m"), ca.SX.sym("f_prior")
+    new, y = notch_update(state, u, y_m, settings, CASADI_OPS, f_prior)
+    return ca.Function(name, [state, u, y_m, f_prior], [new, y], ["state", "u", "y_m", "f_prior"],
                        ["state_next", "y"])
 
 
@@ -332,15 +511,17 @@ class AdaptiveNotch:
     dt : float
         Sample time, s.
     f_init : float
-        Initial frequency estimate, Hz (e.g. the lift-off slosh frequency).
+        Initial frequency estimate, Hz, inside the band; also the prior the
+        estimate relaxes toward when ``relax_time`` is given.
     **options
-        ``rho``, ``lam``, ``f_min``, ``f_max``, ``decimate``, ``freeze_ratio``,
-        ``peak_time``; see :func:`notch_settings` for their meaning and defaults.
+        ``rho``, ``lam``, ``f_min``, ``f_max``, ``decimate``, ``prefilter_order``,
+        ``snr_min``, ``relax_time``, ``offset``, ``input_limit``; see
+        :func:`notch_settings` for their meaning and defaults.
 
     Attributes
     ----------
     settings : NotchSettings
-    state : numpy.ndarray
+    state : numpy.ndarray, shape ``(len(state_names(settings)),)``
         State vector, laid out as :func:`state_names`.
 
     Examples
@@ -352,17 +533,26 @@ class AdaptiveNotch:
     """
 
     def __init__(self, dt, f_init, **options):
-        self.settings = notch_settings(dt, **options)
+        self.settings = notch_settings(dt, source="AdaptiveNotch", **options)
         self.state = initial_state(self.settings, f_init)
+        self.prior = float(f_init)
         self._index = {k: i for i, k in enumerate(state_names(self.settings))}
 
     def step(self, u, y_m=0.0):
         """Filter one sample of ``u`` (measured rate) against ``y_m`` (reference rate).
 
-        Returns the notch output as a float.
+        Parameters
+        ----------
+        u, y_m : float
+            Rad/s.
+
+        Returns
+        -------
+        float
+            The notch output.
         """
         with np.errstate(invalid="ignore", over="ignore"):
-            self.state, y = notch_update(self.state, u, y_m, self.settings)
+            self.state, y = notch_update(self.state, u, y_m, self.settings, f_prior=self.prior)
         return float(y)
 
     def _get(self, name):
@@ -376,10 +566,7 @@ class AdaptiveNotch:
     @property
     def frequency(self):
         """Current frequency estimate, Hz."""
-        s = self.settings
-        if s.decimate == 1:
-            return math.acos(-self.k0) / (2 * math.pi * s.dt)
-        return math.acos(-self._get("kd")) / (2 * math.pi * s.dt * s.decimate)
+        return float(notch_frequencies(self.state, self.settings)[0])
 
     @property
     def rejected(self):
@@ -403,34 +590,56 @@ class FixedNotch:
         Notch frequency, Hz, in (0, 1 / (2 dt)).
     rho : float
         Width parameter in (0, 1), as for :class:`AdaptiveNotch`.
+
+    Raises
+    ------
+    slosh.errors.InputError
+        On a frequency at or above Nyquist or a bad width.
     """
 
     def __init__(self, dt, f, rho=0.98):
-        if not (0 < f < 0.5 / dt and 0 < rho < 1):
-            raise ValueError("need 0 < f < 1 / (2 dt) and 0 < rho < 1")
-        self.dt, self.rho, self.frequency = float(dt), float(rho), float(f)
-        self.k0 = -math.cos(2 * math.pi * f * dt)
-        self._x1 = self._x2 = self._y = 0.0
+        dt = _number("FixedNotch", "dt", dt, "must be > 0 s", lambda v: v > 0)
+        self.frequency = _number("FixedNotch", "notch.fixed", f, f"must be in (0, {0.5 / dt:g}) Hz (Nyquist)",
+                                 lambda v: 0 < v < 0.5 / dt)
+        self.rho = _number("FixedNotch", "notch.rho", rho, "must be in (0, 1)", lambda v: 0 < v < 1)
+        self.dt = dt
+        self.k0 = _k_of(self.frequency, dt)
+        self._z = [0.0, 0.0]
+        self._y = 0.0
         self.rejected = 0
         self.last_rejected = False
 
     def coefficients(self):
-        """Numerator and denominator of (11) in powers of ``z^-1``."""
-        return ([1.0, 2 * self.k0, 1.0], [1.0, self.k0 * (1 + self.rho), self.rho])
+        """Numerator and denominator of (11) in powers of ``z^-1``.
+
+        Returns
+        -------
+        b, a : list of float, length 3
+        """
+        b0, b1, b2, a1, a2 = notch_section(self.k0, self.rho)
+        return [b0, b1, b2], [1.0, a1, a2]
 
     def step(self, u, y_m=None):
         """Filter one sample; ``y_m`` is accepted and ignored, for interchangeability.
 
         A non-finite sample is rejected: the state is held and the last good
         output returned.
+
+        Parameters
+        ----------
+        u : float
+        y_m : float, optional
+
+        Returns
+        -------
+        float
         """
-        x = u - self.k0 * (1 + self.rho) * self._x1 - self.rho * self._x2
-        y = x + 2 * self.k0 * self._x1 + self._x2
+        y, z = biquads((notch_section(self.k0, self.rho),), u, self._z)
         self.last_rejected = not math.isfinite(y)
         if self.last_rejected:
             self.rejected += 1
         else:
-            self._x1, self._x2, self._y = x, self._x1, y
+            self._z, self._y = z, y
         return self._y
 
 
@@ -450,7 +659,17 @@ class NotchBank:
         self.notches = tuple(notches)
 
     def step(self, u, y_m=0.0):
-        """Filter one sample through every stage; returns the last stage's output."""
+        """Filter one sample through every stage.
+
+        Parameters
+        ----------
+        u, y_m : float
+
+        Returns
+        -------
+        float
+            The last stage's output.
+        """
         for f in self.notches:
             u = f.step(u, y_m)
         return u

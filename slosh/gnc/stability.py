@@ -26,13 +26,7 @@ from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.linear import linearize
 from slosh.gnc.notch import FixedNotch
 
-__all__ = ["plant_zoh", "open_loop", "closed_loop_poles", "Margins", "rigid_margins", "SloshDamping",
-           "slosh_damping", "plot_stability"]
-
-
-def _tfdata(g):
-    num, den = (np.asarray(c, float).ravel() for c in (g.num[0][0], g.den[0][0]))
-    return np.trim_zeros(num, "f") / den[0], den / den[0]
+__all__ = ["plant_zoh", "open_loop", "Margins", "rigid_margins", "SloshDamping", "slosh_damping"]
 
 
 def plant_zoh(pitch_tf, actuator, dt):
@@ -51,7 +45,8 @@ def plant_zoh(pitch_tf, actuator, dt):
         Discrete; input applied gimbal command, outputs ``[q, theta]``.
     """
     wa, za = actuator.natural_frequency, actuator.damping
-    g = control.ss(control.tf(*_tfdata(pitch_tf))) * control.ss(control.tf([wa**2], [1, 2 * za * wa, wa**2]))
+    num, den = control.tfdata(pitch_tf)
+    g = control.ss(control.tf(np.trim_zeros(np.ravel(num[0][0]), "f"), np.ravel(den[0][0]))) * control.ss(control.tf([wa**2], [1, 2 * za * wa, wa**2]))
     n = g.nstates
     A = np.block([[g.A, np.zeros((n, 1))], [g.C, np.zeros((1, 1))]])
     B = np.vstack([g.B, g.D])
@@ -60,14 +55,17 @@ def plant_zoh(pitch_tf, actuator, dt):
     return control.sample_system(control.ss(A, B, C, D), dt, method="zoh")
 
 
-def _notch_frequencies(notch, slosh_hz):
-    """Notch frequencies (Hz) for ``notch``: None, a frequency, a sequence, or "tracking"."""
+def _notch_frequencies(notch, slosh_hz, k):
+    """Notch frequencies (Hz) at point ``k``: None, a frequency, a sequence, "tracking" or a per-point list."""
     if notch is None:
         return ()
     if isinstance(notch, str):
         if notch != "tracking":
-            raise ValueError(f"notch = {notch!r}: must be None, a frequency in Hz, a sequence of them, or 'tracking'")
+            raise ValueError(f"notch = {notch!r}: must be None, a frequency in Hz, a sequence of them, "
+                             "'tracking' or a list of one tuple per time point")
         return tuple(slosh_hz)
+    if isinstance(notch, list) and notch and isinstance(notch[0], tuple):
+        return tuple(float(f) for f in notch[k] if f > 0)
     return tuple(np.atleast_1d(np.asarray(notch, float)))
 
 
@@ -107,11 +105,6 @@ def open_loop(pitch_tf, actuator, gains, config=LoopConfig(), notch_hz=(), rho=0
     if config.delay_steps:
         loop = control.ss(control.tf([1], [1] + [0] * config.delay_steps, dt)) * loop
     return loop
-
-
-def closed_loop_poles(pitch_tf, actuator, gains, config=LoopConfig(), notch_hz=(), rho=0.98):
-    """Discrete closed-loop poles of :func:`open_loop` under unit negative feedback."""
-    return control.feedback(open_loop(pitch_tf, actuator, gains, config, notch_hz, rho), 1).poles()
 
 
 @dataclass(frozen=True)
@@ -224,12 +217,11 @@ def _track(loop, start, steps=100):
     total distance follows its root-locus branch, which "nearest pole to the
     open-loop slosh pole" cannot do once a notch or filter pole is close by.
     """
-    A, B, C, D = (np.asarray(m, float) for m in (loop.A, loop.B, loop.C, loop.D))
-    eig = np.linalg.eigvals(A)
+    eig = loop.poles()
     rows, cols = linear_sum_assignment(np.abs(start[:, None] - eig[None, :]))
     current = eig[cols[np.argsort(rows)]]
     for k in np.linspace(0, 1, steps + 1)[1:]:
-        eig = np.linalg.eigvals(A - B @ (k / (1 + k * D)) @ C)
+        eig = control.feedback(k * loop, 1).poles()
         eig = eig[eig.imag >= 0]
         rows, cols = linear_sum_assignment(np.abs(current[:, None] - eig[None, :]))
         current = eig[cols[np.argsort(rows)]]
@@ -246,10 +238,12 @@ def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, 
     config : slosh.gnc.autopilot.LoopConfig
     times : array_like, optional
         Default: the design times ``gains.t``.
-    notch : None or float or sequence of float or "tracking"
+    notch : None or float or sequence of float or "tracking" or list of tuple
         None: PID alone. A frequency (or several, in series), Hz: fixed notches
         (e.g. the lift-off slosh frequency). ``"tracking"``: one notch per mode
         at that point's open-loop slosh frequency (an adaptive notch converged).
+        A list of one tuple of frequencies per time point: the notches at each
+        point, e.g. as flown (entries <= 0 or NaN: no notch).
     rho : float
         Notch width parameter.
     band : (float, float), optional
@@ -271,7 +265,7 @@ def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, 
     for k, t in enumerate(times):
         f_ol, z_ol = lin.slosh_frequency[k], lin.slosh_damping[k]
         lam = 2 * np.pi * f_ol * (-z_ol + 1j * np.sqrt(1 - z_ol**2))
-        notch_hz = _notch_frequencies(notch, f_ol if band is None else np.clip(f_ol, *band))
+        notch_hz = _notch_frequencies(notch, f_ol if band is None else np.clip(f_ol, *band), k)
         loop = open_loop(lin.pitch_tf[k], actuator, gains.at(t), config, notch_hz, rho)
         s = np.log(_track(loop, np.exp(lam * dt))) / dt
         zeta = -s.real / np.abs(s)
@@ -294,62 +288,3 @@ def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, 
     return SloshDamping(t=times, damping=np.array(damp), frequency=np.array(freq),
                         open_loop_frequency=np.asarray(lin.slosh_frequency), open_loop_damping=np.asarray(lin.slosh_damping),
                         notch_hz=tuple(used))
-
-
-def plot_stability(schedule, gains, config=LoopConfig(), times=None, fixed_hz=None, path=None):
-    """Figure: rigid margins and slosh closed-loop damping against flight time.
-
-    Parameters
-    ----------
-    schedule, gains, config, times
-        As for :func:`slosh_damping`.
-    fixed_hz : float, optional
-        Fixed-notch frequency, Hz; default the lowest open-loop slosh frequency
-        at the first time (lift-off).
-    path : str or os.PathLike, optional
-        Where to save the figure (format from the suffix).
-
-    Returns
-    -------
-    figure : matplotlib.figure.Figure
-    results : dict
-        ``"margins"`` (:class:`Margins`) and ``"pid"``, ``"fixed"``,
-        ``"tracking"`` (:class:`SloshDamping`).
-    """
-    from matplotlib.figure import Figure  # no pyplot: renders with Agg, leaves the global backend alone
-
-    times = _times(gains, times)
-    margins = rigid_margins(schedule, gains, config, times)
-    pid = slosh_damping(schedule, gains, config, times)
-    if fixed_hz is None:
-        fixed_hz = float(np.min(pid.open_loop_frequency[0]))
-    results = {"margins": margins, "pid": pid,
-               "fixed": slosh_damping(schedule, gains, config, times, notch=fixed_hz),
-               "tracking": slosh_damping(schedule, gains, config, times, notch="tracking")}
-
-    fig = Figure(figsize=(9, 9), layout="constrained")
-    ax_gm, ax_pm, ax_d = fig.subplots(3, 1, sharex=True)
-    ax_gm.plot(times, margins.gm_db, "o-", label="upper gain margin")
-    ax_gm.plot(times, np.minimum(margins.gm_low_db, 60), "s-", label="gain-reduction margin (aero)")
-    ax_gm.axhline(config.gm_min_db, color="k", ls=":", label=f"target {config.gm_min_db:g} dB")
-    ax_gm.set_ylabel("dB")
-    ax_gm.legend(fontsize="small")
-    ax_gm.set_title(f"{schedule.vehicle.name}: rigid loop with actuator, gyro, bending filter and "
-                    f"{config.delay_steps}-sample delay")
-    ax_pm.plot(times, margins.pm_deg, "o-")
-    ax_pm.axhline(config.pm_min_deg, color="k", ls=":")
-    ax_pm.set_ylabel("phase margin, deg")
-    cases = (("pid", "PID alone", "C3"), ("fixed", f"fixed notch {fixed_hz:.3f} Hz", "C0"),
-             ("tracking", "notch at slosh frequency", "C2"))
-    styles = ("-", "--", "-.", ":")
-    for key, label, color in cases:
-        for i, mode in enumerate(schedule.mode_labels):
-            ax_d.plot(times, results[key].damping[:, i], color=color, ls=styles[i % 4], label=f"{label}, {mode}")
-    ax_d.plot(times, pid.open_loop_damping[:, 0], color="0.5", lw=0.8, label="open loop (tank)")
-    ax_d.axhline(0, color="k", lw=0.8)
-    ax_d.set_ylabel("slosh closed-loop damping ratio")
-    ax_d.set_xlabel("flight time, s")
-    ax_d.legend(fontsize="x-small", ncol=2)
-    if path is not None:
-        fig.savefig(path, dpi=120)
-    return fig, results

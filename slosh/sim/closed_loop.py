@@ -17,8 +17,9 @@ In signal order at step ``k`` (``docs/simulation.md``):
    (gyro and bending low-passes, :mod:`slosh.gnc.autopilot`);
 2. reference model (the rigid vehicle flown by the same autopilot on the same
    command, online): its filtered pitch rate is ``y_m``;
-3. notch on each filtered rate: none, fixed, or adaptive (:mod:`slosh.gnc.notch`),
-   the pitch one tuned against ``y_m``, the yaw one against 0;
+3. notch on each filtered rate: none, fixed, the paper's or the project's adaptive
+   one (:mod:`slosh.gnc.notch`), the pitch one tuned against ``y_m``, the yaw one
+   against 0, both relaxing toward the scheduled prior (:mod:`slosh.gnc.prior`);
 4. attitude error from the quaternion against the commanded attitude (no Euler
    singularity at the vertical lift-off), plus navigation noise; PID;
 5. one sample of computation delay, then RK4 over the step of the plant and the
@@ -33,7 +34,10 @@ import numpy as np
 from scipy.linalg import expm
 from threadpoolctl import threadpool_limits
 
+from slosh.errors import InputError
 from slosh.gnc import notch as notch_mod
+from slosh.gnc.placement import design_placement
+from slosh.gnc.prior import slosh_prior
 from slosh.gnc.autopilot import (
     initial_pid_state,
     initial_rate_filter_state,
@@ -44,9 +48,14 @@ from slosh.gnc.autopilot import (
 __all__ = ["CASES", "Loop", "Flight", "FlightInputs", "Divergence", "make_loop", "flight_inputs", "initial_state",
            "reference_matrices", "step", "step_function", "casadi_ops", "envelope", "compiled_flight", "run", "lift_off_frequency", "slosh_pole_frequency"]
 
-CASES = ("rigid", "pid", "fixed", "adaptive")
+CASES = ("rigid", "pid", "fixed", "paper", "adaptive")
 """rigid: no slosh; pid: slosh, PID alone; fixed: PID + notch at the lift-off frequency;
-adaptive: PID + the model-reference adaptive notch."""
+paper: PID + the paper's adaptive notch (11)-(16) as written, with the safety rules only
+(band clamp, input saturation, non-finite rejection); adaptive: PID + this project's
+adaptive notch (prefiltered decimated estimator, SNR gate, relaxation to the prior,
+placement designed for damping)."""
+
+ADAPTIVE = ("paper", "adaptive")
 
 
 def _numpy_ops(plant):
@@ -72,9 +81,11 @@ class Loop:
         Plant state and parameter sizes.
     config : slosh.gnc.autopilot.LoopConfig
     notch_settings : slosh.gnc.notch.NotchSettings or None
-        Adaptive notch settings (``adaptive`` case).
+        Adaptive notch settings (``paper`` and ``adaptive`` cases).
     fixed_k0, rho : float
         Fixed-notch coefficient and the notch width parameter.
+    f_init : float
+        Initial estimate of the adaptive notches, Hz.
     gimbal_limit, rate_limit, omega_a, zeta_a : float
         TVC actuator: limits (rad, rad/s), natural frequency and damping.
     dt : float
@@ -87,6 +98,7 @@ class Loop:
     notch_settings: object
     fixed_k0: float
     rho: float
+    f_init: float
     gimbal_limit: float
     rate_limit: float
     omega_a: float
@@ -96,7 +108,7 @@ class Loop:
     @property
     def n_notch(self):
         """Size of one axis' notch state (0 without a notch)."""
-        if self.case == "adaptive":
+        if self.case in ADAPTIVE:
             return len(notch_mod.state_names(self.notch_settings))
         return 2 if self.case == "fixed" else 0
 
@@ -111,9 +123,9 @@ class Loop:
     def input_layout(self):
         """Name and size of each part of one step's inputs."""
         return (("p", self.n_p), ("theta_cmd", 1), ("gains", 3), ("gyro", 2), ("nav", 2),
-                ("phi", 25), ("gamma", 10), ("q_nom", 1))
+                ("phi", 25), ("gamma", 10), ("q_nom", 1), ("f_prior", 1))
 
-    OUTPUTS = ("delta_cmd_p", "delta_cmd_y", "y", "y_m", "e", "k0", "f_est")
+    OUTPUTS = ("delta_cmd_p", "delta_cmd_y", "y", "y_m", "e", "k0", "f_est", "f_notch")
 
     def input_rows(self, name):
         """Row indices of one part (``"p"``, ``"gyro"``, ...) of the per-step inputs."""
@@ -132,21 +144,17 @@ def _size(layout):
     return sum(size for _, size in layout)
 
 
-def _fixed_notch(state, u, k0, rho, ops):
-    x1, x2 = state[0], state[1]
-    x = u - k0 * (1 + rho) * x1 - rho * x2
-    return ops.stack([x, x1]), x + 2 * k0 * x1 + x2
-
-
-def _notch(loop, state, u, y_m, ops):
-    """Returns (new state, output, K0)."""
-    if loop.case == "adaptive":
-        new, y = notch_mod.notch_update(state, u, y_m, loop.notch_settings, ops)
-        return new, y, new[2]
+def _notch(loop, state, u, y_m, f_prior, ops):
+    """Returns (new state, output, K0, estimate in Hz, applied notch frequency in Hz)."""
+    if loop.case in ADAPTIVE:
+        new, y = notch_mod.notch_update(state, u, y_m, loop.notch_settings, ops, f_prior)
+        f_est, f_notch = notch_mod.notch_frequencies(new, loop.notch_settings, ops)
+        return new, y, new[2], f_est, f_notch
     if loop.case == "fixed":
-        new, y = _fixed_notch(state, u, loop.fixed_k0, loop.rho, ops)
-        return new, y, loop.fixed_k0 + 0 * u
-    return state, u, 0 * u
+        y, new = notch_mod.biquads((notch_mod.notch_section(loop.fixed_k0, loop.rho),), u, [state[0], state[1]])
+        f = np.arccos(-loop.fixed_k0) / (2 * np.pi * loop.dt) + 0 * u
+        return ops.stack(new), y, loop.fixed_k0 + 0 * u, f, f
+    return state, u, 0 * u, 0 * u, 0 * u
 
 
 def _attitude_error(quat, theta_cmd, ops):
@@ -195,8 +203,9 @@ def step(loop, state, inputs, ops):
     rf_p, q_f = rate_filter_update(s["rf_p"], x[11] + i["gyro"][0], loop.config, ops)
     rf_y, r_f = rate_filter_update(s["rf_y"], x[12] + i["gyro"][1], loop.config, ops)
     rf_r, y_m = rate_filter_update(s["rf_r"], s["ref"][1], loop.config, ops)
-    notch_p, y, k0 = _notch(loop, s["notch_p"], q_f, y_m, ops)
-    notch_y, r_n, _ = _notch(loop, s["notch_y"], r_f, 0 * y_m, ops)
+    f_prior = i["f_prior"][0]
+    notch_p, y, k0, f_est, f_notch = _notch(loop, s["notch_p"], q_f, y_m, f_prior, ops)
+    notch_y, r_n, *_ = _notch(loop, s["notch_y"], r_f, 0 * y_m, f_prior, ops)
 
     e_pitch, e_yaw = _attitude_error(x[3:7], theta_cmd, ops)
     limit = loop.gimbal_limit
@@ -227,8 +236,7 @@ def step(loop, state, inputs, ops):
 
     new = ops.concat([xa[:loop.n_x], act, rf_p, rf_y, notch_p, notch_y, pid_p, pid_y,
                       ops.stack([d_p, d_y]), ref_new, rf_r, pid_r, ops.stack([d_r])])
-    f_est = ops.acos(ops.fmin(ops.fmax(-k0, -1.0), 1.0)) / (2 * np.pi * dt)
-    outputs = ops.stack([cmd[0], cmd[1], y, y_m, y - y_m, k0, f_est])
+    outputs = ops.stack([cmd[0], cmd[1], y, y_m, y - y_m, k0, f_est, f_notch])
     return new, outputs
 
 
@@ -285,21 +293,62 @@ def reference_matrices(schedule, t, loop):
     return Z[:, :5, :5], Z[:, :5, 5:]
 
 
-def make_loop(case, schedule, scenario, config):
-    """The loop of one case for a scenario."""
+def make_loop(case, schedule, scenario, config, gains=None):
+    """The loop of one case for a scenario.
+
+    Parameters
+    ----------
+    case : str
+        One of :data:`CASES`.
+    schedule : slosh.vehicle.schedule.Schedule
+    scenario : slosh.sim.scenario.Scenario
+    config : slosh.gnc.autopilot.LoopConfig
+    gains : slosh.gnc.design.GainSchedule, optional
+        The gains the placement of the ``adaptive`` notch is designed with;
+        designed here when omitted.
+
+    Returns
+    -------
+    Loop
+
+    Raises
+    ------
+    slosh.errors.InputError
+        A notch setting of the scenario that breaks a rule, e.g. ``f_init``
+        outside the band or a fixed notch at or above Nyquist.
+    """
     if case not in CASES:
         raise ValueError(f"case = {case!r}: must be one of {', '.join(CASES)}")
-    v, opts = scenario.vehicle, scenario.notch
-    lift_off = lift_off_frequency(schedule)
+    v, opts, src = scenario.vehicle, scenario.notch, scenario.source
+    prior = slosh_prior(schedule)
+    f_min = opts.f_min if opts.f_min is not None else prior.f_min
+    f_max = opts.f_max if opts.f_max is not None else prior.f_max
     settings = None
-    if case == "adaptive":
-        settings = notch_mod.notch_settings(scenario.dt, rho=opts.rho, lam=opts.lam, f_min=opts.f_min,
-                                            f_max=opts.f_max, decimate=opts.decimate,
-                                            prefilter_order=opts.prefilter_order, peak_time=opts.peak_time)
-    fixed = opts.fixed if opts.fixed is not None else lift_off
+    if case == "paper":
+        settings = notch_mod.notch_settings(scenario.dt, rho=opts.rho, lam=opts.lam, f_min=f_min, f_max=f_max,
+                                            decimate=1, source=src)
+    elif case == "adaptive":
+        common = dict(rho=opts.rho, lam=opts.lam, f_min=f_min, f_max=f_max, decimate=opts.decimate,
+                      prefilter_order=opts.prefilter_order, snr_min=opts.snr_min, relax_time=opts.relax_time,
+                      source=src)
+        settings = notch_mod.notch_settings(scenario.dt, **common)  # validated before the design's work
+        offset = opts.offset
+        if offset is None:
+            if gains is None:
+                from slosh.gnc.design import design
+
+                gains = design(schedule, config)
+            offset = design_placement(schedule, gains, config, prior, opts.rho).offset
+        settings = notch_mod.notch_settings(scenario.dt, offset=offset, **common)
+    f_init = opts.f_init if opts.f_init is not None else min(max(prior.f_init, f_min), f_max)
+    if settings is not None and not f_min <= f_init <= f_max:
+        raise InputError(src, "notch.f_init", f_init, f"must be inside the band [{f_min:g}, {f_max:g}] Hz")
+    fixed = opts.fixed if opts.fixed is not None else lift_off_frequency(schedule)
+    if not 0 < fixed < 0.5 / scenario.dt:
+        raise InputError(src, "notch.fixed", fixed, f"must be in (0, {0.5 / scenario.dt:g}) Hz (Nyquist)")
     return Loop(case=case, n_x=len(schedule.plant.state_names), n_p=len(schedule.param_names), config=config,
                 notch_settings=settings, fixed_k0=-float(np.cos(2 * np.pi * fixed * scenario.dt)), rho=opts.rho,
-                gimbal_limit=v.actuator.gimbal_limit, rate_limit=v.actuator.rate_limit,
+                f_init=float(f_init), gimbal_limit=v.actuator.gimbal_limit, rate_limit=v.actuator.rate_limit,
                 omega_a=v.actuator.natural_frequency, zeta_a=v.actuator.damping, dt=scenario.dt)
 
 
@@ -337,8 +386,9 @@ def flight_inputs(schedule, scenario, loop, gains, t_end):
     nav = rng.normal(scale=scenario.nav_noise, size=(2, t.size))
     phi, gamma = reference_matrices(schedule, t, loop)
     q_nom = schedule.pitch_rate(t)
+    f_prior = slosh_prior(schedule).at(t)
     inputs = np.vstack([p, theta, kp, ki_dt, kd, gyro, nav, phi.reshape(t.size, 25).T,
-                        gamma.reshape(t.size, 10).T, q_nom])
+                        gamma.reshape(t.size, 10).T, q_nom, f_prior])
     return FlightInputs(t=t, inputs=inputs, slosh_frequency=slosh_pole_frequency(schedule, t))
 
 
@@ -347,10 +397,8 @@ def initial_state(loop, schedule, scenario):
     theta0 = float(schedule.theta(schedule.t_start))
     x = np.zeros(loop.n_x)
     x[3], x[5] = np.cos(theta0 / 2), np.sin(theta0 / 2)
-    if loop.case == "adaptive":
-        f0 = scenario.notch.f_init if scenario.notch.f_init is not None else lift_off_frequency(schedule)
-        notch0 = notch_mod.initial_state(loop.notch_settings, float(np.clip(f0, loop.notch_settings.f_min,
-                                                                              loop.notch_settings.f_max)))
+    if loop.case in ADAPTIVE:
+        notch0 = notch_mod.initial_state(loop.notch_settings, loop.f_init)
     else:
         notch0 = np.zeros(loop.n_notch)
     parts = [x, np.zeros(4), initial_rate_filter_state(loop.config), initial_rate_filter_state(loop.config),
@@ -472,7 +520,7 @@ def run(schedule, scenario, case, gains, config, backend="compiled", t_end=None,
     -------
     Flight
     """
-    loop = make_loop(case, schedule, scenario, config)
+    loop = make_loop(case, schedule, scenario, config, gains)
     t_end = t_end or scenario.t_end or schedule.t_end
     fi = flight_inputs(schedule, scenario, loop, gains, t_end)
     n = fi.t.size

@@ -3,11 +3,13 @@
 - fig4: pitch rate of the nonlinear model with and without slosh (PID alone);
 - fig5: the same question on the linear pitch model: closed-loop response to
   a 1 deg attitude-command step at three flight times, with and without slosh;
-- fig6: the estimated slosh frequency against the true ones;
+- fig6: both adaptive estimates (the paper's and the project's) and the applied
+  notches against the true slosh frequencies;
 - fig7: slosh-mass displacement, PID alone against the adaptive notch;
 - fig8: the error between the plant and the reference model;
-- fig9: pitch rate with and without the adaptive notch;
-- stability.png: rigid margins and closed-loop slosh damping along the flight;
+- fig9: pitch rate of every case;
+- stability.png: rigid margins, and the closed-loop slosh damping along the
+  flight with the ideal filters beside the filters as flown;
 - bode.png: the loop transfer function at three flight times.
 """
 
@@ -16,9 +18,9 @@ import numpy as np
 
 __all__ = ["write_all"]
 
-_COLOURS = {"rigid": "0.5", "pid": "tab:red", "fixed": "tab:orange", "adaptive": "tab:blue"}
+_COLOURS = {"rigid": "0.5", "pid": "tab:red", "fixed": "tab:orange", "paper": "tab:green", "adaptive": "tab:blue"}
 _LABELS = {"rigid": "rigid (no slosh)", "pid": "slosh, PID", "fixed": "slosh, PID + fixed notch",
-           "adaptive": "slosh, PID + adaptive notch"}
+           "paper": "slosh, PID + the paper's adaptive notch", "adaptive": "slosh, PID + adaptive notch"}
 
 
 def _plt():
@@ -83,16 +85,20 @@ def _fig5(sim, path):
 
 def _fig6(sim, path):
     plt = _plt()
-    fl = sim.flights["adaptive"]
     fig, ax = plt.subplots(figsize=(10, 4.5))
+    t = sim.flights["adaptive"].t
     for i, label in enumerate(sim.schedule.mode_labels):
-        ax.plot(fl.t, fl.slosh_frequency[i], "--", lw=1.2, label=f"true: {label}")
-    ax.plot(fl.t, fl.output("f_est"), color="tab:blue", lw=1.0, label="adaptive notch estimate")
-    fixed = sim.flights["fixed"].output("f_est")
-    ax.plot(sim.flights["fixed"].t, fixed, color="tab:orange", lw=1.0, label="fixed notch")
-    ax.set(xlabel="flight time (s)", ylabel="slosh frequency (Hz)", title="estimation of the slosh frequency")
+        ax.plot(t, sim.flights["adaptive"].slosh_frequency[i], "k--" if i == 0 else "k:", lw=1.2, label=f"true: {label}")
+    for case, what in (("paper", "paper's estimate"), ("adaptive", "adaptive estimate")):
+        fl = sim.flights[case]
+        ax.plot(fl.t, fl.output("f_est"), color=_COLOURS[case], lw=1.0, label=what)
+    ad = sim.flights["adaptive"]
+    ax.plot(ad.t, ad.output("f_notch"), color=_COLOURS["adaptive"], lw=0.8, ls="-.", label="adaptive: applied notch")
+    fx = sim.flights["fixed"]
+    ax.plot(fx.t, fx.output("f_est"), color=_COLOURS["fixed"], lw=1.0, label="fixed notch")
+    ax.set(xlabel="flight time (s)", ylabel="frequency (Hz)", title="estimation of the slosh frequency")
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize="small")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -156,8 +162,8 @@ def _bode(sim, path):
 
 def _stability(sim, analysis, path):
     plt = _plt()
-    m, d = analysis["margins"], analysis["damping"]
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
+    m = analysis["margins"]
+    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(10, 10), sharex=True)
     a1.plot(m.t, m.gm_db, label="gain margin (dB)")
     a1.plot(m.t, m.pm_deg, label="phase margin (deg)")
     a1.plot(m.t, m.gm_low_db, label="aerodynamic gain-reduction margin (dB)")
@@ -165,14 +171,20 @@ def _stability(sim, analysis, path):
     a1.axhline(30, color="tab:orange", ls=":")
     a1.set(title="rigid loop margins (sampled, all lags)")
     a1.legend()
-    for case, colour in (("pid", "tab:red"), ("fixed", "tab:orange"), ("adaptive", "tab:blue")):
-        for i in range(d[case].damping.shape[1]):
-            a2.plot(d[case].t, d[case].damping[:, i], color=colour, ls="-" if i == 0 else "--",
-                    label=f"{_LABELS[case] if case != 'adaptive' else 'slosh, PID + converged notch'}, mode {i + 1}")
-    a2.axhline(0, color="k", lw=0.8)
-    a2.set(xlabel="flight time (s)", ylabel="closed-loop slosh damping", title="slosh stability along the flight")
-    a2.legend(fontsize=7)
-    for ax in (a1, a2):
+    for ax, key, title in ((a2, "damping", "ideal filters (estimate = true mode)"),
+                           (a3, "damping_flown", "filters as flown (estimate and shape read from the flight)")):
+        d = analysis[key]
+        for case in ("pid", "fixed", "paper", "adaptive"):
+            for i in range(d[case].damping.shape[1]):
+                ax.plot(d[case].t, d[case].damping[:, i], color=_COLOURS[case], ls="-" if i == 0 else "--",
+                        label=f"{_LABELS[case]}, {sim.schedule.mode_labels[i]}")
+        ax.axhline(0, color="k", lw=0.8)
+        ax.axhline(0.005, color="k", lw=0.6, ls=":")
+        ax.set(ylabel="closed-loop slosh damping", title=f"slosh stability along the flight: {title}")
+        ax.set_ylim(-0.03, 0.05)
+    a3.set_xlabel("flight time (s)")
+    a2.legend(fontsize=6, ncol=2)
+    for ax in (a1, a2, a3):
         ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -180,13 +192,25 @@ def _stability(sim, analysis, path):
 
 
 def write_all(sim, analysis, out):
-    """Write every figure into folder ``out``."""
+    """Write every figure into folder ``out``.
+
+    Parameters
+    ----------
+    sim : slosh.sim.simulation.Simulation
+    analysis : dict
+        The second value of :func:`slosh.sim.simulation.summary`.
+    out : pathlib.Path
+        An existing folder.
+
+    Returns
+    -------
+    None
+    """
     _rate_figure(sim, ("rigid", "pid"), "effect of fuel slosh on the pitch rate, nonlinear model", out / "fig4.png")
     _fig5(sim, out / "fig5.png")
     _fig6(sim, out / "fig6.png")
     _fig7(sim, out / "fig7.png")
     _fig8(sim, out / "fig8.png")
-    _rate_figure(sim, ("pid", "fixed", "adaptive"), "pitch channel with and without the adaptive notch",
-                 out / "fig9.png")
+    _rate_figure(sim, ("rigid", "pid", "fixed", "paper", "adaptive"), "pitch rate in every case", out / "fig9.png")
     _stability(sim, analysis, out / "stability.png")
     _bode(sim, out / "bode.png")

@@ -1,23 +1,75 @@
-"""Measures of a flight: slosh-band RMS, estimator accuracy and convergence, limits.
+"""Measures of a flight: slosh mechanical energy, actuator slosh-band RMS, estimator accuracy.
 
-The slosh band at time ``t`` is ``+-20 %`` around each mode's true slosh
-frequency at ``t`` (the union over modes).  The band RMS is taken over sliding
-Hann windows: each window's detrended spectrum is integrated over the band at
-the window's mean frequencies (Parseval-normalized), and the windows' band
-powers are averaged over the flight.
+* **Slosh energy** ``E = sum_i 1/2 m_si (|de_i|^2 + omega_yi^2 e_yi^2 + omega_zi^2 e_zi^2)``
+  with the scheduled ``m_s`` and ``omega`` (the masses as flown: the ``rigid`` case
+  carries them scaled by 1e-6, so its energy is the floor of "no slosh"). The
+  mean over a span, in dB re 1 J, is the measure of how much the tanks slosh.
+* **Actuator slosh-band RMS**: the RMS of a signal inside ``+-20 %`` of each
+  mode's true slosh frequency (the union over modes), over Hann-windowed
+  segments of a spectrogram (:func:`scipy.signal.spectrogram`, linear
+  detrend, density scaling), averaged over the flight. It measures what the
+  actuator does in the slosh band, sensor noise included: a filter that
+  removes noise lowers it whether or not the slosh moves.
 """
 
 import numpy as np
+from scipy import signal as sps
 
-__all__ = ["slosh_band_rms", "db", "estimator_accuracy", "WINDOW_S", "HOP_S"]
+__all__ = ["slosh_energy", "energy_db", "slosh_band_rms", "db", "estimator_accuracy", "within", "WINDOW_S", "HOP_S"]
 
 WINDOW_S = 8.0  # s: resolves 0.125 Hz, a sixth of the band at 0.7 Hz
 HOP_S = 2.0
 
 
 def db(x):
-    """``20 log10(x)``."""
+    """``20 log10(x)`` of an amplitude.
+
+    Parameters
+    ----------
+    x : float
+
+    Returns
+    -------
+    float
+    """
     return float(20 * np.log10(x))
+
+
+def slosh_energy(displacement, velocity, slosh_mass, omega_y, omega_z):
+    """Slosh mechanical energy at each sample.
+
+    Parameters
+    ----------
+    displacement, velocity : ndarray, shape ``(2 * modes, N)``
+        ``e_y1, e_z1, e_y2, ...`` and their rates (the plant's state order), m and m/s.
+    slosh_mass : ndarray, shape ``(modes, N)``
+        kg, as flown.
+    omega_y, omega_z : ndarray, shape ``(modes, N)``
+        Scheduled natural frequencies, rad/s.
+
+    Returns
+    -------
+    ndarray, shape ``(N,)``
+        J.
+    """
+    e, de = np.asarray(displacement, float), np.asarray(velocity, float)
+    kinetic = de[0::2] ** 2 + de[1::2] ** 2
+    potential = omega_y**2 * e[0::2] ** 2 + omega_z**2 * e[1::2] ** 2
+    return np.sum(0.5 * slosh_mass * (kinetic + potential), axis=0)
+
+
+def energy_db(energy):
+    """Mean of an energy history in dB re 1 J, ``10 log10(mean(E) / 1 J)``.
+
+    Parameters
+    ----------
+    energy : ndarray, shape ``(N,)``
+
+    Returns
+    -------
+    float
+    """
+    return float(10 * np.log10(np.mean(energy)))
 
 
 def slosh_band_rms(t, signal, slosh_frequency, t_min=None):
@@ -36,26 +88,43 @@ def slosh_band_rms(t, signal, slosh_frequency, t_min=None):
     Returns
     -------
     float
+        Same unit as ``signal``; NaN when the span is shorter than one window.
     """
     dt = t[1] - t[0]
     n = int(round(WINDOW_S / dt))
     hop = int(round(HOP_S / dt))
     start = 0 if t_min is None else int(np.searchsorted(t, t_min))
-    w = np.hanning(n)
-    freqs = np.fft.rfftfreq(n, dt)
+    x = np.asarray(signal, float)[start:]
+    if x.size < n:
+        return float("nan")
+    freqs, _, density = sps.spectrogram(x, fs=1 / dt, window="hann", nperseg=n, noverlap=n - hop,
+                                        detrend="linear", scaling="density", mode="psd")
+    f_slosh = np.asarray(slosh_frequency, float)[:, start:]
     powers = []
-    for k in range(start, t.size - n + 1, hop):
-        seg = signal[k:k + n]
-        seg = seg - np.polyval(np.polyfit(np.arange(n), seg, 1), np.arange(n))
-        spec = np.abs(np.fft.rfft(seg * w)) ** 2
-        # one-sided power of the windowed segment, normalized by the window's energy
-        density = spec * 2 / (np.sum(w**2) * n)
-        centre = slosh_frequency[:, k:k + n].mean(axis=1)
+    for k in range(density.shape[1]):
+        centre = f_slosh[:, k * hop:k * hop + n].mean(axis=1)
         band = np.zeros(freqs.size, dtype=bool)
         for f in centre:
             band |= (freqs >= 0.8 * f) & (freqs <= 1.2 * f)
-        powers.append(density[band].sum())
-    return float(np.sqrt(np.mean(powers))) if powers else float("nan")
+        powers.append(density[band, k].sum() * (freqs[1] - freqs[0]))
+    return float(np.sqrt(np.mean(powers)))
+
+
+def within(f_est, slosh_frequency, tolerance):
+    """Whether the estimate is within ``tolerance`` of the nearest mode at each sample.
+
+    Parameters
+    ----------
+    f_est : ndarray, shape ``(N,)``
+    slosh_frequency : ndarray, shape ``(modes, N)``
+    tolerance : float
+        Relative.
+
+    Returns
+    -------
+    ndarray of bool, shape ``(N,)``
+    """
+    return np.min(np.abs(f_est[None, :] / slosh_frequency - 1), axis=0) <= tolerance
 
 
 def estimator_accuracy(t, f_est, slosh_frequency, t_excited, tolerance=0.03, hold=5.0):
@@ -64,6 +133,17 @@ def estimator_accuracy(t, f_est, slosh_frequency, t_excited, tolerance=0.03, hol
     The error at each instant is relative to the nearest mode's true frequency.
     Convergence is the first time after ``t_excited`` from which the error stays
     within ``tolerance`` for ``hold`` seconds.
+
+    Parameters
+    ----------
+    t : ndarray, shape ``(N,)``
+    f_est : ndarray, shape ``(N,)``
+    slosh_frequency : ndarray, shape ``(modes, N)``
+    t_excited : float
+        Start of the clock, s.
+    tolerance : float
+    hold : float
+        s.
 
     Returns
     -------

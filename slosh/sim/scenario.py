@@ -24,19 +24,23 @@ SCENARIO_DIR = resources.files("slosh") / "data" / "scenarios"
 
 @dataclass(frozen=True)
 class NotchOptions:
-    """Notch settings: width, forgetting, band, decimation, prefilter order, freeze-rule memory (s),
-    initial and fixed frequency (Hz).
+    """Notch overrides of a scenario (``[notch]``); ``None`` takes the vehicle's own value.
 
-    ``f_init`` and ``fixed`` of ``None`` mean the lift-off slosh frequency.
+    ``f_min``, ``f_max`` and ``f_init`` of ``None`` come from the schedule's slosh
+    poles (:mod:`slosh.gnc.prior`), ``offset`` from the placement design
+    (:mod:`slosh.gnc.placement`) and ``fixed`` is the lift-off slosh frequency.
+    Frequencies in Hz, ``relax_time`` in s; see :func:`slosh.gnc.notch.notch_settings`.
     """
 
     rho: float = 0.98
     lam: float = 0.995
-    f_min: float = 0.3
-    f_max: float = 3.0
+    f_min: float | None = None
+    f_max: float | None = None
     decimate: int = 2
-    prefilter_order: int = 2
-    peak_time: float = 30.0
+    prefilter_order: int = 4
+    snr_min: float = 1.0
+    relax_time: float = 10.0
+    offset: float | None = None
     f_init: float | None = None
     fixed: float | None = None
 
@@ -142,16 +146,32 @@ def loads_scenario(text, label, name):
 
     notch = NotchOptions()
     if top.has("notch"):
-        n = top.child("notch", (), ("rho", "lam", "f_min", "f_max", "decimate", "prefilter_order",
-                                          "peak_time", "f_init", "fixed"))
-        notch = NotchOptions(
-            rho=get(n, "rho", notch.rho, gt=0, lt=1), lam=get(n, "lam", notch.lam, gt=0, le=1),
-            f_min=get(n, "f_min", notch.f_min, gt=0), f_max=get(n, "f_max", notch.f_max, gt=0),
-            decimate=n.integer("decimate", 1) if n.has("decimate") else notch.decimate,
-            prefilter_order=n.integer("prefilter_order", 1) if n.has("prefilter_order") else notch.prefilter_order,
-            peak_time=get(n, "peak_time", notch.peak_time, gt=0),
-            f_init=get(n, "f_init", None, gt=0), fixed=get(n, "fixed", None, gt=0))
-        if not notch.f_min < notch.f_max:
+        keys = tuple(f.name for f in dataclasses.fields(NotchOptions))
+        n = top.child("notch", (), keys)
+        nyquist = 0.5 / dt
+        values = {}
+        for key in keys:
+            if not n.has(key):
+                continue
+            if key in ("decimate", "prefilter_order"):
+                values[key] = n.integer(key, 1)
+            elif key == "rho":
+                values[key] = n.number(key, gt=0, lt=1)
+            elif key == "lam":
+                values[key] = n.number(key, gt=0, le=1)
+            elif key in ("snr_min", "offset"):
+                values[key] = n.number(key, ge=0)
+            else:
+                values[key] = n.number(key, gt=0)
+            if key in ("f_min", "f_max", "f_init", "fixed") and not values[key] < nyquist:
+                n.fail(key, f"must be below Nyquist, {nyquist:g} Hz")
+        notch = NotchOptions(**values)
+        if notch.f_min is not None and notch.f_max is not None and not notch.f_min < notch.f_max:
             n.fail("f_max", f"must be > notch.f_min = {notch.f_min:g}")
+        if notch.f_init is not None:
+            lo, hi = notch.f_min, notch.f_max
+            if (lo is not None and notch.f_init < lo) or (hi is not None and notch.f_init > hi):
+                n.fail("f_init", f"must be inside the band [{lo if lo is not None else 'prior'}, "
+                                 f"{hi if hi is not None else 'prior'}] Hz")
     return Scenario(name=name, source=label, vehicle=vehicle, dt=dt, t_end=t_end, seed=seed,
                     nav_noise=nav_noise, autopilot=autopilot, notch=notch)

@@ -1,4 +1,4 @@
-"""``make sim``: fly the four cases of a scenario and measure them.
+"""``make sim``: fly the five cases of a scenario and measure them.
 
 The cases (:data:`slosh.sim.closed_loop.CASES`) share the schedule, the gains and
 the noise seed, so their differences are the slosh and the notch alone.
@@ -17,14 +17,17 @@ import numpy as np
 
 from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
-from slosh.sim.closed_loop import CASES, Loop, lift_off_frequency, run
-from slosh.sim.metrics import db, estimator_accuracy, slosh_band_rms
-from slosh.vehicle.schedule import Schedule
+from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import rigid_margins, slosh_damping
+from slosh.sim.closed_loop import CASES, Loop, run
+from slosh.sim.metrics import db, energy_db, estimator_accuracy, slosh_band_rms, slosh_energy, within
+from slosh.vehicle.schedule import Schedule
 
 __all__ = ["Simulation", "simulate", "summary", "write", "timeseries"]
 
 EXCITATION_M = 1e-3  # slosh displacement that counts as the first excitation
+SEGMENTS = 5  # flight segments of the energy reductions
+WITHIN_AFTER_S = 20.0  # the estimate's share within 10 % of a mode is counted from here
 
 
 @dataclass
@@ -65,40 +68,94 @@ def _first_excitation(flight, modes):
     return float(flight.t[np.argmax(hit)]) if hit.any() else float(flight.t[0])
 
 
+def _energy(sim, flight):
+    """Slosh energy history of a flight with the scheduled masses (as flown) and frequencies, J."""
+    names, modes = sim.schedule.param_names, sim.schedule.modes
+    p = sim.schedule.params(flight.t)
+    rows = lambda key: p[[names.index(f"{key}{i}") for i in range(1, modes + 1)]]  # noqa: E731
+    mass = rows("m_s") * (1e-6 if flight.case == "rigid" else 1.0)
+    x = flight.part("x")
+    return slosh_energy(x[13:13 + 2 * modes], x[13 + 2 * modes:13 + 4 * modes], mass, rows("omega_y"), rows("omega_z"))
+
+
+def _flown_notches(flight, times):
+    """The applied notch frequency of a flight at each design time, as a per-point list (NaN: not flown)."""
+    if flight.case == "pid":
+        return [() for _ in times]
+    f = np.interp(times, flight.t, flight.output("f_notch"), right=np.nan)
+    return [(float(v),) for v in f]
+
+
 def summary(sim):
-    """The ``summary.json`` contract as a dict (see ``docs/simulation.md``)."""
+    """The ``summary.json`` contract as a dict (see ``docs/simulation.md``), and the analysis behind it.
+
+    Parameters
+    ----------
+    sim : Simulation
+
+    Returns
+    -------
+    data : dict
+        JSON-ready summary.
+    analysis : dict
+        ``"margins"`` (:class:`slosh.gnc.stability.Margins`), ``"damping"`` (ideal
+        filters) and ``"damping_flown"`` (filters as flown), each a dict of
+        :class:`slosh.gnc.stability.SloshDamping` per case.
+    """
     f, modes = sim.flights, sim.schedule.modes
     # the same span for every case: up to the earliest end (a diverged case ends early)
     t_end = min(fl.t[-1] for fl in f.values())
-    band = {}
+    t0 = float(f["rigid"].t[0])
+    band, energy, histories = {}, {}, {}
     for case, fl in f.items():
         keep = fl.t <= t_end
         band[case] = {
             "q": db(slosh_band_rms(fl.t[keep], fl.part("x")[11][keep], fl.slosh_frequency[:, keep])),
             "delta": db(slosh_band_rms(fl.t[keep], fl.output("delta_cmd_p")[keep], fl.slosh_frequency[:, keep])),
         }
-    ad = f["adaptive"]
+        histories[case] = (fl.t[keep], _energy(sim, fl)[keep])
+        energy[case] = energy_db(histories[case][1])
+    edges = np.linspace(t0, t_end, SEGMENTS + 1)
+    segments = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        seg = {case: energy_db(e[(t >= lo) & (t <= hi)]) for case, (t, e) in histories.items()}
+        segments.append({"span_s": [float(lo), float(hi)], "slosh_energy_db": seg,
+                         **{f"slosh_energy_adaptive_vs_{c}": seg[c] - seg["adaptive"] for c in ("pid", "fixed", "paper")}})
     t_x = _first_excitation(f["pid"], modes)
-    # the same measure restricted to where PID alone is unstable: the slosh, not the
-    # sensor noise that the loop carries into the band, dominates there
-    conv, err = estimator_accuracy(ad.t, ad.output("f_est"), ad.slosh_frequency, t_x)
+    estimates = {}
+    for case in ("paper", "adaptive"):
+        fl = f[case]
+        conv, err = estimator_accuracy(fl.t, fl.output("f_est"), fl.slosh_frequency, t_x)
+        late = fl.t >= fl.t[0] + WITHIN_AFTER_S
+        share = float(np.mean(within(fl.output("f_est")[late], fl.slosh_frequency[:, late], 0.10))) if late.any() else None
+        estimates[case] = {"convergence_time_s": conv, "median_error_pct": err, "within_10pct_after_20s": share}
     times = sim.gains.t
     margins = rigid_margins(sim.schedule, sim.gains, sim.config, times)
-    fixed_hz = sim.scenario.notch.fixed or lift_off_frequency(sim.schedule)
+    rho = sim.scenario.notch.rho
+    loops = {case: fl.loop for case, fl in f.items()}
+    fixed_hz = float(np.arccos(-loops["fixed"].fixed_k0) / (2 * np.pi * sim.scenario.dt))
+    prior = slosh_prior(sim.schedule)
+    offset = loops["adaptive"].notch_settings.offset
     damping = {
-        "pid": slosh_damping(sim.schedule, sim.gains, sim.config, times, None, sim.scenario.notch.rho),
-        "fixed": slosh_damping(sim.schedule, sim.gains, sim.config, times, fixed_hz, sim.scenario.notch.rho),
-        "adaptive": slosh_damping(sim.schedule, sim.gains, sim.config, times, "tracking", sim.scenario.notch.rho,
-                                  band=(sim.scenario.notch.f_min, sim.scenario.notch.f_max)),
+        "pid": slosh_damping(sim.schedule, sim.gains, sim.config, times, None, rho),
+        "fixed": slosh_damping(sim.schedule, sim.gains, sim.config, times, fixed_hz, rho),
+        "paper": slosh_damping(sim.schedule, sim.gains, sim.config, times, "tracking", rho,
+                               band=(loops["paper"].notch_settings.f_min, loops["paper"].notch_settings.f_max)),
+        "adaptive": slosh_damping(sim.schedule, sim.gains, sim.config, times,
+                                  [(offset * fk,) for fk in prior.at(times)], rho),
     }
-    unstable = [t for t, d in zip(damping["pid"].t, damping["pid"].damping) if np.nanmin(d) < 0]
-    late = None
-    if unstable:
-        t0 = unstable[0]
-        late = {case: db(slosh_band_rms(fl.t[fl.t <= t_end], fl.output("delta_cmd_p")[fl.t <= t_end],
-                                        fl.slosh_frequency[:, fl.t <= t_end], t_min=t0)) for case, fl in f.items()}
-        late = {"from_s": float(t0), "actuator_adaptive_vs_pid": late["pid"] - late["adaptive"],
-                "actuator_adaptive_vs_fixed": late["fixed"] - late["adaptive"]}
+    flown = {case: slosh_damping(sim.schedule, sim.gains, sim.config, times, _flown_notches(f[case], times), rho)
+             for case in ("pid", "fixed", "paper", "adaptive")}
+    before = times <= sim.schedule.t_end - 5.0
+    flown_report = {}
+    for case, d in flown.items():
+        worst = np.nanmin(d.damping, axis=1)
+        flown_at = np.isfinite(np.interp(times, f[case].t, f[case].output("f_notch"), right=np.nan))
+        worst[~flown_at] = np.nan  # not flown (diverged before)
+        ok = before & np.isfinite(worst)
+        flown_report[case] = {"min_to_5s_before_burnout": float(np.min(worst[ok])) if ok.any() else None,
+                              "t_s": [float(t) for t in times], "min_over_modes": [None if not np.isfinite(v) else float(v)
+                                                                                   for v in worst]}
     per_case = {}
     for case, fl in f.items():
         act = fl.part("act")
@@ -108,26 +165,34 @@ def summary(sim):
             "max_delta_deg": float(np.degrees(np.abs(act[[0, 2]]).max())),
             "max_delta_rate_deg_s": float(np.degrees(np.abs(act[[1, 3]]).max())),
             "reference_error_rms": float(np.sqrt(np.mean(fl.output("e") ** 2))),
+            "slosh_energy_db": energy[case],
             "t_end": float(fl.t[-1]),
             "diverged": str(fl.divergence) if fl.divergence else None,
         }
     limits = sim.scenario.vehicle.actuator
+    ad = loops["adaptive"].notch_settings
     return {
         "scenario": sim.scenario.name,
         "backend": sim.backend,
-        "span_s": [float(f["rigid"].t[0]), float(t_end)],
+        "span_s": [t0, float(t_end)],
+        "slosh_energy_db": energy,
         "slosh_band_rms_db": band,
         "reduction_db": {
+            "slosh_energy_adaptive_vs_pid": energy["pid"] - energy["adaptive"],
+            "slosh_energy_adaptive_vs_fixed": energy["fixed"] - energy["adaptive"],
+            "slosh_energy_adaptive_vs_paper": energy["paper"] - energy["adaptive"],
+            "segments": segments,
             "actuator_adaptive_vs_pid": band["pid"]["delta"] - band["adaptive"]["delta"],
             "actuator_adaptive_vs_fixed": band["fixed"]["delta"] - band["adaptive"]["delta"],
             "q_adaptive_vs_pid": band["pid"]["q"] - band["adaptive"]["q"],
         },
-        "reduction_db_where_pid_unstable": late,
-        "slosh_damping": {case: float(np.nanmin(d.damping)) for case, d in damping.items()},
-        "slosh_damping_unstable_times_s": {
-            case: [float(t) for t, d in zip(d.t, d.damping) if np.nanmin(d) < 0] for case, d in damping.items()},
-        "frequency_error_pct_median": err,
-        "convergence_time_s": conv,
+        "slosh_damping": {case: float(np.nanmin(d.damping[before])) for case, d in damping.items()},
+        "slosh_damping_flown": flown_report,
+        "notch": {"band_hz": [ad.f_min, ad.f_max], "f_init_hz": loops["adaptive"].f_init, "offset": ad.offset,
+                  "fixed_hz": fixed_hz},
+        "estimate": estimates,
+        "frequency_error_pct_median": estimates["adaptive"]["median_error_pct"],
+        "convergence_time_s": estimates["adaptive"]["convergence_time_s"],
         "first_excitation_s": t_x,
         "max_slosh_displacement_m": {c: v["max_slosh_displacement_m"] for c, v in per_case.items()},
         "max_delta_deg": {c: v["max_delta_deg"] for c, v in per_case.items()},
@@ -139,7 +204,7 @@ def summary(sim):
                           "phase_margin_deg_min": float(np.nanmin(margins.pm_deg)),
                           "aero_gain_margin_db_min": float(np.nanmin(margins.gm_low_db))},
         "cases": per_case,
-    }, {"margins": margins, "damping": damping}
+    }, {"margins": margins, "damping": damping, "damping_flown": flown}
 
 
 def timeseries(sim):
