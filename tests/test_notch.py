@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from scipy import signal
 
+from slosh.errors import InputError
 from slosh.gnc.notch import (AdaptiveNotch, FixedNotch, NotchBank, initial_state,
                          notch_function, notch_settings, notch_update, state_names)
 
@@ -139,20 +140,51 @@ def test_zero_input_does_not_move_estimate(decimate):
     assert np.all(np.isfinite(f.state)) and f.rejected == 0
 
 
-@pytest.mark.parametrize("decimate", ESTIMATORS)
-def test_estimate_freezes_when_slosh_is_gone(decimate):
-    """Tone for 20 s, then noise alone for 40 s: the estimate holds within 3 %.
+def test_without_excitation_the_estimate_relaxes_to_the_prior():
+    """Tone for 20 s, then noise alone: tracked within 3 %, then back at the prior, not drifting.
 
-    The 2 % drift measured in ``docs/notch.md`` happens while the filter rings
-    down; after that the freeze rule keeps the estimate still.
+    The gate closes once the band holds no tone above the noise, and the
+    estimate relaxes toward the prior (here ``f_init``) with ``relax_time``.
     """
-    t, u = noisy_tone(0.8, 60.0, seed=5)
+    t, u = noisy_tone(0.8, 80.0, seed=5)
     rng = np.random.default_rng(6)
     u[t >= 20] = 0.2236 * rng.standard_normal(np.count_nonzero(t >= 20))
-    freq = track(AdaptiveNotch(DT, 0.5, decimate=decimate), u)[1]
-    assert np.abs(freq[t >= 10] / 0.8 - 1).max() < 0.03
-    late = freq[t >= 30]
-    assert late.max() - late.min() < 1e-3 * 0.8
+    f = AdaptiveNotch(DT, 0.7, f_min=0.3, f_max=2.0, prefilter_order=4, snr_min=3.0, relax_time=5.0)
+    freq = track(f, u)[1]
+    assert np.abs(freq[(t >= 10) & (t < 20)] / 0.8 - 1).max() < 0.03
+    assert np.abs(freq[t >= 60] / 0.7 - 1).max() < 0.03
+
+
+def test_noise_alone_keeps_the_gate_closed():
+    """White noise alone from the start: with the gate the estimate stays within 3 % of the prior;
+    without it (the paper's) it wanders across the band."""
+    rng = np.random.default_rng(11)
+    u = rng.standard_normal(6000)
+    gated = track(AdaptiveNotch(DT, 0.7, f_min=0.3, f_max=2.0, prefilter_order=4, snr_min=3.0, relax_time=5.0), u)[1]
+    plain = track(AdaptiveNotch(DT, 0.7, f_min=0.3, f_max=2.0, prefilter_order=4), u)[1]
+    assert np.abs(gated / 0.7 - 1).max() < 0.03
+    assert np.abs(plain / 0.7 - 1).max() > 0.1
+
+
+@pytest.mark.parametrize("decimate", ESTIMATORS)
+def test_one_huge_sample_never_locks_the_notch(decimate):
+    """A 1.2 Hz tone with one sample of 1e160: nothing rejected, finite output, back within 3 % in 10 s."""
+    t, u = noisy_tone(1.2, 40.0, seed=12)
+    u[np.searchsorted(t, 15.0)] = 1e160
+    f = AdaptiveNotch(DT, 1.0, decimate=decimate)
+    out = track(f, u)
+    assert f.rejected == 0 and np.all(np.isfinite(out))
+    assert np.abs(out[1][t >= 25] / 1.2 - 1).max() < 0.03
+    assert np.sqrt(np.mean(out[0][t >= 30] ** 2)) < 0.3  # the tone is notched again
+
+
+def test_a_steady_huge_tone_is_filtered_not_rejected():
+    """A 1.2 Hz tone of amplitude 1e150 is saturated, not rejected, and still tracked."""
+    t = np.arange(0, 30, DT)
+    f = AdaptiveNotch(DT, 1.0)
+    out = track(f, 1e150 * np.sin(2 * np.pi * 1.2 * t))
+    assert f.rejected == 0 and np.all(np.isfinite(out))
+    assert f.frequency == pytest.approx(1.2, rel=0.03)
 
 
 @pytest.mark.parametrize("decimate", ESTIMATORS)
@@ -174,7 +206,7 @@ def test_nan_burst_is_rejected(decimate):
     for i in np.flatnonzero(burst):
         assert f.step(u[i], y_m[i]) == y_before
         assert f.last_rejected
-    np.testing.assert_array_equal(np.delete(f.state, [7, 8]), np.delete(before, [7, 8]))
+    np.testing.assert_array_equal(np.delete(f.state, [8, 9]), np.delete(before, [8, 9]))
     assert f.rejected == np.count_nonzero(burst)
     rest = track(f, u[~burst & (t >= 16)], y_m[~burst & (t >= 16)])
     assert f.rejected == np.count_nonzero(burst) + 1
@@ -185,7 +217,8 @@ def test_nan_burst_is_rejected(decimate):
 @pytest.mark.parametrize("decimate", [1, 2, 10])
 def test_casadi_update_equals_numpy(decimate):
     """casadi.SX and numpy give the same states and outputs to 1e-12, NaN included."""
-    s = notch_settings(DT, decimate=decimate)
+    s = notch_settings(DT, decimate=decimate, snr_min=1.0 if decimate > 1 else 0.0,
+                       relax_time=3.0 if decimate > 1 else None, offset=0.8 if decimate > 1 else 1.0)
     fun = notch_function(s)
     rng = np.random.default_rng(8)
     u = np.sin(2 * np.pi * 0.9 * DT * np.arange(1500)) + 0.5 * rng.standard_normal(1500)
@@ -195,8 +228,8 @@ def test_casadi_update_equals_numpy(decimate):
     x_np = x_ca = initial_state(s, 0.5)
     for ui, mi in zip(u, y_m):
         with np.errstate(invalid="ignore"):
-            x_np, y_np = notch_update(x_np, ui, mi, s)
-        x_ca, y_ca = fun(x_ca, ui, mi)
+            x_np, y_np = notch_update(x_np, ui, mi, s, f_prior=0.6)
+        x_ca, y_ca = fun(x_ca, ui, mi, 0.6)
         x_ca = np.asarray(x_ca).ravel()
         np.testing.assert_allclose(x_ca, x_np, rtol=1e-12, atol=1e-12)
         assert float(y_ca) == pytest.approx(float(y_np), rel=1e-12, abs=1e-12)
@@ -220,15 +253,33 @@ def test_bank_notches_two_modes():
     assert np.sqrt(np.mean(y[t > 20] ** 2)) < 0.15
 
 
-def test_settings_are_validated():
-    """Unstable or aliasing choices are refused."""
-    for bad in (dict(rho=1.0), dict(lam=0.0), dict(f_min=0.0),
-                dict(f_max=25.0),  # above 0.4 x 50 Hz, the decimated rate
-                dict(decimate=1, f_max=50.0), dict(freeze_ratio=1.0)):
-        with pytest.raises(ValueError):
-            notch_settings(DT, **bad)
-    with pytest.raises(ValueError):
+@pytest.mark.parametrize("bad, field", [
+    (dict(rho=1.0), "notch.rho"), (dict(lam=0.0), "notch.lam"), (dict(f_min=0.0), "notch.f_min"),
+    (dict(f_max=25.0), "notch.f_max"),  # above 0.4 x 50 Hz, the decimated rate
+    (dict(decimate=1, f_max=50.0), "notch.f_max"), (dict(prefilter_order=0), "notch.prefilter_order"),
+    (dict(decimate=0), "notch.decimate"), (dict(decimate=2.5), "notch.decimate"),
+    (dict(snr_min=-1.0), "notch.snr_min"), (dict(relax_time=0.0), "notch.relax_time"),
+    (dict(offset=2.0), "notch.offset"), (dict(decimate=1, offset=0.8), "notch.offset"),
+    (dict(input_limit=float("inf")), "notch.input_limit"), (dict(rho=True), "notch.rho")])
+def test_settings_are_validated_with_one_line_naming_the_field(bad, field):
+    """Unstable, aliasing or mistyped choices raise InputError ``SOURCE: FIELD = VALUE: RULE``."""
+    with pytest.raises(InputError) as err:
+        notch_settings(DT, source="s.toml", **bad)
+    message = str(err.value)
+    assert message.startswith(f"s.toml: {field} = ") and "\n" not in message
+    assert isinstance(err.value, ValueError)
+
+
+def test_numpy_integers_are_accepted_where_ints_are():
+    s = notch_settings(DT, decimate=np.int64(2), prefilter_order=np.int32(3))
+    assert s.decimate == 2 and len(s.sos) == 3
+
+
+def test_f_init_outside_the_band_and_fixed_above_nyquist_are_refused():
+    with pytest.raises(InputError, match="notch.f_init = 4.0: must be inside the band"):
         AdaptiveNotch(DT, 4.0)  # outside the default band
+    with pytest.raises(InputError, match=r"notch.fixed = 1000.0: must be in \(0, 50\) Hz"):
+        FixedNotch(DT, 1000.0)
 
 
 @settings(max_examples=40, deadline=None)

@@ -38,7 +38,7 @@ class NotchOptions:
     f_max: float | None = None
     decimate: int = 2
     prefilter_order: int = 4
-    snr_min: float = 1.0
+    snr_min: float = 3.0
     relax_time: float = 10.0
     offset: float | None = None
     f_init: float | None = None
