@@ -2,6 +2,7 @@
 
 import dataclasses
 from functools import cache
+from pathlib import Path
 
 import control
 import numpy as np
@@ -13,7 +14,9 @@ from slosh.gnc.design import design
 from slosh.gnc.linear import linearize
 from slosh.gnc.notch import FixedNotch
 from slosh.vehicle.schedule import Schedule
-from slosh.gnc.stability import closed_loop_poles, open_loop, plot_stability, rigid_margins, slosh_damping
+from slosh.gnc.placement import design_placement
+from slosh.gnc.prior import slosh_prior
+from slosh.gnc.stability import open_loop, rigid_margins, slosh_damping
 
 CONFIG = LoopConfig()
 TIMES = {"default": np.linspace(0.0, 149.0, 7), "textbook": np.array([0.0, 50.0, 100.0])}
@@ -58,7 +61,7 @@ def test_textbook_poles_on_target_with_negligible_lags():
     schedule.vehicle = dataclasses.replace(schedule.vehicle, actuator=fast)
     cfg = LoopConfig(dt=1e-3, gyro_omega=2000.0, bending_omega=2000.0, delay_steps=0)
     gains = design(schedule, cfg, [10.0])
-    z = closed_loop_poles(linearize(schedule, 10.0).pitch_tf_rigid, fast, gains.at(10.0), cfg)
+    z = control.feedback(open_loop(linearize(schedule, 10.0).pitch_tf_rigid, fast, gains.at(10.0), cfg), 1).poles()
     s = np.log(z.astype(complex)) / cfg.dt
     wc, zc = cfg.omega_c, cfg.zeta_c
     for target in (wc * (-zc + 1j * np.sqrt(1 - zc**2)), -cfg.integral_fraction * wc):
@@ -101,7 +104,7 @@ def test_closed_loop_poles_equal_interconnect(slosh, notch_hz):
     lin = linearize(schedule, 60.0)
     g = lin.pitch_tf if slosh else lin.pitch_tf_rigid
     gains = (0.85, 0.16, 0.59)
-    mine = closed_loop_poles(g, schedule.vehicle.actuator, gains, CONFIG, notch_hz)
+    mine = control.feedback(open_loop(g, schedule.vehicle.actuator, gains, CONFIG, notch_hz), 1).poles()
     ref = _interconnected_poles(g, schedule.vehicle.actuator, gains, CONFIG, notch_hz)
     assert mine.size == ref.size
     rows, cols = linear_sum_assignment(np.abs(mine[:, None] - ref[None, :]))
@@ -136,8 +139,9 @@ def test_a_notch_too_close_to_the_attitude_bandwidth_destabilizes():
     pid = slosh_damping(schedule, gains, CONFIG, [10.0])
     tracking = slosh_damping(schedule, gains, CONFIG, [10.0], notch="tracking")
     assert tracking.damping[0, 0] < pid.damping[0, 0] < 0
-    poles = closed_loop_poles(linearize(schedule, 10.0).pitch_tf, schedule.vehicle.actuator, gains.at(10.0), CONFIG,
-                              tuple(tracking.open_loop_frequency[0]))
+    loop = open_loop(linearize(schedule, 10.0).pitch_tf, schedule.vehicle.actuator, gains.at(10.0), CONFIG,
+                     tuple(tracking.open_loop_frequency[0]))
+    poles = control.feedback(loop, 1).poles()
     worst = np.log(poles.astype(complex)).real.max() / CONFIG.dt
     assert worst == pytest.approx(-tracking.damping[0, 0] * 2 * np.pi * tracking.frequency[0, 0], rel=1e-6)
 
@@ -158,10 +162,44 @@ def test_bad_notch_argument():
         slosh_damping(schedule, gains, CONFIG, notch="adaptive")
 
 
-def test_plot_stability_writes_figure(tmp_path):
-    schedule = schedule_of("textbook")
-    gains = design(schedule, CONFIG, [0.0, 100.0])
-    fig, results = plot_stability(schedule, gains, CONFIG, path=tmp_path / "stability.png")
-    assert (tmp_path / "stability.png").stat().st_size > 10_000
-    assert set(results) == {"margins", "pid", "fixed", "tracking"}
-    assert len(fig.axes) == 3
+def test_a_per_point_notch_list_is_the_fixed_notch_at_each_point():
+    """The flown-filter form (one tuple per point) gives the fixed notch's damping when it holds that notch."""
+    schedule = schedule_of("default")
+    gains = design(schedule, CONFIG, [20.0, 90.0])
+    fixed = slosh_damping(schedule, gains, CONFIG, gains.t, 0.68)
+    flown = slosh_damping(schedule, gains, CONFIG, gains.t, [(0.68,), (0.68,)])
+    np.testing.assert_allclose(flown.damping, fixed.damping, rtol=1e-12)
+    none = slosh_damping(schedule, gains, CONFIG, gains.t, [(float("nan"),), ()])
+    np.testing.assert_allclose(none.damping, slosh_damping(schedule, gains, CONFIG, gains.t).damping, rtol=1e-12)
+
+
+VEHICLES = {name: str(Path(__file__).parent / "vehicles" / f"{name}.toml") for name in ("slender", "wide")}
+
+
+@pytest.mark.parametrize("name", ["default", *VEHICLES])
+def test_prior_band_holds_every_slosh_pole_with_its_dispersion(name):
+    """The prior's band holds each mode's pole up to 5 s before burnout, scaled by the +-15 % dispersion."""
+    schedule = schedule_of(VEHICLES.get(name, name))
+    prior = slosh_prior(schedule)
+    t = np.linspace(schedule.t_start, schedule.t_end - 5.0, 30)
+    f = np.asarray(linearize(schedule, t).slosh_frequency)
+    assert prior.f_min <= 0.85 * f.min() and 1.15 * f.max() <= prior.f_max
+    np.testing.assert_allclose(prior.at(t), f.min(axis=1), rtol=0.02)  # the lowest pole, on a 2 s grid
+
+
+@pytest.mark.parametrize("name, omega_c", [("textbook", 0.7), ("default", CONFIG.omega_c), ("slender", CONFIG.omega_c)])
+def test_placement_does_no_harm_against_the_fixed_notch(name, omega_c):
+    """Linear analysis over the flight: the designed placement's smallest damping is at least the fixed
+    notch's, and where PID alone destabilizes the slosh (textbook) it puts the notch on the mode."""
+    schedule = schedule_of(VEHICLES.get(name, name))
+    config = dataclasses.replace(CONFIG, omega_c=omega_c)
+    gains = design(schedule, config)
+    prior = slosh_prior(schedule)
+    placement = design_placement(schedule, gains, config, prior, 0.98, points=6)
+    fixed_hz = float(np.min(schedule.params(schedule.t_start)[[schedule.param_names.index(f"omega_z{i}")
+                                                               for i in range(1, schedule.modes + 1)]]) / (2 * np.pi))
+    fixed = slosh_damping(schedule, gains, config, placement.t, fixed_hz).damping.min()
+    chosen = placement.damping[placement.offsets.index(placement.offset)].min()
+    assert chosen >= fixed
+    if name == "textbook":
+        assert placement.offset == 1.0
