@@ -3,15 +3,11 @@
 The cases (:data:`slosh.sim.closed_loop.CASES`) share the schedule, the gains and
 the noise seed, so their differences are the slosh and the notch alone.
 :func:`summary` computes the ``summary.json`` contract; :func:`write` writes a
-results folder atomically (into a temporary folder, then moved into place).
+results folder by the write rule of :mod:`slosh.output`.
 """
 
 import json
-import os
-import shutil
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -19,7 +15,8 @@ from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
 from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import rigid_margins, slosh_damping
-from slosh.sim.closed_loop import CASES, Loop, run
+from slosh.output import write_folder
+from slosh.sim.closed_loop import CASES, Loop, run_cases
 from slosh.sim.metrics import db, energy_db, estimator_accuracy, slosh_band_rms, slosh_energy, within
 from slosh.vehicle.schedule import Schedule
 
@@ -51,14 +48,18 @@ def simulate(scenario, backend="compiled", progress=None):
     backend : {"compiled", "numpy"}
     progress : callable, optional
         ``progress(case, fraction)``.
+
+    Returns
+    -------
+    Simulation
+        The schedule, loop settings and gains (designed once), and ``flights``:
+        ``{case: slosh.sim.closed_loop.Flight}`` for every case of
+        :data:`slosh.sim.closed_loop.CASES`, flown on the shared per-step inputs.
     """
     config = LoopConfig.from_mapping(scenario.autopilot | {"dt": scenario.dt}, scenario.source)
     schedule = Schedule(scenario.vehicle)
     gains = design(schedule, config)
-    flights = {}
-    for case in CASES:
-        report = (lambda f, c=case: progress(c, f)) if progress else None
-        flights[case] = run(schedule, scenario, case, gains, config, backend=backend, progress=report)
+    flights = run_cases(schedule, scenario, CASES, gains, config, backend=backend, progress=progress)
     return Simulation(scenario, schedule, config, gains, flights, backend)
 
 
@@ -221,20 +222,32 @@ def timeseries(sim):
 
 
 def write(sim, out, figures=True):
-    """Write ``timeseries.csv``, ``summary.json`` and the figures into ``out`` (replaced whole).
+    """Write ``timeseries.csv``, ``summary.json`` and the figures as the folder ``out``.
+
+    The folder follows the write rule of :mod:`slosh.output`: it must be new,
+    empty or a results folder of an earlier run, which it replaces whole in
+    one rename; on failure ``out`` is left as it was.
+
+    Parameters
+    ----------
+    sim : Simulation
+    out : str or os.PathLike
+    figures : bool
+        Also draw the figures.
 
     Returns
     -------
     dict
         The summary.
+
+    Raises
+    ------
+    slosh.errors.InputError
+        If the rule forbids writing ``out`` (checked before anything is computed).
     """
     from slosh.sim import figures as fig
 
-    out = Path(out).resolve()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
-    tmp.chmod(0o755)
-    try:
+    def fill(tmp):
         data, analysis = summary(sim)
         (tmp / "summary.json").write_text(json.dumps(data, indent=2) + "\n")
         header, blocks = timeseries(sim)
@@ -245,14 +258,6 @@ def write(sim, out, figures=True):
                     fh.write(case + "," + ",".join(f"{v:.9g}" for v in row) + "\n")
         if figures:
             fig.write_all(sim, analysis, tmp)
-        old = None
-        if out.exists():
-            old = out.with_name(f".{out.name}-old-{os.getpid()}")
-            out.rename(old)
-        tmp.rename(out)
-        if old is not None:
-            shutil.rmtree(old)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
-    return data
+        return data
+
+    return write_folder(out, fill)

@@ -16,7 +16,9 @@ zero-based. ``docs/vehicles.md`` lists every key.
 """
 
 import math
+import os
 import re
+import stat
 from importlib import resources
 import tomllib
 from dataclasses import dataclass
@@ -29,6 +31,11 @@ from slosh.vehicle.environment import G0
 
 __all__ = [
     "VEHICLE_DIR",
+    "MAX_FILE_BYTES",
+    "MIN_FLIGHT_S",
+    "MAX_FLIGHT_S",
+    "MAX_THRUST_TO_WEIGHT",
+    "read_file",
     "TableReader",
     "read_number",
     "read_pitch_program",
@@ -52,10 +59,31 @@ __all__ = [
 
 VEHICLE_DIR = resources.files("slosh") / "data" / "vehicles"
 
+#: Largest vehicle, scenario or campaign file read, bytes; reading stops there.
+MAX_FILE_BYTES = 1 << 20
+
+#: Bounds of a vehicle's flight span (burn time, or the lumped table's span), s:
+#: the nominal trajectory is flown over it at 0.1 s steps before anything else.
+MIN_FLIGHT_S, MAX_FLIGHT_S = 1.0, 1000.0
+
+#: Largest thrust-to-weight ratio at lift-off accepted.
+MAX_THRUST_TO_WEIGHT = 100.0
+
 
 @dataclass(frozen=True)
 class RigidItem:
-    """A rigid structural item: mass (kg), CG station (m), inertias about its CG (kg m^2)."""
+    """A rigid structural item: mass (kg), CG station (m), inertias about its CG (kg m^2).
+
+    Attributes
+    ----------
+    name : str
+    mass : float
+        kg.
+    x_cg : float
+        Station of the item's CG, from the vehicle base, + forward, m.
+    I_xx, I_yy, I_zz : float
+        Principal inertias about the item's own CG, kg m^2.
+    """
 
     name: str
     mass: float
@@ -67,7 +95,26 @@ class RigidItem:
 
 @dataclass(frozen=True)
 class Tank:
-    """Upright cylindrical tank with a flat bottom at station ``bottom`` (m)."""
+    """Upright cylindrical tank with a flat bottom at station ``bottom`` (m).
+
+    Attributes
+    ----------
+    name : str
+    radius : float
+        Inner radius, m.
+    bottom : float
+        Station of the flat bottom, from the vehicle base, + forward, m.
+    length : float
+        Cylinder length, m.
+    density : float
+        Propellant density, kg/m^3.
+    mass : float
+        Propellant at lift-off, kg.
+    damping : float
+        Slosh damping ratio of every mode, in [0, 1).
+    modes : int
+        Number of SP-106 slosh modes, >= 1.
+    """
 
     name: str
     radius: float
@@ -81,7 +128,17 @@ class Tank:
 
 @dataclass(frozen=True)
 class Engine:
-    """Constant thrust (N) and mass flow (kg/s), gimbal station (m)."""
+    """Constant thrust (N) and mass flow (kg/s), gimbal station (m).
+
+    Attributes
+    ----------
+    thrust : float
+        N.
+    mass_flow : float
+        kg/s (``thrust / (isp g0)`` when the file gives ``isp``).
+    gimbal_station : float
+        From the vehicle base, + forward, m.
+    """
 
     thrust: float
     mass_flow: float
@@ -90,7 +147,19 @@ class Engine:
 
 @dataclass(frozen=True)
 class Actuator:
-    """TVC actuator: limits in rad and rad/s, second-order natural frequency (rad/s) and damping."""
+    """TVC actuator: limits in rad and rad/s, second-order natural frequency (rad/s) and damping.
+
+    Attributes
+    ----------
+    gimbal_limit : float
+        Gimbal angle limit, rad.
+    rate_limit : float
+        Gimbal rate limit, rad/s.
+    natural_frequency : float
+        rad/s.
+    damping : float
+        Damping ratio.
+    """
 
     gimbal_limit: float
     rate_limit: float
@@ -100,7 +169,21 @@ class Actuator:
 
 @dataclass(frozen=True)
 class Aero:
-    """Reference area (m^2) and tables against Mach; ``x_cp`` is a station (m)."""
+    """Reference area (m^2) and tables against Mach; ``x_cp`` is a station (m).
+
+    Attributes
+    ----------
+    S_ref : float
+        Reference area, m^2.
+    mach : numpy.ndarray, shape (n_mach,)
+        Mach numbers, strictly increasing.
+    C_A : numpy.ndarray, shape (n_mach,)
+        Axial-force coefficient.
+    C_N_alpha : numpy.ndarray, shape (n_mach,)
+        Normal-force slope, 1/rad.
+    x_cp : numpy.ndarray, shape (n_mach,)
+        Centre-of-pressure station from the vehicle base, + forward, m.
+    """
 
     S_ref: float
     mach: np.ndarray
@@ -111,7 +194,17 @@ class Aero:
 
 @dataclass(frozen=True)
 class Sensors:
-    """Rate gyro: noise density (rad/s/sqrt(Hz)), bias (rad/s), sample period (s)."""
+    """Rate gyro: noise density (rad/s/sqrt(Hz)), bias (rad/s), sample period (s).
+
+    Attributes
+    ----------
+    gyro_noise_density : float
+        rad/s/sqrt(Hz).
+    gyro_bias : float
+        rad/s.
+    sample_period : float
+        s: the closed loop's step.
+    """
 
     gyro_noise_density: float
     gyro_bias: float
@@ -120,7 +213,21 @@ class Sensors:
 
 @dataclass(frozen=True)
 class PitchProgram:
-    """Vertical rise, linear pitch kick, then a commanded-pitch table (s, rad)."""
+    """Vertical rise, linear pitch kick, then a commanded-pitch table (s, rad).
+
+    Attributes
+    ----------
+    vertical_rise : float
+        Time held at 90 deg from lift-off, s.
+    kick : float
+        Pitch decrease of the kick, rad.
+    kick_duration : float
+        Duration of the linear kick, s.
+    time : numpy.ndarray, shape (k,)
+        Table times, strictly increasing, after ``vertical_rise + kick_duration``, s.
+    pitch : numpy.ndarray, shape (k,)
+        Commanded pitch ``theta`` at ``time``, rad.
+    """
 
     vertical_rise: float
     kick: float
@@ -131,7 +238,17 @@ class PitchProgram:
 
 @dataclass(frozen=True)
 class Gust:
-    """1-cosine gust along ``x_I``: amplitude (m/s), start altitude (m), length (m)."""
+    """1-cosine gust along ``x_I``: amplitude (m/s), start altitude (m), length (m).
+
+    Attributes
+    ----------
+    amplitude : float
+        Peak wind speed along ``x_I``, signed, m/s.
+    start : float
+        Altitude where the gust begins, m.
+    length : float
+        Altitude span of the gust, m.
+    """
 
     amplitude: float
     start: float
@@ -140,7 +257,16 @@ class Gust:
 
 @dataclass(frozen=True)
 class Wind:
-    """Wind velocity in I (m/s) against altitude (m), plus an optional gust."""
+    """Wind velocity in I (m/s) against altitude (m), plus an optional gust.
+
+    Attributes
+    ----------
+    altitude : numpy.ndarray, shape (k,)
+        Strictly increasing, m.
+    wind_x, wind_y : numpy.ndarray, shape (k,)
+        Wind velocity along ``x_I`` and ``y_I``, m/s.
+    gust : Gust or None
+    """
 
     altitude: np.ndarray
     wind_x: np.ndarray
@@ -150,7 +276,19 @@ class Wind:
 
 @dataclass(frozen=True)
 class LumpedMode:
-    """Tables of one slosh mode against ``Lumped.time``."""
+    """Tables of one slosh mode against ``Lumped.time``.
+
+    Attributes
+    ----------
+    m_s : numpy.ndarray, shape (n_t,)
+        Slosh mass, kg.
+    x_s : numpy.ndarray, shape (n_t,)
+        Station relative to O, + forward, m.
+    omega : numpy.ndarray, shape (n_t,)
+        Natural frequency, rad/s (``omega_y = omega_z``).
+    zeta : numpy.ndarray, shape (n_t,)
+        Damping ratio (``zeta_y = zeta_z``).
+    """
 
     m_s: np.ndarray
     x_s: np.ndarray
@@ -160,7 +298,23 @@ class LumpedMode:
 
 @dataclass(frozen=True)
 class Lumped:
-    """Tables of the parameters of ``docs/conventions.md`` against flight time (s)."""
+    """Tables of the parameters of ``docs/conventions.md`` against flight time (s).
+
+    Attributes
+    ----------
+    time : numpy.ndarray, shape (n_t,)
+        Flight time, strictly increasing, s.
+    m : numpy.ndarray, shape (n_t,)
+        Rigid-part mass (slosh masses excluded), kg.
+    I_xx, I_yy, I_zz : numpy.ndarray, shape (n_t,)
+        Rigid-part principal inertias about O, kg m^2.
+    T : numpy.ndarray, shape (n_t,)
+        Thrust, N.
+    x_g : numpy.ndarray, shape (n_t,)
+        Gimbal station relative to O, + forward (negative), m.
+    modes : tuple of LumpedMode
+        In file order.
+    """
 
     time: np.ndarray
     m: np.ndarray
@@ -174,7 +328,37 @@ class Lumped:
 
 @dataclass(frozen=True)
 class Vehicle:
-    """A validated vehicle. Form-specific sections of the other form are ``None``."""
+    """A validated vehicle. Form-specific sections of the other form are ``None``.
+
+    Attributes
+    ----------
+    name : str
+        Vehicle name (the file's stem).
+    source : str
+        File label used in error messages.
+    form : str
+        ``"physical"`` or ``"lumped"``.
+    description : str
+        Empty if the file has none.
+    actuator : Actuator
+    sensors : Sensors
+    pitch_program : PitchProgram or None
+        ``None``: vertical flight.
+    wind : Wind or None
+        ``None``: calm air.
+    length, diameter : float or None
+        Vehicle length and diameter, m (physical).
+    structure : tuple of RigidItem
+        Physical; empty for lumped.
+    tanks : tuple of Tank
+        Physical, in file order; empty for lumped.
+    engine : Engine or None
+        Physical.
+    aero : Aero or None
+        Physical.
+    lumped : Lumped or None
+        Lumped.
+    """
 
     name: str
     source: str
@@ -204,7 +388,26 @@ class Vehicle:
 
 
 class TableReader:
-    """Typed, range-checked access to one TOML table, naming fields for errors."""
+    """Typed, range-checked access to one TOML table, naming fields for errors.
+
+    Parameters
+    ----------
+    source : str
+        File label for error messages.
+    prefix : str
+        Field name of the table, e.g. ``"tanks[1]"``; ``""`` for the top level.
+    table : dict
+        The parsed TOML table.
+    required : sequence of str
+        Keys that must be present.
+    optional : sequence of str
+        Keys that may be present; any other key is rejected.
+
+    Raises
+    ------
+    InputError
+        If ``table`` is not a table, has an unknown key or lacks a required one.
+    """
 
     def __init__(self, source, prefix, table, required, optional=()):
         self.source, self.prefix = source, prefix
@@ -219,33 +422,138 @@ class TableReader:
         self.table = table
 
     def name(self, key):
+        """Field name of ``key`` for messages.
+
+        Parameters
+        ----------
+        key : str
+            Key in the table.
+
+        Returns
+        -------
+        str
+            ``"<prefix>.<key>"``, or ``key`` at the top level.
+        """
         return f"{self.prefix}.{key}" if self.prefix else key
 
     def fail(self, key, rule):
+        """Raise the :class:`InputError` of ``key`` breaking ``rule``.
+
+        Parameters
+        ----------
+        key : str
+            Key in the table.
+        rule : str
+            The rule broken, e.g. ``"must be > 0"``.
+
+        Raises
+        ------
+        InputError
+            Always, with the key's value (``<missing>`` if absent).
+        """
         raise InputError(self.source, self.name(key), self.table.get(key, MISSING), rule)
 
     def has(self, key):
+        """Whether the table has ``key``.
+
+        Parameters
+        ----------
+        key : str
+            Key in the table.
+
+        Returns
+        -------
+        bool
+        """
         return key in self.table
 
     def child(self, key, required, optional=()):
+        """Reader of the sub-table ``key``.
+
+        Parameters
+        ----------
+        key : str
+            Key in the table.
+        required, optional : sequence of str
+            Keys of the sub-table, as for :class:`TableReader`.
+
+        Returns
+        -------
+        TableReader
+        """
         return TableReader(self.source, self.name(key), self.table[key], required, optional)
 
     def children(self, key, required, optional=()):
+        """Readers of the array of tables ``key``.
+
+        Parameters
+        ----------
+        key : str
+            Key in the table.
+        required, optional : sequence of str
+            Keys of every item, as for :class:`TableReader`.
+
+        Returns
+        -------
+        list of TableReader
+            One per item, named ``"<key>[i]"``.
+
+        Raises
+        ------
+        InputError
+            If ``key`` is not a non-empty array of tables.
+        """
         items = self.table[key]
         if not isinstance(items, list) or not items:
             self.fail(key, "must be a non-empty array of tables")
         return [TableReader(self.source, f"{self.name(key)}[{i}]", item, required, optional) for i, item in enumerate(items)]
 
     def string(self, key):
+        """The string at ``key``.
+
+        Parameters
+        ----------
+        key : str
+            Key in the table.
+
+        Returns
+        -------
+        str
+        """
         value = self.table[key]
         if not isinstance(value, str):
             self.fail(key, "must be a string")
         return value
 
     def number(self, key, **bounds):
+        """The finite number at ``key``, within ``bounds``.
+
+        Parameters
+        ----------
+        key : str
+            Key in the table.
+        **bounds : float
+            Limits by rule name, ``gt``, ``ge``, ``lt``, ``le`` (as :func:`read_number`).
+
+        Returns
+        -------
+        float
+        """
         return read_number(self.source, self.name(key), self.table[key], bounds)
 
     def integer(self, key, minimum):
+        """The integer at ``key``, at least ``minimum``.
+
+        Parameters
+        ----------
+        key : str
+            Key in the table.
+        minimum : int
+
+        Returns
+        -------
+        int
+        """
         value = self.table[key]
         if isinstance(value, bool) or not isinstance(value, int):
             self.fail(key, "must be an integer")
@@ -254,6 +562,24 @@ class TableReader:
         return value
 
     def array(self, key, length=None, increasing=False, **bounds):
+        """The non-empty array of numbers at ``key``, each within ``bounds``.
+
+        Parameters
+        ----------
+        key : str
+            Key in the table.
+        length : int, optional
+            Required number of entries.
+        increasing : bool
+            Require strictly increasing entries.
+        **bounds : float
+            Limits by rule name, ``gt``, ``ge``, ``lt``, ``le`` (as :func:`read_number`).
+
+        Returns
+        -------
+        numpy.ndarray, shape (length,)
+            Read-only, float.
+        """
         values = self.table[key]
         field = self.name(key)
         if not isinstance(values, list) or not values:
@@ -338,11 +664,50 @@ def load(vehicle):
         If the file is missing, unreadable, not TOML or breaks a rule.
     """
     path, label = resolve(vehicle)
+    return loads(read_file(path, label), source=label, name=path.stem)
+
+
+def read_file(path, label):
+    """The text of an input file, read with a size cap.
+
+    Parameters
+    ----------
+    path : str or os.PathLike or importlib.resources.abc.Traversable
+    label : str
+        The file's name in messages.
+
+    Returns
+    -------
+    str
+        Decoded as UTF-8, a leading byte-order mark dropped.
+
+    Raises
+    ------
+    slosh.errors.InputError
+        If the file cannot be read, is not a regular file (a FIFO or a device is
+        never opened, so it cannot block), exceeds :data:`MAX_FILE_BYTES` (reading
+        stops there) or is not UTF-8.
+    """
     try:
-        data = path.read_bytes()
+        if isinstance(path, (str, os.PathLike)):
+            mode = os.stat(path).st_mode
+            if not stat.S_ISREG(mode):
+                raise InputError(label, "file", str(path), "must be a regular file")
+        with path.open("rb") if not isinstance(path, (str, os.PathLike)) else open(path, "rb") as handle:
+            data = handle.read(MAX_FILE_BYTES + 1)
     except OSError as error:
         raise InputError(label, "file", str(path), f"cannot be read ({error.strerror})") from None
-    return loads(data, source=label, name=path.stem)
+    if len(data) > MAX_FILE_BYTES:
+        raise InputError(label, "file", str(path), f"must be at most {MAX_FILE_BYTES} bytes")
+    return _decode(data, label)
+
+
+def _decode(data, source):
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise InputError(source, "file", error.object[error.start : error.end], "must be UTF-8") from None
+    return text.removeprefix("\ufeff")
 
 
 def loads(text, source="<string>", name="vehicle"):
@@ -365,11 +730,7 @@ def loads(text, source="<string>", name="vehicle"):
     ------
     InputError
     """
-    if isinstance(text, bytes):
-        try:
-            text = text.decode("utf-8")
-        except UnicodeDecodeError as error:
-            raise InputError(source, "file", error.object[error.start : error.end], "must be UTF-8") from None
+    text = _decode(text, source) if isinstance(text, bytes) else text.removeprefix("\ufeff")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
@@ -400,7 +761,7 @@ def _common(top):
         sensors=Sensors(
             gyro_noise_density=sensors.number("gyro_noise_density", ge=0),
             gyro_bias=sensors.number("gyro_bias"),
-            sample_period=sensors.number("sample_period", gt=0),
+            sample_period=sensors.number("sample_period", gt=0, le=0.05),
         ),
         pitch_program=read_pitch_program(top) if top.has("pitch_program") else None,
         wind=read_wind(top) if top.has("wind") else None,
@@ -483,13 +844,17 @@ def _physical(source, name, data):
         tank_length = tank.number("length", gt=0, le=length - bottom)
         density = tank.number("density", gt=0)
         capacity = density * math.pi * radius**2 * tank_length
+        mass = tank.number("mass", gt=0)
+        if not mass <= capacity:
+            tank.fail("mass", f"must fit the tank: at most its capacity density * pi * radius^2 * length "
+                              f"= {capacity:.6g} kg")
         new = Tank(
             name=tank.string("name"),
             radius=radius,
             bottom=bottom,
             length=tank_length,
             density=density,
-            mass=tank.number("mass", gt=0, le=capacity),
+            mass=mass,
             damping=tank.number("damping", ge=0, lt=1),
             modes=tank.integer("modes", 1) if tank.has("modes") else 1,
         )
@@ -507,13 +872,16 @@ def _physical(source, name, data):
     else:
         mass_flow = thrust / (engine.number("isp", gt=0) * G0)
     weight = G0 * (sum(i.mass for i in structure) + sum(t.mass for t in tanks))
-    if thrust <= weight:
-        engine.fail("thrust", f"must exceed the lift-off weight {weight:.6g} N")
+    _check_thrust(source, "engine.thrust", engine.table["thrust"], weight)
+    burn = sum(t.mass for t in tanks) / mass_flow
+    if not MIN_FLIGHT_S <= burn <= MAX_FLIGHT_S:
+        engine.fail("mass_flow" if engine.has("mass_flow") else "isp",
+                    f"gives a burn time of {burn:.6g} s: must give {MIN_FLIGHT_S:g} .. {MAX_FLIGHT_S:g} s")
 
     aero = top.child("aero", ("S_ref", "mach", "C_A", "C_N_alpha", "x_cp"))
     mach = aero.array("mach", increasing=True, ge=0)
     n = len(mach)
-    return Vehicle(
+    vehicle = Vehicle(
         name=name,
         source=source,
         form="physical",
@@ -521,7 +889,8 @@ def _physical(source, name, data):
         diameter=diameter,
         structure=tuple(structure),
         tanks=tuple(tanks),
-        engine=Engine(thrust=thrust, mass_flow=mass_flow, gimbal_station=engine.number("gimbal_station", ge=0, le=length)),
+        engine=Engine(thrust=thrust, mass_flow=mass_flow, gimbal_station=engine.number("gimbal_station", ge=0,
+                                                                                     le=length)),
         aero=Aero(
             S_ref=aero.number("S_ref", gt=0),
             mach=mach,
@@ -531,6 +900,25 @@ def _physical(source, name, data):
         ),
         **_common(top),
     )
+    _check_gimbal_aft(engine, vehicle)
+    return vehicle
+
+
+def _check_thrust(source, field, thrust, weight):
+    if thrust <= weight:
+        raise InputError(source, field, thrust, f"must exceed the lift-off weight {weight:.6g} N")
+    if thrust > MAX_THRUST_TO_WEIGHT * weight:
+        raise InputError(source, field, thrust, f"must be at most {MAX_THRUST_TO_WEIGHT:g} times the lift-off "
+                                                f"weight {weight:.6g} N")
+
+
+def _check_gimbal_aft(engine, vehicle):
+    """The gimbal must lie aft of O, the rigid-part CG, over the whole burn (``x_g < 0``, as the lumped form)."""
+    from slosh.vehicle.mass_properties import mass_properties
+
+    x_cg = mass_properties(vehicle, np.linspace(0.0, vehicle.burn_time, 101)).x_cg
+    if not vehicle.engine.gimbal_station < x_cg.min():
+        engine.fail("gimbal_station", f"must lie aft of the rigid-part CG, which reaches station {x_cg.min():.6g} m")
 
 
 def _lumped(source, name, data):
@@ -540,6 +928,8 @@ def _lumped(source, name, data):
     n = len(time)
     if n < 2:
         tables.fail("time", "must have at least 2 entries")
+    if not MIN_FLIGHT_S <= time[-1] - time[0] <= MAX_FLIGHT_S:
+        tables.fail("time", f"spans {time[-1] - time[0]:.6g} s: must span {MIN_FLIGHT_S:g} .. {MAX_FLIGHT_S:g} s")
     modes = tuple(
         LumpedMode(
             m_s=mode.array("m_s", length=n, gt=0),
@@ -552,8 +942,7 @@ def _lumped(source, name, data):
     m = tables.array("m", length=n, gt=0)
     thrust = tables.array("T", length=n, gt=0)
     weight = G0 * (m[0] + sum(mode.m_s[0] for mode in modes))
-    if thrust[0] <= weight:
-        raise InputError(source, "lumped.T[0]", data["lumped"]["T"][0], f"must exceed the lift-off weight {weight:.6g} N")
+    _check_thrust(source, "lumped.T[0]", data["lumped"]["T"][0], weight)
     return Vehicle(
         name=name,
         source=source,
