@@ -97,13 +97,34 @@ def test_sim_cli_writes_the_results_contract(tmp_path):
                           capture_output=True, text=True)
     assert run_.returncode == 0, run_.stderr
     summary = json.loads((out / "summary.json").read_text())
-    for key in ("slosh_band_rms_db", "reduction_db", "slosh_damping", "frequency_error_pct_median",
+    for key in ("slosh_energy_db", "slosh_damping_flown", "estimate", "notch",
+                "slosh_band_rms_db", "reduction_db", "slosh_damping", "frequency_error_pct_median",
                 "convergence_time_s", "max_slosh_displacement_m", "max_delta_deg", "max_delta_rate_deg_s",
                 "reference_error_rms", "rigid_margins"):
         assert key in summary
-    assert set(summary["reduction_db"]) == {"actuator_adaptive_vs_pid", "actuator_adaptive_vs_fixed",
-                                            "q_adaptive_vs_pid"}
+    assert {"slosh_energy_adaptive_vs_pid", "slosh_energy_adaptive_vs_fixed", "slosh_energy_adaptive_vs_paper",
+            "segments", "actuator_adaptive_vs_pid", "actuator_adaptive_vs_fixed"} <= set(summary["reduction_db"])
+    energy = summary["slosh_energy_db"]
+    assert set(energy) == {"rigid", "pid", "fixed", "paper", "adaptive"}
+    # the metric moves with the slosh: the rigid case (slosh masses 1e-6) sits 60 dB below
+    assert energy["rigid"] < min(energy[c] for c in ("pid", "fixed", "paper", "adaptive")) - 40
+    # never lose a flight the fixed notch keeps
+    cases = summary["cases"]
+    assert cases["fixed"]["diverged"] is not None or cases["adaptive"]["diverged"] is None
+    flown = summary["slosh_damping_flown"]["adaptive"]
+    assert len(flown["t_s"]) == len(flown["min_over_modes"]) and flown["min_to_5s_before_burnout"] is not None
     for name in ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "stability", "bode"):
         assert (out / f"{name}.png").stat().st_size > 5000
     header = (out / "timeseries.csv").open().readline().strip().split(",")
-    assert header[:2] == ["case", "t"] and {"k0", "f_est", "y", "y_m", "e", "f_true1"} <= set(header)
+    assert header[:2] == ["case", "t"] and {"k0", "f_est", "f_notch", "y", "y_m", "e", "f_true1"} <= set(header)
+
+
+def test_sim_cli_refuses_a_fixed_notch_above_nyquist_and_f_init_outside_the_band(tmp_path):
+    for body, message in (("fixed = 1000.0", "notch.fixed = 1000.0: must be below Nyquist, 50 Hz"),
+                          ("f_min = 0.5\nf_max = 1.0\nf_init = 2.0", "notch.f_init = 2.0: must be inside the band")):
+        bad = tmp_path / "bad.toml"
+        bad.write_text(f'vehicle = "textbook"\n[notch]\n{body}\n')
+        run_ = subprocess.run([sys.executable, "-m", "slosh", "sim", "--scenario", str(bad), "--out",
+                               str(tmp_path / "out")], capture_output=True, text=True)
+        assert run_.returncode == 2 and message in run_.stderr and len(run_.stderr.strip().splitlines()) == 1
+        assert not (tmp_path / "out").exists()
