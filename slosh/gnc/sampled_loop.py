@@ -18,6 +18,7 @@ precision by root finding on the exact response (python-control's
 import numpy as np
 from scipy.linalg import expm
 from scipy.optimize import brentq
+from threadpoolctl import threadpool_limits
 
 from slosh.gnc.autopilot import second_order_lowpass
 
@@ -75,7 +76,10 @@ def _plant_zoh(num, den, actuator, dt):
     M[:, :n, :n] = A
     M[:, n, :n] = C[:, 0]
     M[:, :n, n + 1:] = B
-    Z = expm(M * dt)
+    # one matrix at a time and one BLAS thread: on these small matrices scipy's batched expm is
+    # tens of times slower, and a multithreaded BLAS only fights itself on a busy machine
+    with threadpool_limits(1, user_api="blas"):
+        Z = np.array([expm(m) for m in M * dt])
     Cd = np.zeros((T, 2, n + 1))
     Cd[:, 0, :n] = C[:, 0]
     Cd[:, 1, n] = 1.0
