@@ -87,8 +87,8 @@ with tempfile.TemporaryDirectory() as d:
     header, blocks = simulation.timeseries(sim)
     with open(pathlib.Path(d) / "t.csv", "w") as fh:
         for case, rows in blocks:
-            for row in rows:
-                fh.write(case + "," + ",".join(f"{v:.9g}" for v in row) + "\\n")
+            line = case + "," + ",".join(["%.9g"] * rows.shape[1]) + "\\n"
+            fh.writelines(line % tuple(row) for row in rows.tolist())
     t["timeseries.csv"] = time.perf_counter() - t0
     t0 = time.perf_counter(); figures.write_all(sim, analysis, pathlib.Path(d)); t["figures"] = time.perf_counter() - t0
 print(json.dumps(t))

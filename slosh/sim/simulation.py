@@ -300,8 +300,8 @@ def write(sim, out, figures=True):
         with open(tmp / "timeseries.csv", "w") as fh:
             fh.write(",".join(header) + "\n")
             for case, rows in blocks:
-                for row in rows:
-                    fh.write(case + "," + ",".join(f"{v:.9g}" for v in row) + "\n")
+                line = case + "," + ",".join(["%.9g"] * rows.shape[1]) + "\n"  # one format per row
+                fh.writelines(line % tuple(row) for row in rows.tolist())
         if figures:
             fig.write_all(sim, analysis, tmp)
         return data
