@@ -67,7 +67,7 @@ def test_transfer_function_poles_equal_eigenvalues_of_the_casadi_jacobian(modes)
         eig = pitch_jacobian_eigenvalues(values, u0, modes)[0]
         poles = pitch_tf(values, u0, modes).poles()
         assert poles.size == eig.size
-        assert mismatch(poles, eig) <= 1e-8 * np.max(np.abs(eig))
+        assert mismatch(poles, eig) <= 1e-10 * np.max(np.abs(eig))  # measured: 3.5e-13
 
 
 @pytest.mark.parametrize("modes", [1, 2])
@@ -90,7 +90,7 @@ def test_transfer_function_zeros_equal_invariant_zeros_of_the_casadi_jacobian(mo
         zeros = lam[np.isfinite(lam)]
         tf_zeros = pitch_tf(values, u0, modes).zeros()
         assert tf_zeros.size == zeros.size == 2 * modes + 1
-        assert mismatch(tf_zeros, zeros) <= 1e-8 * np.max(np.abs(zeros))
+        assert mismatch(tf_zeros, zeros) <= 1e-10 * np.max(np.abs(zeros))
 
 
 def test_closed_form_coefficients_equal_the_numeric_route():
@@ -104,8 +104,9 @@ def test_closed_form_coefficients_equal_the_numeric_route():
         p = plant.params(**(dict.fromkeys(plant.param_names, 0.0) | values))
         num, den = pitch_coefficients(p, u0, 1)
         num2, den2 = _numeric_coefficients(*plant.pitch_state_space(p, u0))
-        np.testing.assert_allclose(den2, den, rtol=1e-9, atol=1e-11 * np.abs(den).max())
-        np.testing.assert_allclose(num2, num, rtol=1e-8, atol=1e-10 * np.abs(num).max())
+        # measured: 6e-15 and 3e-14 of the largest coefficient
+        np.testing.assert_allclose(den2, den, rtol=0, atol=1e-12 * np.abs(den).max())
+        np.testing.assert_allclose(num2, num, rtol=0, atol=1e-12 * np.abs(num).max())
 
 
 def test_jacobian_agrees_with_finite_differences():
@@ -137,7 +138,7 @@ def test_vanishing_slosh_mass_recovers_the_rigid_transfer_function():
         values["m_s1"] = 1e-9
         full = control.frequency_response(pitch_tf(values, u0, 1), w).complex
         rigid = control.frequency_response(rigid_closed_form(values, u0), w).complex
-        np.testing.assert_allclose(full, rigid, rtol=1e-6)
+        np.testing.assert_allclose(full, rigid, rtol=1e-10)  # measured: 1.3e-12
 
 
 def coupled_slosh_frequency(m, I_yy, m_s, x_s, omega, zeta, T):
