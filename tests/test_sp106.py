@@ -28,6 +28,22 @@ def test_first_mode_against_the_published_diameter_form(h_over_d):
     assert s.omega[0] ** 2 * d / A == pytest.approx(3.68 * np.tanh(3.68 * h / d), rel=1.5e-3)
 
 
+@pytest.mark.parametrize("h_over_d", [0.5, 1.0, 2.0, 4.0])
+def test_slosh_mass_station_against_the_published_convective_height(h_over_d):
+    """The station against the seismic-code convective height of a circular tank *including base pressure*
+    (Housner's model as printed in ACI 350.3-06, sec. 9.3): ``h'_c / h = 1 - (cosh x - 2.01) / (x sinh x)``,
+    ``x = 3.68 h / d``. That height carries the whole moment of the mode on the tank; this plant carries
+    part of it itself, the weight shift ``m_1 a e_1`` of the displaced mass, whose arm per unit spring
+    force is ``a / omega_1^2 = d / (3.68 tanh x)``. So the spring must sit that much lower. The
+    published 2.01 (2 in the potential-flow solution) limits the agreement at shallow fills."""
+    d = 2 * R
+    h = h_over_d * d
+    x = 3.68 * h / d
+    s = cylinder_slosh(R, h, RHO, A, 1)
+    published = h * (1 - (np.cosh(x) - 2.01) / (x * np.sinh(x))) - d / (3.68 * np.tanh(x))
+    assert s.height[0] == pytest.approx(published, abs=2e-3 * h)
+
+
 @pytest.mark.parametrize("h", [0.05, 0.5, 1.5, 4.0, 7.8, 30.0])
 def test_static_tilt_moves_the_centre_of_mass_as_hydrostatics_does(h):
     """A steady lateral specific force a_y tilts the free surface by a_y / a, moving the liquid's centre
