@@ -241,14 +241,17 @@ def test_pitch_model_uses_the_air_relative_speed_and_dynamic_pressure(default):
     assert 0.5 * p["rho"] * (u_a**2 + w_a**2) == pytest.approx(default.qbar(t), rel=1e-9)
 
 
-def test_aerodynamic_pole_matches_the_full_jacobian_in_air_relative_coordinates(default):
+@pytest.mark.parametrize("t", [20.0, 60.0, 100.0])
+def test_aerodynamic_pole_matches_the_full_jacobian_in_air_relative_coordinates(default, t):
     """The TF's divergence pole against the pitch block of the full Jacobian, with w_a = w - (C^T wind)_z.
 
     In a steady wind the air-relative motion is that of calm air, so the block is
     taken in the air-relative normal velocity; the inertial w block misses the
-    ``q wind_x`` term (1.5 % at 60 s). What is left, ``1.5 alpha_a^2`` in ``Z_w``, is 8e-5 here.
+    ``q wind_x`` term of ``w_a'`` (1.5 % at 60 s). The pitch model is linearized
+    about alpha = 0, the nominal flight flies at alpha_a (-3.3, -0.6 and 2.7 deg here):
+    its normal-force slope carries ``1.5 alpha_a^2`` more, so the pole sits
+    ``0.75 alpha_a^2`` lower: 8.5e-5 at 60 s (max q).
     """
-    t = 60.0
     lin = linearize(default, t)
     plant = default.plant
     A = lin.ss.A
@@ -268,9 +271,13 @@ def test_aerodynamic_pole_matches_the_full_jacobian_in_air_relative_coordinates(
                                     *plant.state_names[plant.index("de_z")]]]
     block = np.linalg.eigvals(A_air[np.ix_(idx, idx)]).real.max()
     pole = lin.pitch_tf.poles().real.max()
-    assert abs(pole / block - 1) <= 2e-4
-    inertial = np.linalg.eigvals(A[np.ix_(idx, idx)]).real.max()
-    assert abs(pole / inertial - 1) > 0.01  # the inertial block is the wrong comparison
+    u_a, w_a = default.air_velocity(t)
+    alpha = np.arctan2(w_a, u_a)
+    assert abs(pole / block - 1 + 0.75 * alpha**2) <= 1e-4
+    if t == 60.0:
+        assert abs(pole / block - 1) <= 2e-4
+        inertial = np.linalg.eigvals(A[np.ix_(idx, idx)]).real.max()
+        assert abs(pole / inertial - 1) > 0.01  # the inertial block is the wrong comparison
 
 
 def test_trim_balances_the_pitch_plane(default):
