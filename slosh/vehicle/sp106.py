@@ -16,6 +16,9 @@ of gravity). Mode ``n`` uses the ``n``-th root ``xi_n`` of ``J1'(xi) = 0``
   ``m_n a e_n`` of a displaced mass is carried by the vehicle equations, as it
   is in this project's plant (every mass feels gravity and the thrust-induced
   acceleration acts on the point masses through the equations of motion);
+  Equivalently, the station is the convective height including base pressure
+  of Housner's circular-tank model (as printed in ACI 350.3-06, sec. 9.3),
+  lowered by the arm ``a / omega_n**2`` of that weight shift;
 - the fixed (non-sloshing) mass ``m_0 = m_liquid - sum m_n`` sits where the
   liquid's centre of mass is preserved: ``m_0 l_0 + sum m_n l_n = 0``.
 
