@@ -9,13 +9,42 @@ matrix comes from SciPy's quaternion rotation.
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+__all__ = ["dcm", "unpack", "external_loads", "accelerations", "kinematics", "energy", "momenta"]
+
 
 def dcm(quat):
+    """Body-to-inertial rotation matrix of a scalar-first quaternion, by SciPy.
+
+    Parameters
+    ----------
+    quat : ndarray, shape ``(4,)``
+        ``(q_w, q_x, q_y, q_z)``.
+
+    Returns
+    -------
+    ndarray, shape ``(3, 3)``
+    """
     qw, qx, qy, qz = quat
     return Rotation.from_quat([qx, qy, qz, qw]).as_matrix()
 
 
 def unpack(x, p, modes):
+    """Named parts of the state and parameters, laid out from the conventions by hand.
+
+    Parameters
+    ----------
+    x : ndarray, shape ``(13 + 4 modes,)``
+        State in the order of ``docs/conventions.md``.
+    p : ndarray, shape ``(16 + 6 modes,)``
+        Parameters in the order of ``docs/conventions.md``.
+    modes : int
+
+    Returns
+    -------
+    dict
+        ``r, quat, V, w, e (modes, 2), de (modes, 2)``, the rigid parameters by
+        name, and ``modes`` (``(modes, 6)``: m_s, x_s, omega_y, omega_z, zeta_y, zeta_z).
+    """
     s = dict(r=x[0:3], quat=x[3:7], V=x[7:10], w=x[10:13])
     s["e"] = x[13:13 + 2 * modes].reshape(modes, 2)
     s["de"] = x[13 + 2 * modes:].reshape(modes, 2)
@@ -33,6 +62,21 @@ def external_loads(x, u, p, modes):
     the moments ``r x F`` are taken in inertial axes and rotated into the body at
     the end; the aerodynamic force comes from the angles of attack and sideslip,
     the thrust direction from the two gimbal rotations.
+
+    Parameters
+    ----------
+    x : ndarray, shape ``(13 + 4 modes,)``
+        State in the order of ``docs/conventions.md``.
+    u : ndarray, shape ``(2,)``
+        Gimbal angles ``delta_p, delta_y``, rad.
+    p : ndarray, shape ``(16 + 6 modes,)``
+        Parameters in the order of ``docs/conventions.md``.
+    modes : int
+
+    Returns
+    -------
+    force, moment, g_B : ndarray, shape ``(3,)``
+        Body components: N, N m about O, m/s^2.
     """
     s = unpack(x, p, modes)
     qw, qx, qy, qz = s["quat"]
@@ -60,7 +104,22 @@ def external_loads(x, u, p, modes):
 
 
 def accelerations(x, u, p, modes):
-    """``[V_dot, omega_dot, dde]`` from momentum balances of every body."""
+    """``[V_dot, omega_dot, dde]`` from momentum balances of every body.
+
+    Parameters
+    ----------
+    x : ndarray, shape ``(13 + 4 modes,)``
+        State in the order of ``docs/conventions.md``.
+    u : ndarray, shape ``(2,)``
+        Gimbal angles ``delta_p, delta_y``, rad.
+    p : ndarray, shape ``(16 + 6 modes,)``
+        Parameters in the order of ``docs/conventions.md``.
+    modes : int
+
+    Returns
+    -------
+    ndarray, shape ``(6 + 2 modes,)``
+    """
     s = unpack(x, p, modes)
     V, w = s["V"], s["w"]
     inertia = np.diag([s["I_xx"], s["I_yy"], s["I_zz"]])
@@ -99,7 +158,17 @@ def accelerations(x, u, p, modes):
 
 
 def kinematics(x):
-    """``[r_I_dot, q_dot]`` via the Hamilton product written out by components."""
+    """``[r_I_dot, q_dot]`` via the Hamilton product written out by components.
+
+    Parameters
+    ----------
+    x : ndarray, shape ``(13 + 4 modes,)``
+        State in the order of ``docs/conventions.md``.
+
+    Returns
+    -------
+    ndarray, shape ``(7,)``
+    """
     quat, V, w = x[3:7], x[7:10], x[10:13]
     qw, qv = quat[0], quat[1:]
     q_dot = 0.5 * np.concatenate([[-qv @ w], qw * w + np.cross(qv, w)])
@@ -107,7 +176,21 @@ def kinematics(x):
 
 
 def energy(x, p, modes):
-    """Kinetic plus elastic energy."""
+    """Kinetic plus elastic energy.
+
+    Parameters
+    ----------
+    x : ndarray, shape ``(13 + 4 modes,)``
+        State in the order of ``docs/conventions.md``.
+    p : ndarray, shape ``(16 + 6 modes,)``
+        Parameters in the order of ``docs/conventions.md``.
+    modes : int
+
+    Returns
+    -------
+    float
+        J.
+    """
     s = unpack(x, p, modes)
     V, w = s["V"], s["w"]
     E = 0.5 * s["m"] * V @ V + 0.5 * w @ np.diag([s["I_xx"], s["I_yy"], s["I_zz"]]) @ w
@@ -120,7 +203,21 @@ def energy(x, p, modes):
 
 
 def momenta(x, p, modes):
-    """Inertial linear momentum and angular momentum about the inertial origin."""
+    """Inertial linear momentum and angular momentum about the inertial origin.
+
+    Parameters
+    ----------
+    x : ndarray, shape ``(13 + 4 modes,)``
+        State in the order of ``docs/conventions.md``.
+    p : ndarray, shape ``(16 + 6 modes,)``
+        Parameters in the order of ``docs/conventions.md``.
+    modes : int
+
+    Returns
+    -------
+    P, H : ndarray, shape ``(3,)``
+        Inertial components.
+    """
     s = unpack(x, p, modes)
     C = dcm(s["quat"])
     R, V, w = s["r"], s["V"], s["w"]
