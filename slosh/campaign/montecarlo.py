@@ -10,7 +10,6 @@ without redoing or duplicating a run. At the end it writes ``summary.md`` and
 the figures (:func:`report`). See ``docs/montecarlo.md``.
 """
 
-import argparse
 import json
 import operator
 import os
@@ -23,7 +22,7 @@ from slosh.output import Marker, check_folder, safe_name
 from slosh.sim.scenario import MAX_SEED
 
 __all__ = ["execute", "finished_runs", "read_rows", "report", "replay", "add_parser", "main_montecarlo",
-           "cli_main", "replay_command", "bounded_integer", "MARKER", "MAX_RUNS", "MAX_WORKERS"]
+           "replay_command", "bounded_integer", "MARKER", "MAX_RUNS", "MAX_WORKERS"]
 
 _META = "campaign.json"
 
@@ -220,7 +219,7 @@ def _alive(pid):
     return True
 
 
-def _prepare(out, campaign, seed, resume, label="--out"):
+def _prepare(out, campaign, seed, resume):
     """Create or check the folder by the write rule; returns the set of finished runs.
 
     Raises
@@ -230,13 +229,13 @@ def _prepare(out, campaign, seed, resume, label="--out"):
         a campaign and ``resume`` is false, holds another campaign, or a chunk
         file is not this campaign's.
     """
-    out = check_folder(out, MARKER, label)
+    given, out = str(out), check_folder(out, MARKER)
     meta = {"scenario": campaign.label, "digest": campaign.digest, "seed": seed, "chunk": campaign.chunk,
             "case": campaign.case}
     meta_path = out / _META
     if meta_path.exists():
         if not resume:
-            raise InputError(label, "folder", str(out), "holds a campaign: pass --resume to continue it, or choose "
+            raise InputError("command line", "--out", given, "holds a campaign: pass --resume to continue it, or choose "
                                                         "another --out")
         try:
             old = json.loads(meta_path.read_text(encoding="utf-8"))
@@ -563,13 +562,3 @@ def main_montecarlo(args):
     print(f"wrote {out}/: {result['runs']} runs ({result['flown']} flown now), {result['failed']} failed, "
           f"{result['passed']} passed; summary.md")
     return 0
-
-
-def cli_main(argv=None):
-    """``main_montecarlo`` on a command line (with or without the leading ``montecarlo``)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    parser = argparse.ArgumentParser(prog="python -m slosh")
-    add_parser(parser.add_subparsers(dest="command", required=True))
-    if argv[:1] != ["montecarlo"]:
-        argv = ["montecarlo"] + argv
-    return main_montecarlo(parser.parse_args(argv))

@@ -31,11 +31,13 @@ omega_c``, then checks the margins of the sampled loop with every lag in it.
 """
 
 import math
+import numbers
 from dataclasses import dataclass, fields
 from functools import lru_cache
 
 import numpy as np
 
+from slosh.errors import InputError
 from slosh.gnc.notch import NUMPY_OPS
 
 __all__ = [
@@ -51,16 +53,23 @@ __all__ = [
 _INT_KEYS = ("delay_steps",)
 
 
+def _finite(value):
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an integer too large for a float
+        return False
+
+
 def _violation(values):
     """First ``(key, rule)`` that ``values`` (a full field mapping) breaks, or None."""
     dt = values["dt"]
-    if not (isinstance(dt, (int, float)) and not isinstance(dt, bool) and 0 < dt <= 1):
+    if not (isinstance(dt, numbers.Real) and not isinstance(dt, bool) and 0 < dt <= 1):
         return "dt", "must be a number in (0, 1] s"
     for key, value in values.items():
         if key in _INT_KEYS:
-            if not (isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 10):
+            if not (isinstance(value, numbers.Integral) and not isinstance(value, bool) and 0 <= value <= 10):
                 return key, "must be an integer in 0 .. 10"
-        elif isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        elif isinstance(value, bool) or not isinstance(value, numbers.Real) or not _finite(value):
             return key, "must be a finite number"
     nyquist = math.pi / dt
     for key in ("gyro_omega", "bending_omega"):
@@ -146,14 +155,14 @@ class LoopConfig:
 
         Raises
         ------
-        ValueError
+        slosh.errors.InputError
             One line, ``"<source>: autopilot.<key> = <value>: <rule>"``, for the
             first unknown key or broken rule.
         """
         names = [f.name for f in fields(cls)]
         for key, value in mapping.items():
             if key not in names:
-                raise ValueError(f"{source}: autopilot.{key} = {value!r}: unknown key; known: {', '.join(names)}")
+                raise InputError(source, f"autopilot.{key}", value, f"unknown key; known: {', '.join(names)}")
         values = {name: getattr(cls, name) for name in names} | dict(mapping)
         _raise_on_violation(values, source)
         return cls(**values)
@@ -163,7 +172,7 @@ def _raise_on_violation(values, source):
     found = _violation(values)
     if found is not None:
         key, rule = found
-        raise ValueError(f"{source}: autopilot.{key} = {values[key]!r}: {rule}")
+        raise InputError(source, f"autopilot.{key}", values[key], rule)
 
 
 @lru_cache(maxsize=64)

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 import casadi as ca
 import control
 import numpy as np
-from scipy.linalg import eigvals
 
 from slosh.errors import InputError
 from slosh.plant import Plant
@@ -258,7 +257,8 @@ def slosh_modes(p, u0, modes):
     """
     plant = Plant(modes)
     E, A, _ = plant.pitch_state_space(p, u0)
-    poles = np.array([eigvals(A[:, :, k], E[:, :, k]) for k in range(E.shape[2])])
+    # E is the pitch model's mass matrix (invertible): one batched eigenvalue call for all columns
+    poles = np.linalg.eigvals(np.linalg.solve(np.moveaxis(E, -1, 0), np.moveaxis(A, -1, 0)))
     return _slosh_poles(poles, p[plant.index("omega_z")].T)
 
 

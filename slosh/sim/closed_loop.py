@@ -402,10 +402,13 @@ def reference_inputs(schedule, t, loop):
     -------
     ndarray, shape ``(35, N)``
         ``phi`` (row-major 5 x 5) then ``gamma`` (row-major 5 x 2), from
-        :func:`reference_matrices` on a :data:`REFERENCE_GRID_S` grid,
-        interpolated linearly in time.
+        :func:`reference_matrices` at every step :data:`REFERENCE_GRID_S` apart
+        and the last, interpolated linearly in time in between.
     """
-    grid = time_grid(t, REFERENCE_GRID_S)
+    stride = max(1, int(round(REFERENCE_GRID_S / (t[1] - t[0])))) if t.size > 1 else 1
+    grid = t[np.unique(np.r_[np.arange(0, t.size, stride), t.size - 1])]  # every stride-th step and the last
+    if grid.size < 2:
+        grid = np.array([t[0], t[0] + 1.0])
     phi, gamma = reference_matrices(schedule, grid, loop)
     return interpolate_rows(t, grid, np.hstack([phi.reshape(grid.size, 25), gamma.reshape(grid.size, 10)]).T)
 
@@ -570,7 +573,7 @@ def compiled_flight(loop, plant, width=1):
     return _compiled_flight(loop, plant.modes, int(width))
 
 
-def fly_chunks(function, x0, inputs, progress=None):
+def fly_chunks(function, x0, inputs, progress=None, out=None):
     """Fly ``B`` flights through a :func:`compiled_flight` function, chunk by chunk.
 
     The one chunk loop of the project (single flights and Monte Carlo batches): the
@@ -587,6 +590,9 @@ def fly_chunks(function, x0, inputs, progress=None):
         Per-step inputs of each flight (step-major: ``inputs[b, k]`` is step ``k``).
     progress : callable, optional
         Called with the fraction done after each chunk.
+    out : tuple of ndarray, optional
+        ``(states, outputs)`` arrays of the shapes returned, to write into (a
+        Monte Carlo worker reuses them from chunk to chunk).
 
     Returns
     -------
@@ -606,8 +612,7 @@ def fly_chunks(function, x0, inputs, progress=None):
         buffer.set_arg(i, memoryview(a))
     for i, r in enumerate((xs, outs)):
         buffer.set_res(i, memoryview(r))
-    states = np.full((width, n, state.shape[1]), np.nan)
-    outputs = np.full((width, n, outs.shape[2]), np.nan)
+    states, outputs = out or (np.empty((width, n, state.shape[1])), np.empty((width, n, outs.shape[2])))
     for k in range(0, n, CHUNK):
         m = min(CHUNK, n - k)
         arg[:, :m] = inputs[:, k:k + m]
@@ -620,6 +625,8 @@ def fly_chunks(function, x0, inputs, progress=None):
         if progress:
             progress((k + m) / n)
         if not np.isfinite(state).all(axis=1).any():
+            states[:, k + m:] = np.nan
+            outputs[:, k + m:] = np.nan
             break
     return states, outputs
 
@@ -633,25 +640,41 @@ def step_function(loop, ops, name):
 
 
 def envelope(flight_states, loop, plant, t):
-    """First departure of a flight from the physical envelope: ``(step, Divergence)``, or None."""
-    x = flight_states[:loop.n_x]
+    """First departure of a flight from the physical envelope.
+
+    Parameters
+    ----------
+    flight_states : ndarray, shape ``(n_s, N)``
+        Loop states at ``t`` (rows by ``Loop.state_layout``); a transposed
+        step-major array is read as such, without a copy.
+    loop : Loop
+    plant : slosh.plant.Plant
+    t : ndarray, shape ``(N,)``
+
+    Returns
+    -------
+    (int, Divergence) or None
+        The first step where a state is not finite, a body rate exceeds 2 rad/s
+        or a slosh displacement 5 m, and what happened there; None if never.
+    """
+    steps = flight_states.T  # (N, n_s)
     names = plant.state_names
-    bad = ~np.all(np.isfinite(flight_states), axis=0)
-    checks = [(slice(10, 13), 2.0, "body rate beyond 2 rad/s")]
     n = (loop.n_x - 13) // 4
-    checks.append((slice(13, 13 + 2 * n), 5.0, "slosh displacement beyond 5 m"))
-    first = np.argmax(bad) if bad.any() else None
+    checks = [(slice(10, 13), 2.0, "body rate beyond 2 rad/s"), (slice(13, 13 + 2 * n), 5.0,
+                                                                 "slosh displacement beyond 5 m")]
+    bad = ~np.isfinite(steps).all(axis=1)
     hits = []
-    if first is not None:
-        row = int(np.argmax(~np.isfinite(flight_states[:, first])))
+    if bad.any():
+        first = int(np.argmax(bad))
+        row = int(np.argmax(~np.isfinite(steps[first])))
         label = names[row] if row < loop.n_x else f"loop state {row}"
-        hits.append((first, Divergence(float(t[first]), label, float(flight_states[row, first]), "not finite")))
+        hits.append((first, Divergence(float(t[first]), label, float(steps[first, row]), "not finite")))
     for rows, bound, rule in checks:
-        over = np.abs(np.nan_to_num(x[rows], nan=0.0)) > bound
+        over = np.abs(steps[:, rows]) > bound  # NaN compares false
         if over.any():
-            k = int(np.argmax(over.any(axis=0)))
-            row = rows.start + int(np.argmax(over[:, k]))
-            hits.append((k, Divergence(float(t[k]), names[row], float(x[row, k]), rule)))
+            k = int(np.argmax(over.any(axis=1)))
+            row = rows.start + int(np.argmax(over[k]))
+            hits.append((k, Divergence(float(t[k]), names[row], float(steps[k, row]), rule)))
     return min(hits, key=lambda h: h[0]) if hits else None
 
 
