@@ -87,3 +87,12 @@ def test_a_bad_flight_conditions_option_is_one_line(tmp_path):
     path.write_text('vehicle = "default"\n[simulation]\nflight_conditions = "flwn"\n')
     with pytest.raises(InputError, match="simulation.flight_conditions = 'flwn': must be \"nominal\" or \"flown\""):
         load_scenario(path)
+
+
+def test_a_campaign_refuses_flown_conditions_that_would_discard_its_dispersions(tmp_path):
+    from slosh.campaign.dispersion import loads_campaign
+
+    text = ('vehicle = "default"\n[simulation]\nflight_conditions = "flown"\n'
+            '[dispersions]\nC_N_alpha = { distribution = "normal", sigma = 0.1, mean = 1.0 }\n')
+    with pytest.raises(InputError, match="simulation.flight_conditions = 'flown': .*dispersions of C_N_alpha"):
+        loads_campaign(text, "c.toml", "c")

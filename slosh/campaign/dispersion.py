@@ -199,6 +199,12 @@ def loads_campaign(text, label, name):
     modes = sum(tank.modes for tank in v.tanks) if v.form == "physical" else len(v.lumped.modes)
     has_gust = v.wind is not None and v.wind.gust is not None
     dispersions = _dispersions(label, data.get("dispersions", {}), modes, has_gust)
+    # the flown-state lookup replaces these rows in every step, so their dispersions would be lost
+    lost = [d.name for d in dispersions if base_name(d.name) in ("C_N_alpha", "x_cp", "wind", "gust_start")]
+    if scenario.flight_conditions == "flown" and lost:
+        raise InputError(label, "simulation.flight_conditions", "flown",
+                         f"the flown-state flight condition would discard the dispersions of {', '.join(lost)}; "
+                         'use "nominal"')
     case, chunk, seed, limits = _montecarlo(label, data.get("montecarlo", {}), scenario.seed)
     return Campaign(scenario=scenario, dispersions=dispersions, case=case, chunk=chunk, seed=seed, limits=limits,
                     text=text, label=label, digest=hashlib.sha256(text.encode()).hexdigest())
