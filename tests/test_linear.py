@@ -59,7 +59,7 @@ def mismatch(a, b):
     return max(d.min(axis=0).max(), d.min(axis=1).max())
 
 
-@pytest.mark.parametrize("modes", [1, 2])
+@pytest.mark.parametrize("modes", [1, 2, 3])
 def test_transfer_function_poles_equal_eigenvalues_of_the_casadi_jacobian(modes):
     rng = np.random.default_rng(11 + modes)
     for _ in range(20):
@@ -70,7 +70,7 @@ def test_transfer_function_poles_equal_eigenvalues_of_the_casadi_jacobian(modes)
         assert mismatch(poles, eig) <= 1e-10 * np.max(np.abs(eig))  # measured: 3.5e-13
 
 
-@pytest.mark.parametrize("modes", [1, 2])
+@pytest.mark.parametrize("modes", [1, 2, 3])
 def test_transfer_function_zeros_equal_invariant_zeros_of_the_casadi_jacobian(modes):
     """Zeros of q/delta_p against the finite generalized eigenvalues of the Rosenbrock pencil of the Jacobian."""
     rng = np.random.default_rng(31 + modes)
