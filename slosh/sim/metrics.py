@@ -1,23 +1,75 @@
-"""Measures of a flight: slosh-band RMS, estimator accuracy and convergence, limits.
+"""Measures of a flight: slosh mechanical energy, actuator slosh-band RMS, estimator accuracy.
 
-The slosh band at time ``t`` is ``+-20 %`` around each mode's true slosh
-frequency at ``t`` (the union over modes).  The band RMS is taken over sliding
-Hann windows: each window's detrended spectrum is integrated over the band at
-the window's mean frequencies (Parseval-normalized), and the windows' band
-powers are averaged over the flight.
+* **Slosh energy** ``E = sum_i 1/2 m_si (|de_i|^2 + omega_yi^2 e_yi^2 + omega_zi^2 e_zi^2)``
+  with the scheduled ``m_s`` and ``omega`` (the masses as flown: the ``rigid`` case
+  carries them scaled by 1e-6, so its energy is the floor of "no slosh"). The
+  mean over a span, in dB re 1 J, is the measure of how much the tanks slosh.
+* **Actuator slosh-band RMS**: the RMS of a signal inside ``+-20 %`` of each
+  mode's true slosh frequency (the union over modes), over Hann-windowed
+  segments of a spectrogram (:func:`scipy.signal.spectrogram`, linear
+  detrend, density scaling), averaged over the flight. It measures what the
+  actuator does in the slosh band, sensor noise included: a filter that
+  removes noise lowers it whether or not the slosh moves.
 """
 
 import numpy as np
+from scipy import signal as sps
 
-__all__ = ["slosh_band_rms", "db", "estimator_accuracy", "WINDOW_S", "HOP_S"]
+__all__ = ["slosh_energy", "energy_db", "slosh_band_rms", "db", "estimator_accuracy", "within", "WINDOW_S", "HOP_S"]
 
 WINDOW_S = 8.0  # s: resolves 0.125 Hz, a sixth of the band at 0.7 Hz
 HOP_S = 2.0
 
 
 def db(x):
-    """``20 log10(x)``."""
+    """``20 log10(x)`` of an amplitude.
+
+    Parameters
+    ----------
+    x : float
+
+    Returns
+    -------
+    float
+    """
     return float(20 * np.log10(x))
+
+
+def slosh_energy(displacement, velocity, slosh_mass, omega_y, omega_z):
+    """Slosh mechanical energy at each sample.
+
+    Parameters
+    ----------
+    displacement, velocity : ndarray, shape ``(2 * modes, N)``
+        ``e_y1, e_z1, e_y2, ...`` and their rates (the plant's state order), m and m/s.
+    slosh_mass : ndarray, shape ``(modes, N)``
+        kg, as flown.
+    omega_y, omega_z : ndarray, shape ``(modes, N)``
+        Scheduled natural frequencies, rad/s.
+
+    Returns
+    -------
+    ndarray, shape ``(N,)``
+        J.
+    """
+    e, de = np.asarray(displacement, float), np.asarray(velocity, float)
+    kinetic = de[0::2] ** 2 + de[1::2] ** 2
+    potential = omega_y**2 * e[0::2] ** 2 + omega_z**2 * e[1::2] ** 2
+    return np.sum(0.5 * slosh_mass * (kinetic + potential), axis=0)
+
+
+def energy_db(energy):
+    """Mean of an energy history in dB re 1 J, ``10 log10(mean(E) / 1 J)``.
+
+    Parameters
+    ----------
+    energy : ndarray, shape ``(N,)``
+
+    Returns
+    -------
+    float
+    """
+    return float(10 * np.log10(np.mean(energy)))
 
 
 def slosh_band_rms(t, signal, slosh_frequency, t_min=None):
@@ -36,25 +88,40 @@ def slosh_band_rms(t, signal, slosh_frequency, t_min=None):
     Returns
     -------
     float
+        Same unit as ``signal``; NaN when the span is shorter than one window.
     """
     dt = t[1] - t[0]
     n = int(round(WINDOW_S / dt))
     hop = int(round(HOP_S / dt))
     start = 0 if t_min is None else int(np.searchsorted(t, t_min))
-    if t.size - start < n:
+    x = np.asarray(signal, float)[start:]
+    if x.size < n:
         return float("nan")
-    w = np.hanning(n)
-    freqs = np.fft.rfftfreq(n, dt)
-    seg = np.lib.stride_tricks.sliding_window_view(signal[start:], n)[::hop]  # (windows, n)
-    x = np.arange(n) - (n - 1) / 2
-    mean = seg.mean(axis=1, keepdims=True)
-    seg = seg - mean - (seg @ x / (x @ x))[:, None] * x  # linear detrend, least squares
-    # one-sided power of each windowed segment, normalized by the window's energy
-    density = (np.abs(np.fft.rfft(seg * w, axis=1)) ** 2 * 2 / (np.sum(w**2) * n)).T  # (freqs, windows)
-    # (modes, windows): each window's mean frequency
-    centre = np.lib.stride_tricks.sliding_window_view(slosh_frequency[:, start:], n, axis=1)[:, ::hop].mean(axis=2)
+    freqs, _, density = sps.spectrogram(x, fs=1 / dt, window="hann", nperseg=n, noverlap=n - hop,
+                                        detrend="linear", scaling="density", mode="psd")  # (freqs, windows)
+    f_slosh = np.asarray(slosh_frequency, float)[:, start:]
+    # (modes, windows): each window's mean slosh frequency
+    centre = np.lib.stride_tricks.sliding_window_view(f_slosh, n, axis=1)[:, ::hop].mean(axis=2)[:, :density.shape[1]]
     band = ((freqs[None, :, None] >= 0.8 * centre[:, None, :]) & (freqs[None, :, None] <= 1.2 * centre[:, None, :]))
-    return float(np.sqrt(np.mean(np.sum(density * band.any(axis=0), axis=0))))
+    powers = np.sum(density * band.any(axis=0), axis=0) * (freqs[1] - freqs[0])
+    return float(np.sqrt(np.mean(powers)))
+
+
+def within(f_est, slosh_frequency, tolerance):
+    """Whether the estimate is within ``tolerance`` of the nearest mode at each sample.
+
+    Parameters
+    ----------
+    f_est : ndarray, shape ``(N,)``
+    slosh_frequency : ndarray, shape ``(modes, N)``
+    tolerance : float
+        Relative.
+
+    Returns
+    -------
+    ndarray of bool, shape ``(N,)``
+    """
+    return np.min(np.abs(f_est[None, :] / slosh_frequency - 1), axis=0) <= tolerance
 
 
 def estimator_accuracy(t, f_est, slosh_frequency, t_excited, tolerance=0.03, hold=5.0):
@@ -63,6 +130,17 @@ def estimator_accuracy(t, f_est, slosh_frequency, t_excited, tolerance=0.03, hol
     The error at each instant is relative to the nearest mode's true frequency.
     Convergence is the first time after ``t_excited`` from which the error stays
     within ``tolerance`` for ``hold`` seconds.
+
+    Parameters
+    ----------
+    t : ndarray, shape ``(N,)``
+    f_est : ndarray, shape ``(N,)``
+    slosh_frequency : ndarray, shape ``(modes, N)``
+    t_excited : float
+        Start of the clock, s.
+    tolerance : float
+    hold : float
+        s.
 
     Returns
     -------
