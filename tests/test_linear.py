@@ -59,7 +59,7 @@ def mismatch(a, b):
     return max(d.min(axis=0).max(), d.min(axis=1).max())
 
 
-@pytest.mark.parametrize("modes", [1, 2])
+@pytest.mark.parametrize("modes", [1, 2, 3])
 def test_transfer_function_poles_equal_eigenvalues_of_the_casadi_jacobian(modes):
     rng = np.random.default_rng(11 + modes)
     for _ in range(20):
@@ -67,10 +67,10 @@ def test_transfer_function_poles_equal_eigenvalues_of_the_casadi_jacobian(modes)
         eig = pitch_jacobian_eigenvalues(values, u0, modes)[0]
         poles = pitch_tf(values, u0, modes).poles()
         assert poles.size == eig.size
-        assert mismatch(poles, eig) <= 1e-8 * np.max(np.abs(eig))
+        assert mismatch(poles, eig) <= 1e-10 * np.max(np.abs(eig))  # measured: 3.5e-13
 
 
-@pytest.mark.parametrize("modes", [1, 2])
+@pytest.mark.parametrize("modes", [1, 2, 3])
 def test_transfer_function_zeros_equal_invariant_zeros_of_the_casadi_jacobian(modes):
     """Zeros of q/delta_p against the finite generalized eigenvalues of the Rosenbrock pencil of the Jacobian."""
     rng = np.random.default_rng(31 + modes)
@@ -90,7 +90,7 @@ def test_transfer_function_zeros_equal_invariant_zeros_of_the_casadi_jacobian(mo
         zeros = lam[np.isfinite(lam)]
         tf_zeros = pitch_tf(values, u0, modes).zeros()
         assert tf_zeros.size == zeros.size == 2 * modes + 1
-        assert mismatch(tf_zeros, zeros) <= 1e-8 * np.max(np.abs(zeros))
+        assert mismatch(tf_zeros, zeros) <= 1e-10 * np.max(np.abs(zeros))
 
 
 def test_closed_form_coefficients_equal_the_numeric_route():
@@ -104,8 +104,9 @@ def test_closed_form_coefficients_equal_the_numeric_route():
         p = plant.params(**(dict.fromkeys(plant.param_names, 0.0) | values))
         num, den = pitch_coefficients(p, u0, 1)
         num2, den2 = _numeric_coefficients(*plant.pitch_state_space(p, u0))
-        np.testing.assert_allclose(den2, den, rtol=1e-9, atol=1e-11 * np.abs(den).max())
-        np.testing.assert_allclose(num2, num, rtol=1e-8, atol=1e-10 * np.abs(num).max())
+        # measured: 6e-15 and 3e-14 of the largest coefficient
+        np.testing.assert_allclose(den2, den, rtol=0, atol=1e-12 * np.abs(den).max())
+        np.testing.assert_allclose(num2, num, rtol=0, atol=1e-12 * np.abs(num).max())
 
 
 def test_jacobian_agrees_with_finite_differences():
@@ -137,7 +138,7 @@ def test_vanishing_slosh_mass_recovers_the_rigid_transfer_function():
         values["m_s1"] = 1e-9
         full = control.frequency_response(pitch_tf(values, u0, 1), w).complex
         rigid = control.frequency_response(rigid_closed_form(values, u0), w).complex
-        np.testing.assert_allclose(full, rigid, rtol=1e-6)
+        np.testing.assert_allclose(full, rigid, rtol=1e-10)  # measured: 1.3e-12
 
 
 def coupled_slosh_frequency(m, I_yy, m_s, x_s, omega, zeta, T):
@@ -240,14 +241,17 @@ def test_pitch_model_uses_the_air_relative_speed_and_dynamic_pressure(default):
     assert 0.5 * p["rho"] * (u_a**2 + w_a**2) == pytest.approx(default.qbar(t), rel=1e-9)
 
 
-def test_aerodynamic_pole_matches_the_full_jacobian_in_air_relative_coordinates(default):
+@pytest.mark.parametrize("t", [20.0, 60.0, 100.0])
+def test_aerodynamic_pole_matches_the_full_jacobian_in_air_relative_coordinates(default, t):
     """The TF's divergence pole against the pitch block of the full Jacobian, with w_a = w - (C^T wind)_z.
 
     In a steady wind the air-relative motion is that of calm air, so the block is
     taken in the air-relative normal velocity; the inertial w block misses the
-    ``q wind_x`` term (1.5 % at 60 s). What is left, ``1.5 alpha_a^2`` in ``Z_w``, is 8e-5 here.
+    ``q wind_x`` term of ``w_a'`` (1.5 % at 60 s). The pitch model is linearized
+    about alpha = 0, the nominal flight flies at alpha_a (-3.3, -0.6 and 2.7 deg here):
+    its normal-force slope carries ``1.5 alpha_a^2`` more, so the pole sits
+    ``0.75 alpha_a^2`` lower: 8.5e-5 at 60 s (max q).
     """
-    t = 60.0
     lin = linearize(default, t)
     plant = default.plant
     A = lin.ss.A
@@ -267,9 +271,13 @@ def test_aerodynamic_pole_matches_the_full_jacobian_in_air_relative_coordinates(
                                     *plant.state_names[plant.index("de_z")]]]
     block = np.linalg.eigvals(A_air[np.ix_(idx, idx)]).real.max()
     pole = lin.pitch_tf.poles().real.max()
-    assert abs(pole / block - 1) <= 2e-4
-    inertial = np.linalg.eigvals(A[np.ix_(idx, idx)]).real.max()
-    assert abs(pole / inertial - 1) > 0.01  # the inertial block is the wrong comparison
+    u_a, w_a = default.air_velocity(t)
+    alpha = np.arctan2(w_a, u_a)
+    assert abs(pole / block - 1 + 0.75 * alpha**2) <= 1e-4
+    if t == 60.0:
+        assert abs(pole / block - 1) <= 2e-4
+        inertial = np.linalg.eigvals(A[np.ix_(idx, idx)]).real.max()
+        assert abs(pole / inertial - 1) > 0.01  # the inertial block is the wrong comparison
 
 
 def test_trim_balances_the_pitch_plane(default):
