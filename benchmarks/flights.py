@@ -297,6 +297,13 @@ def run_all(repeats, plant_limit_2_modes, tmp):
         check=trajectory_difference(flight.states[:, -1][None], reference[-2:-1]) if flight.divergence is None
         else float("nan"), divergence=None if flight.divergence is None else str(flight.divergence))
 
+    from slosh.sim.closed_loop import make_loop
+
+    stats, _ = timed(lambda: make_loop(CASE, s.sched, s.sc, s.config, s.gains), repeats)
+    rows["make_loop"] = dict(stats, label=f"`make_loop('{CASE}', ...)` alone, inside `run`: the adaptive notch's "
+                             "placement designed for the flight's damping (7 offsets x 11 points of `slosh_damping`)",
+                             no_check=True)
+
     print(f"  closed loop: NumPy, first {NUMPY_STEPS} steps ...", flush=True)
     stats, final = timed(lambda: numpy_loop(loop, plant, x0, inputs[:, :NUMPY_STEPS]), repeats)
     rows["numpy_step_loop"] = dict(stats, label=f"NumPy `step`, one Python call per step (the loop of "
@@ -357,6 +364,7 @@ def run_all(repeats, plant_limit_2_modes, tmp):
         "closed_loop_chunks_over_limit": rows["compiled_chunks_buffer"]["median"] / limit,
         "closed_loop_run_loop_over_limit": rows["compiled_chunks_plain"]["median"] / limit,
         "run_over_kernel": rows["run_compiled"]["median"] / ours["median"],
+        "run_flight_over_kernel": (rows["run_compiled"]["median"] - rows["make_loop"]["median"]) / ours["median"],
         "speedup_vs_pydy_cython": peer2["per_step_us"] / ours["per_step_us"],
         "flight_batch_runs_per_s_1_worker": batch["workers"]["1"]["runs_per_s"],
         "flight_batch_runs_per_s_2_workers": batch["workers"]["2"]["runs_per_s"],

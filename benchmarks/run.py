@@ -145,6 +145,8 @@ def status(ok):
 
 
 def fmt_check(r):
+    if r.get("no_check"):
+        return "-"
     return "reference" if "check" not in r else f"{r['check']:.1e} ({'ok' if r['check'] <= 1e-6 else 'MISMATCH'})"
 
 
@@ -478,7 +480,8 @@ def end_to_end_targets(results):
     return [
         f"| {TARGETS[5][0]} ({TARGETS[5][2]}) | {TARGETS[5][1]} | {sim['median']:.1f} s (load "
         f"{np.median(sim['load_1min_before']):.1f}) | {status(sim['median'] <= 8)} |",
-        f"| `{TARGETS[6][0]}` ({TARGETS[6][2]}) | {TARGETS[6][1]} | {rk:.2f} | {status(rk <= 2)} |",
+        f"| `{TARGETS[6][0]}` ({TARGETS[6][2]}) | {TARGETS[6][1]} | {rk:.2f} (the flight without the notch's "
+        f"placement design in `make_loop`: {results['run_flight_over_kernel']:.2f}) | {status(rk <= 2)} |",
         f"| {TARGETS[7][0]} ({TARGETS[7][2]}) | {TARGETS[7][1]} | {mc['wall_s']:.1f} s (load "
         f"{mc['load_1min_before']:.1f}) | {status(mc['wall_s'] <= 60)} |",
         f"| `{TARGETS[8][0]}` ({TARGETS[8][2]}) | {TARGETS[8][1]} | {ratio:.2f} | {status(ratio >= 0.7)} |",

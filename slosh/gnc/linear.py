@@ -13,6 +13,7 @@ objects.
 """
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import casadi as ca
 import control
@@ -262,6 +263,15 @@ def slosh_modes(p, u0, modes):
     return _slosh_poles(poles, p[plant.index("omega_z")].T)
 
 
+@lru_cache(maxsize=None)
+def _jacobian(modes):
+    """``(x, u, p) -> (df/dx, df/du)`` of the plant, built once per process and mode count."""
+    plant = Plant(modes)
+    x, u, pp = ca.SX.sym("x", len(plant.state_names)), ca.SX.sym("u", 2), ca.SX.sym("p", len(plant.param_names))
+    xdot = plant.casadi_rhs(x, u, pp)
+    return ca.Function("plant_jacobian", [x, u, pp], [ca.jacobian(xdot, x), ca.jacobian(xdot, u)])
+
+
 def linearize(vehicle, t):
     """Linearize a vehicle about its nominal flight at time(s) ``t``.
 
@@ -298,9 +308,7 @@ def linearize(vehicle, t):
     freq, damp = _slosh_poles(poles, p[schedule.plant.index("omega_z")].T)
 
     plant = schedule.plant
-    x, u, pp = ca.SX.sym("x", len(plant.state_names)), ca.SX.sym("u", 2), ca.SX.sym("p", len(plant.param_names))
-    xdot = plant.casadi_rhs(x, u, pp)
-    jac = ca.Function("plant_jacobian", [x, u, pp], [ca.jacobian(xdot, x), ca.jacobian(xdot, u)])
+    jac = _jacobian(modes)
     xref = reference_state(schedule, tt, modes)
     n_x = len(plant.state_names)
     ss = []
