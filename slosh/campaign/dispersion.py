@@ -188,6 +188,15 @@ def base_name(name):
 def load_campaign(campaign):
     """Load and validate a campaign by name (``scenarios/<name>.toml``) or path.
 
+    Parameters
+    ----------
+    campaign : str or os.PathLike
+        A packaged campaign's name or a file's path.
+
+    Returns
+    -------
+    Campaign
+
     Raises
     ------
     slosh.vehicle.definition.InputError

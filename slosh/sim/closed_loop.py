@@ -223,7 +223,24 @@ def _clip_actuator(loop, act, ops):
 
 
 def step(loop, state, inputs, ops):
-    """Advance the loop by one sample; returns ``(new_state, outputs)`` (see ``Loop.OUTPUTS``)."""
+    """Advance the loop by one sample.
+
+    Parameters
+    ----------
+    loop : Loop
+    state : ndarray or casadi.SX, shape ``(n_s,)`` (NumPy also ``(n_s, B)``)
+        Laid out by ``Loop.state_layout``.
+    inputs : ndarray or casadi.SX, shape ``(n_in,)`` (NumPy also ``(n_in, B)``)
+        This step's inputs, laid out by ``Loop.input_layout``.
+    ops : types.SimpleNamespace
+        NumPy or CasADi operations (:func:`casadi_ops`).
+
+    Returns
+    -------
+    new_state : shape of ``state``
+    outputs : shape ``(len(Loop.OUTPUTS),)`` (``(.., B)`` for a batch)
+        The signals of ``Loop.OUTPUTS`` at this step.
+    """
     s = _split(state, loop.state_layout)
     i = _split(inputs, loop.input_layout)
     x, p, dt = s["x"], i["p"], loop.dt
@@ -391,7 +408,17 @@ def make_loop(case, schedule, scenario, config, gains=None):
 
 
 def lift_off_frequency(schedule):
-    """Lowest tank slosh frequency at lift-off, Hz."""
+    """Lowest tank slosh frequency at lift-off.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+
+    Returns
+    -------
+    float
+        Hz.
+    """
     p = schedule.params(schedule.t_start)
     return float(min(p[schedule.param_names.index(f"omega_z{i}")] for i in range(1, schedule.modes + 1))
                  / (2 * np.pi))
@@ -580,7 +607,19 @@ def initial_state(loop, schedule, scenario):
 
 @dataclass(frozen=True)
 class Divergence:
-    """Where a flight left the physical envelope."""
+    """Where a flight left the physical envelope.
+
+    Attributes
+    ----------
+    t : float
+        Time of the first step outside, s.
+    state : str
+        The state's name (or ``loop state <row>``).
+    value : float
+        Its value there.
+    rule : str
+        The rule broken, e.g. ``body rate beyond 2 rad/s``.
+    """
 
     t: float
     state: str
