@@ -513,6 +513,20 @@ def end_to_end_lines(results):
         f"compiled batch's {batch_fs:.0f} (2 threads, {fb['flights']} flights of {fb['flight_s']:.0f} s, same run) "
         f"= **{results['campaign_over_batch']:.2f}**.",
         "",
+        "Where the targets are missed in this run:",
+        "",
+        f"- `make sim`: the stages below; the figures, the imports and the summary's slosh-damping analyses "
+        "(root loci over 100 gain steps, eight per summary) are most of it, the flights of every case "
+        f"{e['sim_stages']['stages_s'].get('per-step inputs and the flights of every case', float('nan')):.1f} s "
+        "including the adaptive notch's placement design.",
+        f"- `run_over_kernel`: `make_loop('adaptive')` designs the notch's placement (7 offsets x 11 points of "
+        f"`slosh_damping`) inside every `run`: {results['closed_loop']['make_loop']['median']:.2f} s of the "
+        f"{results['closed_loop']['run_compiled']['median']:.2f} s; the flight itself (per-step inputs, the "
+        f"chunk loop, the envelope check) is {results['run_flight_over_kernel']:.2f} x the kernel.",
+        f"- the campaign: it ran at a load of {mc['load_1min_before']:.1f}-{mc['load_1min_after']:.1f} on 2 "
+        f"cores, the compiled batch it is compared with at {fb['load_1min_before']:.1f}; its 2 workers had well "
+        "under 2 CPUs. The chunk table below gives the per-run cost on one thread, set-up excluded.",
+        "",
         "### Where the time of `make sim` goes",
         "",
         f"Each stage timed in one child process (load {e['sim_stages']['load_1min_before']:.1f} before it):",
