@@ -20,7 +20,8 @@ def _mode_count(text):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m slosh.derive", description=__doc__)
-    parser.add_argument("--out", default="generated", help="output folder: new, empty, or one this generator wrote (replaced as a whole)")
+    parser.add_argument("--out", default="generated",
+                        help="output folder: new, empty, or one this generator wrote (replaced as a whole)")
     parser.add_argument("modes", nargs="+", help="slosh mode counts, e.g. 1 2 3")
     args = parser.parse_args(argv)
     try:

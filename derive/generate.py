@@ -18,7 +18,12 @@ EMITTERS = (NumpyEmitter(), CasadiEmitter(), EquationsEmitter())
 
 
 def generate(modes):
-    """Render every file for ``modes`` (a sequence of mode counts).
+    """Render every file for ``modes``.
+
+    Parameters
+    ----------
+    modes : sequence of int
+        Slosh mode counts, one generated model each.
 
     Returns
     -------

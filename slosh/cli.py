@@ -32,7 +32,8 @@ __all__ = ["main"]
 
 
 def _parser():
-    parser = argparse.ArgumentParser(prog="python -m slosh", description="Launch-vehicle attitude dynamics with fuel slosh.")
+    parser = argparse.ArgumentParser(prog="python -m slosh",
+                                     description="Launch-vehicle attitude dynamics with fuel slosh.")
     commands = parser.add_subparsers(dest="command", required=True)
     vehicle = commands.add_parser("vehicle", help="vehicle descriptions")
     actions = vehicle.add_subparsers(dest="action", required=True)

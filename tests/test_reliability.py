@@ -310,7 +310,8 @@ REFUSED = [
      "must span"),
     ("lumped-span-tiny", vehicle(_edit(TEXTBOOK, "time = [0.0, 100.0]", "time = [0.0, 1e-6]")), "lumped.time",
      "must span"),
-    ("t-end-1e12", scenario(_edit(SC, "dt = 0.01 ", "t_end = 1e12\ndt = 0.01 ")), "simulation.t_end = 1000000000000.0", "<= 150"),
+    ("t-end-1e12", scenario(_edit(SC, "dt = 0.01 ", "t_end = 1e12\ndt = 0.01 ")), "simulation.t_end = 1000000000000.0",
+     "<= 150"),
     ("t-end-before-start", scenario(_edit(SC, "dt = 0.01 ", "t_end = 0.05\ndt = 0.01 ")), "simulation.t_end", "> 0.1"),
     ("steps", scenario(SC.replace("dt = 0.01 ", "dt = 1e-5 "),
                        _edit(PHYS, "sample_period = 0.01", "sample_period = 1e-5")), "simulation.dt = 1e-05",
@@ -396,7 +397,8 @@ REFUSED = [
     # the [autopilot] table is checked when the file is read, not in a worker after the campaign began
     ("autopilot-400-digits", campaign([], text=_edit(SMALL, "bending_omega = 10.0", f"bending_omega = {BIG}")),
      "autopilot.bending_omega", "finite number"),
-    ("autopilot-unknown-key", scenario(_edit(SC, "[autopilot]", "[autopilot]\ngain = 2.0")), "autopilot.gain", "unknown key"),
+    ("autopilot-unknown-key", scenario(_edit(SC, "[autopilot]", "[autopilot]\ngain = 2.0")), "autopilot.gain",
+     "unknown key"),
 ]
 
 
@@ -470,7 +472,8 @@ def test_fifo_vehicle_is_refused_within_seconds(tmp_path):
 def test_byte_order_mark_is_read_as_utf8(folder):
     with_bom = loads(b"\xef\xbb\xbf" + DEFAULT.encode(), "v.toml", "default")
     assert with_bom.tanks == load("default").tanks
-    (folder / "s.toml").write_bytes(b"\xef\xbb\xbf" + SCENARIO.replace("dt = 0.01 ", "t_end = 1e12\ndt = 0.01 ").encode())
+    text = SCENARIO.replace("dt = 0.01 ", "t_end = 1e12\ndt = 0.01 ")
+    (folder / "s.toml").write_bytes(b"\xef\xbb\xbf" + text.encode())
     status, _, err, _ = _run(["sim", "--scenario", "s.toml"])  # past the BOM: the file's own first error
     assert status == 2 and "simulation.t_end" in err
 
@@ -665,7 +668,8 @@ def test_linearize_rejects_a_2d_time():
 def test_integer_arguments_accept_numpy_and_refuse_the_rest():
     from slosh.campaign.montecarlo import bounded_integer, replay
 
-    assert bounded_integer("f", "n", np.int32(4), 1, 10) == 4 and type(bounded_integer("f", "n", np.uint8(4), 1, 9)) is int
+    assert bounded_integer("f", "n", np.int32(4), 1, 10) == 4
+    assert type(bounded_integer("f", "n", np.uint8(4), 1, 9)) is int
     for value in (2**63, -1, 1.5, "3", True, np.float64(2)):
         with pytest.raises(InputError):
             bounded_integer("f", "n", value, 0, 2**63 - 1)

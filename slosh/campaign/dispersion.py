@@ -158,7 +158,17 @@ class Campaign:
 
 
 def base_name(name):
-    """The :data:`PARAMETERS` name of ``name`` (a per-mode name loses its mode number)."""
+    """The :data:`PARAMETERS` name of ``name`` (a per-mode name loses its mode number).
+
+    Parameters
+    ----------
+    name : str
+        A ``[dispersions]`` key, e.g. ``slosh_mass2``.
+
+    Returns
+    -------
+    str
+    """
     match = re.fullmatch(r"([A-Za-z_]+?)(\d+)", name)
     return match.group(1) if match and match.group(1) in PER_MODE else name
 
@@ -166,9 +176,17 @@ def base_name(name):
 def load_campaign(campaign):
     """Load and validate a campaign by name (``scenarios/<name>.toml``) or path.
 
+    Parameters
+    ----------
+    campaign : str or os.PathLike
+
+    Returns
+    -------
+    Campaign
+
     Raises
     ------
-    slosh.vehicle.definition.InputError
+    slosh.errors.InputError
         One line, ``file: field = value: rule``.
     """
     return loads_campaign(*read_scenario(campaign))

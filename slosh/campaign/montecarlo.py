@@ -75,7 +75,21 @@ def replay(scenario, seed, i):
 
 
 def replay_command(label, seed, default_seed, i):
-    """The command line that replays run ``i``."""
+    """The command line that replays run ``i``.
+
+    Parameters
+    ----------
+    label : str
+        The campaign file as the user named it.
+    seed, default_seed : int
+        The campaign's seed and the file's default (``--mc-seed`` only if they differ).
+    i : int
+        Run index.
+
+    Returns
+    -------
+    str
+    """
     extra = "" if seed == default_seed else f" --mc-seed {seed}"
     return f"python -m slosh sim --scenario {label} --mc-run {i}{extra}"
 
@@ -236,8 +250,8 @@ def _prepare(out, campaign, seed, resume):
     meta_path = out / _META
     if meta_path.exists():
         if not resume:
-            raise InputError("command line", "--out", given, "holds a campaign: pass --resume to continue it, or choose "
-                                                        "another --out")
+            raise InputError("command line", "--out", given,
+                             "holds a campaign: pass --resume to continue it, or choose another --out")
         try:
             old = json.loads(meta_path.read_text(encoding="utf-8"))
             if not isinstance(old, dict):
@@ -398,6 +412,16 @@ def report(out, campaign, seed, runs):
     rate; then the worst runs of each limited metric and the failed runs, each
     with its replay command.
 
+    Parameters
+    ----------
+    out : str or os.PathLike
+        Campaign folder.
+    campaign : slosh.campaign.dispersion.Campaign
+    seed : int
+        Campaign seed.
+    runs : int
+        Runs ``0 .. runs - 1`` are reported.
+
     Returns
     -------
     pathlib.Path
@@ -515,7 +539,18 @@ def _scatter(path, rows, ok, names, limit_of):
 
 
 def add_parser(subparsers):
-    """Add the ``montecarlo`` subcommand to an ``argparse`` subparsers object."""
+    """Add the ``montecarlo`` subcommand to an ``argparse`` subparsers object.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        From ``ArgumentParser.add_subparsers``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The subcommand's parser.
+    """
     p = subparsers.add_parser("montecarlo", help="dispersed Monte Carlo campaign of a scenario on Dask",
                               description="Fly --runs dispersed runs of a campaign file (a scenario with "
                                           "[dispersions] and [montecarlo] tables) and write one Parquet file per "
@@ -566,7 +601,18 @@ def main_montecarlo(args):
 
 
 def cli_main(argv=None):
-    """``main_montecarlo`` on a command line (with or without the leading ``montecarlo``)."""
+    """``main_montecarlo`` on a command line (with or without the leading ``montecarlo``).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        ``sys.argv[1:]`` by default.
+
+    Returns
+    -------
+    int
+        Exit status.
+    """
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = argparse.ArgumentParser(prog="python -m slosh")
     add_parser(parser.add_subparsers(dest="command", required=True))

@@ -12,17 +12,17 @@ of :mod:`slosh.gnc.notch`.  Errors read ``file: field = value: rule``.
 import dataclasses
 import os
 import re
-from importlib import resources
 import tomllib
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 from slosh.errors import InputError
 from slosh.gnc.autopilot import LoopConfig
 from slosh.vehicle.definition import TableReader, load, read_file, read_pitch_program, read_wind
 
-__all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "read_scenario", "resolve_scenario", "SCENARIO_DIR",
-           "MAX_SEED", "MAX_STEPS", "flight_bytes"]
+__all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "read_scenario", "resolve_scenario",
+           "SCENARIO_DIR", "MAX_SEED", "MAX_STEPS", "flight_bytes"]
 
 SCENARIO_DIR = resources.files("slosh") / "data" / "scenarios"
 
@@ -88,9 +88,18 @@ class Scenario:
 def load_scenario(scenario):
     """Load and validate a scenario by name (``scenarios/<name>.toml``) or path.
 
+    Parameters
+    ----------
+    scenario : str or os.PathLike
+        A bare name (letters, digits, ``-``, ``_``) or a path.
+
+    Returns
+    -------
+    Scenario
+
     Raises
     ------
-    slosh.vehicle.definition.InputError
+    slosh.errors.InputError
         One line naming the file, the field, the value and the rule.
     """
     return loads_scenario(*read_scenario(scenario))
@@ -99,9 +108,19 @@ def load_scenario(scenario):
 def read_scenario(scenario):
     """Text, display label and name of a scenario file given by name or path.
 
+    Parameters
+    ----------
+    scenario : str or os.PathLike
+        As for :func:`load_scenario`.
+
+    Returns
+    -------
+    (str, str, str)
+        The file's text, its label in messages and its stem.
+
     Raises
     ------
-    slosh.vehicle.definition.InputError
+    slosh.errors.InputError
         If the file cannot be read, is not a regular file, is too large
         (:data:`slosh.vehicle.definition.MAX_FILE_BYTES`) or is not UTF-8.
     """
@@ -110,7 +129,17 @@ def read_scenario(scenario):
 
 
 def resolve_scenario(scenario):
-    """Path and display label of a scenario name (``scenarios/<name>.toml``) or path."""
+    """Path and display label of a scenario name (``scenarios/<name>.toml``) or path.
+
+    Parameters
+    ----------
+    scenario : str or os.PathLike
+
+    Returns
+    -------
+    (pathlib.Path or importlib.resources.abc.Traversable, str)
+        Where the file is, and its label in messages.
+    """
     text = str(scenario)
     if re.fullmatch(r"[A-Za-z0-9_-]+", text):
         return SCENARIO_DIR / f"{text}.toml", f"scenarios/{text}.toml"
@@ -151,10 +180,30 @@ def flight_bytes(vehicle, steps):
 
 
 def loads_scenario(text, label, name):
-    """Validate a scenario given as TOML text; ``label`` names it in errors.
+    """Validate a scenario given as TOML text.
 
     The ``[dispersions]`` and ``[montecarlo]`` tables of a campaign file are
-    allowed here and read by :mod:`slosh.campaign.dispersion`.
+    allowed here and read by :mod:`slosh.campaign.dispersion`. The limits of
+    ``docs/reliability.md`` (span, steps, memory, seed, the ``[autopilot]``
+    rules) are checked here, before any work.
+
+    Parameters
+    ----------
+    text : str
+        The TOML document.
+    label : str
+        The file's name in messages.
+    name : str
+        The scenario's name (the file's stem).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    slosh.errors.InputError
+        The first broken rule, in one line.
     """
     try:
         data = tomllib.loads(text)

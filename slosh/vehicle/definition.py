@@ -19,9 +19,9 @@ import math
 import os
 import re
 import stat
-from importlib import resources
 import tomllib
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -510,7 +510,8 @@ class TableReader:
         items = self.table[key]
         if not isinstance(items, list) or not items:
             self.fail(key, "must be a non-empty array of tables")
-        return [TableReader(self.source, f"{self.name(key)}[{i}]", item, required, optional) for i, item in enumerate(items)]
+        return [TableReader(self.source, f"{self.name(key)}[{i}]", item, required, optional)
+                for i, item in enumerate(items)]
 
     def string(self, key):
         """The string at ``key``.
@@ -828,7 +829,8 @@ def read_wind(top):
 
 
 def _physical(source, name, data):
-    top = TableReader(source, "", data, ("form", "vehicle", "structure", "tanks", "engine", "aero") + _COMMON, _OPTIONAL)
+    top = TableReader(source, "", data, ("form", "vehicle", "structure", "tanks", "engine", "aero") + _COMMON,
+                      _OPTIONAL)
     body = top.child("vehicle", ("length", "diameter"))
     length = body.number("length", gt=0)
     diameter = body.number("diameter", gt=0)
