@@ -350,6 +350,8 @@ REFUSED = [
      "dispersions.noise_seed.choices[1]", "integer in 0 .."),
     ("mc-chunk-huge", campaign([], text=_edit(SMALL, "chunk = 4", "chunk = 1000000")),
      "montecarlo.chunk", "in 1 .. 1024"),
+    ("mc-memory", campaign(["--workers", "256"], text=_edit(SMALL, "chunk = 4", "chunk = 1024")), "--workers = 256",
+     "lower --workers or [montecarlo] chunk"),
     ("mc-runs-1e15", campaign(["--runs", "1000000000000000"]), "--runs = 1000000000000000", "1 .. 1000000"),
     ("mc-runs-zero", campaign(["--runs", "0"]), "--runs = 0", "1 .. "),
     ("mc-runs-400-digits", campaign(["--runs", BIG]), "--runs = ", "1 .. "),
@@ -447,7 +449,7 @@ def test_refused(folder, case, build, names, rule):
 def test_memory_bound(folder, monkeypatch):
     from slosh.sim import scenario as sc
 
-    monkeypatch.setattr(sc, "_memory", lambda: 1e8)  # a 100 MB machine: the default flight needs about 80 MB
+    monkeypatch.setattr(sc, "machine_memory", lambda: 1e8)  # a 100 MB machine: the default flight needs about 80 MB
     (folder / "s.toml").write_text(SCENARIO)
     status, out, err, _ = _run(["sim", "--scenario", "s.toml"])
     assert status == 2 and err.count("\n") == 1

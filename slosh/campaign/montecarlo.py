@@ -317,6 +317,8 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
     runs = bounded_integer("execute", "runs", runs, 1, MAX_RUNS)
     workers = bounded_integer("execute", "workers", workers, 1, MAX_WORKERS)
     seed = campaign.seed if seed is None else bounded_integer("execute", "seed", seed, 0, MAX_SEED)
+    if not scheduler:
+        _check_memory(campaign, workers)
     done = _prepare(out, campaign, seed, resume)
     size = campaign.chunk
     todo = [c for c in range(-(-runs // size)) if not set(chunk_runs(c, size, runs)) <= done]
@@ -357,6 +359,18 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
     keep = rows["run"] < runs
     return {"runs": int(keep.sum()), "failed": int(rows["failed"][keep].sum()),
             "passed": int(rows["passed"][keep].sum()), "flown": flown}
+
+
+def _check_memory(campaign, workers):
+    """Refuse a campaign whose chunks, flown ``workers`` at a time, need more than half the memory."""
+    from slosh.sim import scenario as sc
+
+    per_run = sc.flight_bytes(campaign.scenario.vehicle, sc.flight_steps(campaign.scenario)) / 4  # one case
+    need, memory = workers * campaign.chunk * per_run, sc.machine_memory()
+    if need > memory / 2:
+        raise InputError("command line", "--workers", workers,
+                         f"{workers} chunks of {campaign.chunk} runs at once need about {need / 1e9:.3g} GB: more "
+                         f"than half this machine's {memory / 1e9:.3g} GB; lower --workers or [montecarlo] chunk")
 
 
 def bounded_integer(source, field, value, low, high):

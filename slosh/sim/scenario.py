@@ -22,7 +22,7 @@ from slosh.gnc.autopilot import LoopConfig
 from slosh.vehicle.definition import TableReader, load, read_file, read_pitch_program, read_wind
 
 __all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "read_scenario", "resolve_scenario",
-           "SCENARIO_DIR", "MAX_SEED", "MAX_STEPS", "flight_bytes"]
+           "SCENARIO_DIR", "MAX_SEED", "MAX_STEPS", "flight_bytes", "flight_steps", "machine_memory"]
 
 SCENARIO_DIR = resources.files("slosh") / "data" / "scenarios"
 
@@ -152,11 +152,32 @@ def _span(vehicle):
     return float(vehicle.lumped.time[0]), float(vehicle.lumped.time[-1])
 
 
-def _memory():
+def machine_memory():
+    """Physical memory of this machine, bytes (8 GB if the system does not say).
+
+    Returns
+    -------
+    float
+    """
     try:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError, AttributeError):
         return 8e9
+
+
+def flight_steps(scenario):
+    """Loop steps of one flight of a scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+
+    Returns
+    -------
+    int
+    """
+    t_start, t_stop = _span(scenario.vehicle)
+    return int(round(((scenario.t_end or t_stop) - t_start) / scenario.dt))
 
 
 def flight_bytes(vehicle, steps):
@@ -234,7 +255,7 @@ def loads_scenario(text, label, name):
         field = "t_end" if t_end else "dt"
         raise InputError(label, f"simulation.{field}", t_end or dt,
                          f"gives {steps:.4g} steps: at most {MAX_STEPS} per flight")
-    need, memory = flight_bytes(vehicle, steps), _memory()
+    need, memory = flight_bytes(vehicle, steps), machine_memory()
     if need > memory / 2:
         field = "t_end" if t_end else "dt"
         raise InputError(label, f"simulation.{field}", t_end or dt,

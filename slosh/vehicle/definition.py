@@ -694,16 +694,21 @@ def read_file(path, label):
     ------
     slosh.errors.InputError
         If the file cannot be read, is not a regular file (a FIFO or a device is
-        never opened, so it cannot block), exceeds :data:`MAX_FILE_BYTES` (reading
-        stops there) or is not UTF-8.
+        opened without blocking and never read), exceeds :data:`MAX_FILE_BYTES`
+        (reading stops there) or is not UTF-8.
     """
     try:
         if isinstance(path, (str, os.PathLike)):
-            mode = os.stat(path).st_mode
-            if not stat.S_ISREG(mode):
+            # non-blocking open, then a check of what was opened: a FIFO cannot block, a device is never read
+            fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                os.close(fd)
                 raise InputError(label, "file", str(path), "must be a regular file")
-        with path.open("rb") if not isinstance(path, (str, os.PathLike)) else open(path, "rb") as handle:
-            data = handle.read(MAX_FILE_BYTES + 1)
+            with os.fdopen(fd, "rb") as handle:
+                data = handle.read(MAX_FILE_BYTES + 1)
+        else:  # a resource inside an installed package
+            with path.open("rb") as handle:
+                data = handle.read(MAX_FILE_BYTES + 1)
     except OSError as error:
         raise InputError(label, "file", str(path), f"cannot be read ({error.strerror})") from None
     if len(data) > MAX_FILE_BYTES:
