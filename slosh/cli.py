@@ -319,3 +319,6 @@ def main(argv=None):
     except InputError as error:  # e.g. the results folder changed under a running simulation
         print(error, file=sys.stderr)
         return 2
+    except OSError as error:  # a full disk, say: the folder being written was removed, nothing else changed
+        print(f"python -m slosh {args.command}: {error.filename or ''}: {error.strerror}", file=sys.stderr)
+        return 1

@@ -719,6 +719,19 @@ def test_a_plot_replaces_only_an_earlier_plot(folder):
     assert sorted(p.name for p in folder.iterdir()) == ["t.png"]  # no temporary file left
 
 
+def test_a_full_disk_is_one_line(folder, monkeypatch):
+    import errno
+
+    import slosh.cli as cli
+
+    def full(args):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), "results/default")
+
+    monkeypatch.setattr(cli, "_vehicle_show", full)
+    status, out, err, _ = _run(["vehicle", "show", "default"])
+    assert (status, out) == (1, "") and err == "python -m slosh vehicle: results/default: No space left on device\n"
+
+
 def test_the_table_covers_the_issue():
     ids = {row[0] for row in REFUSED}
     assert len(ids) == len(REFUSED) >= 70
