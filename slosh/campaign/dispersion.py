@@ -27,7 +27,6 @@ Errors read ``file: field = value: rule`` (:class:`slosh.vehicle.definition.Inpu
 import dataclasses
 import hashlib
 import re
-import tomllib
 import zlib
 from dataclasses import dataclass
 
@@ -38,7 +37,7 @@ from slosh.sim.closed_loop import CASES
 from slosh.vehicle.environment import wind_velocity
 from slosh.sim.scenario import MAX_SEED, loads_scenario, read_scenario
 from slosh.errors import InputError
-from slosh.vehicle.definition import read_number
+from slosh.vehicle.definition import parse_toml, read_number
 
 __all__ = ["PARAMETERS", "PER_MODE", "LIMITS", "MAX_CHUNK", "Distribution", "Campaign", "base_name", "load_campaign",
            "loads_campaign", "draw", "noise_rng", "disperse_params"]
@@ -207,10 +206,7 @@ def loads_campaign(text, label, name):
     -------
     Campaign
     """
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise InputError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
+    data = parse_toml(text, label)
     scenario = loads_scenario(text, label, name)
     v = scenario.vehicle
     modes = sum(tank.modes for tank in v.tanks) if v.form == "physical" else len(v.lumped.modes)

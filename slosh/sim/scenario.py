@@ -12,14 +12,13 @@ of :mod:`slosh.gnc.notch`.  Errors read ``file: field = value: rule``.
 import dataclasses
 import os
 import re
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
 from slosh.errors import InputError
 from slosh.gnc.autopilot import LoopConfig
-from slosh.vehicle.definition import TableReader, load, read_file, read_pitch_program, read_wind
+from slosh.vehicle.definition import TableReader, load, parse_toml, read_file, read_pitch_program, read_wind
 
 __all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "read_scenario", "resolve_scenario",
            "SCENARIO_DIR", "MAX_SEED", "MAX_STEPS", "flight_bytes", "flight_steps", "machine_memory"]
@@ -226,10 +225,7 @@ def loads_scenario(text, label, name):
     slosh.errors.InputError
         The first broken rule, in one line.
     """
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise InputError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
+    data = parse_toml(text, label)
     top = TableReader(label, "", data, ("vehicle",),
                   ("description", "simulation", "autopilot", "notch", "pitch_program", "wind",
                    "dispersions", "montecarlo"))

@@ -37,6 +37,8 @@ __all__ = [
     "MAX_THRUST_TO_WEIGHT",
     "MAX_TANK_MODES",
     "read_file",
+    "parse_toml",
+    "MAX_KEY_DEPTH",
     "TableReader",
     "read_number",
     "read_pitch_program",
@@ -716,6 +718,47 @@ def read_file(path, label):
     return _decode(data, label)
 
 
+#: Most segments of a dotted key (``a.b.c``): TOML parsers take time and memory quadratic in them.
+MAX_KEY_DEPTH = 64
+
+_QUOTED = re.compile(r'"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'')
+_NOT_KEY = re.compile(r"[^\w.\- \t]")
+
+
+def parse_toml(text, source):
+    """A TOML document as nested dicts, with the parser's failures as one line.
+
+    Parameters
+    ----------
+    text : str
+        The document; a leading byte-order mark is dropped.
+    source : str
+        The file's name in messages.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    slosh.errors.InputError
+        If the text is not TOML, nests too deeply for the parser, or holds a
+        dotted key of more than :data:`MAX_KEY_DEPTH` segments (refused before
+        parsing).
+    """
+    text = text.removeprefix("\ufeff")
+    for number, line in enumerate(text.splitlines(), start=1):
+        # a run of key characters and dots, quoted parts as one character: a float has one dot
+        if max(run.count(".") for run in _NOT_KEY.split(_QUOTED.sub("q", line))) >= MAX_KEY_DEPTH:
+            raise InputError(source, "file", f"line {number}", f"a dotted key of more than {MAX_KEY_DEPTH} segments")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise InputError(source, "file", "<unparsable>", f"invalid TOML: {error}") from None
+    except RecursionError:
+        raise InputError(source, "file", "<unparsable>", "nested too deeply") from None
+
+
 def _decode(data, source):
     try:
         text = data.decode("utf-8")
@@ -744,11 +787,7 @@ def loads(text, source="<string>", name="vehicle"):
     ------
     InputError
     """
-    text = _decode(text, source) if isinstance(text, bytes) else text.removeprefix("\ufeff")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise InputError(source, "file", "<unparsable>", f"invalid TOML: {error}") from None
+    data = parse_toml(_decode(text, source) if isinstance(text, bytes) else text, source)
     form = data.get("form", MISSING)
     if form == "physical":
         return _physical(source, name, data)
