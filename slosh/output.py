@@ -45,14 +45,23 @@ class Marker:
     text : str
         What the file holds: written as the whole file by :func:`write_folder`;
         a folder is marked when its file of that name contains this text.
+    earlier, earlier_required : tuple of str
+        The files an earlier version of the tool wrote, before it had the
+        marker: a folder of regular files all named in ``earlier``, holding
+        every one of ``earlier_required``, counts as marked too.
     """
 
     name: str
     text: str
+    earlier: tuple = ()
+    earlier_required: tuple = ()
 
 
-#: The marker of a results folder of ``python -m slosh``.
-RESULTS = Marker(".slosh-output", "slosh results folder: written by python -m slosh, replaced whole by its next run\n")
+#: The marker of a results folder of ``python -m slosh`` (``sim``).
+RESULTS = Marker(".slosh-output", "slosh results folder: written by python -m slosh, replaced whole by its next run\n",
+                 earlier=("summary.json", "timeseries.csv", "bode.png", "stability.png",
+                          *(f"fig{k}.png" for k in range(4, 10))),
+                 earlier_required=("summary.json", "timeseries.csv"))
 
 _SIBLING = re.compile(r"\.(?P<name>.+)\.slosh-(?:tmp|old)-(?P<pid>\d+)")
 
@@ -96,9 +105,14 @@ def is_marked(folder, marker):
     """
     path = Path(folder) / marker.name
     try:
-        if not path.is_file() or path.stat().st_size > 1 << 20:
+        if path.is_file() and path.stat().st_size <= 1 << 20:
+            return marker.text in path.read_text(encoding="utf-8", errors="replace")
+        if not marker.earlier_required:
             return False
-        return marker.text in path.read_text(encoding="utf-8", errors="replace")
+        entries = list(Path(folder).iterdir())
+        names = {entry.name for entry in entries}
+        return (set(marker.earlier_required) <= names <= set(marker.earlier)
+                and all(entry.is_file() and not entry.is_symlink() for entry in entries))
     except OSError:
         return False
 

@@ -581,6 +581,28 @@ def test_marker_must_hold_its_text(tmp_path):
     assert check_folder(tmp_path / "gen", own) == tmp_path / "gen"
 
 
+def test_a_results_folder_of_an_earlier_version_counts_as_marked(tmp_path):
+    old = tmp_path / "default"
+    old.mkdir()
+    for name in ("summary.json", "timeseries.csv", "fig4.png"):
+        (old / name).write_text("x")
+    write_folder(old, _fill("new"))
+    assert sorted(p.name for p in old.iterdir()) == [RESULTS.name, "a.txt"]
+    for extra, kind in (("thesis.tex", "file"), ("sub", "dir")):  # one more entry: the user's, so refused
+        folder = tmp_path / f"with-{extra}"
+        folder.mkdir()
+        for name in ("summary.json", "timeseries.csv"):
+            (folder / name).write_text("x")
+        (folder / extra).mkdir() if kind == "dir" else (folder / extra).write_text("x")
+        with pytest.raises(InputError, match="did not make"):
+            check_folder(folder)
+    only_summary = tmp_path / "summary-only"
+    only_summary.mkdir()
+    (only_summary / "summary.json").write_text("{}")
+    with pytest.raises(InputError, match="did not make"):
+        check_folder(only_summary)
+
+
 def _dead_pid():
     child = subprocess.Popen([sys.executable, "-c", "pass"])
     child.wait()
