@@ -227,7 +227,13 @@ class Plant:
         E, A : ndarray, shape ``(k, k[, N])``
         B : ndarray, shape ``(k[, N])``
             With ``x = [w, q, e_z1.., de_z1..]``, ``k = 2 + 2 modes``.
+
+        Raises
+        ------
+        slosh.errors.InputError
+            If ``p`` has the wrong shape.
         """
+        (p,) = self._arrays("pitch_state_space", p=p)
         return self._numpy.pitch_state_space(p, u0)
 
     @property

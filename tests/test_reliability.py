@@ -686,6 +686,8 @@ def test_plant_accepts_numpy_integers_and_checks_shapes():
         plant.mass_matrix(x, np.ones(n_p + 6))
     with pytest.raises(InputError, match="Plant.forcing: x.shape"):
         plant.forcing(np.zeros(3), u, p)
+    with pytest.raises(InputError, match=r"Plant.pitch_state_space: p.shape = \(21,\)"):
+        plant.pitch_state_space(np.ones(n_p - 1), 100.0)
 
 
 def test_linearize_rejects_a_2d_time():
