@@ -25,6 +25,11 @@ def generate(modes):
     modes : sequence of int
         Slosh mode counts, one generated model each.
 
+    Parameters
+    ----------
+    modes : sequence of int
+        Slosh mode counts, each ``>= 1``, in the order they are written.
+
     Returns
     -------
     dict of str to str

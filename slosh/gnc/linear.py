@@ -17,7 +17,6 @@ from dataclasses import dataclass
 import casadi as ca
 import control
 import numpy as np
-from scipy.linalg import eigvals
 
 from slosh.errors import InputError
 from slosh.plant import Plant
@@ -74,7 +73,7 @@ def pitch_coefficients(p, u0, modes):
     p : array_like, shape ``(n_p,)`` or ``(n_p, N)``
         In ``Plant(modes).param_names`` order.
     u0 : float or array_like, shape ``(N,)``
-        Reference axial speed, m/s.
+        Reference speed: the air-relative axial speed, m/s.
     modes : int
 
     Returns
@@ -107,8 +106,16 @@ def pitch_tf(params, u0, modes=1):
     params : mapping of str to float
         Names of ``docs/conventions.md`` to values; names the pitch model does not read may be omitted.
     u0 : float
-        Reference axial speed, m/s.
+        Reference speed: the air-relative axial speed, m/s.
     modes : int
+        Number of slosh modes of the model.
+
+    Returns
+    -------
+    control.TransferFunction
+        SISO ``q/delta_p`` (rad/s per rad), numerator of order ``2 modes + 1``
+        and denominator of order ``2 modes + 2`` (less any exact factors of
+        ``s`` shared without aerodynamics).
 
     Raises
     ------
@@ -167,7 +174,8 @@ class Linearization:
     ----------
     t : float or ndarray
     u0 : float or ndarray
-        Reference speed, m/s.
+        Reference speed of the pitch model: the nominal air-relative axial
+        speed ``u - (C^T wind)_x``, m/s.
     pitch_tf, pitch_tf_rigid : control.TransferFunction or list
         ``q/delta_p`` with and without slosh.
     ss : control.StateSpace or list
@@ -239,7 +247,7 @@ def slosh_modes(p, u0, modes):
     p : ndarray, shape ``(n_p, N)``
         Parameter vectors in ``Plant(modes).param_names`` order.
     u0 : ndarray, shape ``(N,)``
-        Reference speeds, m/s.
+        Reference speeds (air-relative axial), m/s.
     modes : int
 
     Returns
@@ -249,7 +257,8 @@ def slosh_modes(p, u0, modes):
     """
     plant = Plant(modes)
     E, A, _ = plant.pitch_state_space(p, u0)
-    poles = np.array([eigvals(A[:, :, k], E[:, :, k]) for k in range(E.shape[2])])
+    # E is the pitch model's mass matrix (invertible): one batched eigenvalue call for all columns
+    poles = np.linalg.eigvals(np.linalg.solve(np.moveaxis(E, -1, 0), np.moveaxis(A, -1, 0)))
     return _slosh_poles(poles, p[plant.index("omega_z")].T)
 
 
@@ -278,14 +287,14 @@ def linearize(vehicle, t):
     tt = np.atleast_1d(t)
     modes = schedule.modes
     p = schedule.params(tt).reshape(len(schedule.param_names), tt.size)
-    u0 = schedule.speed(tt)
+    u0 = schedule.axial_air_speed(tt)
     num, den = pitch_coefficients(p, u0, modes)
     num_r, den_r = _numeric_coefficients(*(a[:2, :2] if a.ndim == 3 else a[:2]
                                            for a in Plant(modes).pitch_state_space(_rigid(p, Plant(modes)), u0)))
     tfs = [_tf(num[:, k], den[:, k]) for k in range(tt.size)]
     rigid = [_tf(num_r[:, k], den_r[:, k]) for k in range(tt.size)]
-    poles = np.array([np.sort_complex(np.roots(den[:, k])) for k in range(tt.size)])
-    zeros = np.array([np.sort_complex(np.roots(np.trim_zeros(num[:, k], "f"))) for k in range(tt.size)])
+    poles = np.array([np.sort_complex(tf.poles()) for tf in tfs])
+    zeros = np.array([np.sort_complex(tf.zeros()) for tf in tfs])
     freq, damp = _slosh_poles(poles, p[schedule.plant.index("omega_z")].T)
 
     plant = schedule.plant
@@ -357,6 +366,19 @@ def trim(vehicle, t):
     attitude and how much the angle of attack must change to keep the flight
     path.  Pitch plane only: the yaw-plane states and ``delta_y`` stay zero.
 
+    Parameters
+    ----------
+    vehicle : slosh.vehicle.schedule.Schedule or slosh.vehicle.definition.Vehicle or str
+        A schedule, or anything ``Schedule`` accepts.
+    t : float
+        Flight time, s, inside the schedule span.
+
+    Returns
+    -------
+    Trim
+        Gimbal angle, angles of attack, static slosh displacements (shape
+        ``(modes,)``) and the trimmed state (shape ``(13 + 4 modes,)``).
+
     Raises
     ------
     TrimError
@@ -398,9 +420,7 @@ def trim(vehicle, t):
         raise TrimError(f"trim at t = {t:g} s of vehicle {schedule.vehicle.name}: needs delta_p = "
                         f"{np.degrees(sol[1]):.2f} deg, outside the gimbal limit of +-{np.degrees(limit):.2f} deg")
     state = np.asarray(ca.Function("trim_state", [z], [x])(sol)).ravel()
-    wind = np.array([p[schedule.param_names.index(k)] for k in ("wind_x", "wind_y", "wind_z")])
-    qw, qy = state[3], state[5]
-    C = np.array([[1 - 2 * qy**2, 0, 2 * qw * qy], [0, 1, 0], [-2 * qw * qy, 0, 1 - 2 * qy**2]])
-    v_air = state[7:10] - C.T @ wind
+    wind = p[[plant.index(k) for k in ("wind_x", "wind_y", "wind_z")]]
+    v_air = state[plant.index("velocity")] - plant.dcm(state).T @ wind
     return Trim(t=t, delta_p=float(sol[1]), alpha=float(sol[0]), alpha_air=float(np.arctan2(v_air[2], v_air[0])),
                 e_z=sol[2:], state=state, residual=res)
