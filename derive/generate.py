@@ -23,11 +23,6 @@ def generate(modes):
     Parameters
     ----------
     modes : sequence of int
-        Slosh mode counts, one generated model each.
-
-    Parameters
-    ----------
-    modes : sequence of int
         Slosh mode counts, each ``>= 1``, in the order they are written.
 
     Returns

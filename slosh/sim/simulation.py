@@ -29,7 +29,19 @@ WITHIN_AFTER_S = 20.0  # the estimate's share within 10 % of a mode is counted f
 
 @dataclass
 class Simulation:
-    """A scenario flown in every case, with what the analysis needs."""
+    """A scenario flown in every case, with what the analysis needs.
+
+    Attributes
+    ----------
+    scenario : slosh.sim.scenario.Scenario
+    schedule : slosh.vehicle.schedule.Schedule
+    config : slosh.gnc.autopilot.LoopConfig
+    gains : slosh.gnc.design.GainSchedule
+    flights : dict of str to slosh.sim.closed_loop.Flight
+        One per case of :data:`slosh.sim.closed_loop.CASES`.
+    backend : str
+        ``"compiled"`` or ``"numpy"``.
+    """
 
     scenario: object
     schedule: Schedule
@@ -244,7 +256,19 @@ def summary(sim):
 
 
 def timeseries(sim):
-    """Header and rows of ``timeseries.csv``: one row per step and case."""
+    """Header and rows of ``timeseries.csv``: one row per step and case.
+
+    Parameters
+    ----------
+    sim : Simulation
+
+    Returns
+    -------
+    header : list of str
+        Column names: case, t, the states, the actuator, the loop outputs, the true slosh frequencies.
+    blocks : list of (str, numpy.ndarray)
+        Per case, its name and its rows, shape ``(steps, len(header) - 1)``.
+    """
     names = sim.schedule.plant.state_names
     modes = sim.schedule.modes
     header = (["case", "t"] + list(names) + ["delta_p", "delta_p_rate", "delta_y", "delta_y_rate"]
