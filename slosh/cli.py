@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from slosh.campaign.montecarlo import MAX_RUNS, bounded_integer, main_montecarlo
+from slosh.campaign.montecarlo import MAX_RUNS, main_montecarlo
 from slosh.campaign.montecarlo import add_parser as add_montecarlo_parser
-from slosh.errors import InputError
+from slosh.errors import InputError, bounded_integer
 from slosh.output import check_folder, safe_name
 from slosh.sim.scenario import MAX_SEED
 

@@ -31,7 +31,7 @@ from pathlib import Path
 
 from slosh.errors import InputError
 
-__all__ = ["Marker", "RESULTS", "safe_name", "is_marked", "check_folder", "write_folder"]
+__all__ = ["Marker", "RESULTS", "safe_name", "is_marked", "check_folder", "write_folder", "alive"]
 
 
 @dataclass(frozen=True)
@@ -169,7 +169,17 @@ def check_folder(out, marker=RESULTS, source="command line", field="--out"):
     return path
 
 
-def _alive(pid):
+def alive(pid):
+    """Whether process ``pid`` exists (on this machine).
+
+    Parameters
+    ----------
+    pid : int
+
+    Returns
+    -------
+    bool
+    """
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -187,7 +197,7 @@ def _clean_siblings(path, marker):
         return
     for sibling in siblings:
         match = _SIBLING.fullmatch(sibling.name)
-        if not match or match["name"] != path.name or int(match["pid"]) == os.getpid() or _alive(int(match["pid"])):
+        if not match or match["name"] != path.name or int(match["pid"]) == os.getpid() or alive(int(match["pid"])):
             continue
         if sibling.is_dir() and not sibling.is_symlink() and (is_marked(sibling, marker) or not any(sibling.iterdir())):
             shutil.rmtree(sibling, ignore_errors=True)

@@ -10,12 +10,11 @@ are the same equations as ``casadi.Function`` objects.
 """
 
 import importlib
-import operator
 from functools import cached_property
 
 import numpy as np
 
-from slosh.errors import InputError
+from slosh.errors import InputError, bounded_integer
 
 __all__ = ["Plant"]
 
@@ -37,12 +36,7 @@ class Plant:
     """
 
     def __init__(self, modes=1):
-        try:
-            modes = None if isinstance(modes, bool) else operator.index(modes)
-        except TypeError:
-            modes = None
-        if modes is None or modes < 1:
-            raise InputError("Plant", "modes", modes, "must be an integer >= 1")
+        modes = bounded_integer("Plant", "modes", modes, 1)
         try:
             self._numpy = importlib.import_module(f"slosh.generated.plant_{modes}")
             self._casadi_module = importlib.import_module(f"slosh.generated.casadi_plant_{modes}")

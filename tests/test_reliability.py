@@ -344,9 +344,9 @@ REFUSED = [
      "<= 100"),
     ("seed-2**63", scenario(_edit(SC, "seed = 1 ", f"seed = {2**63} ")), "simulation.seed", "64-bit"),
     ("seed-400-digits", scenario(_edit(SC, "seed = 1 ", f"seed = {BIG} ")), "simulation.seed", "64-bit"),
-    ("mc-seed-2**63", campaign(["--seed", str(2**63)]), "--seed = 9223372036854775808", "must be in 0 .."),
-    ("mc-seed-400-digits", campaign(["--seed", BIG]), "--seed = ", "must be in 0 .."),
-    ("mc-seed-negative", campaign(["--seed", "-1"]), "--seed = -1", "must be in 0 .."),
+    ("mc-seed-2**63", campaign(["--seed", str(2**63)]), "--seed = 9223372036854775808", "integer in 0 .."),
+    ("mc-seed-400-digits", campaign(["--seed", BIG]), "--seed = ", "integer in 0 .."),
+    ("mc-seed-negative", campaign(["--seed", "-1"]), "--seed = -1", "integer in 0 .."),
     ("mc-file-seed-2**63", campaign([], text=_edit(SMALL, "[montecarlo]", f"[montecarlo]\nseed = {2**63}")),
      "montecarlo.seed", "in 0 .."),
     ("mc-noise-seed-2**63", campaign([], text=_edit(SMALL, "bounds = [0, 1000000]", f"bounds = [0, {2**63}]")),
@@ -698,7 +698,8 @@ def test_linearize_rejects_a_2d_time():
 
 
 def test_integer_arguments_accept_numpy_and_refuse_the_rest():
-    from slosh.campaign.montecarlo import bounded_integer, replay
+    from slosh.campaign.montecarlo import replay
+    from slosh.errors import bounded_integer
 
     assert bounded_integer("f", "n", np.int32(4), 1, 10) == 4
     assert type(bounded_integer("f", "n", np.uint8(4), 1, 9)) is int

@@ -11,18 +11,17 @@ the figures (:func:`report`). See ``docs/montecarlo.md``.
 """
 
 import json
-import operator
 import os
 import re
 import sys
 from pathlib import Path
 
-from slosh.errors import InputError
-from slosh.output import Marker, check_folder, safe_name
+from slosh.errors import InputError, bounded_integer
+from slosh.output import Marker, alive, check_folder, safe_name
 from slosh.sim.scenario import MAX_SEED
 
 __all__ = ["execute", "finished_runs", "read_rows", "report", "replay", "add_parser", "main_montecarlo",
-           "replay_command", "bounded_integer", "MARKER", "MAX_RUNS", "MAX_WORKERS"]
+           "replay_command", "MARKER", "MAX_RUNS", "MAX_WORKERS"]
 
 _META = "campaign.json"
 
@@ -219,18 +218,8 @@ def _clean_temporaries(out):
     """Remove the temporary files that killed processes left in the campaign folder."""
     for path in Path(out).glob(".*.tmp*"):
         match = _TEMPORARY.fullmatch(path.name)
-        if match and path.is_file() and not _alive(int(match[1])):
+        if match and path.is_file() and not alive(int(match[1])):
             path.unlink()
-
-
-def _alive(pid):
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def _prepare(out, campaign, seed, resume):
@@ -370,31 +359,6 @@ def _check_memory(campaign, workers):
         raise InputError("command line", "--workers", workers,
                          f"{workers} chunks of {campaign.chunk} runs at once need about {need / 1e9:.3g} GB: more "
                          f"than half this machine's {memory / 1e9:.3g} GB; lower --workers or [montecarlo] chunk")
-
-
-def bounded_integer(source, field, value, low, high):
-    """``value`` as an int in ``low .. high`` (NumPy integers accepted), else :class:`slosh.errors.InputError`.
-
-    Parameters
-    ----------
-    source, field : str
-        Names for the message (a command or function, an option or argument).
-    value : object
-    low, high : int
-
-    Returns
-    -------
-    int
-    """
-    if isinstance(value, bool):
-        raise InputError(source, field, value, "must be an integer")
-    try:
-        number = operator.index(value)
-    except TypeError:
-        raise InputError(source, field, value, "must be an integer") from None
-    if not low <= number <= high:
-        raise InputError(source, field, number, f"must be in {low} .. {high}")
-    return number
 
 
 def _stats(values):
