@@ -60,7 +60,8 @@ class Schedule:
     Raises
     ------
     slosh.errors.InputError
-        If the vehicle is invalid or no plant was generated for its mode count.
+        If the vehicle is invalid, no plant was generated for its mode count, or
+        its nominal flight is not finite (it diverges).
 
     Attributes
     ----------
@@ -108,7 +109,13 @@ class Schedule:
             values = dict(zip(keys, (1 - w) * table[:, i] + w * table[:, i + 1]))
             return self._vector(self._condition(values, t, rho, wind, mach, None))
 
-        self.trajectory = fly(self.plant, along, v.pitch_program, v.wind, self.t_start, self.t_end, dt)
+        with np.errstate(over="ignore", invalid="ignore"):  # a diverging flight is reported below, in one line
+            self.trajectory = fly(self.plant, along, v.pitch_program, v.wind, self.t_start, self.t_end, dt)
+        tr = self.trajectory
+        finite = np.isfinite(tr.altitude) & np.isfinite(tr.speed) & np.isfinite(tr.accel)
+        if not finite.all():
+            raise InputError(v.source, "nominal flight", f"not finite at t = {tr.t[np.argmin(finite)]:g} s",
+                             "check the thrust, the aerodynamics and the pitch program")
 
     def _along(self, name, t):
         return np.interp(t, self.trajectory.t, getattr(self.trajectory, name))
