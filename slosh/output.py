@@ -148,7 +148,7 @@ def check_folder(out, marker=RESULTS, source="command line", field="--out"):
     if path.parent == path:
         raise InputError(source, field, text, "must not be a file-system root")
     if path.is_symlink() or (path.exists() and not path.is_dir()):
-        raise InputError(source, field, text, "is an existing file: slosh writes only folders it made")
+        raise InputError(source, field, text, "is an existing file or link: slosh writes only folders it made")
     if path.is_dir():
         try:
             empty = not any(path.iterdir())
