@@ -288,7 +288,11 @@ def _sim(args):
     except ValueError as error:  # InputError and the loop's configuration errors
         print(error, file=sys.stderr)
         return 2
-    data = write(sim, out)
+    try:
+        data = write(sim, out)
+    except ValueError as error:  # the analysis refused what was flown: the folder is left as it was
+        print(error, file=sys.stderr)
+        return 2
     for case, fl in sim.flights.items():
         if fl.divergence:
             print(f"{case}: {fl.divergence}; results kept up to there", file=sys.stderr)

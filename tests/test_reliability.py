@@ -767,6 +767,19 @@ def test_a_full_disk_is_one_line(folder, monkeypatch):
     assert (status, out) == (1, "") and err == "python -m slosh vehicle: results/default: No space left on device\n"
 
 
+def test_a_failed_analysis_is_one_line_and_writes_nothing(folder, monkeypatch):
+    import slosh.sim.simulation as simulation
+
+    def analysis_fails(sim):
+        raise ValueError("summary: fixed = 1000: above the Nyquist frequency")
+
+    monkeypatch.setattr(simulation, "simulate", lambda scenario, backend, progress: object())
+    monkeypatch.setattr(simulation, "summary", analysis_fails)
+    status, out, err, _ = _run(["sim", "--scenario", "default", "--out", "r"])
+    assert (status, out, err) == (2, "", "summary: fixed = 1000: above the Nyquist frequency\n")
+    assert list(folder.iterdir()) == []
+
+
 def test_the_table_covers_the_issue():
     ids = {row[0] for row in REFUSED}
     assert len(ids) == len(REFUSED) >= 70
