@@ -130,7 +130,7 @@ def _plotted(draw, subject, path):
         draw(subject, tmp)
         os.replace(tmp, target)
     except OSError as error:
-        print(f"{path}: cannot write the plot ({error.strerror})", file=sys.stderr)
+        print(InputError("command line", "--plot", path, f"cannot be written ({error.strerror})"), file=sys.stderr)
         return False
     finally:
         if tmp.exists():

@@ -780,6 +780,21 @@ def test_a_failed_analysis_is_one_line_and_writes_nothing(folder, monkeypatch):
     assert list(folder.iterdir()) == []
 
 
+def test_a_plot_that_cannot_be_written_is_one_line(folder, monkeypatch):
+    import errno
+
+    import slosh.cli as cli
+
+    def full(schedule, path):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(cli, "_plot", full)
+    status, out, err, _ = _run(["vehicle", "show", "textbook", "--plot", "t.png"])
+    assert (status, out) == (2, "")
+    assert err == "command line: --plot = 't.png': cannot be written (No space left on device)\n"
+    assert list(folder.iterdir()) == []
+
+
 def test_the_table_covers_the_issue():
     ids = {row[0] for row in REFUSED}
     assert len(ids) == len(REFUSED) >= 70
