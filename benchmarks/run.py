@@ -145,6 +145,8 @@ def status(ok):
 
 
 def fmt_check(r):
+    if r.get("no_check"):
+        return "-"
     return "reference" if "check" not in r else f"{r['check']:.1e} ({'ok' if r['check'] <= 1e-6 else 'MISMATCH'})"
 
 
@@ -478,7 +480,8 @@ def end_to_end_targets(results):
     return [
         f"| {TARGETS[5][0]} ({TARGETS[5][2]}) | {TARGETS[5][1]} | {sim['median']:.1f} s (load "
         f"{np.median(sim['load_1min_before']):.1f}) | {status(sim['median'] <= 8)} |",
-        f"| `{TARGETS[6][0]}` ({TARGETS[6][2]}) | {TARGETS[6][1]} | {rk:.2f} | {status(rk <= 2)} |",
+        f"| `{TARGETS[6][0]}` ({TARGETS[6][2]}) | {TARGETS[6][1]} | {rk:.2f} (the flight without the notch's "
+        f"placement design in `make_loop`: {results['run_flight_over_kernel']:.2f}) | {status(rk <= 2)} |",
         f"| {TARGETS[7][0]} ({TARGETS[7][2]}) | {TARGETS[7][1]} | {mc['wall_s']:.1f} s (load "
         f"{mc['load_1min_before']:.1f}) | {status(mc['wall_s'] <= 60)} |",
         f"| `{TARGETS[8][0]}` ({TARGETS[8][2]}) | {TARGETS[8][1]} | {ratio:.2f} | {status(ratio >= 0.7)} |",
@@ -510,6 +513,15 @@ def end_to_end_lines(results):
         f"compiled batch's {batch_fs:.0f} (2 threads, {fb['flights']} flights of {fb['flight_s']:.0f} s, same run) "
         f"= **{results['campaign_over_batch']:.2f}**.",
         "",
+        "### Where the time of `make sim` goes",
+        "",
+        f"Each stage timed in one child process (load {e['sim_stages']['load_1min_before']:.1f} before it):",
+        "",
+        "| stage | s |",
+        "| --- | --- |",
+        *(f"| {name} | {v:.2f} |" for name, v in e["sim_stages"]["stages_s"].items()),
+        f"| total | {sum(e['sim_stages']['stages_s'].values()):.2f} |",
+        "",
         f"### Chunk size (one chunk of B runs of `{MC_SCENARIO}` on one thread, in-process)",
         "",
         f"The nominal set-up (schedule, design, the nominal PID-alone flight, the shared inputs) took "
@@ -536,6 +548,12 @@ def main():
     import flights
     import rk4
 
+    if sys.argv[1:] == ["--report"]:  # BENCHMARKS.md again from results.json (e.g. after make test-durations)
+        results = json.loads((ROOT / "benchmarks" / "results.json").read_text())
+        results["derive"] = {int(k): v for k, v in results["derive"].items()}
+        (ROOT / "BENCHMARKS.md").write_text(report(results) + "\n".join(end_to_end_lines(results)) + "\n")
+        return
+
     t_start = time.perf_counter()
     results = {"machine": machine(), "date": time.strftime("%Y-%m-%d %H:%M %Z"), "load": {"start": load()}}
     with tempfile.TemporaryDirectory() as tmp:
@@ -553,7 +571,7 @@ def main():
         results["pitch_queries"] = flights.pitch_queries(REPEATS)
         results["linearize"] = flights.linearize_time(REPEATS)
     print("timing make sim ...", flush=True)
-    results["end_to_end"] = {"make_sim": endtoend.make_sim()}
+    results["end_to_end"] = {"make_sim": endtoend.make_sim(), "sim_stages": endtoend.sim_stages()}
     print("timing the campaign's chunk sizes ...", flush=True)
     results["end_to_end"]["chunks"] = endtoend.chunk_sizes()
     print(f"timing the {endtoend.MC_RUNS}-run Monte Carlo campaign on {endtoend.MC_WORKERS} workers ...", flush=True)
