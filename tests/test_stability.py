@@ -14,7 +14,7 @@ from slosh.gnc.design import design
 from slosh.gnc.linear import linearize
 from slosh.gnc.notch import FixedNotch
 from slosh.vehicle.schedule import Schedule
-from slosh.gnc.placement import design_placement
+from slosh.gnc.placement import design_placement, lightest_damping
 from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import open_loop, rigid_margins, slosh_damping
 
@@ -189,17 +189,28 @@ def test_prior_band_holds_every_slosh_pole_with_its_dispersion(name):
 
 @pytest.mark.parametrize("name, omega_c", [("textbook", 0.7), ("default", CONFIG.omega_c), ("slender", CONFIG.omega_c)])
 def test_placement_does_no_harm_against_the_fixed_notch(name, omega_c):
-    """Linear analysis over the flight: the designed placement's smallest damping is at least the fixed
-    notch's, and where PID alone destabilizes the slosh (textbook) it puts the notch on the mode."""
+    """Linear analysis over the flight: the lightest closed-loop pole with the designed placement is at
+    least as damped as with the fixed notch, and where PID alone destabilizes the slosh (textbook) the
+    notch goes on the mode."""
     schedule = schedule_of(VEHICLES.get(name, name))
     config = dataclasses.replace(CONFIG, omega_c=omega_c)
     gains = design(schedule, config)
-    prior = slosh_prior(schedule)
-    placement = design_placement(schedule, gains, config, prior, 0.98, points=6)
+    placement = design_placement(schedule, gains, config, slosh_prior(schedule), points=6)
+    lin = linearize(schedule, placement.t)
     fixed_hz = float(np.min(schedule.params(schedule.t_start)[[schedule.param_names.index(f"omega_z{i}")
                                                                for i in range(1, schedule.modes + 1)]]) / (2 * np.pi))
-    fixed = slosh_damping(schedule, gains, config, placement.t, fixed_hz).damping.min()
-    chosen = placement.damping[placement.offsets.index(placement.offset)].min()
+    fixed = min(lightest_damping(open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, gains.at(t), config, (fixed_hz,)),
+                                 config.dt, placement.f_top) for k, t in enumerate(placement.t))
+    chosen = placement.damping[placement.candidates.index((placement.offset, placement.rho))].min()
     assert chosen >= fixed
     if name == "textbook":
         assert placement.offset == 1.0
+
+
+def test_lightest_damping_is_the_slosh_damping_of_pid_alone_where_slosh_is_lightest():
+    """With no notch the lightest pole below 3 Hz of the default vehicle at 60 s is a slosh mode."""
+    schedule = schedule_of("default")
+    gains = design(schedule, CONFIG, [60.0])
+    loop = open_loop(linearize(schedule, 60.0).pitch_tf[0], schedule.vehicle.actuator, gains.at(60.0), CONFIG)
+    expected = slosh_damping(schedule, gains, CONFIG, [60.0]).damping.min()
+    assert lightest_damping(loop, CONFIG.dt, 3.0) == pytest.approx(expected, rel=1e-6)

@@ -42,9 +42,9 @@ Additions to the paper, all documented in ``docs/notch.md``:
   (also the anti-alias filter), with its own ``(rho_est, lam_est)`` chosen to
   keep the notch width in hertz and the memory in seconds. The notch still
   filters every sample, with ``K0 = -cos(offset w T_s)`` recomputed from the
-  estimated frequency ``w``: ``offset`` (1 by default) places the applied notch
-  relative to the estimate (:mod:`slosh.gnc.placement` designs it), and 0 applies
-  no filter. ``decimate = 1`` is the paper's plain form, the estimator sharing
+  estimated frequency ``w`` and its own width ``notch_rho``: ``offset`` (1 by
+  default) places the applied notch relative to the estimate
+  (:mod:`slosh.gnc.placement` designs both), and 0 applies no filter. ``decimate = 1`` is the paper's plain form, the estimator sharing
   the notch's own ``x``.
 
 The one-sample update :func:`notch_update` is a pure function of (state, u, y_m,
@@ -180,6 +180,8 @@ class NotchSettings:
         Per-estimator-step pull toward the prior while the gate is closed (0: hold).
     offset : float
         Applied notch frequency over the estimate (0: no filter applied).
+    notch_rho : float
+        Width parameter of the applied notch (``rho`` with the plain estimator).
     input_limit : float
         ``u`` and ``y_m`` are clipped to this magnitude, rad/s.
     sos : tuple of tuple of float
@@ -199,6 +201,7 @@ class NotchSettings:
     snr_min: float
     relax: float
     offset: float
+    notch_rho: float
     input_limit: float
     sos: tuple
 
@@ -216,7 +219,8 @@ def _integer(source, field, value, low):
 
 
 def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, prefilter_order=2,
-                   snr_min=0.0, relax_time=None, offset=1.0, input_limit=10.0, source="notch_settings"):
+                   snr_min=0.0, relax_time=None, offset=1.0, notch_rho=None, input_limit=10.0,
+                   source="notch_settings"):
     """Validate the options and derive the constant settings.
 
     Parameters
@@ -246,6 +250,10 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, pr
     offset : float
         Applied notch frequency over the estimate, in [0, 1.5]; 0 applies no
         filter. Must be 1 for the plain estimator, which shares the notch.
+    notch_rho : float, optional
+        Width parameter of the applied notch, in (0, 1); default ``rho``. With
+        the plain estimator it must equal ``rho``. The estimator keeps the
+        width of ``rho``.
     input_limit : float
         Clip level of ``u`` and ``y_m``, rad/s (> 0).
     source : str
@@ -281,6 +289,9 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, pr
         raise InputError(source, "notch.offset", offset, "must be 1 with decimate = 1 (the estimator is the notch)")
     if offset * f_max >= 0.5 / dt:
         raise InputError(source, "notch.offset", offset, f"offset * f_max must be below Nyquist ({0.5 / dt:g} Hz)")
+    notch_rho = rho if notch_rho is None else num("notch_rho", notch_rho, "must be in (0, 1)", lambda v: 0 < v < 1)
+    if decimate == 1 and notch_rho != rho:
+        raise InputError(source, "notch.notch_rho", notch_rho, "must equal rho with decimate = 1 (the estimator is the notch)")
     input_limit = num("input_limit", input_limit, "must be > 0 rad/s", lambda v: v > 0)
     # Same -3 dB width in hertz at the estimator rate: tan(B/2) = (1-rho)/(1+rho).
     half_width = math.atan((1 - rho) / (1 + rho)) * decimate
@@ -297,7 +308,7 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, pr
         lam_est=lam ** decimate,
         k_min=-math.cos(2 * math.pi * f_min * t_est),
         k_max=-math.cos(2 * math.pi * f_max * t_est),
-        snr_min=snr_min, relax=relax, offset=offset, input_limit=input_limit, sos=sos)
+        snr_min=snr_min, relax=relax, offset=offset, notch_rho=notch_rho, input_limit=input_limit, sos=sos)
 
 
 def state_names(settings):
@@ -422,7 +433,7 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None):
     lim = s.input_limit
     u = ops.fmin(ops.fmax(u, -lim), lim)
     y_m = ops.fmin(ops.fmax(y_m, -lim), lim)
-    x = u - k0 * (1 + s.rho) * x1 - s.rho * x2  # (12)
+    x = u - k0 * (1 + s.notch_rho) * x1 - s.notch_rho * x2  # (12)
     y = x + 2 * k0 * x1 + x2  # (13)
     if s.offset == 0:
         y = u
@@ -515,7 +526,7 @@ class AdaptiveNotch:
         estimate relaxes toward when ``relax_time`` is given.
     **options
         ``rho``, ``lam``, ``f_min``, ``f_max``, ``decimate``, ``prefilter_order``,
-        ``snr_min``, ``relax_time``, ``offset``, ``input_limit``; see
+        ``snr_min``, ``relax_time``, ``offset``, ``notch_rho``, ``input_limit``; see
         :func:`notch_settings` for their meaning and defaults.
 
     Attributes

@@ -332,14 +332,15 @@ def make_loop(case, schedule, scenario, config, gains=None):
                       prefilter_order=opts.prefilter_order, snr_min=opts.snr_min, relax_time=opts.relax_time,
                       source=src)
         settings = notch_mod.notch_settings(scenario.dt, **common)  # validated before the design's work
-        offset = opts.offset
+        offset, width = opts.offset, opts.rho
         if offset is None:
             if gains is None:
                 from slosh.gnc.design import design
 
                 gains = design(schedule, config)
-            offset = design_placement(schedule, gains, config, prior, opts.rho).offset
-        settings = notch_mod.notch_settings(scenario.dt, offset=offset, **common)
+            placement = design_placement(schedule, gains, config, prior)
+            offset, width = placement.offset, placement.rho
+        settings = notch_mod.notch_settings(scenario.dt, offset=offset, notch_rho=width, **common)
     f_init = opts.f_init if opts.f_init is not None else min(max(prior.f_init, f_min), f_max)
     if settings is not None and not f_min <= f_init <= f_max:
         raise InputError(src, "notch.f_init", f_init, f"must be inside the band [{f_min:g}, {f_max:g}] Hz")

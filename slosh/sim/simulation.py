@@ -136,16 +136,17 @@ def summary(sim):
     loops = {case: fl.loop for case, fl in f.items()}
     fixed_hz = float(np.arccos(-loops["fixed"].fixed_k0) / (2 * np.pi * sim.scenario.dt))
     prior = slosh_prior(sim.schedule)
-    offset = loops["adaptive"].notch_settings.offset
+    offset, width = loops["adaptive"].notch_settings.offset, loops["adaptive"].notch_settings.notch_rho
     damping = {
         "pid": slosh_damping(sim.schedule, sim.gains, sim.config, times, None, rho),
         "fixed": slosh_damping(sim.schedule, sim.gains, sim.config, times, fixed_hz, rho),
         "paper": slosh_damping(sim.schedule, sim.gains, sim.config, times, "tracking", rho,
                                band=(loops["paper"].notch_settings.f_min, loops["paper"].notch_settings.f_max)),
         "adaptive": slosh_damping(sim.schedule, sim.gains, sim.config, times,
-                                  [(offset * fk,) for fk in prior.at(times)], rho),
+                                  [(offset * fk,) for fk in prior.at(times)], width),
     }
-    flown = {case: slosh_damping(sim.schedule, sim.gains, sim.config, times, _flown_notches(f[case], times), rho)
+    flown = {case: slosh_damping(sim.schedule, sim.gains, sim.config, times, _flown_notches(f[case], times),
+                                 width if case == "adaptive" else rho)
              for case in ("pid", "fixed", "paper", "adaptive")}
     before = times <= sim.schedule.t_end - 5.0
     flown_report = {}
@@ -189,7 +190,7 @@ def summary(sim):
         },
         "slosh_damping": {case: float(np.nanmin(d.damping[before])) for case, d in damping.items()},
         "slosh_damping_flown": flown_report,
-        "notch": {"band_hz": [ad.f_min, ad.f_max], "f_init_hz": loops["adaptive"].f_init, "offset": ad.offset,
+        "notch": {"band_hz": [ad.f_min, ad.f_max], "f_init_hz": loops["adaptive"].f_init, "offset": ad.offset, "notch_rho": ad.notch_rho,
                   "fixed_hz": fixed_hz},
         "estimate": estimates,
         "frequency_error_pct_median": estimates["adaptive"]["median_error_pct"],
