@@ -29,16 +29,16 @@ from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
 from slosh.campaign.dispersion import LIMITS, base_name, disperse_params, draw, noise_rng
 from slosh.gnc.linear import slosh_modes
-from slosh.sim.metrics import db, estimator_accuracy, slosh_band_rms
+from slosh.sim.metrics import db, energy_db, estimator_accuracy, slosh_band_rms, slosh_energy, within
 from slosh.plant import Plant
 from slosh.vehicle.schedule import Schedule
-from slosh.sim.simulation import EXCITATION_M
+from slosh.sim.simulation import EXCITATION_M, WITHIN_AFTER_S
 
 __all__ = ["Nominal", "METRICS", "nominal", "run_inputs", "fly", "metrics", "run_chunk", "chunk_runs"]
 
 #: Per-run metrics, in row order.
 METRICS = ("max_slosh_m", "max_delta_deg", "max_delta_rate_deg_s", "delta_band_rms_db", "delta_band_reduction_db",
-           "frequency_error_pct", "convergence_time_s", "t_end_s")
+           "slosh_energy_db", "frequency_error_pct", "convergence_time_s", "within_10pct_after_20s", "t_end_s")
 
 
 
@@ -231,13 +231,22 @@ def metrics(nom, flight):
     e = flight.part("x")[13:13 + 2 * nom.modes]
     with np.errstate(divide="ignore", invalid="ignore"):
         band = db(slosh_band_rms(t, flight.output("delta_cmd_p"), flight.slosh_frequency)) if t.size > 1 else np.nan
-    conv = err = float("nan")
-    if flight.case == "adaptive" and t.size > 1:
+    conv = err = share = float("nan")
+    if flight.case in cl.ADAPTIVE and t.size > 1:
         conv, err = estimator_accuracy(t, flight.output("f_est"), flight.slosh_frequency, nom.first_excitation_s)
+        late = t >= t[0] + WITHIN_AFTER_S
+        if late.any():
+            share = float(np.mean(within(flight.output("f_est")[late], flight.slosh_frequency[:, late], 0.10)))
+    # the scheduled (nominal) slosh masses and frequencies, as in summary.json
+    p = nom.inputs[nom.loop.input_rows("p")][:, :t.size]
+    rows = lambda key: p[[nom.param_names.index(f"{key}{i}") for i in range(1, nom.modes + 1)]]  # noqa: E731
+    x = flight.part("x")
+    energy = energy_db(slosh_energy(e, x[13 + 2 * nom.modes:13 + 4 * nom.modes], rows("m_s"), rows("omega_y"),
+                                    rows("omega_z")))
     return {"max_slosh_m": float(np.abs(e).max()), "max_delta_deg": float(np.degrees(np.abs(act[[0, 2]]).max())),
             "max_delta_rate_deg_s": float(np.degrees(np.abs(act[[1, 3]]).max())), "delta_band_rms_db": band,
-            "delta_band_reduction_db": nom.reference_db - band, "frequency_error_pct": err,
-            "convergence_time_s": conv, "t_end_s": float(t[-1])}
+            "delta_band_reduction_db": nom.reference_db - band, "slosh_energy_db": energy, "frequency_error_pct": err,
+            "convergence_time_s": conv, "within_10pct_after_20s": share, "t_end_s": float(t[-1])}
 
 
 def _passed(values, limits):

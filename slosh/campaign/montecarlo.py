@@ -390,6 +390,19 @@ def _figure(shape, size):
     return fig, fig.subplots(*shape, squeeze=False)
 
 
+def _estimate_lines(rows, ok):
+    """The estimate's convergence share and error, and the slosh energy, as report lines."""
+    import numpy as np
+
+    conv = np.isfinite(rows["convergence_time_s"]) & ok
+    if not np.isfinite(rows["frequency_error_pct"]).any():
+        return []
+    return [f"Frequency estimate converged (within 3 % for 5 s after the first excitation) in {int(conv.sum())} of "
+            f"{ok.size} runs; median error after convergence {np.nanmedian(rows['frequency_error_pct'][ok]):.2f} %; "
+            f"median share within 10 % of a mode after 20 s {100 * np.nanmedian(rows['within_10pct_after_20s'][ok]):.1f} %. "
+            f"Slosh energy: median {np.nanmedian(rows['slosh_energy_db'][ok]):.2f} dB re 1 J.", ""]
+
+
 def report(out, campaign, seed, runs):
     """Write ``summary.md``, ``histograms.png`` and ``scatter.png`` of the runs ``0 .. runs - 1`` in ``out``.
 
@@ -419,6 +432,7 @@ def report(out, campaign, seed, runs):
              f"{rows['run'].size} runs (seed {seed}, case {campaign.case}, chunks of {campaign.chunk}); "
              f"{int((~ok).sum())} failed; {int(rows['passed'].sum())} passed every limit "
              f"({100 * rows['passed'].mean():.1f} %).", "",
+             *_estimate_lines(rows, ok),
              "Statistics over the runs that did not fail. Pass rate: share of all runs within the limit.", "",
              "| metric | n | mean | sigma | 1 % | 99 % | 3 sigma | limit | pass rate |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]

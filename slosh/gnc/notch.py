@@ -27,9 +27,9 @@ Additions to the paper, all documented in ``docs/notch.md``:
   rejected: the state is held, the last good output is repeated and a counter
   counts it.
 * **Signal-to-noise gate** (``snr_min > 0``). ``P_u`` and ``P_y``, the
-  forgetting-weighted powers of the estimator's input and of its own notch's
-  output, measure how much of the band's power the notch holds:
-  ``snr = (P_u - P_y) / P_y``. ``K0`` adapts only while ``snr > snr_min``: a
+  forgetting-weighted powers of the reference error ``u - y_m`` in the band
+  before and after the estimator's own notch, measure how much of what the
+  reference does not explain the notch holds: ``snr = (P_u - P_y) / P_y``. ``K0`` adapts only while ``snr > snr_min``: a
   slosh tone above the band's noise floor. Scale-free, so no vehicle number.
 * **Relaxation to a prior** (``relax_time``). While the gate is closed the
   estimate relaxes toward a prior frequency (the schedule's slosh frequency in
@@ -76,6 +76,7 @@ __all__ = [
     "notch_frequencies",
     "notch_function",
     "notch_section",
+    "notch_width",
     "biquads",
     "NUMPY_OPS",
     "CASADI_OPS",
@@ -137,6 +138,23 @@ def biquads(sections, v, z):
         new += [b1 * v - a1 * out + zb, b2 * v - a2 * out]
         v = out
     return v, new
+
+
+def notch_width(rho, dt):
+    """-3 dB width of the notch (11), Hz: ``tan(pi B dt) = (1 - rho) / (1 + rho)``.
+
+    Parameters
+    ----------
+    rho : float
+        Width parameter in (0, 1).
+    dt : float
+        Sample time, s.
+
+    Returns
+    -------
+    float
+    """
+    return math.atan((1 - rho) / (1 + rho)) / (math.pi * dt)
 
 
 def notch_section(k0, rho):
@@ -219,7 +237,7 @@ def _integer(source, field, value, low):
 
 
 def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, prefilter_order=2,
-                   snr_min=0.0, relax_time=None, offset=1.0, notch_rho=None, input_limit=10.0,
+                   snr_min=0.0, relax_time=None, offset=1.0, notch_rho=None, est_width=None, input_limit=10.0,
                    source="notch_settings"):
     """Validate the options and derive the constant settings.
 
@@ -254,6 +272,10 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, pr
         Width parameter of the applied notch, in (0, 1); default ``rho``. With
         the plain estimator it must equal ``rho``. The estimator keeps the
         width of ``rho``.
+    est_width : float, optional
+        -3 dB width of the estimator's notch, Hz (decimated form only); default
+        the width ``rho`` gives. A band narrower than the notch leaves the SNR
+        gate nothing to compare: the closed loop uses a quarter of the band.
     input_limit : float
         Clip level of ``u`` and ``y_m``, rad/s (> 0).
     source : str
@@ -295,6 +317,11 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, pr
     input_limit = num("input_limit", input_limit, "must be > 0 rad/s", lambda v: v > 0)
     # Same -3 dB width in hertz at the estimator rate: tan(B/2) = (1-rho)/(1+rho).
     half_width = math.atan((1 - rho) / (1 + rho)) * decimate
+    if est_width is not None:
+        if decimate == 1:
+            raise InputError(source, "notch.est_width", est_width, "needs decimate > 1 (the estimator is the notch)")
+        est_width = num("est_width", est_width, "must be > 0 Hz", lambda v: v > 0)
+        half_width = math.pi * est_width * t_est
     if half_width >= math.pi / 4:
         raise InputError(source, "notch.rho", rho, f"too wide for decimate = {decimate}; raise rho")
     t = math.tan(half_width)
@@ -386,9 +413,11 @@ def _estimate(k, x, x1, x2, y_m, n, d, p_u, p_y, u_in, lam, rho, k_prior, settin
     b = x + x2 - y_m
     n = lam * n + a * b
     d = lam * d + a * a
-    y_est = x + 2 * k * x1 + x2  # the estimator's own notch output
-    p_u = lam * p_u + u_in * u_in
-    p_y = lam * p_y + y_est * y_est
+    # what the reference does not explain, before and after the estimator's own notch
+    r_in = u_in - y_m
+    r_out = x + 2 * k * x1 + x2 - y_m
+    p_u = lam * p_u + r_in * r_in
+    p_y = lam * p_y + r_out * r_out
     k_new = ops.fmin(ops.fmax(-n / ops.fmax(d, _TINY), s.k_min), s.k_max)
     # d == 0 (zero input) fails the strict test, so it never adapts.
     adapt = d > 0

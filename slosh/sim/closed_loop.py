@@ -330,7 +330,7 @@ def make_loop(case, schedule, scenario, config, gains=None):
     elif case == "adaptive":
         common = dict(rho=opts.rho, lam=opts.lam, f_min=f_min, f_max=f_max, decimate=opts.decimate,
                       prefilter_order=opts.prefilter_order, snr_min=opts.snr_min, relax_time=opts.relax_time,
-                      source=src)
+                      est_width=min(notch_mod.notch_width(opts.rho, scenario.dt), (f_max - f_min) / 4), source=src)
         settings = notch_mod.notch_settings(scenario.dt, **common)  # validated before the design's work
         offset, width = opts.offset, opts.rho
         if offset is None:

@@ -49,7 +49,7 @@ class NotchOptions:
     decimate: int = 2
     prefilter_order: int = 4
     snr_min: float = 3.0
-    relax_time: float = 10.0
+    relax_time: float = 3.0
     offset: float | None = None
     f_init: float | None = None
     fixed: float | None = None
