@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+from pathlib import Path
 import subprocess
 import sys
 
@@ -11,10 +12,10 @@ from scipy.spatial.transform import Rotation
 
 from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
-from slosh.sim.closed_loop import _attitude_error, run
-from slosh.sim.metrics import db, slosh_band_rms
+from slosh.sim.closed_loop import _attitude_error, run, run_cases
+from slosh.sim.metrics import db, slosh_band_rms, within
 from types import SimpleNamespace
-from slosh.sim.scenario import load_scenario
+from slosh.sim.scenario import load_scenario, loads_scenario
 from slosh.vehicle.schedule import Schedule
 
 
@@ -128,3 +129,32 @@ def test_sim_cli_refuses_a_fixed_notch_above_nyquist_and_f_init_outside_the_band
                                str(tmp_path / "out")], capture_output=True, text=True)
         assert run_.returncode == 2 and message in run_.stderr and len(run_.stderr.strip().splitlines()) == 1
         assert not (tmp_path / "out").exists()
+
+
+VEHICLES = Path(__file__).parent / "vehicles"
+
+
+@pytest.fixture(scope="module", params=["slender", "wide"])
+def untuned(request):
+    """A test vehicle of our own with a scenario that has no [notch] or [autopilot] table, 30 s."""
+    text = f'vehicle = "{VEHICLES / (request.param + ".toml")}"\n[simulation]\nseed = 2\nt_end = 30.0\n'
+    scenario = loads_scenario(text, f"{request.param}.toml", request.param)
+    schedule = Schedule(scenario.vehicle)
+    config = LoopConfig.from_mapping(scenario.autopilot, scenario.source)
+    gains = design(schedule, config)
+    return scenario, schedule, run_cases(schedule, scenario, ("fixed", "adaptive"), gains, config, backend="numpy")
+
+
+def test_untuned_vehicle_keeps_every_flight_the_fixed_notch_keeps(untuned):
+    _, _, flights = untuned
+    assert flights["fixed"].divergence is not None or flights["adaptive"].divergence is None
+
+
+def test_untuned_vehicle_estimate_stays_on_a_true_mode(untuned):
+    """The band and prior come from the vehicle's own schedule: within 10 % of a mode >= 90 % after 20 s."""
+    _, schedule, flights = untuned
+    ad = flights["adaptive"]
+    late = ad.t >= 20.0
+    share = np.mean(within(ad.output("f_est")[late], ad.slosh_frequency[:, late], 0.10))
+    assert share >= 0.9
+    assert np.all(ad.output("f_notch") > 0) and np.all(np.isfinite(ad.output("f_est")))
