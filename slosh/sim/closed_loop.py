@@ -197,7 +197,23 @@ def _clip_actuator(loop, act, ops):
 
 
 def step(loop, state, inputs, ops):
-    """Advance the loop by one sample; returns ``(new_state, outputs)`` (see ``Loop.OUTPUTS``)."""
+    """Advance the loop by one sample.
+
+    Parameters
+    ----------
+    loop : Loop
+    state : sequence, length ``sum of Loop.state_layout``
+        Loop state (numpy array or ``casadi.SX`` column).
+    inputs : sequence, length ``sum of Loop.input_layout``
+        This step's inputs.
+    ops : SimpleNamespace
+        NumPy operations with the plant, or :func:`casadi_ops`.
+
+    Returns
+    -------
+    new_state : same kind as ``state``
+    outputs : same kind, length ``len(Loop.OUTPUTS)``
+    """
     s = _split(state, loop.state_layout)
     i = _split(inputs, loop.input_layout)
     x, p, dt = s["x"], i["p"], loop.dt
@@ -354,7 +370,16 @@ def make_loop(case, schedule, scenario, config, gains=None):
 
 
 def lift_off_frequency(schedule):
-    """Lowest tank slosh frequency at lift-off, Hz."""
+    """Lowest tank slosh frequency at lift-off, Hz (the fixed notch's).
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+
+    Returns
+    -------
+    float
+    """
     p = schedule.params(schedule.t_start)
     return float(min(p[schedule.param_names.index(f"omega_z{i}")] for i in range(1, schedule.modes + 1))
                  / (2 * np.pi))
