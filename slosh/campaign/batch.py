@@ -219,6 +219,11 @@ def fly(nom, inputs, slosh_frequency, width=None):
 def metrics(nom, flight):
     """Summary metrics of one run.
 
+    Parameters
+    ----------
+    nom : Nominal
+    flight : slosh.sim.closed_loop.Flight
+
     Returns
     -------
     dict

@@ -40,6 +40,23 @@ class NotchOptions:
     poles (:mod:`slosh.gnc.prior`), ``offset`` from the placement design
     (:mod:`slosh.gnc.placement`) and ``fixed`` is the lift-off slosh frequency.
     Frequencies in Hz, ``relax_time`` in s; see :func:`slosh.gnc.notch.notch_settings`.
+
+    Attributes
+    ----------
+    rho, lam : float
+        Notch width parameter and forgetting factor.
+    f_min, f_max : float or None
+        Band of the estimate, Hz.
+    decimate, prefilter_order : int
+        Estimator decimation and Butterworth order of its band-pass.
+    snr_min : float
+        Signal-to-noise gate of the adaptation.
+    relax_time : float
+        Time constant of the relaxation toward the prior, s.
+    offset : float or None
+        Applied notch frequency over the estimate (0: no filter).
+    f_init, fixed : float or None
+        Initial estimate and fixed-notch frequency, Hz.
     """
 
     rho: float = 0.98

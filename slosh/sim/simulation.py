@@ -29,7 +29,18 @@ WITHIN_AFTER_S = 20.0  # the estimate's share within 10 % of a mode is counted f
 
 @dataclass
 class Simulation:
-    """A scenario flown in every case, with what the analysis needs."""
+    """A scenario flown in every case, with what the analysis needs.
+
+    Attributes
+    ----------
+    scenario : slosh.sim.scenario.Scenario
+    schedule : slosh.vehicle.schedule.Schedule
+    config : slosh.gnc.autopilot.LoopConfig
+    gains : slosh.gnc.design.GainSchedule
+    flights : dict of str to slosh.sim.closed_loop.Flight
+        One per case of :data:`slosh.sim.closed_loop.CASES`.
+    backend : str
+    """
 
     scenario: object
     schedule: Schedule
