@@ -13,7 +13,7 @@ from scipy.spatial.transform import Rotation
 from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
 from slosh.sim.closed_loop import _attitude_error, run, run_cases
-from slosh.sim.metrics import db, slosh_band_rms, within
+from slosh.sim.metrics import db, energy_db, running_mean, slosh_band_rms, slosh_energy, within
 from types import SimpleNamespace
 from slosh.sim.scenario import load_scenario, loads_scenario
 from slosh.vehicle.schedule import Schedule
@@ -158,3 +158,20 @@ def test_untuned_vehicle_estimate_stays_on_a_true_mode(untuned):
     share = np.mean(within(ad.output("f_est")[late], ad.slosh_frequency[:, late], 0.10))
     assert share >= 0.9
     assert np.all(ad.output("f_notch") > 0) and np.all(np.isfinite(ad.output("f_est")))
+
+
+def test_slosh_energy_is_kinetic_plus_spring_and_the_quasi_static_part_of_a_held_offset_is_all_of_it():
+    """Closed forms: a mass held at 0.1 m on a 5 rad/s spring has 1/2 m w^2 e^2, all quasi-static;
+    a free oscillation of amplitude A has 1/2 m w^2 A^2 at every instant and almost no quasi-static part."""
+    t = np.arange(0, 20, 0.01)
+    m, w = np.full((1, t.size), 200.0), np.full((1, t.size), 5.0)
+    held = np.vstack([0 * t, 0 * t + 0.1])
+    e_held = slosh_energy(held, 0 * held, m, w, w)
+    np.testing.assert_allclose(e_held, 0.5 * 200 * 25 * 0.01)
+    np.testing.assert_allclose(slosh_energy(running_mean(held, 400), 0 * held, m, w, w), e_held)
+    swing = np.vstack([0.1 * np.sin(w[0] * t), 0 * t])
+    rate = np.vstack([0.1 * w[0] * np.cos(w[0] * t), 0 * t])
+    np.testing.assert_allclose(slosh_energy(swing, rate, m, w, w), 0.5 * 200 * 25 * 0.01, rtol=1e-12)
+    static = slosh_energy(running_mean(swing, 400), 0 * swing, m, w, w)
+    # a 4 s box over 3.2 periods passes at most 1/(pi 3.2) of the amplitude: 20 dB in energy
+    assert energy_db(static[400:-400]) < energy_db(slosh_energy(swing, rate, m, w, w)) - 20

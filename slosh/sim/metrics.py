@@ -4,6 +4,9 @@
   with the scheduled ``m_s`` and ``omega`` (the masses as flown: the ``rigid`` case
   carries them scaled by 1e-6, so its energy is the floor of "no slosh"). The
   mean over a span, in dB re 1 J, is the measure of how much the tanks slosh.
+  Its *quasi-static* part, the potential energy of the displacement's 4 s
+  running mean (the slosh masses held off-centre by the lateral load of the
+  wind), is the floor that no filter in the rate path moves.
 * **Actuator slosh-band RMS**: the RMS of a signal inside ``+-20 %`` of each
   mode's true slosh frequency (the union over modes), over Hann-windowed
   segments of a spectrogram (:func:`scipy.signal.spectrogram`, linear
@@ -15,9 +18,10 @@
 import numpy as np
 from scipy import signal as sps
 
-__all__ = ["slosh_energy", "energy_db", "slosh_band_rms", "db", "estimator_accuracy", "within", "WINDOW_S", "HOP_S"]
+__all__ = ["slosh_energy", "running_mean", "energy_db", "QUASI_STATIC_S", "slosh_band_rms", "db", "estimator_accuracy", "within", "WINDOW_S", "HOP_S"]
 
 WINDOW_S = 8.0  # s: resolves 0.125 Hz, a sixth of the band at 0.7 Hz
+QUASI_STATIC_S = 4.0  # s: several periods of the slosh (0.5-1.5 Hz), short against the wind's change
 HOP_S = 2.0
 
 
@@ -56,6 +60,24 @@ def slosh_energy(displacement, velocity, slosh_mass, omega_y, omega_z):
     kinetic = de[0::2] ** 2 + de[1::2] ** 2
     potential = omega_y**2 * e[0::2] ** 2 + omega_z**2 * e[1::2] ** 2
     return np.sum(0.5 * slosh_mass * (kinetic + potential), axis=0)
+
+
+def running_mean(signal, n):
+    """Centred running mean over ``n`` samples, per row (shorter windows at the ends).
+
+    Parameters
+    ----------
+    signal : ndarray, shape ``(rows, N)``
+    n : int
+
+    Returns
+    -------
+    ndarray, shape ``(rows, N)``
+    """
+    x = np.asarray(signal, float)
+    kernel = np.ones(n)
+    count = np.convolve(np.ones(x.shape[1]), kernel, mode="same")
+    return np.array([np.convolve(row, kernel, mode="same") / count for row in x])
 
 
 def energy_db(energy):

@@ -66,7 +66,7 @@ class NotchOptions:
     decimate: int = 2
     prefilter_order: int = 4
     snr_min: float = 3.0
-    relax_time: float = 1.0
+    relax_time: float = 3.0
     offset: float | None = None
     f_init: float | None = None
     fixed: float | None = None

@@ -17,7 +17,8 @@ from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import rigid_margins, slosh_damping
 from slosh.output import write_folder
 from slosh.sim.closed_loop import CASES, Loop, run_cases
-from slosh.sim.metrics import db, energy_db, estimator_accuracy, slosh_band_rms, slosh_energy, within
+from slosh.sim.metrics import (QUASI_STATIC_S, db, energy_db, estimator_accuracy, running_mean, slosh_band_rms,
+                               slosh_energy, within)
 from slosh.vehicle.schedule import Schedule
 
 __all__ = ["Simulation", "simulate", "summary", "write", "timeseries"]
@@ -81,13 +82,18 @@ def _first_excitation(flight, modes):
 
 
 def _energy(sim, flight):
-    """Slosh energy history of a flight with the scheduled masses (as flown) and frequencies, J."""
+    """Slosh energy history of a flight with the scheduled masses (as flown) and frequencies, and its
+    quasi-static part, J."""
     names, modes = sim.schedule.param_names, sim.schedule.modes
     p = sim.schedule.params(flight.t)
     rows = lambda key: p[[names.index(f"{key}{i}") for i in range(1, modes + 1)]]  # noqa: E731
     mass = rows("m_s") * (1e-6 if flight.case == "rigid" else 1.0)
     x = flight.part("x")
-    return slosh_energy(x[13:13 + 2 * modes], x[13 + 2 * modes:13 + 4 * modes], mass, rows("omega_y"), rows("omega_z"))
+    e = x[13:13 + 2 * modes]
+    total = slosh_energy(e, x[13 + 2 * modes:13 + 4 * modes], mass, rows("omega_y"), rows("omega_z"))
+    n = max(1, int(round(QUASI_STATIC_S / sim.scenario.dt)))
+    static = slosh_energy(running_mean(e, n), 0 * e, mass, rows("omega_y"), rows("omega_z"))
+    return total, static
 
 
 def _flown_notches(flight, times):
@@ -118,15 +124,17 @@ def summary(sim):
     # the same span for every case: up to the earliest end (a diverged case ends early)
     t_end = min(fl.t[-1] for fl in f.values())
     t0 = float(f["rigid"].t[0])
-    band, energy, histories = {}, {}, {}
+    band, energy, quasi_static, histories = {}, {}, {}, {}
     for case, fl in f.items():
         keep = fl.t <= t_end
         band[case] = {
             "q": db(slosh_band_rms(fl.t[keep], fl.part("x")[11][keep], fl.slosh_frequency[:, keep])),
             "delta": db(slosh_band_rms(fl.t[keep], fl.output("delta_cmd_p")[keep], fl.slosh_frequency[:, keep])),
         }
-        histories[case] = (fl.t[keep], _energy(sim, fl)[keep])
+        total, static = _energy(sim, fl)
+        histories[case] = (fl.t[keep], total[keep])
         energy[case] = energy_db(histories[case][1])
+        quasi_static[case] = energy_db(static[keep])
     edges = np.linspace(t0, t_end, SEGMENTS + 1)
     segments = []
     for lo, hi in zip(edges[:-1], edges[1:]):
@@ -189,6 +197,7 @@ def summary(sim):
         "backend": sim.backend,
         "span_s": [t0, float(t_end)],
         "slosh_energy_db": energy,
+        "slosh_energy_quasi_static_db": quasi_static,
         "slosh_band_rms_db": band,
         "reduction_db": {
             "slosh_energy_adaptive_vs_pid": energy["pid"] - energy["adaptive"],
