@@ -27,9 +27,9 @@ Additions to the paper, all documented in ``docs/notch.md``:
   rejected: the state is held, the last good output is repeated and a counter
   counts it.
 * **Signal-to-noise gate** (``snr_min > 0``). ``P_u`` and ``P_y``, the
-  forgetting-weighted powers of the estimator's input and of its own notch's
-  output, measure how much of the band's power the notch holds:
-  ``snr = (P_u - P_y) / P_y``. ``K0`` adapts only while ``snr > snr_min``: a
+  forgetting-weighted powers of the reference error ``u - y_m`` in the band
+  before and after the estimator's own notch, measure how much of what the
+  reference does not explain the notch holds: ``snr = (P_u - P_y) / P_y``. ``K0`` adapts only while ``snr > snr_min``: a
   slosh tone above the band's noise floor. Scale-free, so no vehicle number.
 * **Relaxation to a prior** (``relax_time``). While the gate is closed the
   estimate relaxes toward a prior frequency (the schedule's slosh frequency in
@@ -42,9 +42,9 @@ Additions to the paper, all documented in ``docs/notch.md``:
   (also the anti-alias filter), with its own ``(rho_est, lam_est)`` chosen to
   keep the notch width in hertz and the memory in seconds. The notch still
   filters every sample, with ``K0 = -cos(offset w T_s)`` recomputed from the
-  estimated frequency ``w``: ``offset`` (1 by default) places the applied notch
-  relative to the estimate (:mod:`slosh.gnc.placement` designs it), and 0 applies
-  no filter. ``decimate = 1`` is the paper's plain form, the estimator sharing
+  estimated frequency ``w`` and its own width ``notch_rho``: ``offset`` (1 by
+  default) places the applied notch relative to the estimate
+  (:mod:`slosh.gnc.placement` designs both), and 0 applies no filter. ``decimate = 1`` is the paper's plain form, the estimator sharing
   the notch's own ``x``.
 
 The one-sample update :func:`notch_update` is a pure function of (state, u, y_m,
@@ -76,6 +76,7 @@ __all__ = [
     "notch_frequencies",
     "notch_function",
     "notch_section",
+    "notch_width",
     "biquads",
     "NUMPY_OPS",
     "CASADI_OPS",
@@ -139,6 +140,23 @@ def biquads(sections, v, z):
     return v, new
 
 
+def notch_width(rho, dt):
+    """-3 dB width of the notch (11), Hz: ``tan(pi B dt) = (1 - rho) / (1 + rho)``.
+
+    Parameters
+    ----------
+    rho : float
+        Width parameter in (0, 1).
+    dt : float
+        Sample time, s.
+
+    Returns
+    -------
+    float
+    """
+    return math.atan((1 - rho) / (1 + rho)) / (math.pi * dt)
+
+
 def notch_section(k0, rho):
     """The notch (11) as one section ``(b0, b1, b2, a1, a2)`` for :func:`biquads`.
 
@@ -180,6 +198,8 @@ class NotchSettings:
         Per-estimator-step pull toward the prior while the gate is closed (0: hold).
     offset : float
         Applied notch frequency over the estimate (0: no filter applied).
+    notch_rho : float
+        Width parameter of the applied notch (``rho`` with the plain estimator).
     input_limit : float
         ``u`` and ``y_m`` are clipped to this magnitude, rad/s.
     sos : tuple of tuple of float
@@ -199,6 +219,7 @@ class NotchSettings:
     snr_min: float
     relax: float
     offset: float
+    notch_rho: float
     input_limit: float
     sos: tuple
 
@@ -216,7 +237,8 @@ def _integer(source, field, value, low):
 
 
 def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, prefilter_order=2,
-                   snr_min=0.0, relax_time=None, offset=1.0, input_limit=10.0, source="notch_settings"):
+                   snr_min=0.0, relax_time=None, offset=1.0, notch_rho=None, est_width=None, input_limit=10.0,
+                   source="notch_settings"):
     """Validate the options and derive the constant settings.
 
     Parameters
@@ -246,6 +268,14 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, pr
     offset : float
         Applied notch frequency over the estimate, in [0, 1.5]; 0 applies no
         filter. Must be 1 for the plain estimator, which shares the notch.
+    notch_rho : float, optional
+        Width parameter of the applied notch, in (0, 1); default ``rho``. With
+        the plain estimator it must equal ``rho``. The estimator keeps the
+        width of ``rho``.
+    est_width : float, optional
+        -3 dB width of the estimator's notch, Hz (decimated form only); default
+        the width ``rho`` gives. A band narrower than the notch leaves the SNR
+        gate nothing to compare: the closed loop uses a quarter of the band.
     input_limit : float
         Clip level of ``u`` and ``y_m``, rad/s (> 0).
     source : str
@@ -281,9 +311,17 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, pr
         raise InputError(source, "notch.offset", offset, "must be 1 with decimate = 1 (the estimator is the notch)")
     if offset * f_max >= 0.5 / dt:
         raise InputError(source, "notch.offset", offset, f"offset * f_max must be below Nyquist ({0.5 / dt:g} Hz)")
+    notch_rho = rho if notch_rho is None else num("notch_rho", notch_rho, "must be in (0, 1)", lambda v: 0 < v < 1)
+    if decimate == 1 and notch_rho != rho:
+        raise InputError(source, "notch.notch_rho", notch_rho, "must equal rho with decimate = 1 (the estimator is the notch)")
     input_limit = num("input_limit", input_limit, "must be > 0 rad/s", lambda v: v > 0)
     # Same -3 dB width in hertz at the estimator rate: tan(B/2) = (1-rho)/(1+rho).
     half_width = math.atan((1 - rho) / (1 + rho)) * decimate
+    if est_width is not None:
+        if decimate == 1:
+            raise InputError(source, "notch.est_width", est_width, "needs decimate > 1 (the estimator is the notch)")
+        est_width = num("est_width", est_width, "must be > 0 Hz", lambda v: v > 0)
+        half_width = math.pi * est_width * t_est
     if half_width >= math.pi / 4:
         raise InputError(source, "notch.rho", rho, f"too wide for decimate = {decimate}; raise rho")
     t = math.tan(half_width)
@@ -297,7 +335,7 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, pr
         lam_est=lam ** decimate,
         k_min=-math.cos(2 * math.pi * f_min * t_est),
         k_max=-math.cos(2 * math.pi * f_max * t_est),
-        snr_min=snr_min, relax=relax, offset=offset, input_limit=input_limit, sos=sos)
+        snr_min=snr_min, relax=relax, offset=offset, notch_rho=notch_rho, input_limit=input_limit, sos=sos)
 
 
 def state_names(settings):
@@ -375,9 +413,11 @@ def _estimate(k, x, x1, x2, y_m, n, d, p_u, p_y, u_in, lam, rho, k_prior, settin
     b = x + x2 - y_m
     n = lam * n + a * b
     d = lam * d + a * a
-    y_est = x + 2 * k * x1 + x2  # the estimator's own notch output
-    p_u = lam * p_u + u_in * u_in
-    p_y = lam * p_y + y_est * y_est
+    # what the reference does not explain, before and after the estimator's own notch
+    r_in = u_in - y_m
+    r_out = x + 2 * k * x1 + x2 - y_m
+    p_u = lam * p_u + r_in * r_in
+    p_y = lam * p_y + r_out * r_out
     k_new = ops.fmin(ops.fmax(-n / ops.fmax(d, _TINY), s.k_min), s.k_max)
     # d == 0 (zero input) fails the strict test, so it never adapts.
     adapt = d > 0
@@ -422,7 +462,7 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None):
     lim = s.input_limit
     u = ops.fmin(ops.fmax(u, -lim), lim)
     y_m = ops.fmin(ops.fmax(y_m, -lim), lim)
-    x = u - k0 * (1 + s.rho) * x1 - s.rho * x2  # (12)
+    x = u - k0 * (1 + s.notch_rho) * x1 - s.notch_rho * x2  # (12)
     y = x + 2 * k0 * x1 + x2  # (13)
     if s.offset == 0:
         y = u
@@ -515,7 +555,7 @@ class AdaptiveNotch:
         estimate relaxes toward when ``relax_time`` is given.
     **options
         ``rho``, ``lam``, ``f_min``, ``f_max``, ``decimate``, ``prefilter_order``,
-        ``snr_min``, ``relax_time``, ``offset``, ``input_limit``; see
+        ``snr_min``, ``relax_time``, ``offset``, ``notch_rho``, ``input_limit``; see
         :func:`notch_settings` for their meaning and defaults.
 
     Attributes

@@ -223,7 +223,23 @@ def _clip_actuator(loop, act, ops):
 
 
 def step(loop, state, inputs, ops):
-    """Advance the loop by one sample; returns ``(new_state, outputs)`` (see ``Loop.OUTPUTS``)."""
+    """Advance the loop by one sample.
+
+    Parameters
+    ----------
+    loop : Loop
+    state : sequence, length ``sum of Loop.state_layout``
+        Loop state (numpy array or ``casadi.SX`` column).
+    inputs : sequence, length ``sum of Loop.input_layout``
+        This step's inputs.
+    ops : SimpleNamespace
+        NumPy operations with the plant, or :func:`casadi_ops`.
+
+    Returns
+    -------
+    new_state : same kind as ``state``
+    outputs : same kind, length ``len(Loop.OUTPUTS)``
+    """
     s = _split(state, loop.state_layout)
     i = _split(inputs, loop.input_layout)
     x, p, dt = s["x"], i["p"], loop.dt
@@ -367,16 +383,17 @@ def make_loop(case, schedule, scenario, config, gains=None):
     elif case == "adaptive":
         common = dict(rho=opts.rho, lam=opts.lam, f_min=f_min, f_max=f_max, decimate=opts.decimate,
                       prefilter_order=opts.prefilter_order, snr_min=opts.snr_min, relax_time=opts.relax_time,
-                      source=src)
+                      est_width=min(notch_mod.notch_width(opts.rho, scenario.dt), (f_max - f_min) / 4), source=src)
         settings = notch_mod.notch_settings(scenario.dt, **common)  # validated before the design's work
-        offset = opts.offset
+        offset, width = opts.offset, opts.rho
         if offset is None:
             if gains is None:
                 from slosh.gnc.design import design
 
                 gains = design(schedule, config)
-            offset = design_placement(schedule, gains, config, prior, opts.rho).offset
-        settings = notch_mod.notch_settings(scenario.dt, offset=offset, **common)
+            placement = design_placement(schedule, gains, config, prior)
+            offset, width = placement.offset, placement.rho
+        settings = notch_mod.notch_settings(scenario.dt, offset=offset, notch_rho=width, **common)
     f_init = opts.f_init if opts.f_init is not None else min(max(prior.f_init, f_min), f_max)
     if settings is not None and not f_min <= f_init <= f_max:
         raise InputError(src, "notch.f_init", f_init, f"must be inside the band [{f_min:g}, {f_max:g}] Hz")
@@ -391,7 +408,16 @@ def make_loop(case, schedule, scenario, config, gains=None):
 
 
 def lift_off_frequency(schedule):
-    """Lowest tank slosh frequency at lift-off, Hz."""
+    """Lowest tank slosh frequency at lift-off, Hz (the fixed notch's).
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+
+    Returns
+    -------
+    float
+    """
     p = schedule.params(schedule.t_start)
     return float(min(p[schedule.param_names.index(f"omega_z{i}")] for i in range(1, schedule.modes + 1))
                  / (2 * np.pi))
