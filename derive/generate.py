@@ -18,7 +18,7 @@ EMITTERS = (NumpyEmitter(), CasadiEmitter(), EquationsEmitter())
 
 
 def generate(modes):
-    """Render every file for ``modes`` (a sequence of mode counts).
+    """Render every file for ``modes``.
 
     Parameters
     ----------

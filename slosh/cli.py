@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from slosh.campaign.montecarlo import MAX_RUNS, bounded_integer, main_montecarlo
+from slosh.campaign.montecarlo import MAX_RUNS, main_montecarlo
 from slosh.campaign.montecarlo import add_parser as add_montecarlo_parser
-from slosh.errors import InputError
+from slosh.errors import InputError, bounded_integer
 from slosh.output import check_folder, safe_name
 from slosh.sim.scenario import MAX_SEED
 
@@ -32,7 +32,8 @@ __all__ = ["main"]
 
 
 def _parser():
-    parser = argparse.ArgumentParser(prog="python -m slosh", description="Launch-vehicle attitude dynamics with fuel slosh.")
+    parser = argparse.ArgumentParser(prog="python -m slosh",
+                                     description="Launch-vehicle attitude dynamics with fuel slosh.")
     commands = parser.add_subparsers(dest="command", required=True)
     vehicle = commands.add_parser("vehicle", help="vehicle descriptions")
     actions = vehicle.add_subparsers(dest="action", required=True)
@@ -129,7 +130,7 @@ def _plotted(draw, subject, path):
         draw(subject, tmp)
         os.replace(tmp, target)
     except OSError as error:
-        print(f"{path}: cannot write the plot ({error.strerror})", file=sys.stderr)
+        print(InputError("command line", "--plot", path, f"cannot be written ({error.strerror})"), file=sys.stderr)
         return False
     finally:
         if tmp.exists():
@@ -287,7 +288,11 @@ def _sim(args):
     except ValueError as error:  # InputError and the loop's configuration errors
         print(error, file=sys.stderr)
         return 2
-    data = write(sim, out)
+    try:
+        data = write(sim, out)
+    except ValueError as error:  # the analysis refused what was flown: the folder is left as it was
+        print(error, file=sys.stderr)
+        return 2
     for case, fl in sim.flights.items():
         if fl.divergence:
             print(f"{case}: {fl.divergence}; results kept up to there", file=sys.stderr)
@@ -318,3 +323,6 @@ def main(argv=None):
     except InputError as error:  # e.g. the results folder changed under a running simulation
         print(error, file=sys.stderr)
         return 2
+    except OSError as error:  # a full disk, say: the folder being written was removed, nothing else changed
+        print(f"python -m slosh {args.command}: {error.filename or ''}: {error.strerror}", file=sys.stderr)
+        return 1

@@ -296,6 +296,12 @@ REFUSED = [
     ("vehicle-missing", lambda d: ["vehicle", "show", "nothing.toml"], "file = ", "cannot be read"),
     ("vehicle-not-utf8", vehicle_bytes(DEFAULT.encode("utf-16")), "file = ", "UTF-8"),
     ("vehicle-bom-then-junk", vehicle_bytes(b"\xef\xbb\xbf" + b"form = = 1"), "file = ", "invalid TOML"),
+    ("vehicle-nested-arrays", vehicle("a = " + "[" * 100_000 + "]" * 100_000), "file = ", "nested too deeply"),
+    ("vehicle-nested-tables", vehicle("a = " + "{b=" * 50_000 + "1" + "}" * 50_000), "file = ", "nested too deeply"),
+    ("vehicle-dotted-key", vehicle("a." * 100_000 + "b = 1"), "file = 'line 1'", "more than 64 segments"),
+    ("vehicle-dotted-inline", vehicle(DEFAULT + "\nx = { " + "1 ." * 100_000 + "b = 2 }\n"),
+     f"file = 'line {DEFAULT.count(chr(10)) + 2}'", "more than 64 segments"),
+    ("scenario-dotted-header", scenario("[" + '"s".' * 100_000 + "t]\n" + SC), "file = 'line 1'", "64 segments"),
     ("scenario-dev-zero", sim_file(link_to("/dev/zero", "s.toml")), "file = ", "regular file"),
     ("scenario-vehicle-dev-zero", sim_file(vehicle_to_dev_zero), "veh.toml: file = ", "regular file"),
     ("campaign-too-big", campaign([], text=SMALL + "#" * MAX_FILE_BYTES), "file = ", "bytes"),
@@ -310,7 +316,8 @@ REFUSED = [
      "must span"),
     ("lumped-span-tiny", vehicle(_edit(TEXTBOOK, "time = [0.0, 100.0]", "time = [0.0, 1e-6]")), "lumped.time",
      "must span"),
-    ("t-end-1e12", scenario(_edit(SC, "dt = 0.01 ", "t_end = 1e12\ndt = 0.01 ")), "simulation.t_end = 1000000000000.0", "<= 150"),
+    ("t-end-1e12", scenario(_edit(SC, "dt = 0.01 ", "t_end = 1e12\ndt = 0.01 ")), "simulation.t_end = 1000000000000.0",
+     "<= 150"),
     ("t-end-before-start", scenario(_edit(SC, "dt = 0.01 ", "t_end = 0.05\ndt = 0.01 ")), "simulation.t_end", "> 0.1"),
     ("steps", scenario(SC.replace("dt = 0.01 ", "dt = 1e-5 "),
                        _edit(PHYS, "sample_period = 0.01", "sample_period = 1e-5")), "simulation.dt = 1e-05",
@@ -325,6 +332,10 @@ REFUSED = [
      "engine.gimbal_station = 44.0", "aft of the rigid-part CG"),
     ("gimbal-mid", vehicle(_edit(PHYS, "gimbal_station = 0.5", "gimbal_station = 20.0")),
      "engine.gimbal_station = 20.0", "aft of the rigid-part CG"),
+    ("s-ref-1e9", vehicle(_edit(PHYS, "S_ref = 7.07", "S_ref = 1e9")), "nominal flight = 'not finite at t = ",
+     "check the thrust, the aerodynamics"),
+    ("kick-1e-6", vehicle(_edit(PHYS, "kick_duration = 4.0", "kick_duration = 1e-6")), "nominal flight = ",
+     "pitch program"),
     ("dt-not-sample-period", scenario(SC.replace("dt = 0.01 ", "dt = 0.005 ")), "simulation.dt = 0.005",
      "sensors.sample_period = 0.01"),
     ("sample-period-slow", vehicle(_edit(PHYS, "sample_period = 0.01", "sample_period = 0.1")),
@@ -337,9 +348,9 @@ REFUSED = [
      "<= 100"),
     ("seed-2**63", scenario(_edit(SC, "seed = 1 ", f"seed = {2**63} ")), "simulation.seed", "64-bit"),
     ("seed-400-digits", scenario(_edit(SC, "seed = 1 ", f"seed = {BIG} ")), "simulation.seed", "64-bit"),
-    ("mc-seed-2**63", campaign(["--seed", str(2**63)]), "--seed = 9223372036854775808", "must be in 0 .."),
-    ("mc-seed-400-digits", campaign(["--seed", BIG]), "--seed = ", "must be in 0 .."),
-    ("mc-seed-negative", campaign(["--seed", "-1"]), "--seed = -1", "must be in 0 .."),
+    ("mc-seed-2**63", campaign(["--seed", str(2**63)]), "--seed = 9223372036854775808", "integer in 0 .."),
+    ("mc-seed-400-digits", campaign(["--seed", BIG]), "--seed = ", "integer in 0 .."),
+    ("mc-seed-negative", campaign(["--seed", "-1"]), "--seed = -1", "integer in 0 .."),
     ("mc-file-seed-2**63", campaign([], text=_edit(SMALL, "[montecarlo]", f"[montecarlo]\nseed = {2**63}")),
      "montecarlo.seed", "in 0 .."),
     ("mc-noise-seed-2**63", campaign([], text=_edit(SMALL, "bounds = [0, 1000000]", f"bounds = [0, {2**63}]")),
@@ -349,6 +360,8 @@ REFUSED = [
      "dispersions.noise_seed.choices[1]", "integer in 0 .."),
     ("mc-chunk-huge", campaign([], text=_edit(SMALL, "chunk = 4", "chunk = 1000000")),
      "montecarlo.chunk", "in 1 .. 1024"),
+    ("mc-memory", campaign(["--workers", "256"], text=_edit(SMALL, "chunk = 4", "chunk = 1024")), "--workers = 256",
+     "lower --workers or [montecarlo] chunk"),
     ("mc-runs-1e15", campaign(["--runs", "1000000000000000"]), "--runs = 1000000000000000", "1 .. 1000000"),
     ("mc-runs-zero", campaign(["--runs", "0"]), "--runs = 0", "1 .. "),
     ("mc-runs-400-digits", campaign(["--runs", BIG]), "--runs = ", "1 .. "),
@@ -396,7 +409,8 @@ REFUSED = [
     # the [autopilot] table is checked when the file is read, not in a worker after the campaign began
     ("autopilot-400-digits", campaign([], text=_edit(SMALL, "bending_omega = 10.0", f"bending_omega = {BIG}")),
      "autopilot.bending_omega", "finite number"),
-    ("autopilot-unknown-key", scenario(_edit(SC, "[autopilot]", "[autopilot]\ngain = 2.0")), "autopilot.gain", "unknown key"),
+    ("autopilot-unknown-key", scenario(_edit(SC, "[autopilot]", "[autopilot]\ngain = 2.0")), "autopilot.gain",
+     "unknown key"),
 ]
 
 
@@ -445,7 +459,7 @@ def test_refused(folder, case, build, names, rule):
 def test_memory_bound(folder, monkeypatch):
     from slosh.sim import scenario as sc
 
-    monkeypatch.setattr(sc, "_memory", lambda: 1e8)  # a 100 MB machine: the default flight needs about 80 MB
+    monkeypatch.setattr(sc, "machine_memory", lambda: 1e8)  # a 100 MB machine: the default flight needs about 80 MB
     (folder / "s.toml").write_text(SCENARIO)
     status, out, err, _ = _run(["sim", "--scenario", "s.toml"])
     assert status == 2 and err.count("\n") == 1
@@ -470,7 +484,8 @@ def test_fifo_vehicle_is_refused_within_seconds(tmp_path):
 def test_byte_order_mark_is_read_as_utf8(folder):
     with_bom = loads(b"\xef\xbb\xbf" + DEFAULT.encode(), "v.toml", "default")
     assert with_bom.tanks == load("default").tanks
-    (folder / "s.toml").write_bytes(b"\xef\xbb\xbf" + SCENARIO.replace("dt = 0.01 ", "t_end = 1e12\ndt = 0.01 ").encode())
+    text = SCENARIO.replace("dt = 0.01 ", "t_end = 1e12\ndt = 0.01 ")
+    (folder / "s.toml").write_bytes(b"\xef\xbb\xbf" + text.encode())
     status, _, err, _ = _run(["sim", "--scenario", "s.toml"])  # past the BOM: the file's own first error
     assert status == 2 and "simulation.t_end" in err
 
@@ -570,6 +585,28 @@ def test_marker_must_hold_its_text(tmp_path):
     assert check_folder(tmp_path / "gen", own) == tmp_path / "gen"
 
 
+def test_a_results_folder_of_an_earlier_version_counts_as_marked(tmp_path):
+    old = tmp_path / "default"
+    old.mkdir()
+    for name in ("summary.json", "timeseries.csv", "fig4.png"):
+        (old / name).write_text("x")
+    write_folder(old, _fill("new"))
+    assert sorted(p.name for p in old.iterdir()) == [RESULTS.name, "a.txt"]
+    for extra, kind in (("thesis.tex", "file"), ("sub", "dir")):  # one more entry: the user's, so refused
+        folder = tmp_path / f"with-{extra}"
+        folder.mkdir()
+        for name in ("summary.json", "timeseries.csv"):
+            (folder / name).write_text("x")
+        (folder / extra).mkdir() if kind == "dir" else (folder / extra).write_text("x")
+        with pytest.raises(InputError, match="did not make"):
+            check_folder(folder)
+    only_summary = tmp_path / "summary-only"
+    only_summary.mkdir()
+    (only_summary / "summary.json").write_text("{}")
+    with pytest.raises(InputError, match="did not make"):
+        check_folder(only_summary)
+
+
 def _dead_pid():
     child = subprocess.Popen([sys.executable, "-c", "pass"])
     child.wait()
@@ -653,6 +690,8 @@ def test_plant_accepts_numpy_integers_and_checks_shapes():
         plant.mass_matrix(x, np.ones(n_p + 6))
     with pytest.raises(InputError, match="Plant.forcing: x.shape"):
         plant.forcing(np.zeros(3), u, p)
+    with pytest.raises(InputError, match=r"Plant.pitch_state_space: p.shape = \(21,\)"):
+        plant.pitch_state_space(np.ones(n_p - 1), 100.0)
 
 
 def test_linearize_rejects_a_2d_time():
@@ -663,9 +702,11 @@ def test_linearize_rejects_a_2d_time():
 
 
 def test_integer_arguments_accept_numpy_and_refuse_the_rest():
-    from slosh.campaign.montecarlo import bounded_integer, replay
+    from slosh.campaign.montecarlo import replay
+    from slosh.errors import bounded_integer
 
-    assert bounded_integer("f", "n", np.int32(4), 1, 10) == 4 and type(bounded_integer("f", "n", np.uint8(4), 1, 9)) is int
+    assert bounded_integer("f", "n", np.int32(4), 1, 10) == 4
+    assert type(bounded_integer("f", "n", np.uint8(4), 1, 9)) is int
     for value in (2**63, -1, 1.5, "3", True, np.float64(2)):
         with pytest.raises(InputError):
             bounded_integer("f", "n", value, 0, 2**63 - 1)
@@ -711,6 +752,47 @@ def test_a_plot_replaces_only_an_earlier_plot(folder):
     assert _run(["vehicle", "show", "textbook", "--plot", "t.png"])[0] == 0
     assert png.read_bytes().startswith(b"\x89PNG") and png.stat().st_size > 1000
     assert sorted(p.name for p in folder.iterdir()) == ["t.png"]  # no temporary file left
+
+
+def test_a_full_disk_is_one_line(folder, monkeypatch):
+    import errno
+
+    import slosh.cli as cli
+
+    def full(args):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), "results/default")
+
+    monkeypatch.setattr(cli, "_vehicle_show", full)
+    status, out, err, _ = _run(["vehicle", "show", "default"])
+    assert (status, out) == (1, "") and err == "python -m slosh vehicle: results/default: No space left on device\n"
+
+
+def test_a_failed_analysis_is_one_line_and_writes_nothing(folder, monkeypatch):
+    import slosh.sim.simulation as simulation
+
+    def analysis_fails(sim):
+        raise ValueError("summary: fixed = 1000: above the Nyquist frequency")
+
+    monkeypatch.setattr(simulation, "simulate", lambda scenario, backend, progress: object())
+    monkeypatch.setattr(simulation, "summary", analysis_fails)
+    status, out, err, _ = _run(["sim", "--scenario", "default", "--out", "r"])
+    assert (status, out, err) == (2, "", "summary: fixed = 1000: above the Nyquist frequency\n")
+    assert list(folder.iterdir()) == []
+
+
+def test_a_plot_that_cannot_be_written_is_one_line(folder, monkeypatch):
+    import errno
+
+    import slosh.cli as cli
+
+    def full(schedule, path):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(cli, "_plot", full)
+    status, out, err, _ = _run(["vehicle", "show", "textbook", "--plot", "t.png"])
+    assert (status, out) == (2, "")
+    assert err == "command line: --plot = 't.png': cannot be written (No space left on device)\n"
+    assert list(folder.iterdir()) == []
 
 
 def test_the_table_covers_the_issue():

@@ -42,7 +42,7 @@ __all__ = ["Nominal", "METRICS", "nominal", "run_inputs", "fly", "metrics", "run
 
 #: Per-run metrics, in row order.
 METRICS = ("max_slosh_m", "max_delta_deg", "max_delta_rate_deg_s", "delta_band_rms_db", "delta_band_reduction_db",
-           "frequency_error_pct", "convergence_time_s", "t_end_s")
+           "slosh_energy_db", "frequency_error_pct", "convergence_time_s", "within_10pct_after_20s", "t_end_s")
 
 
 @dataclass(frozen=True)
@@ -235,7 +235,9 @@ def metrics(nom, flight):
         8 s window (:data:`slosh.sim.metrics.WINDOW_S`), the frequency metrics the
         adaptive case; otherwise they are NaN.
     """
-    m = flight_metrics(flight, nom.modes, nom.first_excitation_s)
+    # the scheduled (nominal) slosh masses and frequencies, as in summary.json
+    params = nom.inputs[:flight.t.size, nom.loop.input_rows("p")].T
+    m = flight_metrics(flight, nom.modes, nom.first_excitation_s, params)
     m["delta_band_reduction_db"] = nom.reference_db - m["delta_band_rms_db"]
     return {key: m[key] for key in METRICS}
 

@@ -27,7 +27,6 @@ Errors read ``file: field = value: rule`` (:class:`slosh.vehicle.definition.Inpu
 import dataclasses
 import hashlib
 import re
-import tomllib
 import zlib
 from dataclasses import dataclass
 
@@ -38,7 +37,7 @@ from slosh.sim.closed_loop import CASES
 from slosh.vehicle.environment import wind_velocity
 from slosh.sim.scenario import MAX_SEED, loads_scenario, read_scenario
 from slosh.errors import InputError
-from slosh.vehicle.definition import read_number
+from slosh.vehicle.definition import parse_toml, read_number
 
 __all__ = ["PARAMETERS", "PER_MODE", "LIMITS", "MAX_CHUNK", "Distribution", "Campaign", "base_name", "load_campaign",
            "loads_campaign", "draw", "noise_rng", "disperse_params"]
@@ -169,7 +168,7 @@ class Campaign:
 
 
 def base_name(name):
-    """The :data:`PARAMETERS` name of a dispersion.
+    """The :data:`PARAMETERS` name of ``name`` (a per-mode name loses its mode number).
 
     Parameters
     ----------
@@ -179,7 +178,6 @@ def base_name(name):
     Returns
     -------
     str
-        ``name`` without a per-mode number (``slosh_mass``).
     """
     match = re.fullmatch(r"([A-Za-z_]+?)(\d+)", name)
     return match.group(1) if match and match.group(1) in PER_MODE else name
@@ -191,7 +189,6 @@ def load_campaign(campaign):
     Parameters
     ----------
     campaign : str or os.PathLike
-        A packaged campaign's name or a file's path.
 
     Returns
     -------
@@ -199,7 +196,7 @@ def load_campaign(campaign):
 
     Raises
     ------
-    slosh.vehicle.definition.InputError
+    slosh.errors.InputError
         One line, ``file: field = value: rule``.
     """
     return loads_campaign(*read_scenario(campaign))
@@ -220,10 +217,7 @@ def loads_campaign(text, label, name):
     -------
     Campaign
     """
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise InputError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
+    data = parse_toml(text, label)
     scenario = loads_scenario(text, label, name)
     v = scenario.vehicle
     modes = sum(tank.modes for tank in v.tanks) if v.form == "physical" else len(v.lumped.modes)

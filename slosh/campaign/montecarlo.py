@@ -11,18 +11,17 @@ the figures (:func:`report`). See ``docs/montecarlo.md``.
 """
 
 import json
-import operator
 import os
 import re
 import sys
 from pathlib import Path
 
-from slosh.errors import InputError
-from slosh.output import Marker, check_folder, safe_name
+from slosh.errors import InputError, bounded_integer
+from slosh.output import Marker, alive, check_folder, safe_name
 from slosh.sim.scenario import MAX_SEED
 
 __all__ = ["execute", "finished_runs", "read_rows", "report", "replay", "add_parser", "main_montecarlo",
-           "replay_command", "bounded_integer", "MARKER", "MAX_RUNS", "MAX_WORKERS"]
+           "replay_command", "MARKER", "MAX_RUNS", "MAX_WORKERS"]
 
 _META = "campaign.json"
 
@@ -74,14 +73,14 @@ def replay(scenario, seed, i):
 
 
 def replay_command(label, seed, default_seed, i):
-    """The command line that replays one run.
+    """The command line that replays run ``i``.
 
     Parameters
     ----------
     label : str
-        Campaign file as given.
+        The campaign file as the user named it.
     seed, default_seed : int
-        The campaign's seed and the file's default one.
+        The campaign's seed and the file's default (``--mc-seed`` only if they differ).
     i : int
         Run index.
 
@@ -219,18 +218,8 @@ def _clean_temporaries(out):
     """Remove the temporary files that killed processes left in the campaign folder."""
     for path in Path(out).glob(".*.tmp*"):
         match = _TEMPORARY.fullmatch(path.name)
-        if match and path.is_file() and not _alive(int(match[1])):
+        if match and path.is_file() and not alive(int(match[1])):
             path.unlink()
-
-
-def _alive(pid):
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def _prepare(out, campaign, seed, resume):
@@ -249,8 +238,8 @@ def _prepare(out, campaign, seed, resume):
     meta_path = out / _META
     if meta_path.exists():
         if not resume:
-            raise InputError("command line", "--out", given, "holds a campaign: pass --resume to continue it, or choose "
-                                                        "another --out")
+            raise InputError("command line", "--out", given,
+                             "holds a campaign: pass --resume to continue it, or choose another --out")
         try:
             old = json.loads(meta_path.read_text(encoding="utf-8"))
             if not isinstance(old, dict):
@@ -316,6 +305,8 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
     runs = bounded_integer("execute", "runs", runs, 1, MAX_RUNS)
     workers = bounded_integer("execute", "workers", workers, 1, MAX_WORKERS)
     seed = campaign.seed if seed is None else bounded_integer("execute", "seed", seed, 0, MAX_SEED)
+    if not scheduler:
+        _check_memory(campaign, workers)
     done = _prepare(out, campaign, seed, resume)
     size = campaign.chunk
     todo = [c for c in range(-(-runs // size)) if not set(chunk_runs(c, size, runs)) <= done]
@@ -358,29 +349,16 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
             "passed": int(rows["passed"][keep].sum()), "flown": flown}
 
 
-def bounded_integer(source, field, value, low, high):
-    """``value`` as an int in ``low .. high`` (NumPy integers accepted), else :class:`slosh.errors.InputError`.
+def _check_memory(campaign, workers):
+    """Refuse a campaign whose chunks, flown ``workers`` at a time, need more than half the memory."""
+    from slosh.sim import scenario as sc
 
-    Parameters
-    ----------
-    source, field : str
-        Names for the message (a command or function, an option or argument).
-    value : object
-    low, high : int
-
-    Returns
-    -------
-    int
-    """
-    if isinstance(value, bool):
-        raise InputError(source, field, value, "must be an integer")
-    try:
-        number = operator.index(value)
-    except TypeError:
-        raise InputError(source, field, value, "must be an integer") from None
-    if not low <= number <= high:
-        raise InputError(source, field, number, f"must be in {low} .. {high}")
-    return number
+    per_run = sc.flight_bytes(campaign.scenario.vehicle, sc.flight_steps(campaign.scenario)) / 4  # one case
+    need, memory = workers * campaign.chunk * per_run, sc.machine_memory()
+    if need > memory / 2:
+        raise InputError("command line", "--workers", workers,
+                         f"{workers} chunks of {campaign.chunk} runs at once need about {need / 1e9:.3g} GB: more "
+                         f"than half this machine's {memory / 1e9:.3g} GB; lower --workers or [montecarlo] chunk")
 
 
 def _stats(values):
@@ -403,6 +381,19 @@ def _figure(shape, size):
     return fig, fig.subplots(*shape, squeeze=False)
 
 
+def _estimate_lines(rows, ok):
+    """The estimate's convergence share and error, and the slosh energy, as report lines."""
+    import numpy as np
+
+    conv = np.isfinite(rows["convergence_time_s"]) & ok
+    if not np.isfinite(rows["frequency_error_pct"]).any():
+        return []
+    return [f"Frequency estimate converged (within 3 % for 5 s after the first excitation) in {int(conv.sum())} of "
+            f"{ok.size} runs; median error after convergence {np.nanmedian(rows['frequency_error_pct'][ok]):.2f} %; "
+            f"median share within 10 % of a mode after 20 s {100 * np.nanmedian(rows['within_10pct_after_20s'][ok]):.1f} %. "
+            f"Slosh energy: median {np.nanmedian(rows['slosh_energy_db'][ok]):.2f} dB re 1 J.", ""]
+
+
 def report(out, campaign, seed, runs):
     """Write ``summary.md``, ``histograms.png`` and ``scatter.png`` of the runs ``0 .. runs - 1`` in ``out``.
 
@@ -417,7 +408,9 @@ def report(out, campaign, seed, runs):
         Campaign folder.
     campaign : slosh.campaign.dispersion.Campaign
     seed : int
+        Campaign seed.
     runs : int
+        Runs ``0 .. runs - 1`` are reported.
 
     Returns
     -------
@@ -440,6 +433,7 @@ def report(out, campaign, seed, runs):
              f"{rows['run'].size} runs (seed {seed}, case {campaign.case}, chunks of {campaign.chunk}); "
              f"{int((~ok).sum())} failed; {int(rows['passed'].sum())} passed every limit "
              f"({100 * rows['passed'].mean():.1f} %).", "",
+             *_estimate_lines(rows, ok),
              "Statistics over the runs that did not fail. Pass rate: share of all runs within the limit.", "",
              "| metric | n | mean | sigma | 1 % | 99 % | 3 sigma | limit | pass rate |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
@@ -536,7 +530,7 @@ def _scatter(path, rows, ok, names, limit_of):
 
 
 def add_parser(subparsers):
-    """Add the ``montecarlo`` subcommand.
+    """Add the ``montecarlo`` subcommand to an ``argparse`` subparsers object.
 
     Parameters
     ----------

@@ -12,17 +12,16 @@ of :mod:`slosh.gnc.notch`.  Errors read ``file: field = value: rule``.
 import dataclasses
 import os
 import re
-from importlib import resources
-import tomllib
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 from slosh.errors import InputError
 from slosh.gnc.autopilot import LoopConfig
-from slosh.vehicle.definition import TableReader, load, read_file, read_pitch_program, read_wind
+from slosh.vehicle.definition import TableReader, load, parse_toml, read_file, read_pitch_program, read_wind
 
-__all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "read_scenario", "resolve_scenario", "SCENARIO_DIR",
-           "MAX_SEED", "MAX_STEPS", "flight_bytes"]
+__all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "read_scenario", "resolve_scenario",
+           "SCENARIO_DIR", "MAX_SEED", "MAX_STEPS", "flight_bytes", "flight_steps", "machine_memory"]
 
 SCENARIO_DIR = resources.files("slosh") / "data" / "scenarios"
 
@@ -41,6 +40,23 @@ class NotchOptions:
     poles (:mod:`slosh.gnc.prior`), ``offset`` from the placement design
     (:mod:`slosh.gnc.placement`) and ``fixed`` is the lift-off slosh frequency.
     Frequencies in Hz, ``relax_time`` in s; see :func:`slosh.gnc.notch.notch_settings`.
+
+    Attributes
+    ----------
+    rho, lam : float
+        Notch width parameter and forgetting factor.
+    f_min, f_max : float or None
+        Band of the estimate, Hz.
+    decimate, prefilter_order : int
+        Estimator decimation and Butterworth order of its band-pass.
+    snr_min : float
+        Signal-to-noise gate of the adaptation.
+    relax_time : float
+        Time constant of the relaxation toward the prior, s.
+    offset : float or None
+        Applied notch frequency over the estimate (0: no filter).
+    f_init, fixed : float or None
+        Initial estimate and fixed-notch frequency, Hz.
     """
 
     rho: float = 0.98
@@ -50,7 +66,7 @@ class NotchOptions:
     decimate: int = 2
     prefilter_order: int = 4
     snr_min: float = 3.0
-    relax_time: float = 10.0
+    relax_time: float = 3.0
     offset: float | None = None
     f_init: float | None = None
     fixed: float | None = None
@@ -96,9 +112,18 @@ class Scenario:
 def load_scenario(scenario):
     """Load and validate a scenario by name (``scenarios/<name>.toml``) or path.
 
+    Parameters
+    ----------
+    scenario : str or os.PathLike
+        A bare name (letters, digits, ``-``, ``_``) or a path.
+
+    Returns
+    -------
+    Scenario
+
     Raises
     ------
-    slosh.vehicle.definition.InputError
+    slosh.errors.InputError
         One line naming the file, the field, the value and the rule.
     """
     return loads_scenario(*read_scenario(scenario))
@@ -107,9 +132,19 @@ def load_scenario(scenario):
 def read_scenario(scenario):
     """Text, display label and name of a scenario file given by name or path.
 
+    Parameters
+    ----------
+    scenario : str or os.PathLike
+        As for :func:`load_scenario`.
+
+    Returns
+    -------
+    (str, str, str)
+        The file's text, its label in messages and its stem.
+
     Raises
     ------
-    slosh.vehicle.definition.InputError
+    slosh.errors.InputError
         If the file cannot be read, is not a regular file, is too large
         (:data:`slosh.vehicle.definition.MAX_FILE_BYTES`) or is not UTF-8.
     """
@@ -118,7 +153,17 @@ def read_scenario(scenario):
 
 
 def resolve_scenario(scenario):
-    """Path and display label of a scenario name (``scenarios/<name>.toml``) or path."""
+    """Path and display label of a scenario name (``scenarios/<name>.toml``) or path.
+
+    Parameters
+    ----------
+    scenario : str or os.PathLike
+
+    Returns
+    -------
+    (pathlib.Path or importlib.resources.abc.Traversable, str)
+        Where the file is, and its label in messages.
+    """
     text = str(scenario)
     if re.fullmatch(r"[A-Za-z0-9_-]+", text):
         return SCENARIO_DIR / f"{text}.toml", f"scenarios/{text}.toml"
@@ -131,11 +176,32 @@ def _span(vehicle):
     return float(vehicle.lumped.time[0]), float(vehicle.lumped.time[-1])
 
 
-def _memory():
+def machine_memory():
+    """Physical memory of this machine, bytes (8 GB if the system does not say).
+
+    Returns
+    -------
+    float
+    """
     try:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError, AttributeError):
         return 8e9
+
+
+def flight_steps(scenario):
+    """Loop steps of one flight of a scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+
+    Returns
+    -------
+    int
+    """
+    t_start, t_stop = _span(scenario.vehicle)
+    return int(round(((scenario.t_end or t_stop) - t_start) / scenario.dt))
 
 
 def flight_bytes(vehicle, steps):
@@ -159,15 +225,32 @@ def flight_bytes(vehicle, steps):
 
 
 def loads_scenario(text, label, name):
-    """Validate a scenario given as TOML text; ``label`` names it in errors.
+    """Validate a scenario given as TOML text.
 
     The ``[dispersions]`` and ``[montecarlo]`` tables of a campaign file are
-    allowed here and read by :mod:`slosh.campaign.dispersion`.
+    allowed here and read by :mod:`slosh.campaign.dispersion`. The limits of
+    ``docs/reliability.md`` (span, steps, memory, seed, the ``[autopilot]``
+    rules) are checked here, before any work.
+
+    Parameters
+    ----------
+    text : str
+        The TOML document.
+    label : str
+        The file's name in messages.
+    name : str
+        The scenario's name (the file's stem).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    slosh.errors.InputError
+        The first broken rule, in one line.
     """
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise InputError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
+    data = parse_toml(text, label)
     top = TableReader(label, "", data, ("vehicle",),
                   ("description", "simulation", "autopilot", "notch", "pitch_program", "wind",
                    "dispersions", "montecarlo"))
@@ -194,7 +277,7 @@ def loads_scenario(text, label, name):
         field = "t_end" if t_end else "dt"
         raise InputError(label, f"simulation.{field}", t_end or dt,
                          f"gives {steps:.4g} steps: at most {MAX_STEPS} per flight")
-    need, memory = flight_bytes(vehicle, steps), _memory()
+    need, memory = flight_bytes(vehicle, steps), machine_memory()
     if need > memory / 2:
         field = "t_end" if t_end else "dt"
         raise InputError(label, f"simulation.{field}", t_end or dt,
