@@ -29,7 +29,8 @@ import control
 import numpy as np
 
 from slosh.gnc.linear import linearize
-from slosh.gnc.stability import open_loop
+from slosh.gnc import sampled_loop
+from slosh.gnc.stability import _tf_arrays
 
 __all__ = ["Placement", "design_placement", "lightest_damping", "OFFSETS", "WIDTHS", "POINTS"]
 
@@ -122,9 +123,17 @@ def design_placement(schedule, gains, config, prior, offsets=OFFSETS, widths=WID
     lin = linearize(schedule, t)
     f_top = 2 * prior.f_max
     candidates = [(0.0, widths[-1])] * (0.0 in offsets) + [(r, w) for r in offsets if r > 0 for w in widths]
-    table = np.array([[lightest_damping(open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, gains.at(t[k]), config,
-                                                  (r * f[k],) if r > 0 else (), w), config.dt, f_top)
-                       for k in range(t.size)] for r, w in candidates])
+    table = np.empty((len(candidates), t.size))
+    # every candidate's loop at every point as batched arrays (slosh.gnc.sampled_loop), one eigenvalue call each
+    for ks, num, den in _tf_arrays(lin.pitch_tf):
+        for c, (r, w) in enumerate(candidates):
+            loop = sampled_loop.loop_matrices(num, den, schedule.vehicle.actuator, gains.at(t[ks]), config,
+                                              (r * f[ks])[:, None] if r > 0 else None, w)
+            with np.errstate(divide="ignore", invalid="ignore"):  # the delay's poles sit at z = 0
+                s_all = np.log(np.linalg.eigvals(sampled_loop.closed_loop_matrix(loop)).astype(complex)) / config.dt
+            for j, s in zip(ks, s_all):
+                s = s[(s.imag > 1e-9) & (np.abs(s) < 2 * np.pi * f_top)]
+                table[c, j] = float(np.min(-s.real / np.abs(s))) if s.size else np.inf
     best = int(np.argmax(table.min(axis=1)))
     return Placement(offset=float(candidates[best][0]), rho=float(candidates[best][1]), candidates=tuple(candidates),
                      t=t, damping=table, f_top=f_top)
