@@ -126,9 +126,10 @@ def design_placement(schedule, gains, config, prior, offsets=OFFSETS, widths=WID
     table = np.empty((len(candidates), t.size))
     # every candidate's loop at every point as batched arrays (slosh.gnc.sampled_loop), one eigenvalue call each
     for ks, num, den in _tf_arrays(lin.pitch_tf):
+        plant = sampled_loop.plant_matrices(num, den, schedule.vehicle.actuator, config.dt)
         for c, (r, w) in enumerate(candidates):
             loop = sampled_loop.loop_matrices(num, den, schedule.vehicle.actuator, gains.at(t[ks]), config,
-                                              (r * f[ks])[:, None] if r > 0 else None, w)
+                                              (r * f[ks])[:, None] if r > 0 else None, w, plant)
             with np.errstate(divide="ignore", invalid="ignore"):  # the delay's poles sit at z = 0
                 s_all = np.log(np.linalg.eigvals(sampled_loop.closed_loop_matrix(loop)).astype(complex)) / config.dt
             for j, s in zip(ks, s_all):

@@ -18,11 +18,13 @@ precision by root finding on the exact response (python-control's
 import numpy as np
 from scipy.linalg import expm
 from scipy.optimize import brentq
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from slosh.gnc.autopilot import second_order_lowpass
 
-__all__ = ["loop_matrices", "closed_loop_matrix", "frequency_response", "margins", "OMEGA_POINTS"]
+__all__ = ["plant_matrices", "loop_matrices", "closed_loop_matrix", "frequency_response", "margins", "OMEGA_POINTS"]
+
+_BLAS = ThreadpoolController()  # inspected once: each threadpool_limits() scans the loaded libraries again
 
 #: Points of the frequency grid of :func:`margins`, geometric from 1e-3 rad/s to 0.999 Nyquist.
 OMEGA_POINTS = 800
@@ -64,8 +66,21 @@ def _canonical(num, den):
     return A, B, C
 
 
-def _plant_zoh(num, den, actuator, dt):
-    """Actuator, pitch plant and ``theta = q/s`` by zero-order hold: outputs ``[q, theta]``."""
+def plant_matrices(num, den, actuator, dt):
+    """Actuator, pitch plant and ``theta = q/s`` sampled by zero-order hold, for many times.
+
+    Parameters
+    ----------
+    num, den : ndarray, shapes ``(T, m)`` and ``(T, n + 1)``
+        Continuous ``q/delta_p``, highest power first.
+    actuator : slosh.vehicle.definition.Actuator
+    dt : float
+
+    Returns
+    -------
+    A, B, C, D : ndarray, shapes ``(T, n + 3, n + 3)``, ``(T, n + 3, 1)``, ``(T, 2, n + 3)``, ``(T, 2, 1)``
+        Input the applied gimbal command, outputs ``[q, theta]``.
+    """
     wa, za = actuator.natural_frequency, actuator.damping
     act = np.array([1.0, 2 * za * wa, wa**2])
     num = np.array([np.polymul(n_, [wa**2]) for n_ in num])
@@ -78,7 +93,7 @@ def _plant_zoh(num, den, actuator, dt):
     M[:, :n, n + 1:] = B
     # one matrix at a time and one BLAS thread: on these small matrices scipy's batched expm is
     # tens of times slower, and a multithreaded BLAS only fights itself on a busy machine
-    with threadpool_limits(1, user_api="blas"):
+    with _BLAS.limit(limits=1, user_api="blas"):
         Z = np.array([expm(m) for m in M * dt])
     Cd = np.zeros((T, 2, n + 1))
     Cd[:, 0, :n] = C[:, 0]
@@ -86,7 +101,7 @@ def _plant_zoh(num, den, actuator, dt):
     return Z[:, :n + 1, :n + 1], Z[:, :n + 1, n + 1:], Cd, np.zeros((T, 2, 1))
 
 
-def loop_matrices(num, den, actuator, gains, config, notch_hz=None, rho=0.98):
+def loop_matrices(num, den, actuator, gains, config, notch_hz=None, rho=0.98, plant=None):
     """``L(z)`` broken at the actuator input, for many flight times at once.
 
     Parameters
@@ -101,6 +116,9 @@ def loop_matrices(num, den, actuator, gains, config, notch_hz=None, rho=0.98):
         Frequencies of ``k`` fixed notches (11) in series in the rate path at each time, Hz.
     rho : float
         Notch width parameter.
+    plant : tuple of ndarray, optional
+        :func:`plant_matrices` of ``num, den`` when already computed (they do not
+        depend on the gains or the notches).
 
     Returns
     -------
@@ -110,7 +128,7 @@ def loop_matrices(num, den, actuator, gains, config, notch_hz=None, rho=0.98):
     dt = config.dt
     kp, ki, kd = (np.broadcast_to(np.asarray(g, float), (num.shape[0],)) for g in gains)
     T = num.shape[0]
-    plant = _plant_zoh(num, den, actuator, dt)
+    plant = plant_matrices(num, den, actuator, dt) if plant is None else plant
     sections = [second_order_lowpass(config.gyro_omega, config.gyro_zeta, dt),
                 second_order_lowpass(config.bending_omega, config.bending_zeta, dt)]
     rate = None
