@@ -211,6 +211,6 @@ def test_lightest_damping_is_the_slosh_damping_of_pid_alone_where_slosh_is_light
     """With no notch the lightest pole below 3 Hz of the default vehicle at 60 s is a slosh mode."""
     schedule = schedule_of("default")
     gains = design(schedule, CONFIG, [60.0])
-    loop = open_loop(linearize(schedule, 60.0).pitch_tf[0], schedule.vehicle.actuator, gains.at(60.0), CONFIG)
+    loop = open_loop(linearize(schedule, [60.0]).pitch_tf[0], schedule.vehicle.actuator, gains.at(60.0), CONFIG)
     expected = slosh_damping(schedule, gains, CONFIG, [60.0]).damping.min()
     assert lightest_damping(loop, CONFIG.dt, 3.0) == pytest.approx(expected, rel=1e-6)

@@ -230,7 +230,18 @@ def summary(sim):
 
 
 def timeseries(sim):
-    """Header and rows of ``timeseries.csv``: one row per step and case."""
+    """Header and rows of ``timeseries.csv``: one row per step and case.
+
+    Parameters
+    ----------
+    sim : Simulation
+
+    Returns
+    -------
+    header : list of str
+    blocks : list of (str, ndarray)
+        Per case its name and its rows, shape ``(N, len(header) - 1)``.
+    """
     names = sim.schedule.plant.state_names
     modes = sim.schedule.modes
     header = (["case", "t"] + list(names) + ["delta_p", "delta_p_rate", "delta_y", "delta_y_rate"]
