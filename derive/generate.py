@@ -18,7 +18,12 @@ EMITTERS = (NumpyEmitter(), CasadiEmitter(), EquationsEmitter())
 
 
 def generate(modes):
-    """Render every file for ``modes`` (a sequence of mode counts).
+    """Render every file for ``modes``.
+
+    Parameters
+    ----------
+    modes : sequence of int
+        Slosh mode counts, each ``>= 1``, in the order they are written.
 
     Returns
     -------
@@ -59,4 +64,4 @@ def write(files, out):
         for name, text in files.items():
             (folder / name).write_text(text, encoding="utf-8")
 
-    write_folder(out, fill, MARKER, label="--out")
+    write_folder(out, fill, MARKER, source="python -m slosh.derive", field="--out")

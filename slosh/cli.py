@@ -16,13 +16,15 @@ rule of :mod:`slosh.output`.
 
 import argparse
 import json
+import os
 import sys
+from pathlib import Path
 
 import numpy as np
 
-from slosh.campaign.montecarlo import MAX_RUNS, bounded_integer, main_montecarlo
+from slosh.campaign.montecarlo import MAX_RUNS, main_montecarlo
 from slosh.campaign.montecarlo import add_parser as add_montecarlo_parser
-from slosh.errors import InputError
+from slosh.errors import InputError, bounded_integer
 from slosh.output import check_folder, safe_name
 from slosh.sim.scenario import MAX_SEED
 
@@ -30,7 +32,8 @@ __all__ = ["main"]
 
 
 def _parser():
-    parser = argparse.ArgumentParser(prog="python -m slosh", description="Launch-vehicle attitude dynamics with fuel slosh.")
+    parser = argparse.ArgumentParser(prog="python -m slosh",
+                                     description="Launch-vehicle attitude dynamics with fuel slosh.")
     commands = parser.add_subparsers(dest="command", required=True)
     vehicle = commands.add_parser("vehicle", help="vehicle descriptions")
     actions = vehicle.add_subparsers(dest="action", required=True)
@@ -100,13 +103,38 @@ def _plot(schedule, path):
     plt.close(fig)
 
 
+_PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _check_plot(path):
+    """Refuse a ``--plot`` target before the work: only a new file, or a PNG (an earlier plot), is replaced."""
+    if path is None:
+        return
+    target = Path(path)
+    if target.is_dir() or target.is_symlink() or (target.exists() and not target.is_file()):
+        raise InputError("command line", "--plot", path, "must be a PNG file, not a folder or a link")
+    if target.exists():
+        with open(target, "rb") as handle:
+            if handle.read(len(_PNG)) != _PNG:
+                raise InputError("command line", "--plot", path, "is an existing file that is not a PNG: slosh "
+                                                                 "replaces only a plot")
+    if not target.absolute().parent.is_dir():
+        raise InputError("command line", "--plot", path, "must be in an existing folder")
+
+
 def _plotted(draw, subject, path):
-    """Draw ``subject`` into ``path``; on an OS error say so in one line and return False."""
+    """Draw ``subject`` into ``path`` (a temporary file, then one rename); on an OS error say so and return False."""
+    target = Path(path).absolute()
+    tmp = target.with_name(f".{target.stem}.{os.getpid()}.tmp{target.suffix}")
     try:
-        draw(subject, path)
+        draw(subject, tmp)
+        os.replace(tmp, target)
     except OSError as error:
-        print(f"{path}: cannot write the plot ({error.strerror})", file=sys.stderr)
+        print(InputError("command line", "--plot", path, f"cannot be written ({error.strerror})"), file=sys.stderr)
         return False
+    finally:
+        if tmp.exists():
+            tmp.unlink()
     return True
 
 
@@ -114,6 +142,7 @@ def _vehicle_show(args):
     from slosh.vehicle.schedule import Schedule
 
     try:
+        _check_plot(args.plot)
         schedule = Schedule(args.vehicle)
     except InputError as error:
         print(error, file=sys.stderr)
@@ -204,6 +233,9 @@ def _linearize(args):
     from slosh.vehicle.schedule import Schedule
 
     try:
+        if not np.isfinite(args.t):
+            raise InputError("command line", "--t", args.t, "must be a finite flight time, s")
+        _check_plot(args.plot)
         schedule = Schedule(args.vehicle)
         lin = linearize(schedule, args.t)
     except ValueError as error:  # InputError is one
@@ -256,7 +288,11 @@ def _sim(args):
     except ValueError as error:  # InputError and the loop's configuration errors
         print(error, file=sys.stderr)
         return 2
-    data = write(sim, out)
+    try:
+        data = write(sim, out)
+    except ValueError as error:  # the analysis refused what was flown: the folder is left as it was
+        print(error, file=sys.stderr)
+        return 2
     for case, fl in sim.flights.items():
         if fl.divergence:
             print(f"{case}: {fl.divergence}; results kept up to there", file=sys.stderr)
@@ -287,3 +323,6 @@ def main(argv=None):
     except InputError as error:  # e.g. the results folder changed under a running simulation
         print(error, file=sys.stderr)
         return 2
+    except OSError as error:  # a full disk, say: the folder being written was removed, nothing else changed
+        print(f"python -m slosh {args.command}: {error.filename or ''}: {error.strerror}", file=sys.stderr)
+        return 1

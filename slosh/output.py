@@ -31,7 +31,7 @@ from pathlib import Path
 
 from slosh.errors import InputError
 
-__all__ = ["Marker", "RESULTS", "safe_name", "is_marked", "check_folder", "write_folder"]
+__all__ = ["Marker", "RESULTS", "safe_name", "is_marked", "check_folder", "write_folder", "alive"]
 
 
 @dataclass(frozen=True)
@@ -45,14 +45,23 @@ class Marker:
     text : str
         What the file holds: written as the whole file by :func:`write_folder`;
         a folder is marked when its file of that name contains this text.
+    earlier, earlier_required : tuple of str
+        The files an earlier version of the tool wrote, before it had the
+        marker: a folder of regular files all named in ``earlier``, holding
+        every one of ``earlier_required``, counts as marked too.
     """
 
     name: str
     text: str
+    earlier: tuple = ()
+    earlier_required: tuple = ()
 
 
-#: The marker of a results folder of ``python -m slosh``.
-RESULTS = Marker(".slosh-output", "slosh results folder: written by python -m slosh, replaced whole by its next run\n")
+#: The marker of a results folder of ``python -m slosh`` (``sim``).
+RESULTS = Marker(".slosh-output", "slosh results folder: written by python -m slosh, replaced whole by its next run\n",
+                 earlier=("summary.json", "timeseries.csv", "bode.png", "stability.png",
+                          *(f"fig{k}.png" for k in range(4, 10))),
+                 earlier_required=("summary.json", "timeseries.csv"))
 
 _SIBLING = re.compile(r"\.(?P<name>.+)\.slosh-(?:tmp|old)-(?P<pid>\d+)")
 
@@ -96,14 +105,19 @@ def is_marked(folder, marker):
     """
     path = Path(folder) / marker.name
     try:
-        if not path.is_file() or path.stat().st_size > 1 << 20:
+        if path.is_file() and path.stat().st_size <= 1 << 20:
+            return marker.text in path.read_text(encoding="utf-8", errors="replace")
+        if not marker.earlier_required:
             return False
-        return marker.text in path.read_text(encoding="utf-8", errors="replace")
+        entries = list(Path(folder).iterdir())
+        names = {entry.name for entry in entries}
+        return (set(marker.earlier_required) <= names <= set(marker.earlier)
+                and all(entry.is_file() and not entry.is_symlink() for entry in entries))
     except OSError:
         return False
 
 
-def check_folder(out, marker=RESULTS, label="--out"):
+def check_folder(out, marker=RESULTS, source="command line", field="--out"):
     """Refuse an output folder the write rule forbids, before any work.
 
     Parameters
@@ -112,8 +126,9 @@ def check_folder(out, marker=RESULTS, label="--out"):
         The folder to write.
     marker : Marker
         The marker an earlier run of the same tool left there.
-    label : str
-        Where ``out`` came from, first in the message (an option or a file).
+    source, field : str
+        Where ``out`` came from, for the message: the command line and its
+        option, or a function and its argument.
 
     Returns
     -------
@@ -128,33 +143,43 @@ def check_folder(out, marker=RESULTS, label="--out"):
     """
     text = str(out)
     if not text or "\0" in text:
-        raise InputError(label, "folder", text, "must be a path")
+        raise InputError(source, field, text, "must be a path")
     path = Path(os.path.abspath(Path(text).expanduser()))
     if path.parent == path:
-        raise InputError(label, "folder", text, "must not be a file-system root")
+        raise InputError(source, field, text, "must not be a file-system root")
     if path.is_symlink() or (path.exists() and not path.is_dir()):
-        raise InputError(label, "folder", text, "is an existing file: slosh writes only folders it made")
+        raise InputError(source, field, text, "is an existing file or link: slosh writes only folders it made")
     if path.is_dir():
         try:
             empty = not any(path.iterdir())
         except OSError as error:
-            raise InputError(label, "folder", text, f"cannot be read ({error.strerror})") from None
+            raise InputError(source, field, text, f"cannot be read ({error.strerror})") from None
         if not empty and not is_marked(path, marker):
-            raise InputError(label, "folder", text, f"is a non-empty folder slosh did not make (no {marker.name}): "
-                                                    "choose an empty or new folder")
+            raise InputError(source, field, text, f"is a non-empty folder slosh did not make (no {marker.name}): "
+                                                    "move its contents away or choose another folder")
     ancestor = path.parent
     while not ancestor.exists() and not ancestor.is_symlink():
         ancestor = ancestor.parent
     if not ancestor.is_dir():
-        raise InputError(label, "folder", text, f"lies under {ancestor}, which is not a folder")
+        raise InputError(source, field, text, f"lies under {ancestor}, which is not a folder")
     try:  # the one sure test that a folder can be made there
         os.rmdir(tempfile.mkdtemp(prefix=".slosh-probe-", dir=ancestor))
     except OSError as error:
-        raise InputError(label, "folder", text, f"no folder can be made in {ancestor} ({error.strerror})") from None
+        raise InputError(source, field, text, f"no folder can be made in {ancestor} ({error.strerror})") from None
     return path
 
 
-def _alive(pid):
+def alive(pid):
+    """Whether process ``pid`` exists (on this machine).
+
+    Parameters
+    ----------
+    pid : int
+
+    Returns
+    -------
+    bool
+    """
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -172,13 +197,13 @@ def _clean_siblings(path, marker):
         return
     for sibling in siblings:
         match = _SIBLING.fullmatch(sibling.name)
-        if not match or match["name"] != path.name or int(match["pid"]) == os.getpid() or _alive(int(match["pid"])):
+        if not match or match["name"] != path.name or int(match["pid"]) == os.getpid() or alive(int(match["pid"])):
             continue
         if sibling.is_dir() and not sibling.is_symlink() and (is_marked(sibling, marker) or not any(sibling.iterdir())):
             shutil.rmtree(sibling, ignore_errors=True)
 
 
-def write_folder(out, fill, marker=RESULTS, label="--out"):
+def write_folder(out, fill, marker=RESULTS, source="command line", field="--out"):
     """Build a folder with ``fill`` and put it in place of ``out`` in one rename.
 
     Parameters
@@ -191,8 +216,8 @@ def write_folder(out, fill, marker=RESULTS, label="--out"):
     marker : Marker
         Written first (unless ``fill`` writes a file of that name itself, as the
         code generator's manifest is).
-    label : str
-        Names ``out`` in messages.
+    source, field : str
+        Name ``out`` in messages, as for :func:`check_folder`.
 
     Returns
     -------
@@ -204,7 +229,7 @@ def write_folder(out, fill, marker=RESULTS, label="--out"):
     slosh.errors.InputError
         If the rule forbids writing ``out``; nothing is written then.
     """
-    path = check_folder(out, marker, label)
+    path = check_folder(out, marker, source, field)
     _clean_siblings(path, marker)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.slosh-tmp-{os.getpid()}")
@@ -218,7 +243,7 @@ def write_folder(out, fill, marker=RESULTS, label="--out"):
         tmp.chmod(0o755)
         (tmp / marker.name).write_text(marker.text, encoding="utf-8")
         result = fill(tmp)
-        check_folder(path, marker, label)  # again: the user may have put something there meanwhile
+        check_folder(path, marker, source, field)  # again: the user may have put something there meanwhile
         if path.is_dir():
             if any(path.iterdir()):
                 path.rename(old)

@@ -10,12 +10,11 @@ are the same equations as ``casadi.Function`` objects.
 """
 
 import importlib
-import operator
 from functools import cached_property
 
 import numpy as np
 
-from slosh.errors import InputError
+from slosh.errors import InputError, bounded_integer
 
 __all__ = ["Plant"]
 
@@ -37,12 +36,7 @@ class Plant:
     """
 
     def __init__(self, modes=1):
-        try:
-            modes = None if isinstance(modes, bool) else operator.index(modes)
-        except TypeError:
-            modes = None
-        if modes is None or modes < 1:
-            raise InputError("Plant", "modes", modes, "must be an integer >= 1")
+        modes = bounded_integer("Plant", "modes", modes, 1)
         try:
             self._numpy = importlib.import_module(f"slosh.generated.plant_{modes}")
             self._casadi_module = importlib.import_module(f"slosh.generated.casadi_plant_{modes}")
@@ -207,6 +201,24 @@ class Plant:
         """
         return self._numpy.forcing(*self._arrays("forcing", x=x, u=u, p=p))
 
+    def dcm(self, x):
+        """Attitude matrix ``C(q)`` of the state's quaternion, rotating body components into inertial ones.
+
+        Generated from the derivation's rotation (``derive/rotation.py``), so
+        the runtime and the equations share one formula.
+
+        Parameters
+        ----------
+        x : array_like, shape ``(n_x,)`` or ``(n_x, N)``
+            State(s); only the quaternion is read.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(3, 3)`` or ``(3, 3, N)``: ``v_I = C v_B``.
+        """
+        return self._numpy.attitude(x)
+
     @property
     def pitch_param_names(self):
         """The parameters the pitch linearization reads."""
@@ -227,7 +239,13 @@ class Plant:
         E, A : ndarray, shape ``(k, k[, N])``
         B : ndarray, shape ``(k[, N])``
             With ``x = [w, q, e_z1.., de_z1..]``, ``k = 2 + 2 modes``.
+
+        Raises
+        ------
+        slosh.errors.InputError
+            If ``p`` has the wrong shape.
         """
+        (p,) = self._arrays("pitch_state_space", p=p)
         return self._numpy.pitch_state_space(p, u0)
 
     @property
@@ -253,3 +271,8 @@ class Plant:
     def casadi_forcing(self):
         """``casadi.Function`` ``[x, u, p] -> [f]``."""
         return self._casadi["forcing"]
+
+    @property
+    def casadi_attitude(self):
+        """``casadi.Function`` ``[x] -> [C]``: the attitude matrix of :meth:`dcm`, 3 x 3."""
+        return self._casadi["attitude"]

@@ -10,20 +10,18 @@ without redoing or duplicating a run. At the end it writes ``summary.md`` and
 the figures (:func:`report`). See ``docs/montecarlo.md``.
 """
 
-import argparse
 import json
-import operator
 import os
 import re
 import sys
 from pathlib import Path
 
-from slosh.errors import InputError
-from slosh.output import Marker, check_folder, safe_name
+from slosh.errors import InputError, bounded_integer
+from slosh.output import Marker, alive, check_folder, safe_name
 from slosh.sim.scenario import MAX_SEED
 
 __all__ = ["execute", "finished_runs", "read_rows", "report", "replay", "add_parser", "main_montecarlo",
-           "cli_main", "replay_command", "bounded_integer", "MARKER", "MAX_RUNS", "MAX_WORKERS"]
+           "replay_command", "MARKER", "MAX_RUNS", "MAX_WORKERS"]
 
 _META = "campaign.json"
 
@@ -75,7 +73,21 @@ def replay(scenario, seed, i):
 
 
 def replay_command(label, seed, default_seed, i):
-    """The command line that replays run ``i``."""
+    """The command line that replays run ``i``.
+
+    Parameters
+    ----------
+    label : str
+        The campaign file as the user named it.
+    seed, default_seed : int
+        The campaign's seed and the file's default (``--mc-seed`` only if they differ).
+    i : int
+        Run index.
+
+    Returns
+    -------
+    str
+    """
     extra = "" if seed == default_seed else f" --mc-seed {seed}"
     return f"python -m slosh sim --scenario {label} --mc-run {i}{extra}"
 
@@ -206,21 +218,11 @@ def _clean_temporaries(out):
     """Remove the temporary files that killed processes left in the campaign folder."""
     for path in Path(out).glob(".*.tmp*"):
         match = _TEMPORARY.fullmatch(path.name)
-        if match and path.is_file() and not _alive(int(match[1])):
+        if match and path.is_file() and not alive(int(match[1])):
             path.unlink()
 
 
-def _alive(pid):
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-def _prepare(out, campaign, seed, resume, label="--out"):
+def _prepare(out, campaign, seed, resume):
     """Create or check the folder by the write rule; returns the set of finished runs.
 
     Raises
@@ -230,14 +232,14 @@ def _prepare(out, campaign, seed, resume, label="--out"):
         a campaign and ``resume`` is false, holds another campaign, or a chunk
         file is not this campaign's.
     """
-    out = check_folder(out, MARKER, label)
+    given, out = str(out), check_folder(out, MARKER)
     meta = {"scenario": campaign.label, "digest": campaign.digest, "seed": seed, "chunk": campaign.chunk,
             "case": campaign.case}
     meta_path = out / _META
     if meta_path.exists():
         if not resume:
-            raise InputError(label, "folder", str(out), "holds a campaign: pass --resume to continue it, or choose "
-                                                        "another --out")
+            raise InputError("command line", "--out", given,
+                             "holds a campaign: pass --resume to continue it, or choose another --out")
         try:
             old = json.loads(meta_path.read_text(encoding="utf-8"))
             if not isinstance(old, dict):
@@ -303,6 +305,8 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
     runs = bounded_integer("execute", "runs", runs, 1, MAX_RUNS)
     workers = bounded_integer("execute", "workers", workers, 1, MAX_WORKERS)
     seed = campaign.seed if seed is None else bounded_integer("execute", "seed", seed, 0, MAX_SEED)
+    if not scheduler:
+        _check_memory(campaign, workers)
     done = _prepare(out, campaign, seed, resume)
     size = campaign.chunk
     todo = [c for c in range(-(-runs // size)) if not set(chunk_runs(c, size, runs)) <= done]
@@ -345,29 +349,16 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
             "passed": int(rows["passed"][keep].sum()), "flown": flown}
 
 
-def bounded_integer(source, field, value, low, high):
-    """``value`` as an int in ``low .. high`` (NumPy integers accepted), else :class:`slosh.errors.InputError`.
+def _check_memory(campaign, workers):
+    """Refuse a campaign whose chunks, flown ``workers`` at a time, need more than half the memory."""
+    from slosh.sim import scenario as sc
 
-    Parameters
-    ----------
-    source, field : str
-        Names for the message (a command or function, an option or argument).
-    value : object
-    low, high : int
-
-    Returns
-    -------
-    int
-    """
-    if isinstance(value, bool):
-        raise InputError(source, field, value, "must be an integer")
-    try:
-        number = operator.index(value)
-    except TypeError:
-        raise InputError(source, field, value, "must be an integer") from None
-    if not low <= number <= high:
-        raise InputError(source, field, number, f"must be in {low} .. {high}")
-    return number
+    per_run = sc.flight_bytes(campaign.scenario.vehicle, sc.flight_steps(campaign.scenario)) / 4  # one case
+    need, memory = workers * campaign.chunk * per_run, sc.machine_memory()
+    if need > memory / 2:
+        raise InputError("command line", "--workers", workers,
+                         f"{workers} chunks of {campaign.chunk} runs at once need about {need / 1e9:.3g} GB: more "
+                         f"than half this machine's {memory / 1e9:.3g} GB; lower --workers or [montecarlo] chunk")
 
 
 def _stats(values):
@@ -410,6 +401,16 @@ def report(out, campaign, seed, runs):
     99th percentiles, 3 sigma and, where ``[montecarlo]`` sets a limit, the pass
     rate; then the worst runs of each limited metric and the failed runs, each
     with its replay command.
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        Campaign folder.
+    campaign : slosh.campaign.dispersion.Campaign
+    seed : int
+        Campaign seed.
+    runs : int
+        Runs ``0 .. runs - 1`` are reported.
 
     Returns
     -------
@@ -529,7 +530,18 @@ def _scatter(path, rows, ok, names, limit_of):
 
 
 def add_parser(subparsers):
-    """Add the ``montecarlo`` subcommand to an ``argparse`` subparsers object."""
+    """Add the ``montecarlo`` subcommand to an ``argparse`` subparsers object.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        From ``ArgumentParser.add_subparsers``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The subcommand's parser.
+    """
     p = subparsers.add_parser("montecarlo", help="dispersed Monte Carlo campaign of a scenario on Dask",
                               description="Fly --runs dispersed runs of a campaign file (a scenario with "
                                           "[dispersions] and [montecarlo] tables) and write one Parquet file per "
@@ -577,13 +589,3 @@ def main_montecarlo(args):
     print(f"wrote {out}/: {result['runs']} runs ({result['flown']} flown now), {result['failed']} failed, "
           f"{result['passed']} passed; summary.md")
     return 0
-
-
-def cli_main(argv=None):
-    """``main_montecarlo`` on a command line (with or without the leading ``montecarlo``)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    parser = argparse.ArgumentParser(prog="python -m slosh")
-    add_parser(parser.add_subparsers(dest="command", required=True))
-    if argv[:1] != ["montecarlo"]:
-        argv = ["montecarlo"] + argv
-    return main_montecarlo(parser.parse_args(argv))

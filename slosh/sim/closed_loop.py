@@ -26,6 +26,7 @@ In signal order at step ``k`` (``docs/simulation.md``):
    second-order TVC actuator with its rate and position limits.
 """
 
+import dataclasses
 from dataclasses import dataclass
 from functools import lru_cache
 from types import SimpleNamespace
@@ -68,7 +69,18 @@ def _numpy_ops(plant):
 
 
 def casadi_ops(plant):
-    """The operations namespace that runs :func:`step` on ``casadi.SX`` with ``plant``."""
+    """The operations namespace that runs :func:`step` on ``casadi.SX``.
+
+    Parameters
+    ----------
+    plant : slosh.plant.Plant
+
+    Returns
+    -------
+    types.SimpleNamespace
+        The notch's CasADi operations, ``rhs`` (``plant.casadi_rhs``), ``concat``,
+        ``sin`` and ``sqrt``.
+    """
     return SimpleNamespace(**vars(notch_mod.CASADI_OPS), rhs=plant.casadi_rhs,
                            concat=lambda parts: ca.vertcat(*parts), sin=ca.sin, sqrt=ca.sqrt)
 
@@ -93,6 +105,9 @@ class Loop:
     gimbal_limit, rate_limit, omega_a, zeta_a : float
         TVC actuator: limits (rad, rad/s), natural frequency and damping.
     dt : float
+    conditions : casadi.Function or None
+        ``Schedule.flown_conditions()`` when the scenario takes the flight
+        condition from the flown state; ``None`` keeps the scheduled one.
     """
 
     case: str
@@ -108,6 +123,7 @@ class Loop:
     omega_a: float
     zeta_a: float
     dt: float
+    conditions: object = None
 
     @property
     def n_notch(self):
@@ -132,7 +148,17 @@ class Loop:
     OUTPUTS = ("delta_cmd_p", "delta_cmd_y", "y", "y_m", "e", "k0", "f_est", "f_notch")
 
     def input_rows(self, name):
-        """Row indices of one part (``"p"``, ``"gyro"``, ...) of the per-step inputs."""
+        """Row indices of one part of the per-step inputs.
+
+        Parameters
+        ----------
+        name : str
+            A name of :attr:`input_layout` (``"p"``, ``"gyro"``, ...).
+
+        Returns
+        -------
+        ndarray of int, shape ``(size,)``
+        """
         return _split(np.arange(_size(self.input_layout)), self.input_layout)[name]
 
 
@@ -217,6 +243,9 @@ def step(loop, state, inputs, ops):
     s = _split(state, loop.state_layout)
     i = _split(inputs, loop.input_layout)
     x, p, dt = s["x"], i["p"], loop.dt
+    if loop.conditions is not None:  # density, wind and aerodynamics at the flown altitude and Mach
+        p = loop.conditions(x, p)
+        p = p if isinstance(p, ca.SX) else np.asarray(p).ravel()
     gains = (i["gains"][0], i["gains"][1], i["gains"][2])
     theta_cmd = i["theta_cmd"][0]
 
@@ -278,9 +307,17 @@ def reference_matrices(schedule, t, loop):
 
     States ``[w, q, theta, delta, delta_dot]``, inputs ``[delta_cmd, q_nom]``:
     the rigid pitch dynamics of ``Plant.pitch_state_space`` with the slosh
-    masses removed, about the nominal speed, plus the linear TVC actuator.
+    masses removed, about the nominal air-relative axial speed, plus the linear TVC actuator.
     ``w`` is driven by ``q - q_nom`` so the nominal turn of the trajectory does
     not count as angle of attack.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+    t : ndarray, shape ``(N,)``
+        Flight times, s.
+    loop : Loop
+        Its actuator and ``dt``.
 
     Returns
     -------
@@ -289,7 +326,7 @@ def reference_matrices(schedule, t, loop):
     """
     p = schedule.params(t).copy()
     p[16::6] = 0.0
-    E, A, B = schedule.plant.pitch_state_space(p, schedule.speed(t))
+    E, A, B = schedule.plant.pitch_state_space(p, schedule.axial_air_speed(t))
     E_inv = np.linalg.inv(np.moveaxis(E[:2, :2], -1, 0))
     Ar = np.einsum("nij,jkn->nik", E_inv, A[:2, :2])
     Br = np.einsum("nij,jn->ni", E_inv, B[:2])
@@ -366,7 +403,8 @@ def make_loop(case, schedule, scenario, config, gains=None):
     return Loop(case=case, n_x=len(schedule.plant.state_names), n_p=len(schedule.param_names), config=config,
                 notch_settings=settings, fixed_k0=-float(np.cos(2 * np.pi * fixed * scenario.dt)), rho=opts.rho,
                 f_init=float(f_init), gimbal_limit=v.actuator.gimbal_limit, rate_limit=v.actuator.rate_limit,
-                omega_a=v.actuator.natural_frequency, zeta_a=v.actuator.damping, dt=scenario.dt)
+                omega_a=v.actuator.natural_frequency, zeta_a=v.actuator.damping, dt=scenario.dt,
+                conditions=schedule.flown_conditions() if scenario.flight_conditions == "flown" else None)
 
 
 def lift_off_frequency(schedule):
@@ -443,7 +481,7 @@ def slosh_pole_frequency(schedule, t):
     from slosh.gnc.linear import slosh_modes
 
     grid = time_grid(t, FREQUENCY_GRID_S)
-    f, _ = slosh_modes(schedule.params(grid), schedule.speed(grid), schedule.modes)
+    f, _ = slosh_modes(schedule.params(grid), schedule.axial_air_speed(grid), schedule.modes)
     return interpolate_rows(t, grid, f.T)
 
 
@@ -469,10 +507,13 @@ def reference_inputs(schedule, t, loop):
     -------
     ndarray, shape ``(35, N)``
         ``phi`` (row-major 5 x 5) then ``gamma`` (row-major 5 x 2), from
-        :func:`reference_matrices` on a :data:`REFERENCE_GRID_S` grid,
-        interpolated linearly in time.
+        :func:`reference_matrices` at every step :data:`REFERENCE_GRID_S` apart
+        and the last, interpolated linearly in time in between.
     """
-    grid = time_grid(t, REFERENCE_GRID_S)
+    stride = max(1, int(round(REFERENCE_GRID_S / (t[1] - t[0])))) if t.size > 1 else 1
+    grid = t[np.unique(np.r_[np.arange(0, t.size, stride), t.size - 1])]  # every stride-th step and the last
+    if grid.size < 2:
+        grid = np.array([t[0], t[0] + 1.0])
     phi, gamma = reference_matrices(schedule, grid, loop)
     return interpolate_rows(t, grid, np.hstack([phi.reshape(grid.size, 25), gamma.reshape(grid.size, 10)]).T)
 
@@ -535,7 +576,20 @@ def case_inputs(fi, loop):
 
 
 def initial_state(loop, schedule, scenario):
-    """The loop state at lift-off: on the pad, vertical, everything at rest."""
+    """The loop state at lift-off: on the pad, vertical, everything at rest.
+
+    Parameters
+    ----------
+    loop : Loop
+    schedule : slosh.vehicle.schedule.Schedule
+    scenario : slosh.sim.scenario.Scenario
+        Its ``[notch] f_init`` starts the adaptive notch (default: the lift-off frequency).
+
+    Returns
+    -------
+    ndarray, shape ``(n_s,)``
+        Laid out by ``Loop.state_layout``.
+    """
     theta0 = float(schedule.theta(schedule.t_start))
     x = np.zeros(loop.n_x)
     x[3], x[5] = np.cos(theta0 / 2), np.sin(theta0 / 2)
@@ -591,11 +645,31 @@ class Flight:
     divergence: Divergence | None = None
 
     def part(self, name):
-        """Rows of one part of the loop state (``"x"``, ``"act"``, ...)."""
+        """Rows of one part of the loop state.
+
+        Parameters
+        ----------
+        name : str
+            A name of ``Loop.state_layout`` (``"x"``, ``"act"``, ...).
+
+        Returns
+        -------
+        ndarray, shape ``(size, N)``
+        """
         return _split(self.states, self.loop.state_layout)[name]
 
     def output(self, name):
-        """One row of ``outputs`` by its name in ``Loop.OUTPUTS``."""
+        """One row of ``outputs``.
+
+        Parameters
+        ----------
+        name : str
+            A name of ``Loop.OUTPUTS``.
+
+        Returns
+        -------
+        ndarray, shape ``(N,)``
+        """
         return self.outputs[Loop.OUTPUTS.index(name)]
 
 
@@ -636,7 +710,7 @@ def compiled_flight(loop, plant, width=1):
     return _compiled_flight(loop, plant.modes, int(width))
 
 
-def fly_chunks(function, x0, inputs, progress=None):
+def fly_chunks(function, x0, inputs, progress=None, out=None):
     """Fly ``B`` flights through a :func:`compiled_flight` function, chunk by chunk.
 
     The one chunk loop of the project (single flights and Monte Carlo batches): the
@@ -653,6 +727,9 @@ def fly_chunks(function, x0, inputs, progress=None):
         Per-step inputs of each flight (step-major: ``inputs[b, k]`` is step ``k``).
     progress : callable, optional
         Called with the fraction done after each chunk.
+    out : tuple of ndarray, optional
+        ``(states, outputs)`` arrays of the shapes returned, to write into (a
+        Monte Carlo worker reuses them from chunk to chunk).
 
     Returns
     -------
@@ -672,8 +749,7 @@ def fly_chunks(function, x0, inputs, progress=None):
         buffer.set_arg(i, memoryview(a))
     for i, r in enumerate((xs, outs)):
         buffer.set_res(i, memoryview(r))
-    states = np.full((width, n, state.shape[1]), np.nan)
-    outputs = np.full((width, n, outs.shape[2]), np.nan)
+    states, outputs = out or (np.empty((width, n, state.shape[1])), np.empty((width, n, outs.shape[2])))
     for k in range(0, n, CHUNK):
         m = min(CHUNK, n - k)
         arg[:, :m] = inputs[:, k:k + m]
@@ -686,12 +762,28 @@ def fly_chunks(function, x0, inputs, progress=None):
         if progress:
             progress((k + m) / n)
         if not np.isfinite(state).all(axis=1).any():
+            states[:, k + m:] = np.nan
+            outputs[:, k + m:] = np.nan
             break
     return states, outputs
 
 
 def step_function(loop, ops, name):
-    """:func:`step` as ``casadi.Function(name, [state, inputs], [new_state, outputs])`` on SX."""
+    """:func:`step` as one ``casadi.Function`` on SX.
+
+    Parameters
+    ----------
+    loop : Loop
+    ops : types.SimpleNamespace
+        From :func:`casadi_ops`.
+    name : str
+        The function's name (a C identifier).
+
+    Returns
+    -------
+    casadi.Function
+        ``(state (n_s,), inputs (n_in,)) -> (new_state (n_s,), outputs (len(Loop.OUTPUTS),))``.
+    """
     state = ca.SX.sym("state", _size(loop.state_layout))
     inputs = ca.SX.sym("inputs", _size(loop.input_layout))
     new, out = step(loop, state, inputs, ops)
@@ -699,25 +791,41 @@ def step_function(loop, ops, name):
 
 
 def envelope(flight_states, loop, plant, t):
-    """First departure of a flight from the physical envelope: ``(step, Divergence)``, or None."""
-    x = flight_states[:loop.n_x]
+    """First departure of a flight from the physical envelope.
+
+    Parameters
+    ----------
+    flight_states : ndarray, shape ``(n_s, N)``
+        Loop states at ``t`` (rows by ``Loop.state_layout``); a transposed
+        step-major array is read as such, without a copy.
+    loop : Loop
+    plant : slosh.plant.Plant
+    t : ndarray, shape ``(N,)``
+
+    Returns
+    -------
+    (int, Divergence) or None
+        The first step where a state is not finite, a body rate exceeds 2 rad/s
+        or a slosh displacement 5 m, and what happened there; None if never.
+    """
+    steps = flight_states.T  # (N, n_s)
     names = plant.state_names
-    bad = ~np.all(np.isfinite(flight_states), axis=0)
-    checks = [(slice(10, 13), 2.0, "body rate beyond 2 rad/s")]
     n = (loop.n_x - 13) // 4
-    checks.append((slice(13, 13 + 2 * n), 5.0, "slosh displacement beyond 5 m"))
-    first = np.argmax(bad) if bad.any() else None
+    checks = [(slice(10, 13), 2.0, "body rate beyond 2 rad/s"), (slice(13, 13 + 2 * n), 5.0,
+                                                                 "slosh displacement beyond 5 m")]
+    bad = ~np.isfinite(steps).all(axis=1)
     hits = []
-    if first is not None:
-        row = int(np.argmax(~np.isfinite(flight_states[:, first])))
+    if bad.any():
+        first = int(np.argmax(bad))
+        row = int(np.argmax(~np.isfinite(steps[first])))
         label = names[row] if row < loop.n_x else f"loop state {row}"
-        hits.append((first, Divergence(float(t[first]), label, float(flight_states[row, first]), "not finite")))
+        hits.append((first, Divergence(float(t[first]), label, float(steps[first, row]), "not finite")))
     for rows, bound, rule in checks:
-        over = np.abs(np.nan_to_num(x[rows], nan=0.0)) > bound
+        over = np.abs(steps[:, rows]) > bound  # NaN compares false
         if over.any():
-            k = int(np.argmax(over.any(axis=0)))
-            row = rows.start + int(np.argmax(over[:, k]))
-            hits.append((k, Divergence(float(t[k]), names[row], float(x[row, k]), rule)))
+            k = int(np.argmax(over.any(axis=1)))
+            row = rows.start + int(np.argmax(over[k]))
+            hits.append((k, Divergence(float(t[k]), names[row], float(steps[k, row]), rule)))
     return min(hits, key=lambda h: h[0]) if hits else None
 
 
@@ -761,6 +869,9 @@ def _numpy_flight(loop, plant, x0, inputs, progress):
 def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_end=None, progress=None):
     """Fly several cases of one scenario, sharing their per-step inputs.
 
+    On the compiled backend the cases that run the same step code (``rigid`` and
+    ``pid``: the same loop, different inputs) fly as one batch through ``map``.
+
     Parameters
     ----------
     schedule : slosh.vehicle.schedule.Schedule
@@ -786,18 +897,32 @@ def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_en
     t_end = t_end or scenario.t_end or schedule.t_end
     shared = flight_inputs(schedule, scenario, loops[0], gains, t_end) if loops else None
     flights = {}
+    if backend == "numpy":
+        for loop in loops:
+            fi = case_inputs(shared, loop)
+            report = (lambda f, c=loop.case: progress(c, f)) if progress else None
+            states, outputs = _numpy_flight(loop, schedule.plant, initial_state(loop, schedule, scenario),
+                                            fi.inputs, report)
+            flights[loop.case] = finish(loop, schedule.plant, fi, states, outputs)
+        return flights
+    groups = {}  # cases that run the same step code fly as one batch
     for loop in loops:
-        fi = case_inputs(shared, loop)
-        x0 = initial_state(loop, schedule, scenario)
-        report = (lambda f, c=loop.case: progress(c, f)) if progress else None
-        if backend == "compiled":
-            states, outputs = fly_chunks(compiled_flight(loop, schedule.plant), x0[None, :],
-                                         np.ascontiguousarray(fi.inputs.T)[None], report)
-            states, outputs = np.ascontiguousarray(states[0].T), np.ascontiguousarray(outputs[0].T)
-        else:
-            states, outputs = _numpy_flight(loop, schedule.plant, x0, fi.inputs, report)
-        flights[loop.case] = finish(loop, schedule.plant, fi, states, outputs)
-    return flights
+        groups.setdefault(_step_code(loop), []).append(loop)
+    for code, members in groups.items():
+        fis = [case_inputs(shared, loop) for loop in members]
+        report = (lambda f, m=members: [progress(loop.case, f) for loop in m]) if progress else None
+        states, outputs = fly_chunks(compiled_flight(code, schedule.plant, len(members)),
+                                     np.stack([initial_state(loop, schedule, scenario) for loop in members]),
+                                     np.stack([fi.inputs.T for fi in fis]), report)
+        for b, (loop, fi) in enumerate(zip(members, fis)):
+            flights[loop.case] = finish(loop, schedule.plant, fi, np.ascontiguousarray(states[b].T),
+                                        np.ascontiguousarray(outputs[b].T))
+    return {case: flights[case] for case in cases}
+
+
+def _step_code(loop):
+    """The loop whose compiled step a case runs: ``rigid`` is ``pid``'s step (its inputs differ)."""
+    return dataclasses.replace(loop, case="pid") if loop.case == "rigid" else loop
 
 
 def run(schedule, scenario, case, gains, config, backend="compiled", t_end=None, progress=None):

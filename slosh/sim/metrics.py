@@ -120,15 +120,12 @@ def slosh_band_rms(t, signal, slosh_frequency, t_min=None):
     if x.size < n:
         return float("nan")
     freqs, _, density = sps.spectrogram(x, fs=1 / dt, window="hann", nperseg=n, noverlap=n - hop,
-                                        detrend="linear", scaling="density", mode="psd")
+                                        detrend="linear", scaling="density", mode="psd")  # (freqs, windows)
     f_slosh = np.asarray(slosh_frequency, float)[:, start:]
-    powers = []
-    for k in range(density.shape[1]):
-        centre = f_slosh[:, k * hop:k * hop + n].mean(axis=1)
-        band = np.zeros(freqs.size, dtype=bool)
-        for f in centre:
-            band |= (freqs >= 0.8 * f) & (freqs <= 1.2 * f)
-        powers.append(density[band, k].sum() * (freqs[1] - freqs[0]))
+    # (modes, windows): each window's mean slosh frequency
+    centre = np.lib.stride_tricks.sliding_window_view(f_slosh, n, axis=1)[:, ::hop].mean(axis=2)[:, :density.shape[1]]
+    band = ((freqs[None, :, None] >= 0.8 * centre[:, None, :]) & (freqs[None, :, None] <= 1.2 * centre[:, None, :]))
+    powers = np.sum(density * band.any(axis=0), axis=0) * (freqs[1] - freqs[0])
     return float(np.sqrt(np.mean(powers)))
 
 
@@ -179,7 +176,10 @@ def estimator_accuracy(t, f_est, slosh_frequency, t_excited, tolerance=0.03, hol
     need = int(round(hold / dt))
     ok = err <= tolerance
     start = int(np.searchsorted(t, t_excited))
-    for k in range(start, t.size - need):
-        if ok[k:k + need].all():
-            return float(t[k] - t_excited), float(100 * np.median(err[k:]))
+    bad = np.concatenate([[0], np.cumsum(~ok)])
+    k = np.arange(start, max(start, t.size - need))
+    held = k[bad[k + need] == bad[k]]  # no sample outside the tolerance in [k, k + need)
+    if held.size:
+        k = int(held[0])
+        return float(t[k] - t_excited), float(100 * np.median(err[k:]))
     return float("nan"), float("nan")

@@ -12,16 +12,16 @@ of :mod:`slosh.gnc.notch`.  Errors read ``file: field = value: rule``.
 import dataclasses
 import os
 import re
-from importlib import resources
-import tomllib
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 from slosh.errors import InputError
-from slosh.vehicle.definition import TableReader, load, read_file, read_pitch_program, read_wind
+from slosh.gnc.autopilot import LoopConfig
+from slosh.vehicle.definition import TableReader, load, parse_toml, read_file, read_pitch_program, read_wind
 
-__all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "read_scenario", "resolve_scenario", "SCENARIO_DIR",
-           "MAX_SEED", "MAX_STEPS", "flight_bytes"]
+__all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "read_scenario", "resolve_scenario",
+           "SCENARIO_DIR", "MAX_SEED", "MAX_STEPS", "flight_bytes", "flight_steps", "machine_memory"]
 
 SCENARIO_DIR = resources.files("slosh") / "data" / "scenarios"
 
@@ -92,6 +92,9 @@ class Scenario:
     autopilot : dict
         Raw ``[autopilot]`` table for ``slosh.gnc.autopilot.LoopConfig.from_mapping``.
     notch : NotchOptions
+    flight_conditions : {"nominal", "flown"}
+        Where density, wind and aerodynamic coefficients come from: the nominal
+        trajectory, or the flown state (``Schedule.flown_conditions``).
     """
 
     name: str
@@ -103,14 +106,24 @@ class Scenario:
     nav_noise: float
     autopilot: dict
     notch: NotchOptions
+    flight_conditions: str = "nominal"
 
 
 def load_scenario(scenario):
     """Load and validate a scenario by name (``scenarios/<name>.toml``) or path.
 
+    Parameters
+    ----------
+    scenario : str or os.PathLike
+        A bare name (letters, digits, ``-``, ``_``) or a path.
+
+    Returns
+    -------
+    Scenario
+
     Raises
     ------
-    slosh.vehicle.definition.InputError
+    slosh.errors.InputError
         One line naming the file, the field, the value and the rule.
     """
     return loads_scenario(*read_scenario(scenario))
@@ -119,9 +132,19 @@ def load_scenario(scenario):
 def read_scenario(scenario):
     """Text, display label and name of a scenario file given by name or path.
 
+    Parameters
+    ----------
+    scenario : str or os.PathLike
+        As for :func:`load_scenario`.
+
+    Returns
+    -------
+    (str, str, str)
+        The file's text, its label in messages and its stem.
+
     Raises
     ------
-    slosh.vehicle.definition.InputError
+    slosh.errors.InputError
         If the file cannot be read, is not a regular file, is too large
         (:data:`slosh.vehicle.definition.MAX_FILE_BYTES`) or is not UTF-8.
     """
@@ -130,7 +153,17 @@ def read_scenario(scenario):
 
 
 def resolve_scenario(scenario):
-    """Path and display label of a scenario name (``scenarios/<name>.toml``) or path."""
+    """Path and display label of a scenario name (``scenarios/<name>.toml``) or path.
+
+    Parameters
+    ----------
+    scenario : str or os.PathLike
+
+    Returns
+    -------
+    (pathlib.Path or importlib.resources.abc.Traversable, str)
+        Where the file is, and its label in messages.
+    """
     text = str(scenario)
     if re.fullmatch(r"[A-Za-z0-9_-]+", text):
         return SCENARIO_DIR / f"{text}.toml", f"scenarios/{text}.toml"
@@ -143,11 +176,32 @@ def _span(vehicle):
     return float(vehicle.lumped.time[0]), float(vehicle.lumped.time[-1])
 
 
-def _memory():
+def machine_memory():
+    """Physical memory of this machine, bytes (8 GB if the system does not say).
+
+    Returns
+    -------
+    float
+    """
     try:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError, AttributeError):
         return 8e9
+
+
+def flight_steps(scenario):
+    """Loop steps of one flight of a scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+
+    Returns
+    -------
+    int
+    """
+    t_start, t_stop = _span(scenario.vehicle)
+    return int(round(((scenario.t_end or t_stop) - t_start) / scenario.dt))
 
 
 def flight_bytes(vehicle, steps):
@@ -171,15 +225,32 @@ def flight_bytes(vehicle, steps):
 
 
 def loads_scenario(text, label, name):
-    """Validate a scenario given as TOML text; ``label`` names it in errors.
+    """Validate a scenario given as TOML text.
 
     The ``[dispersions]`` and ``[montecarlo]`` tables of a campaign file are
-    allowed here and read by :mod:`slosh.campaign.dispersion`.
+    allowed here and read by :mod:`slosh.campaign.dispersion`. The limits of
+    ``docs/reliability.md`` (span, steps, memory, seed, the ``[autopilot]``
+    rules) are checked here, before any work.
+
+    Parameters
+    ----------
+    text : str
+        The TOML document.
+    label : str
+        The file's name in messages.
+    name : str
+        The scenario's name (the file's stem).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    slosh.errors.InputError
+        The first broken rule, in one line.
     """
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise InputError(label, "file", "<unparsable>", f"invalid TOML: {error}") from None
+    data = parse_toml(text, label)
     top = TableReader(label, "", data, ("vehicle",),
                   ("description", "simulation", "autopilot", "notch", "pitch_program", "wind",
                    "dispersions", "montecarlo"))
@@ -191,7 +262,8 @@ def loads_scenario(text, label, name):
         overrides["wind"] = read_wind(top)
     vehicle = dataclasses.replace(vehicle, **overrides)
 
-    sim = top.child("simulation", (), ("dt", "t_end", "seed", "nav_noise_deg")) if top.has("simulation") else None
+    sim = (top.child("simulation", (), ("dt", "t_end", "seed", "nav_noise_deg", "flight_conditions"))
+           if top.has("simulation") else None)
     get = lambda reader, key, default, **rule: reader.number(key, **rule) if reader and reader.has(key) else default  # noqa: E731
     period = vehicle.sensors.sample_period
     dt = get(sim, "dt", period, gt=0, le=0.05)
@@ -205,7 +277,7 @@ def loads_scenario(text, label, name):
         field = "t_end" if t_end else "dt"
         raise InputError(label, f"simulation.{field}", t_end or dt,
                          f"gives {steps:.4g} steps: at most {MAX_STEPS} per flight")
-    need, memory = flight_bytes(vehicle, steps), _memory()
+    need, memory = flight_bytes(vehicle, steps), machine_memory()
     if need > memory / 2:
         field = "t_end" if t_end else "dt"
         raise InputError(label, f"simulation.{field}", t_end or dt,
@@ -215,10 +287,14 @@ def loads_scenario(text, label, name):
     if seed > MAX_SEED:
         sim.fail("seed", f"must be <= {MAX_SEED} (64-bit)")
     nav_noise = get(sim, "nav_noise_deg", 0.01, ge=0) * 3.141592653589793 / 180
+    conditions = sim.string("flight_conditions") if sim and sim.has("flight_conditions") else "nominal"
+    if conditions not in ("nominal", "flown"):
+        sim.fail("flight_conditions", 'must be "nominal" or "flown"')
 
     autopilot = data.get("autopilot", {})
     if not isinstance(autopilot, dict):
         raise InputError(label, "autopilot", autopilot, "must be a table")
+    LoopConfig.from_mapping(autopilot | {"dt": dt}, label)  # checked now, not in a worker after the work began
 
     notch = NotchOptions()
     if top.has("notch"):
@@ -250,4 +326,4 @@ def loads_scenario(text, label, name):
                 n.fail("f_init", f"must be inside the band [{lo if lo is not None else 'prior'}, "
                                  f"{hi if hi is not None else 'prior'}] Hz")
     return Scenario(name=name, source=label, vehicle=vehicle, dt=dt, t_end=t_end, seed=seed,
-                    nav_noise=nav_noise, autopilot=autopilot, notch=notch)
+                    nav_noise=nav_noise, autopilot=autopilot, notch=notch, flight_conditions=conditions)

@@ -16,12 +16,13 @@ from slosh.gnc.design import design
 from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import rigid_margins, slosh_damping
 from slosh.output import write_folder
-from slosh.sim.closed_loop import CASES, Loop, run_cases
+from slosh.plant import Plant
+from slosh.sim.closed_loop import ADAPTIVE, CASES, Loop, run_cases
 from slosh.sim.metrics import (QUASI_STATIC_S, db, energy_db, estimator_accuracy, running_mean, slosh_band_rms,
                                slosh_energy, within)
 from slosh.vehicle.schedule import Schedule
 
-__all__ = ["Simulation", "simulate", "summary", "write", "timeseries"]
+__all__ = ["Simulation", "simulate", "flight_metrics", "summary", "write", "timeseries"]
 
 EXCITATION_M = 1e-3  # slosh displacement that counts as the first excitation
 SEGMENTS = 5  # flight segments of the energy reductions
@@ -41,6 +42,7 @@ class Simulation:
     flights : dict of str to slosh.sim.closed_loop.Flight
         One per case of :data:`slosh.sim.closed_loop.CASES`.
     backend : str
+        ``"compiled"`` or ``"numpy"``.
     """
 
     scenario: object
@@ -73,6 +75,57 @@ def simulate(scenario, backend="compiled", progress=None):
     gains = design(schedule, config)
     flights = run_cases(schedule, scenario, CASES, gains, config, backend=backend, progress=progress)
     return Simulation(scenario, schedule, config, gains, flights, backend)
+
+
+def flight_metrics(flight, modes, first_excitation_s=None, params=None):
+    """The per-run measures of one flight, as ``make sim`` and a Monte Carlo row report them.
+
+    Parameters
+    ----------
+    flight : slosh.sim.closed_loop.Flight
+    modes : int
+        Slosh modes of the plant.
+    first_excitation_s : float, optional
+        Start of the estimator's convergence clock (the PID-alone first
+        excitation); the frequency measures need it and an adaptive flight.
+    params : ndarray, shape ``(n_p, N)``, optional
+        The scheduled plant parameters along ``flight.t`` (``Plant.param_names``
+        order); the slosh energy needs their slosh masses and frequencies.
+
+    Returns
+    -------
+    dict
+        ``max_slosh_m`` (0 for ``rigid``), ``max_delta_deg``,
+        ``max_delta_rate_deg_s``, ``delta_band_rms_db`` (slosh-band RMS of
+        ``delta_cmd_p``; NaN without one 8 s window), ``reference_error_rms``,
+        ``slosh_energy_db`` (mean slosh mechanical energy, dB re 1 J),
+        ``frequency_error_pct``, ``convergence_time_s``,
+        ``within_10pct_after_20s`` (NaN unless measured), ``t_end_s``.
+    """
+    t = flight.t
+    act = flight.part("act")
+    x = flight.part("x")
+    plant = Plant(modes)
+    e, de = x[plant.index("e")], x[plant.index("de")]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        band = db(slosh_band_rms(t, flight.output("delta_cmd_p"), flight.slosh_frequency)) if t.size > 1 else np.nan
+    conv = err = share = float("nan")
+    if flight.case in ADAPTIVE and first_excitation_s is not None and t.size > 1:
+        conv, err = estimator_accuracy(t, flight.output("f_est"), flight.slosh_frequency, first_excitation_s)
+        late = t >= t[0] + WITHIN_AFTER_S
+        if late.any():
+            share = float(np.mean(within(flight.output("f_est")[late], flight.slosh_frequency[:, late], 0.10)))
+    energy = float("nan")
+    if params is not None:
+        p = params[:, :t.size]
+        energy = energy_db(slosh_energy(e, de, p[plant.index("m_s")], p[plant.index("omega_y")],
+                                        p[plant.index("omega_z")]))
+    return {"max_slosh_m": float(np.abs(e).max()) if flight.case != "rigid" else 0.0,
+            "max_delta_deg": float(np.degrees(np.abs(act[[0, 2]]).max())),
+            "max_delta_rate_deg_s": float(np.degrees(np.abs(act[[1, 3]]).max())), "delta_band_rms_db": band,
+            "reference_error_rms": float(np.sqrt(np.mean(flight.output("e") ** 2))),
+            "slosh_energy_db": energy, "frequency_error_pct": err, "convergence_time_s": conv,
+            "within_10pct_after_20s": share, "t_end_s": float(t[-1])}
 
 
 def _first_excitation(flight, modes):
@@ -150,7 +203,7 @@ def summary(sim):
         share = float(np.mean(within(fl.output("f_est")[late], fl.slosh_frequency[:, late], 0.10))) if late.any() else None
         estimates[case] = {"convergence_time_s": conv, "median_error_pct": err, "within_10pct_after_20s": share}
     times = sim.gains.t
-    margins = rigid_margins(sim.schedule, sim.gains, sim.config, times)
+    margins = sim.gains.margins or rigid_margins(sim.schedule, sim.gains, sim.config, times)
     rho = sim.scenario.notch.rho
     loops = {case: fl.loop for case, fl in f.items()}
     fixed_hz = float(np.arccos(-loops["fixed"].fixed_k0) / (2 * np.pi * sim.scenario.dt))
@@ -179,15 +232,14 @@ def summary(sim):
                                                                                    for v in worst]}
     per_case = {}
     for case, fl in f.items():
-        act = fl.part("act")
-        e_slosh = fl.part("x")[13:13 + 2 * modes]
+        m = flight_metrics(fl, modes)
         per_case[case] = {
-            "max_slosh_displacement_m": float(np.abs(e_slosh).max()) if case != "rigid" else 0.0,
-            "max_delta_deg": float(np.degrees(np.abs(act[[0, 2]]).max())),
-            "max_delta_rate_deg_s": float(np.degrees(np.abs(act[[1, 3]]).max())),
-            "reference_error_rms": float(np.sqrt(np.mean(fl.output("e") ** 2))),
+            "max_slosh_displacement_m": m["max_slosh_m"],
+            "max_delta_deg": m["max_delta_deg"],
+            "max_delta_rate_deg_s": m["max_delta_rate_deg_s"],
+            "reference_error_rms": m["reference_error_rms"],
             "slosh_energy_db": energy[case],
-            "t_end": float(fl.t[-1]),
+            "t_end": m["t_end_s"],
             "diverged": str(fl.divergence) if fl.divergence else None,
         }
     limits = sim.scenario.vehicle.actuator
@@ -239,8 +291,9 @@ def timeseries(sim):
     Returns
     -------
     header : list of str
-    blocks : list of (str, ndarray)
-        Per case its name and its rows, shape ``(N, len(header) - 1)``.
+        Column names: case, t, the states, the actuator, the loop outputs, the true slosh frequencies.
+    blocks : list of (str, numpy.ndarray)
+        Per case, its name and its rows, shape ``(steps, len(header) - 1)``.
     """
     names = sim.schedule.plant.state_names
     modes = sim.schedule.modes
@@ -286,10 +339,10 @@ def write(sim, out, figures=True):
         with open(tmp / "timeseries.csv", "w") as fh:
             fh.write(",".join(header) + "\n")
             for case, rows in blocks:
-                for row in rows:
-                    fh.write(case + "," + ",".join(f"{v:.9g}" for v in row) + "\n")
+                line = case + "," + ",".join(["%.9g"] * rows.shape[1]) + "\n"  # one format per row
+                fh.writelines(line % tuple(row) for row in rows.tolist())
         if figures:
             fig.write_all(sim, analysis, tmp)
         return data
 
-    return write_folder(out, fill)
+    return write_folder(out, fill, source="write", field="out")

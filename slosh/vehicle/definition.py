@@ -19,9 +19,9 @@ import math
 import os
 import re
 import stat
-from importlib import resources
 import tomllib
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -35,7 +35,10 @@ __all__ = [
     "MIN_FLIGHT_S",
     "MAX_FLIGHT_S",
     "MAX_THRUST_TO_WEIGHT",
+    "MAX_TANK_MODES",
     "read_file",
+    "parse_toml",
+    "MAX_KEY_DEPTH",
     "TableReader",
     "read_number",
     "read_pitch_program",
@@ -65,6 +68,9 @@ MAX_FILE_BYTES = 1 << 20
 #: Bounds of a vehicle's flight span (burn time, or the lumped table's span), s:
 #: the nominal trajectory is flown over it at 0.1 s steps before anything else.
 MIN_FLIGHT_S, MAX_FLIGHT_S = 1.0, 1000.0
+
+#: Most slosh modes of one tank.
+MAX_TANK_MODES = 100
 
 #: Largest thrust-to-weight ratio at lift-off accepted.
 MAX_THRUST_TO_WEIGHT = 100.0
@@ -506,7 +512,8 @@ class TableReader:
         items = self.table[key]
         if not isinstance(items, list) or not items:
             self.fail(key, "must be a non-empty array of tables")
-        return [TableReader(self.source, f"{self.name(key)}[{i}]", item, required, optional) for i, item in enumerate(items)]
+        return [TableReader(self.source, f"{self.name(key)}[{i}]", item, required, optional)
+                for i, item in enumerate(items)]
 
     def string(self, key):
         """The string at ``key``.
@@ -541,14 +548,16 @@ class TableReader:
         """
         return read_number(self.source, self.name(key), self.table[key], bounds)
 
-    def integer(self, key, minimum):
-        """The integer at ``key``, at least ``minimum``.
+    def integer(self, key, minimum, maximum=None):
+        """The integer at ``key``, at least ``minimum`` and at most ``maximum``.
 
         Parameters
         ----------
         key : str
             Key in the table.
         minimum : int
+        maximum : int, optional
+            No upper bound if omitted.
 
         Returns
         -------
@@ -559,6 +568,8 @@ class TableReader:
             self.fail(key, "must be an integer")
         if value < minimum:
             self.fail(key, f"must be >= {minimum}")
+        if maximum is not None and value > maximum:
+            self.fail(key, f"must be <= {maximum}")
         return value
 
     def array(self, key, length=None, increasing=False, **bounds):
@@ -685,21 +696,67 @@ def read_file(path, label):
     ------
     slosh.errors.InputError
         If the file cannot be read, is not a regular file (a FIFO or a device is
-        never opened, so it cannot block), exceeds :data:`MAX_FILE_BYTES` (reading
-        stops there) or is not UTF-8.
+        opened without blocking and never read), exceeds :data:`MAX_FILE_BYTES`
+        (reading stops there) or is not UTF-8.
     """
     try:
         if isinstance(path, (str, os.PathLike)):
-            mode = os.stat(path).st_mode
-            if not stat.S_ISREG(mode):
+            # non-blocking open, then a check of what was opened: a FIFO cannot block, a device is never read
+            fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                os.close(fd)
                 raise InputError(label, "file", str(path), "must be a regular file")
-        with path.open("rb") if not isinstance(path, (str, os.PathLike)) else open(path, "rb") as handle:
-            data = handle.read(MAX_FILE_BYTES + 1)
+            with os.fdopen(fd, "rb") as handle:
+                data = handle.read(MAX_FILE_BYTES + 1)
+        else:  # a resource inside an installed package
+            with path.open("rb") as handle:
+                data = handle.read(MAX_FILE_BYTES + 1)
     except OSError as error:
         raise InputError(label, "file", str(path), f"cannot be read ({error.strerror})") from None
     if len(data) > MAX_FILE_BYTES:
         raise InputError(label, "file", str(path), f"must be at most {MAX_FILE_BYTES} bytes")
     return _decode(data, label)
+
+
+#: Most segments of a dotted key (``a.b.c``): TOML parsers take time and memory quadratic in them.
+MAX_KEY_DEPTH = 64
+
+_QUOTED = re.compile(r'"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'')
+_NOT_KEY = re.compile(r"[^\w.\- \t]")
+
+
+def parse_toml(text, source):
+    """A TOML document as nested dicts, with the parser's failures as one line.
+
+    Parameters
+    ----------
+    text : str
+        The document; a leading byte-order mark is dropped.
+    source : str
+        The file's name in messages.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    slosh.errors.InputError
+        If the text is not TOML, nests too deeply for the parser, or holds a
+        dotted key of more than :data:`MAX_KEY_DEPTH` segments (refused before
+        parsing).
+    """
+    text = text.removeprefix("\ufeff")
+    for number, line in enumerate(text.splitlines(), start=1):
+        # a run of key characters and dots, quoted parts as one character: a float has one dot
+        if max(run.count(".") for run in _NOT_KEY.split(_QUOTED.sub("q", line))) >= MAX_KEY_DEPTH:
+            raise InputError(source, "file", f"line {number}", f"a dotted key of more than {MAX_KEY_DEPTH} segments")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise InputError(source, "file", "<unparsable>", f"invalid TOML: {error}") from None
+    except RecursionError:
+        raise InputError(source, "file", "<unparsable>", "nested too deeply") from None
 
 
 def _decode(data, source):
@@ -730,11 +787,7 @@ def loads(text, source="<string>", name="vehicle"):
     ------
     InputError
     """
-    text = _decode(text, source) if isinstance(text, bytes) else text.removeprefix("\ufeff")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise InputError(source, "file", "<unparsable>", f"invalid TOML: {error}") from None
+    data = parse_toml(_decode(text, source) if isinstance(text, bytes) else text, source)
     form = data.get("form", MISSING)
     if form == "physical":
         return _physical(source, name, data)
@@ -820,7 +873,8 @@ def read_wind(top):
 
 
 def _physical(source, name, data):
-    top = TableReader(source, "", data, ("form", "vehicle", "structure", "tanks", "engine", "aero") + _COMMON, _OPTIONAL)
+    top = TableReader(source, "", data, ("form", "vehicle", "structure", "tanks", "engine", "aero") + _COMMON,
+                      _OPTIONAL)
     body = top.child("vehicle", ("length", "diameter"))
     length = body.number("length", gt=0)
     diameter = body.number("diameter", gt=0)
@@ -856,7 +910,7 @@ def _physical(source, name, data):
             density=density,
             mass=mass,
             damping=tank.number("damping", ge=0, lt=1),
-            modes=tank.integer("modes", 1) if tank.has("modes") else 1,
+            modes=tank.integer("modes", 1, MAX_TANK_MODES) if tank.has("modes") else 1,
         )
         for i, other in enumerate(tanks):
             if new.bottom < other.bottom + other.length and other.bottom < new.bottom + new.length:
