@@ -606,7 +606,19 @@ def initial_state(loop, schedule, scenario):
 
 @dataclass(frozen=True)
 class Divergence:
-    """Where a flight left the physical envelope."""
+    """Where a flight left the physical envelope.
+
+    Attributes
+    ----------
+    t : float
+        Time, s.
+    state : str
+        Name of the state (or loop state) that left it.
+    value : float
+        Its value there.
+    rule : str
+        The envelope rule broken.
+    """
 
     t: float
     state: str
