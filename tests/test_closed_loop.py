@@ -2,9 +2,10 @@
 
 import dataclasses
 import json
-from pathlib import Path
 import subprocess
 import sys
+from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -14,7 +15,6 @@ from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
 from slosh.sim.closed_loop import _attitude_error, run, run_cases
 from slosh.sim.metrics import db, energy_db, running_mean, slosh_band_rms, slosh_energy, within
-from types import SimpleNamespace
 from slosh.sim.scenario import load_scenario, loads_scenario
 from slosh.vehicle.schedule import Schedule
 

@@ -4,12 +4,21 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy import signal
 
 from slosh.errors import InputError
-from slosh.gnc.notch import (AdaptiveNotch, FixedNotch, NotchBank, initial_state,
-                         notch_function, notch_settings, notch_update, state_names)
+from slosh.gnc.notch import (
+    AdaptiveNotch,
+    FixedNotch,
+    NotchBank,
+    initial_state,
+    notch_function,
+    notch_settings,
+    notch_update,
+    state_names,
+)
 
 DT = 0.01
 ESTIMATORS = [pytest.param(1, id="plain"), pytest.param(2, id="decimated")]

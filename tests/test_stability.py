@@ -6,18 +6,18 @@ from pathlib import Path
 
 import control
 import numpy as np
-from conftest import shared_schedule
 import pytest
+from conftest import shared_schedule
 from scipy.optimize import linear_sum_assignment
 
 from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.design import design
 from slosh.gnc.linear import linearize
 from slosh.gnc.notch import FixedNotch
-from slosh.vehicle.schedule import Schedule
 from slosh.gnc.placement import design_placement, lightest_damping
 from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import open_loop, rigid_margins, slosh_damping
+from slosh.vehicle.schedule import Schedule
 
 CONFIG = LoopConfig()
 TIMES = {"default": np.linspace(0.0, 149.0, 7), "textbook": np.array([0.0, 50.0, 100.0])}
@@ -200,8 +200,8 @@ def test_placement_does_no_harm_against_the_fixed_notch(name, omega_c):
     lin = linearize(schedule, placement.t)
     fixed_hz = float(np.min(schedule.params(schedule.t_start)[[schedule.param_names.index(f"omega_z{i}")
                                                                for i in range(1, schedule.modes + 1)]]) / (2 * np.pi))
-    fixed = min(lightest_damping(open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, gains.at(t), config, (fixed_hz,)),
-                                 config.dt, placement.f_top) for k, t in enumerate(placement.t))
+    fixed = min(lightest_damping(open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, gains.at(t), config,
+                                           (fixed_hz,)), config.dt, placement.f_top) for k, t in enumerate(placement.t))
     chosen = placement.damping[placement.candidates.index((placement.offset, placement.rho))].min()
     assert chosen >= fixed
     if name == "textbook":

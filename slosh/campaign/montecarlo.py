@@ -390,7 +390,8 @@ def _estimate_lines(rows, ok):
         return []
     return [f"Frequency estimate converged (within 3 % for 5 s after the first excitation) in {int(conv.sum())} of "
             f"{ok.size} runs; median error after convergence {np.nanmedian(rows['frequency_error_pct'][ok]):.2f} %; "
-            f"median share within 10 % of a mode after 20 s {100 * np.nanmedian(rows['within_10pct_after_20s'][ok]):.1f} %. "
+            "median share within 10 % of a mode after 20 s "
+            f"{100 * np.nanmedian(rows['within_10pct_after_20s'][ok]):.1f} %. "
             f"Slosh energy: median {np.nanmedian(rows['slosh_energy_db'][ok]):.2f} dB re 1 J.", ""]
 
 

@@ -44,7 +44,8 @@ Additions to the paper, all documented in ``docs/notch.md``:
   filters every sample, with ``K0 = -cos(offset w T_s)`` recomputed from the
   estimated frequency ``w`` and its own width ``notch_rho``: ``offset`` (1 by
   default) places the applied notch relative to the estimate
-  (:mod:`slosh.gnc.placement` designs both), and 0 applies no filter. ``decimate = 1`` is the paper's plain form, the estimator sharing
+  (:mod:`slosh.gnc.placement` designs both), and 0 applies no filter.
+  ``decimate = 1`` is the paper's plain form, the estimator sharing
   the notch's own ``x``.
 
 The one-sample update :func:`notch_update` is a pure function of (state, u, y_m,
@@ -313,7 +314,8 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, pr
         raise InputError(source, "notch.offset", offset, f"offset * f_max must be below Nyquist ({0.5 / dt:g} Hz)")
     notch_rho = rho if notch_rho is None else num("notch_rho", notch_rho, "must be in (0, 1)", lambda v: 0 < v < 1)
     if decimate == 1 and notch_rho != rho:
-        raise InputError(source, "notch.notch_rho", notch_rho, "must equal rho with decimate = 1 (the estimator is the notch)")
+        raise InputError(source, "notch.notch_rho", notch_rho,
+                         "must equal rho with decimate = 1 (the estimator is the notch)")
     input_limit = num("input_limit", input_limit, "must be > 0 rad/s", lambda v: v > 0)
     # Same -3 dB width in hertz at the estimator rate: tan(B/2) = (1-rho)/(1+rho).
     half_width = math.atan((1 - rho) / (1 + rho)) * decimate
@@ -393,7 +395,8 @@ def initial_state(settings, f_init):
     """
     s = settings
     if isinstance(f_init, bool) or not isinstance(f_init, numbers.Real) or not s.f_min <= f_init <= s.f_max:
-        raise InputError("initial_state", "notch.f_init", f_init, f"must be inside the band [{s.f_min:g}, {s.f_max:g}] Hz")
+        raise InputError("initial_state", "notch.f_init", f_init,
+                         f"must be inside the band [{s.f_min:g}, {s.f_max:g}] Hz")
     state = dict.fromkeys(state_names(s), 0.0)
     if s.decimate == 1:
         state["k0"] = _k_of(f_init, s.dt)

@@ -47,7 +47,8 @@ def plant_zoh(pitch_tf, actuator, dt):
     """
     wa, za = actuator.natural_frequency, actuator.damping
     num, den = control.tfdata(pitch_tf)
-    g = control.ss(control.tf(np.trim_zeros(np.ravel(num[0][0]), "f"), np.ravel(den[0][0]))) * control.ss(control.tf([wa**2], [1, 2 * za * wa, wa**2]))
+    g = (control.ss(control.tf(np.trim_zeros(np.ravel(num[0][0]), "f"), np.ravel(den[0][0])))
+         * control.ss(control.tf([wa**2], [1, 2 * za * wa, wa**2])))
     n = g.nstates
     A = np.block([[g.A, np.zeros((n, 1))], [g.C, np.zeros((1, 1))]])
     B = np.vstack([g.B, g.D])

@@ -88,7 +88,8 @@ def _fig6(sim, path):
     fig, ax = plt.subplots(figsize=(10, 4.5))
     t = sim.flights["adaptive"].t
     for i, label in enumerate(sim.schedule.mode_labels):
-        ax.plot(t, sim.flights["adaptive"].slosh_frequency[i], "k--" if i == 0 else "k:", lw=1.2, label=f"true: {label}")
+        ax.plot(t, sim.flights["adaptive"].slosh_frequency[i], "k--" if i == 0 else "k:", lw=1.2,
+                label=f"true: {label}")
     for case, what in (("paper", "paper's estimate"), ("adaptive", "adaptive estimate")):
         fl = sim.flights[case]
         ax.plot(fl.t, fl.output("f_est"), color=_COLOURS[case], lw=1.0, label=what)

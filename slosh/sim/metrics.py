@@ -18,7 +18,8 @@
 import numpy as np
 from scipy import signal as sps
 
-__all__ = ["slosh_energy", "running_mean", "energy_db", "QUASI_STATIC_S", "slosh_band_rms", "db", "estimator_accuracy", "within", "WINDOW_S", "HOP_S"]
+__all__ = ["slosh_energy", "running_mean", "energy_db", "QUASI_STATIC_S", "slosh_band_rms", "db", "estimator_accuracy",
+           "within", "WINDOW_S", "HOP_S"]
 
 WINDOW_S = 8.0  # s: resolves 0.125 Hz, a sixth of the band at 0.7 Hz
 QUASI_STATIC_S = 4.0  # s: several periods of the slosh (0.5-1.5 Hz), short against the wind's change

@@ -193,14 +193,16 @@ def summary(sim):
     for lo, hi in zip(edges[:-1], edges[1:]):
         seg = {case: energy_db(e[(t >= lo) & (t <= hi)]) for case, (t, e) in histories.items()}
         segments.append({"span_s": [float(lo), float(hi)], "slosh_energy_db": seg,
-                         **{f"slosh_energy_adaptive_vs_{c}": seg[c] - seg["adaptive"] for c in ("pid", "fixed", "paper")}})
+                         **{f"slosh_energy_adaptive_vs_{c}": seg[c] - seg["adaptive"]
+                            for c in ("pid", "fixed", "paper")}})
     t_x = _first_excitation(f["pid"], modes)
     estimates = {}
     for case in ("paper", "adaptive"):
         fl = f[case]
         conv, err = estimator_accuracy(fl.t, fl.output("f_est"), fl.slosh_frequency, t_x)
         late = fl.t >= fl.t[0] + WITHIN_AFTER_S
-        share = float(np.mean(within(fl.output("f_est")[late], fl.slosh_frequency[:, late], 0.10))) if late.any() else None
+        share = (float(np.mean(within(fl.output("f_est")[late], fl.slosh_frequency[:, late], 0.10)))
+                 if late.any() else None)
         estimates[case] = {"convergence_time_s": conv, "median_error_pct": err, "within_10pct_after_20s": share}
     times = sim.gains.t
     margins = sim.gains.margins or rigid_margins(sim.schedule, sim.gains, sim.config, times)
@@ -228,8 +230,8 @@ def summary(sim):
         worst[~flown_at] = np.nan  # not flown (diverged before)
         ok = before & np.isfinite(worst)
         flown_report[case] = {"min_to_5s_before_burnout": float(np.min(worst[ok])) if ok.any() else None,
-                              "t_s": [float(t) for t in times], "min_over_modes": [None if not np.isfinite(v) else float(v)
-                                                                                   for v in worst]}
+                              "t_s": [float(t) for t in times],
+                              "min_over_modes": [float(v) if np.isfinite(v) else None for v in worst]}
     per_case = {}
     for case, fl in f.items():
         m = flight_metrics(fl, modes)
@@ -262,7 +264,8 @@ def summary(sim):
         },
         "slosh_damping": {case: float(np.nanmin(d.damping[before])) for case, d in damping.items()},
         "slosh_damping_flown": flown_report,
-        "notch": {"band_hz": [ad.f_min, ad.f_max], "f_init_hz": loops["adaptive"].f_init, "offset": ad.offset, "notch_rho": ad.notch_rho,
+        "notch": {"band_hz": [ad.f_min, ad.f_max], "f_init_hz": loops["adaptive"].f_init, "offset": ad.offset,
+                  "notch_rho": ad.notch_rho,
                   "fixed_hz": fixed_hz},
         "estimate": estimates,
         "frequency_error_pct_median": estimates["adaptive"]["median_error_pct"],
