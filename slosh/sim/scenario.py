@@ -17,7 +17,6 @@ from importlib import resources
 from pathlib import Path
 
 from slosh.errors import InputError
-from slosh.gnc.autopilot import LoopConfig
 from slosh.vehicle.definition import TableReader, load, parse_toml, read_file, read_pitch_program, read_wind
 
 __all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "read_scenario", "resolve_scenario",
@@ -277,6 +276,8 @@ def loads_scenario(text, label, name):
     autopilot = data.get("autopilot", {})
     if not isinstance(autopilot, dict):
         raise InputError(label, "autopilot", autopilot, "must be a table")
+    from slosh.gnc.autopilot import LoopConfig  # here: the command line's start-up need not import scipy.signal
+
     LoopConfig.from_mapping(autopilot | {"dt": dt}, label)  # checked now, not in a worker after the work began
 
     notch = NotchOptions()
