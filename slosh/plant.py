@@ -122,23 +122,33 @@ class Plant:
             raise ValueError(f"Plant(modes={self.modes}).params: " + "; ".join(parts))
         return np.array([values[n] for n in self.param_names], dtype=float)
 
-    def _arrays(self, method, **arrays):
-        """The arguments as float arrays of shape ``(n,)`` or ``(n, N)`` with one ``N``, else InputError."""
-        sizes = {"x": len(self.state_names), "u": len(self.input_names), "p": len(self.param_names)}
-        out, batch = [], set()
-        for name, value in arrays.items():
-            try:
-                a = np.asarray(value, dtype=float)
-            except (TypeError, ValueError):
-                raise InputError(f"Plant.{method}", name, value, "must be an array of numbers") from None
-            if a.ndim not in (1, 2) or a.shape[0] != sizes[name]:
-                raise InputError(f"Plant.{method}", f"{name}.shape", a.shape,
+    @cached_property
+    def _sizes(self):
+        return {"x": len(self.state_names), "u": len(self.input_names), "p": len(self.param_names)}
+
+    def _arrays(self, method, names, values):
+        """``values`` as float arrays of shape ``(n,)`` or ``(n, N)`` with one ``N``, else InputError.
+
+        Cheap on the common case (float arrays already), since the NumPy flight calls it every step.
+        """
+        sizes, out, batch = self._sizes, [], None
+        for name, value in zip(names, values):
+            a = value if type(value) is np.ndarray and value.dtype == np.float64 else None
+            if a is None:
+                try:
+                    a = np.asarray(value, dtype=float)
+                except (TypeError, ValueError):
+                    raise InputError(f"Plant.{method}", name, value, "must be an array of numbers") from None
+            shape = a.shape
+            if not 1 <= len(shape) <= 2 or shape[0] != sizes[name]:
+                raise InputError(f"Plant.{method}", f"{name}.shape", shape,
                                  f"must be ({sizes[name]},) or ({sizes[name]}, N)")
-            if a.ndim == 2:
-                batch.add(a.shape[1])
+            if len(shape) == 2:
+                if batch is not None and shape[1] != batch:
+                    raise InputError(f"Plant.{method}", "batch", sorted({batch, shape[1]}),
+                                     "every argument's N must be the same")
+                batch = shape[1]
             out.append(a)
-        if len(batch) > 1:
-            raise InputError(f"Plant.{method}", "batch", sorted(batch), "every argument's N must be the same")
         return out
 
     def rhs(self, x, u, p):
@@ -161,7 +171,7 @@ class Plant:
         slosh.errors.InputError
             If a shape is wrong.
         """
-        return self._numpy.rhs(*self._arrays("rhs", x=x, u=u, p=p))
+        return self._numpy.rhs(*self._arrays("rhs", "xup", (x, u, p)))
 
     def mass_matrix(self, x, p):
         """Mass matrix ``M(e)`` for ``nu = [V, omega, de]``.
@@ -180,7 +190,7 @@ class Plant:
         slosh.errors.InputError
             If a shape is wrong.
         """
-        return self._numpy.mass_matrix(*self._arrays("mass_matrix", x=x, p=p))
+        return self._numpy.mass_matrix(*self._arrays("mass_matrix", "xp", (x, p)))
 
     def forcing(self, x, u, p):
         """Forcing ``f`` of ``M nu_dot = f``.
@@ -199,7 +209,7 @@ class Plant:
         slosh.errors.InputError
             If a shape is wrong.
         """
-        return self._numpy.forcing(*self._arrays("forcing", x=x, u=u, p=p))
+        return self._numpy.forcing(*self._arrays("forcing", "xup", (x, u, p)))
 
     def dcm(self, x):
         """Attitude matrix ``C(q)`` of the state's quaternion, rotating body components into inertial ones.
@@ -245,7 +255,7 @@ class Plant:
         slosh.errors.InputError
             If ``p`` has the wrong shape.
         """
-        (p,) = self._arrays("pitch_state_space", p=p)
+        (p,) = self._arrays("pitch_state_space", "p", (p,))
         return self._numpy.pitch_state_space(p, u0)
 
     @property
