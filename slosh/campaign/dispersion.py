@@ -109,7 +109,17 @@ class Distribution:
     choices: tuple | None = None
 
     def sample(self, rng):
-        """One value drawn with ``rng`` (a ``numpy.random.Generator``)."""
+        """One value of the distribution.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+
+        Returns
+        -------
+        float or int
+            An int for ``noise_seed``.
+        """
         integer = base_name(self.name) == "noise_seed"
         if self.kind == "choices":
             return self.choices[int(rng.integers(len(self.choices)))]
@@ -319,12 +329,40 @@ def _stream(seed, i, name):
 
 
 def draw(campaign, seed, i):
-    """The dispersed values of run ``i``: ``{name: value}`` in file order."""
+    """The dispersed values of one run.
+
+    Parameters
+    ----------
+    campaign : Campaign
+    seed : int
+        Campaign seed.
+    i : int
+        Run index.
+
+    Returns
+    -------
+    dict
+        ``{name: value}`` in file order; each from its own stream
+        ``default_rng([seed, i, crc32(name)])``.
+    """
     return {d.name: d.sample(_stream(seed, i, d.name)) for d in campaign.dispersions}
 
 
 def noise_rng(values, seed, i):
-    """Generator of run ``i``'s sensor noise: ``noise_seed`` if dispersed, else the run's own stream."""
+    """Generator of one run's sensor noise.
+
+    Parameters
+    ----------
+    values : dict
+        The run's draw (:func:`draw`).
+    seed, i : int
+        Campaign seed and run index.
+
+    Returns
+    -------
+    numpy.random.Generator
+        From ``noise_seed`` if dispersed, else the run's own ``"noise"`` stream.
+    """
     if "noise_seed" in values:
         return np.random.default_rng(values["noise_seed"])
     return _stream(seed, i, "noise")

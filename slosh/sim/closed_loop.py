@@ -26,6 +26,7 @@ In signal order at step ``k`` (``docs/simulation.md``):
    second-order TVC actuator with its rate and position limits.
 """
 
+import dataclasses
 from dataclasses import dataclass
 from functools import lru_cache
 from types import SimpleNamespace
@@ -68,7 +69,18 @@ def _numpy_ops(plant):
 
 
 def casadi_ops(plant):
-    """The operations namespace that runs :func:`step` on ``casadi.SX`` with ``plant``."""
+    """The operations namespace that runs :func:`step` on ``casadi.SX``.
+
+    Parameters
+    ----------
+    plant : slosh.plant.Plant
+
+    Returns
+    -------
+    types.SimpleNamespace
+        The notch's CasADi operations, ``rhs`` (``plant.casadi_rhs``), ``concat``,
+        ``sin`` and ``sqrt``.
+    """
     return SimpleNamespace(**vars(notch_mod.CASADI_OPS), rhs=plant.casadi_rhs,
                            concat=lambda parts: ca.vertcat(*parts), sin=ca.sin, sqrt=ca.sqrt)
 
@@ -136,7 +148,17 @@ class Loop:
     OUTPUTS = ("delta_cmd_p", "delta_cmd_y", "y", "y_m", "e", "k0", "f_est", "f_notch")
 
     def input_rows(self, name):
-        """Row indices of one part (``"p"``, ``"gyro"``, ...) of the per-step inputs."""
+        """Row indices of one part of the per-step inputs.
+
+        Parameters
+        ----------
+        name : str
+            A name of :attr:`input_layout` (``"p"``, ``"gyro"``, ...).
+
+        Returns
+        -------
+        ndarray of int, shape ``(size,)``
+        """
         return _split(np.arange(_size(self.input_layout)), self.input_layout)[name]
 
 
@@ -201,7 +223,23 @@ def _clip_actuator(loop, act, ops):
 
 
 def step(loop, state, inputs, ops):
-    """Advance the loop by one sample; returns ``(new_state, outputs)`` (see ``Loop.OUTPUTS``)."""
+    """Advance the loop by one sample.
+
+    Parameters
+    ----------
+    loop : Loop
+    state : sequence, length ``sum of Loop.state_layout``
+        Loop state (numpy array or ``casadi.SX`` column).
+    inputs : sequence, length ``sum of Loop.input_layout``
+        This step's inputs.
+    ops : SimpleNamespace
+        NumPy operations with the plant, or :func:`casadi_ops`.
+
+    Returns
+    -------
+    new_state : same kind as ``state``
+    outputs : same kind, length ``len(Loop.OUTPUTS)``
+    """
     s = _split(state, loop.state_layout)
     i = _split(inputs, loop.input_layout)
     x, p, dt = s["x"], i["p"], loop.dt
@@ -273,6 +311,14 @@ def reference_matrices(schedule, t, loop):
     ``w`` is driven by ``q - q_nom`` so the nominal turn of the trajectory does
     not count as angle of attack.
 
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+    t : ndarray, shape ``(N,)``
+        Flight times, s.
+    loop : Loop
+        Its actuator and ``dt``.
+
     Returns
     -------
     phi : ndarray, shape ``(N, 5, 5)``
@@ -337,16 +383,17 @@ def make_loop(case, schedule, scenario, config, gains=None):
     elif case == "adaptive":
         common = dict(rho=opts.rho, lam=opts.lam, f_min=f_min, f_max=f_max, decimate=opts.decimate,
                       prefilter_order=opts.prefilter_order, snr_min=opts.snr_min, relax_time=opts.relax_time,
-                      source=src)
+                      est_width=min(notch_mod.notch_width(opts.rho, scenario.dt), (f_max - f_min) / 4), source=src)
         settings = notch_mod.notch_settings(scenario.dt, **common)  # validated before the design's work
-        offset = opts.offset
+        offset, width = opts.offset, opts.rho
         if offset is None:
             if gains is None:
                 from slosh.gnc.design import design
 
                 gains = design(schedule, config)
-            offset = design_placement(schedule, gains, config, prior, opts.rho).offset
-        settings = notch_mod.notch_settings(scenario.dt, offset=offset, **common)
+            placement = design_placement(schedule, gains, config, prior)
+            offset, width = placement.offset, placement.rho
+        settings = notch_mod.notch_settings(scenario.dt, offset=offset, notch_rho=width, **common)
     f_init = opts.f_init if opts.f_init is not None else min(max(prior.f_init, f_min), f_max)
     if settings is not None and not f_min <= f_init <= f_max:
         raise InputError(src, "notch.f_init", f_init, f"must be inside the band [{f_min:g}, {f_max:g}] Hz")
@@ -361,7 +408,16 @@ def make_loop(case, schedule, scenario, config, gains=None):
 
 
 def lift_off_frequency(schedule):
-    """Lowest tank slosh frequency at lift-off, Hz."""
+    """Lowest tank slosh frequency at lift-off, Hz (the fixed notch's).
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+
+    Returns
+    -------
+    float
+    """
     p = schedule.params(schedule.t_start)
     return float(min(p[schedule.param_names.index(f"omega_z{i}")] for i in range(1, schedule.modes + 1))
                  / (2 * np.pi))
@@ -520,7 +576,20 @@ def case_inputs(fi, loop):
 
 
 def initial_state(loop, schedule, scenario):
-    """The loop state at lift-off: on the pad, vertical, everything at rest."""
+    """The loop state at lift-off: on the pad, vertical, everything at rest.
+
+    Parameters
+    ----------
+    loop : Loop
+    schedule : slosh.vehicle.schedule.Schedule
+    scenario : slosh.sim.scenario.Scenario
+        Its ``[notch] f_init`` starts the adaptive notch (default: the lift-off frequency).
+
+    Returns
+    -------
+    ndarray, shape ``(n_s,)``
+        Laid out by ``Loop.state_layout``.
+    """
     theta0 = float(schedule.theta(schedule.t_start))
     x = np.zeros(loop.n_x)
     x[3], x[5] = np.cos(theta0 / 2), np.sin(theta0 / 2)
@@ -576,11 +645,31 @@ class Flight:
     divergence: Divergence | None = None
 
     def part(self, name):
-        """Rows of one part of the loop state (``"x"``, ``"act"``, ...)."""
+        """Rows of one part of the loop state.
+
+        Parameters
+        ----------
+        name : str
+            A name of ``Loop.state_layout`` (``"x"``, ``"act"``, ...).
+
+        Returns
+        -------
+        ndarray, shape ``(size, N)``
+        """
         return _split(self.states, self.loop.state_layout)[name]
 
     def output(self, name):
-        """One row of ``outputs`` by its name in ``Loop.OUTPUTS``."""
+        """One row of ``outputs``.
+
+        Parameters
+        ----------
+        name : str
+            A name of ``Loop.OUTPUTS``.
+
+        Returns
+        -------
+        ndarray, shape ``(N,)``
+        """
         return self.outputs[Loop.OUTPUTS.index(name)]
 
 
@@ -680,7 +769,21 @@ def fly_chunks(function, x0, inputs, progress=None, out=None):
 
 
 def step_function(loop, ops, name):
-    """:func:`step` as ``casadi.Function(name, [state, inputs], [new_state, outputs])`` on SX."""
+    """:func:`step` as one ``casadi.Function`` on SX.
+
+    Parameters
+    ----------
+    loop : Loop
+    ops : types.SimpleNamespace
+        From :func:`casadi_ops`.
+    name : str
+        The function's name (a C identifier).
+
+    Returns
+    -------
+    casadi.Function
+        ``(state (n_s,), inputs (n_in,)) -> (new_state (n_s,), outputs (len(Loop.OUTPUTS),))``.
+    """
     state = ca.SX.sym("state", _size(loop.state_layout))
     inputs = ca.SX.sym("inputs", _size(loop.input_layout))
     new, out = step(loop, state, inputs, ops)
@@ -766,6 +869,9 @@ def _numpy_flight(loop, plant, x0, inputs, progress):
 def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_end=None, progress=None):
     """Fly several cases of one scenario, sharing their per-step inputs.
 
+    On the compiled backend the cases that run the same step code (``rigid`` and
+    ``pid``: the same loop, different inputs) fly as one batch through ``map``.
+
     Parameters
     ----------
     schedule : slosh.vehicle.schedule.Schedule
@@ -791,18 +897,32 @@ def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_en
     t_end = t_end or scenario.t_end or schedule.t_end
     shared = flight_inputs(schedule, scenario, loops[0], gains, t_end) if loops else None
     flights = {}
+    if backend == "numpy":
+        for loop in loops:
+            fi = case_inputs(shared, loop)
+            report = (lambda f, c=loop.case: progress(c, f)) if progress else None
+            states, outputs = _numpy_flight(loop, schedule.plant, initial_state(loop, schedule, scenario),
+                                            fi.inputs, report)
+            flights[loop.case] = finish(loop, schedule.plant, fi, states, outputs)
+        return flights
+    groups = {}  # cases that run the same step code fly as one batch
     for loop in loops:
-        fi = case_inputs(shared, loop)
-        x0 = initial_state(loop, schedule, scenario)
-        report = (lambda f, c=loop.case: progress(c, f)) if progress else None
-        if backend == "compiled":
-            states, outputs = fly_chunks(compiled_flight(loop, schedule.plant), x0[None, :],
-                                         np.ascontiguousarray(fi.inputs.T)[None], report)
-            states, outputs = np.ascontiguousarray(states[0].T), np.ascontiguousarray(outputs[0].T)
-        else:
-            states, outputs = _numpy_flight(loop, schedule.plant, x0, fi.inputs, report)
-        flights[loop.case] = finish(loop, schedule.plant, fi, states, outputs)
-    return flights
+        groups.setdefault(_step_code(loop), []).append(loop)
+    for code, members in groups.items():
+        fis = [case_inputs(shared, loop) for loop in members]
+        report = (lambda f, m=members: [progress(loop.case, f) for loop in m]) if progress else None
+        states, outputs = fly_chunks(compiled_flight(code, schedule.plant, len(members)),
+                                     np.stack([initial_state(loop, schedule, scenario) for loop in members]),
+                                     np.stack([fi.inputs.T for fi in fis]), report)
+        for b, (loop, fi) in enumerate(zip(members, fis)):
+            flights[loop.case] = finish(loop, schedule.plant, fi, np.ascontiguousarray(states[b].T),
+                                        np.ascontiguousarray(outputs[b].T))
+    return {case: flights[case] for case in cases}
+
+
+def _step_code(loop):
+    """The loop whose compiled step a case runs: ``rigid`` is ``pid``'s step (its inputs differ)."""
+    return dataclasses.replace(loop, case="pid") if loop.case == "rigid" else loop
 
 
 def run(schedule, scenario, case, gains, config, backend="compiled", t_end=None, progress=None):

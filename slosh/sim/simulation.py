@@ -16,8 +16,10 @@ from slosh.gnc.design import design
 from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import rigid_margins, slosh_damping
 from slosh.output import write_folder
-from slosh.sim.closed_loop import CASES, Loop, run_cases
-from slosh.sim.metrics import db, energy_db, estimator_accuracy, slosh_band_rms, slosh_energy, within
+from slosh.plant import Plant
+from slosh.sim.closed_loop import ADAPTIVE, CASES, Loop, run_cases
+from slosh.sim.metrics import (QUASI_STATIC_S, db, energy_db, estimator_accuracy, running_mean, slosh_band_rms,
+                               slosh_energy, within)
 from slosh.vehicle.schedule import Schedule
 
 __all__ = ["Simulation", "simulate", "flight_metrics", "summary", "write", "timeseries"]
@@ -75,7 +77,7 @@ def simulate(scenario, backend="compiled", progress=None):
     return Simulation(scenario, schedule, config, gains, flights, backend)
 
 
-def flight_metrics(flight, modes, first_excitation_s=None):
+def flight_metrics(flight, modes, first_excitation_s=None, params=None):
     """The per-run measures of one flight, as ``make sim`` and a Monte Carlo row report them.
 
     Parameters
@@ -86,6 +88,9 @@ def flight_metrics(flight, modes, first_excitation_s=None):
     first_excitation_s : float, optional
         Start of the estimator's convergence clock (the PID-alone first
         excitation); the frequency measures need it and an adaptive flight.
+    params : ndarray, shape ``(n_p, N)``, optional
+        The scheduled plant parameters along ``flight.t`` (``Plant.param_names``
+        order); the slosh energy needs their slosh masses and frequencies.
 
     Returns
     -------
@@ -93,22 +98,34 @@ def flight_metrics(flight, modes, first_excitation_s=None):
         ``max_slosh_m`` (0 for ``rigid``), ``max_delta_deg``,
         ``max_delta_rate_deg_s``, ``delta_band_rms_db`` (slosh-band RMS of
         ``delta_cmd_p``; NaN without one 8 s window), ``reference_error_rms``,
-        ``frequency_error_pct``, ``convergence_time_s`` (NaN unless measured),
-        ``t_end_s``.
+        ``slosh_energy_db`` (mean slosh mechanical energy, dB re 1 J),
+        ``frequency_error_pct``, ``convergence_time_s``,
+        ``within_10pct_after_20s`` (NaN unless measured), ``t_end_s``.
     """
     t = flight.t
     act = flight.part("act")
-    e = flight.part("x")[13:13 + 2 * modes]
+    x = flight.part("x")
+    plant = Plant(modes)
+    e, de = x[plant.index("e")], x[plant.index("de")]
     with np.errstate(divide="ignore", invalid="ignore"):
         band = db(slosh_band_rms(t, flight.output("delta_cmd_p"), flight.slosh_frequency)) if t.size > 1 else np.nan
-    conv = err = float("nan")
-    if flight.case == "adaptive" and first_excitation_s is not None and t.size > 1:
+    conv = err = share = float("nan")
+    if flight.case in ADAPTIVE and first_excitation_s is not None and t.size > 1:
         conv, err = estimator_accuracy(t, flight.output("f_est"), flight.slosh_frequency, first_excitation_s)
+        late = t >= t[0] + WITHIN_AFTER_S
+        if late.any():
+            share = float(np.mean(within(flight.output("f_est")[late], flight.slosh_frequency[:, late], 0.10)))
+    energy = float("nan")
+    if params is not None:
+        p = params[:, :t.size]
+        energy = energy_db(slosh_energy(e, de, p[plant.index("m_s")], p[plant.index("omega_y")],
+                                        p[plant.index("omega_z")]))
     return {"max_slosh_m": float(np.abs(e).max()) if flight.case != "rigid" else 0.0,
             "max_delta_deg": float(np.degrees(np.abs(act[[0, 2]]).max())),
             "max_delta_rate_deg_s": float(np.degrees(np.abs(act[[1, 3]]).max())), "delta_band_rms_db": band,
             "reference_error_rms": float(np.sqrt(np.mean(flight.output("e") ** 2))),
-            "frequency_error_pct": err, "convergence_time_s": conv, "t_end_s": float(t[-1])}
+            "slosh_energy_db": energy, "frequency_error_pct": err, "convergence_time_s": conv,
+            "within_10pct_after_20s": share, "t_end_s": float(t[-1])}
 
 
 def _first_excitation(flight, modes):
@@ -118,13 +135,18 @@ def _first_excitation(flight, modes):
 
 
 def _energy(sim, flight):
-    """Slosh energy history of a flight with the scheduled masses (as flown) and frequencies, J."""
+    """Slosh energy history of a flight with the scheduled masses (as flown) and frequencies, and its
+    quasi-static part, J."""
     names, modes = sim.schedule.param_names, sim.schedule.modes
     p = sim.schedule.params(flight.t)
     rows = lambda key: p[[names.index(f"{key}{i}") for i in range(1, modes + 1)]]  # noqa: E731
     mass = rows("m_s") * (1e-6 if flight.case == "rigid" else 1.0)
     x = flight.part("x")
-    return slosh_energy(x[13:13 + 2 * modes], x[13 + 2 * modes:13 + 4 * modes], mass, rows("omega_y"), rows("omega_z"))
+    e = x[13:13 + 2 * modes]
+    total = slosh_energy(e, x[13 + 2 * modes:13 + 4 * modes], mass, rows("omega_y"), rows("omega_z"))
+    n = max(1, int(round(QUASI_STATIC_S / sim.scenario.dt)))
+    static = slosh_energy(running_mean(e, n), 0 * e, mass, rows("omega_y"), rows("omega_z"))
+    return total, static
 
 
 def _flown_notches(flight, times):
@@ -155,15 +177,17 @@ def summary(sim):
     # the same span for every case: up to the earliest end (a diverged case ends early)
     t_end = min(fl.t[-1] for fl in f.values())
     t0 = float(f["rigid"].t[0])
-    band, energy, histories = {}, {}, {}
+    band, energy, quasi_static, histories = {}, {}, {}, {}
     for case, fl in f.items():
         keep = fl.t <= t_end
         band[case] = {
             "q": db(slosh_band_rms(fl.t[keep], fl.part("x")[11][keep], fl.slosh_frequency[:, keep])),
             "delta": db(slosh_band_rms(fl.t[keep], fl.output("delta_cmd_p")[keep], fl.slosh_frequency[:, keep])),
         }
-        histories[case] = (fl.t[keep], _energy(sim, fl)[keep])
+        total, static = _energy(sim, fl)
+        histories[case] = (fl.t[keep], total[keep])
         energy[case] = energy_db(histories[case][1])
+        quasi_static[case] = energy_db(static[keep])
     edges = np.linspace(t0, t_end, SEGMENTS + 1)
     segments = []
     for lo, hi in zip(edges[:-1], edges[1:]):
@@ -184,16 +208,17 @@ def summary(sim):
     loops = {case: fl.loop for case, fl in f.items()}
     fixed_hz = float(np.arccos(-loops["fixed"].fixed_k0) / (2 * np.pi * sim.scenario.dt))
     prior = slosh_prior(sim.schedule)
-    offset = loops["adaptive"].notch_settings.offset
+    offset, width = loops["adaptive"].notch_settings.offset, loops["adaptive"].notch_settings.notch_rho
     damping = {
         "pid": slosh_damping(sim.schedule, sim.gains, sim.config, times, None, rho),
         "fixed": slosh_damping(sim.schedule, sim.gains, sim.config, times, fixed_hz, rho),
         "paper": slosh_damping(sim.schedule, sim.gains, sim.config, times, "tracking", rho,
                                band=(loops["paper"].notch_settings.f_min, loops["paper"].notch_settings.f_max)),
         "adaptive": slosh_damping(sim.schedule, sim.gains, sim.config, times,
-                                  [(offset * fk,) for fk in prior.at(times)], rho),
+                                  [(offset * fk,) for fk in prior.at(times)], width),
     }
-    flown = {case: slosh_damping(sim.schedule, sim.gains, sim.config, times, _flown_notches(f[case], times), rho)
+    flown = {case: slosh_damping(sim.schedule, sim.gains, sim.config, times, _flown_notches(f[case], times),
+                                 width if case == "adaptive" else rho)
              for case in ("pid", "fixed", "paper", "adaptive")}
     before = times <= sim.schedule.t_end - 5.0
     flown_report = {}
@@ -224,6 +249,7 @@ def summary(sim):
         "backend": sim.backend,
         "span_s": [t0, float(t_end)],
         "slosh_energy_db": energy,
+        "slosh_energy_quasi_static_db": quasi_static,
         "slosh_band_rms_db": band,
         "reduction_db": {
             "slosh_energy_adaptive_vs_pid": energy["pid"] - energy["adaptive"],
@@ -236,7 +262,7 @@ def summary(sim):
         },
         "slosh_damping": {case: float(np.nanmin(d.damping[before])) for case, d in damping.items()},
         "slosh_damping_flown": flown_report,
-        "notch": {"band_hz": [ad.f_min, ad.f_max], "f_init_hz": loops["adaptive"].f_init, "offset": ad.offset,
+        "notch": {"band_hz": [ad.f_min, ad.f_max], "f_init_hz": loops["adaptive"].f_init, "offset": ad.offset, "notch_rho": ad.notch_rho,
                   "fixed_hz": fixed_hz},
         "estimate": estimates,
         "frequency_error_pct_median": estimates["adaptive"]["median_error_pct"],
@@ -313,8 +339,8 @@ def write(sim, out, figures=True):
         with open(tmp / "timeseries.csv", "w") as fh:
             fh.write(",".join(header) + "\n")
             for case, rows in blocks:
-                for row in rows:
-                    fh.write(case + "," + ",".join(f"{v:.9g}" for v in row) + "\n")
+                line = case + "," + ",".join(["%.9g"] * rows.shape[1]) + "\n"  # one format per row
+                fh.writelines(line % tuple(row) for row in rows.tolist())
         if figures:
             fig.write_all(sim, analysis, tmp)
         return data
