@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from slosh.gnc.notch import initial_state, notch_settings, notch_update
+from slosh.gnc.notch import initial_state, notch_frequencies, notch_settings, notch_update
 
 DT = 0.01
 SEEDS = 20
@@ -78,12 +78,11 @@ def run(decimate, u, y_m):
     """Frequency estimate (Hz) at every sample for a batch of signals."""
     s = notch_settings(DT, decimate=decimate)
     state = np.repeat(initial_state(s, 0.5)[:, None], u.shape[1], axis=1)
-    k = 2 if decimate == 1 else 9  # k0 or kd in state_names
     f = np.empty_like(u)
     with np.errstate(invalid="ignore", over="ignore"):
         for i in range(u.shape[0]):
             state, _ = notch_update(state, u[i], y_m[i], s)
-            f[i] = np.arccos(-state[k]) / (2 * np.pi * DT * decimate)
+            f[i] = notch_frequencies(state, s)[0]
     return f
 
 
