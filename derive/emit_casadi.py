@@ -1,6 +1,6 @@
 """CasADi backend: Python that builds the plant as ``casadi.Function`` objects on SX."""
 
-from .emitter import Emitter, header_lines, print_expr, read_arguments
+from .emitter import Emitter, header_lines, output_lines, read_arguments
 
 __all__ = ["CasadiEmitter"]
 
@@ -8,16 +8,8 @@ _PLANT = ("mass_matrix", "forcing", "dynamics", "attitude")
 
 
 def _body(block, eom):
-    lines = read_arguments(block, eom)
-    lines += [f"    {s.name} = {print_expr(e)}" for s, e in block.replacements]
-    for name, mat in block.outputs.items():
-        lines.append(f"    {name} = ca.SX({mat.rows}, {mat.cols})")
-        for i in range(mat.rows):
-            for j in range(mat.cols):
-                if mat[i, j] != 0:
-                    lines.append(f"    {name}[{i}, {j}] = {print_expr(mat[i, j])}")
-    lines.append(f"    return {', '.join(block.outputs)}")
-    return lines
+    return read_arguments(block, eom) + output_lines(block, lambda mat: f"ca.SX({mat.rows}, {mat.cols})",
+                                                     lambda mat, i, j: f"{i}, {j}")
 
 
 class CasadiEmitter(Emitter):

@@ -1,6 +1,6 @@
 """NumPy backend: a plain module per mode count, vectorized over columns."""
 
-from .emitter import Emitter, header_lines, print_expr, read_arguments
+from .emitter import Emitter, header_lines, output_lines, read_arguments
 from .names import param_slices, state_slices
 
 __all__ = ["NumpyEmitter"]
@@ -32,17 +32,9 @@ def _body(block, eom):
     axes = ", ".join(f"_{a}.shape" if a == "u0" else f"_{a}.shape[1:]" for a in block.args)
     lines.append(f"    shape = np.broadcast_shapes({axes})")
     lines += read_arguments(block, eom)
-    lines += [f"    {s.name} = {print_expr(e)}" for s, e in block.replacements]
-    for name, mat in block.outputs.items():
-        dims = f"({mat.rows}, {mat.cols})" if mat.cols > 1 else f"({mat.rows},)"
-        lines.append(f"    {name} = np.zeros({dims} + shape)")
-        for i in range(mat.rows):
-            for j in range(mat.cols):
-                if mat[i, j] != 0:
-                    key = f"{i}, {j}" if mat.cols > 1 else f"{i}"
-                    lines.append(f"    {name}[{key}] = {print_expr(mat[i, j])}")
-    lines.append(f"    return {', '.join(block.outputs)}")
-    return lines
+    return lines + output_lines(block, lambda mat: f"np.zeros(({mat.rows}, {mat.cols}) + shape)" if mat.cols > 1
+                                else f"np.zeros(({mat.rows},) + shape)",
+                                lambda mat, i, j: f"{i}, {j}" if mat.cols > 1 else f"{i}")
 
 
 class NumpyEmitter(Emitter):

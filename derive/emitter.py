@@ -16,7 +16,7 @@ from .equations_of_motion import derive
 from .pitch_linear import a_x_symbol, linearize_pitch, u0_symbol
 from .rotation import dcm
 
-__all__ = ["Emitter", "Model", "CseBlock", "cse_block", "build_model", "source_hash", "header_lines", "print_expr",
+__all__ = ["Emitter", "Model", "CseBlock", "cse_block", "build_model", "source_hash", "header_lines", "print_expr", "output_lines",
            "read_arguments"]
 
 _PRINTER = PythonCodePrinter({"fully_qualified_modules": False})
@@ -59,6 +59,32 @@ def read_arguments(block, eom):
     where = {s: f"_{arg}[{k}]" for arg, vec in (("x", eom.x), ("u", eom.u), ("p", eom.p)) for k, s in enumerate(vec)}
     where[u0_symbol] = "_u0"
     return [f"    {s.name} = {where[s]}" for s in block.free_symbols()]
+
+
+def output_lines(block, allocate, index):
+    """Lines computing the block's subexpressions, filling each output entry by entry, and returning them.
+
+    Parameters
+    ----------
+    block : CseBlock
+    allocate : callable
+        ``allocate(mat) -> str``: the backend's expression of an empty output
+        shaped like the SymPy matrix ``mat``.
+    index : callable
+        ``index(mat, i, j) -> str``: the backend's subscript of entry ``(i, j)``.
+
+    Returns
+    -------
+    list of str
+        Indented lines; zero entries are left as allocated.
+    """
+    lines = [f"    {s.name} = {print_expr(e)}" for s, e in block.replacements]
+    for name, mat in block.outputs.items():
+        lines.append(f"    {name} = {allocate(mat)}")
+        lines += [f"    {name}[{index(mat, i, j)}] = {print_expr(mat[i, j])}"
+                  for i in range(mat.rows) for j in range(mat.cols) if mat[i, j] != 0]
+    lines.append(f"    return {', '.join(block.outputs)}")
+    return lines
 
 
 @dataclass(frozen=True)
