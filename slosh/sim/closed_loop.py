@@ -611,13 +611,13 @@ class Divergence:
     Attributes
     ----------
     t : float
-        Time of the first step outside, s.
+        Time, s.
     state : str
-        The state's name (or ``loop state <row>``).
+        Name of the state (or loop state) that left it.
     value : float
         Its value there.
     rule : str
-        The rule broken, e.g. ``body rate beyond 2 rad/s``.
+        The envelope rule broken.
     """
 
     t: float
