@@ -36,7 +36,7 @@ from slosh.gnc.linear import slosh_modes
 from slosh.sim.metrics import db, slosh_band_rms
 from slosh.plant import Plant
 from slosh.vehicle.schedule import Schedule
-from slosh.sim.simulation import EXCITATION_M, flight_metrics
+from slosh.sim.simulation import first_excitation, flight_metrics
 
 __all__ = ["Nominal", "METRICS", "nominal", "run_inputs", "fly", "metrics", "run_chunk", "chunk_runs"]
 
@@ -114,8 +114,7 @@ def nominal(campaign):
     pid = cl.run_cases(schedule, scenario, ["pid"], gains, config, t_end=t_end)["pid"]
     fi = cl.flight_inputs(schedule, scenario, loop, gains, t_end)
     band = db(slosh_band_rms(pid.t, pid.output("delta_cmd_p"), pid.slosh_frequency))
-    e = np.abs(pid.part("x")[13:13 + 2 * schedule.modes]).max(axis=0)
-    first = float(pid.t[np.argmax(e > EXCITATION_M)]) if (e > EXCITATION_M).any() else float(pid.t[0])
+    first = first_excitation(pid, schedule.modes)
     grid = cl.time_grid(fi.t, cl.FREQUENCY_GRID_S)
     return Nominal(campaign=campaign, loop=loop, param_names=tuple(schedule.param_names), modes=schedule.modes,
                    t=fi.t, inputs=np.ascontiguousarray(fi.inputs.T), x0=cl.initial_state(loop, schedule, scenario),

@@ -43,7 +43,7 @@ def _rate_figure(sim, cases, title, path):
     fig, ax = plt.subplots(figsize=(10, 4.5))
     for case in cases:
         fl = sim.flights[case]
-        ax.plot(fl.t, np.degrees(fl.part("x")[11]), color=_COLOURS[case], lw=0.8, label=_LABELS[case])
+        ax.plot(fl.t, np.degrees(fl.part("x")[sim.schedule.plant.index("q")]), color=_COLOURS[case], lw=0.8, label=_LABELS[case])
     ax.set(xlabel="flight time (s)", ylabel="pitch rate q (deg/s)", title=title)
     ax.grid(alpha=0.3)
     ax.legend()
@@ -113,7 +113,7 @@ def _fig7(sim, path):
         ax = axes[i, 0]
         for case in ("pid", "adaptive"):
             fl = sim.flights[case]
-            ax.plot(fl.t, 100 * fl.part("x")[13 + 2 * i + 1], color=_COLOURS[case], lw=0.8, label=_LABELS[case])
+            ax.plot(fl.t, 100 * fl.part("x")[sim.schedule.plant.index(f"e_z{i + 1}")], color=_COLOURS[case], lw=0.8, label=_LABELS[case])
         ax.set(ylabel=f"e_z{i + 1} (cm)", title=f"slosh displacement, {label}")
         ax.grid(alpha=0.3)
     axes[0, 0].legend()

@@ -22,7 +22,7 @@ from slosh.sim.metrics import (QUASI_STATIC_S, db, energy_db, estimator_accuracy
                                slosh_energy, within)
 from slosh.vehicle.schedule import Schedule
 
-__all__ = ["Simulation", "simulate", "flight_metrics", "summary", "write", "timeseries"]
+__all__ = ["Simulation", "simulate", "flight_metrics", "first_excitation", "summary", "write", "timeseries"]
 
 EXCITATION_M = 1e-3  # slosh displacement that counts as the first excitation
 SEGMENTS = 5  # flight segments of the energy reductions
@@ -128,9 +128,22 @@ def flight_metrics(flight, modes, first_excitation_s=None, params=None):
             "within_10pct_after_20s": share, "t_end_s": float(t[-1])}
 
 
-def _first_excitation(flight, modes):
-    e = flight.part("x")[13:13 + 2 * modes]
-    hit = np.abs(e).max(axis=0) > EXCITATION_M
+def first_excitation(flight, modes):
+    """Time of the first slosh displacement past :data:`EXCITATION_M`: the estimator's convergence clock.
+
+    Parameters
+    ----------
+    flight : slosh.sim.closed_loop.Flight
+        Usually the PID-alone case, whose slosh no filter has touched.
+    modes : int
+        Slosh modes of the plant.
+
+    Returns
+    -------
+    float
+        s; the flight's start if the slosh never reaches it.
+    """
+    hit = np.abs(flight.part("x")[Plant(modes).index("e")]).max(axis=0) > EXCITATION_M
     return float(flight.t[np.argmax(hit)]) if hit.any() else float(flight.t[0])
 
 
@@ -142,8 +155,8 @@ def _energy(sim, flight):
     rows = lambda key: p[[names.index(f"{key}{i}") for i in range(1, modes + 1)]]  # noqa: E731
     mass = rows("m_s") * (1e-6 if flight.case == "rigid" else 1.0)
     x = flight.part("x")
-    e = x[13:13 + 2 * modes]
-    total = slosh_energy(e, x[13 + 2 * modes:13 + 4 * modes], mass, rows("omega_y"), rows("omega_z"))
+    e = x[sim.schedule.plant.index("e")]
+    total = slosh_energy(e, x[sim.schedule.plant.index("de")], mass, rows("omega_y"), rows("omega_z"))
     n = max(1, int(round(QUASI_STATIC_S / sim.scenario.dt)))
     static = slosh_energy(running_mean(e, n), 0 * e, mass, rows("omega_y"), rows("omega_z"))
     return total, static
@@ -181,7 +194,7 @@ def summary(sim):
     for case, fl in f.items():
         keep = fl.t <= t_end
         band[case] = {
-            "q": db(slosh_band_rms(fl.t[keep], fl.part("x")[11][keep], fl.slosh_frequency[:, keep])),
+            "q": db(slosh_band_rms(fl.t[keep], fl.part("x")[sim.schedule.plant.index("q")][keep], fl.slosh_frequency[:, keep])),
             "delta": db(slosh_band_rms(fl.t[keep], fl.output("delta_cmd_p")[keep], fl.slosh_frequency[:, keep])),
         }
         total, static = _energy(sim, fl)
@@ -195,7 +208,7 @@ def summary(sim):
         segments.append({"span_s": [float(lo), float(hi)], "slosh_energy_db": seg,
                          **{f"slosh_energy_adaptive_vs_{c}": seg[c] - seg["adaptive"]
                             for c in ("pid", "fixed", "paper")}})
-    t_x = _first_excitation(f["pid"], modes)
+    t_x = first_excitation(f["pid"], modes)
     estimates = {}
     for case in ("paper", "adaptive"):
         fl = f[case]

@@ -142,9 +142,9 @@ def fly(plant, params, program, wind, t_start, t_end, dt=0.1):
     -------
     Trajectory
     """
-    names = plant.param_names
-    i_T, i_S, i_CA, i_m = (names.index(n) for n in ("T", "S_ref", "C_A", "m"))
-    slosh_masses = [names.index(f"m_s{i}") for i in range(1, plant.modes + 1)]
+    ix = plant.index
+    i_T, i_S, i_CA, i_m = (ix(n) for n in ("T", "S_ref", "C_A", "m"))
+    slosh_masses = ix("m_s")
     n_x = len(plant.state_names)
     knots = pitch_knots(program)
     times = np.append(np.arange(t_start, t_end - 1e-9, dt), t_end)
@@ -152,9 +152,9 @@ def fly(plant, params, program, wind, t_start, t_end, dt=0.1):
     def deriv(t, y, p):
         theta, rate = pitch_command(knots, t)
         x = np.zeros(n_x)
-        x[0], x[2] = y[0], y[1]
-        x[3], x[5] = np.cos(theta / 2), np.sin(theta / 2)  # rotation by theta about y
-        x[7], x[9], x[11] = y[2], y[3], rate
+        x[ix("x_I")], x[ix("z_I")] = y[0], y[1]
+        x[ix("q_w")], x[ix("q_y")] = np.cos(theta / 2), np.sin(theta / 2)  # rotation by theta about y
+        x[ix("u")], x[ix("w")], x[ix("q")] = y[2], y[3], rate
         M = plant.mass_matrix(x, p)
         f = plant.forcing(x, np.zeros(2), p)
         v_dot = np.linalg.solve(M[:3, :3], f[:3])  # slosh locked, omega_dot = 0
@@ -175,7 +175,7 @@ def fly(plant, params, program, wind, t_start, t_end, dt=0.1):
         v_a = np.hypot(u_a, w_a)
         p = params(t, h, rho, w_i, v_a / sound)
         axial = 0.5 * rho * p[i_S] * p[i_CA] * v_a * u_a
-        total = p[i_m] + sum(p[i] for i in slosh_masses)
+        total = p[i_m] + p[slosh_masses].sum()
         rows.append((t, y[0], h, np.hypot(y[2], y[3]), y[2], y[3], v_a / sound, 0.5 * rho * v_a**2,
                      (p[i_T] - axial) / total, theta))
         if k + 1 == len(times):
