@@ -21,9 +21,9 @@ from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
-
 from common import timed
 from rk4 import BufferCall, flight_function, flight_point, python_rk4, trajectory_difference
+
 from slosh.compiled import compiled
 
 CASE = "adaptive"
@@ -121,6 +121,7 @@ def pydy_peer(modes, repeats, tmp):
     Checked against the compiled plant-only ``mapaccum`` of the same problem.
     """
     from peer_kane import kane_model, kane_order, plant_order
+
     from slosh.plant import Plant
 
     plant = Plant(modes=modes)

@@ -75,7 +75,7 @@ class KaneModel:
         def body(components):
             return components[0] * B.x + components[1] * B.y + components[2] * B.z
 
-        O = me.Point("O")
+        O = me.Point("O")  # noqa: E741 (the body origin of docs/conventions.md)
         O.set_vel(N, body(vel))
         omega = B.ang_vel_in(N)
 

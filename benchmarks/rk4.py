@@ -13,8 +13,8 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-
 from common import timed, typical_point
+
 from slosh.compiled import compiled
 
 STEPS = 15_000

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-
 from common import REPEATS, typical_point
-from endtoend import MC_SCENARIO
 from common import timed as timed_with_result
+from endtoend import MC_SCENARIO
+
 from slosh.plant import Plant
 
 ROOT = Path(__file__).resolve().parent.parent

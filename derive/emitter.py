@@ -16,8 +16,8 @@ from .equations_of_motion import derive
 from .pitch_linear import a_x_symbol, linearize_pitch, u0_symbol
 from .rotation import dcm
 
-__all__ = ["Emitter", "Model", "CseBlock", "cse_block", "build_model", "source_hash", "header_lines", "print_expr", "output_lines",
-           "read_arguments"]
+__all__ = ["Emitter", "Model", "CseBlock", "cse_block", "build_model", "source_hash", "header_lines", "print_expr",
+           "output_lines", "read_arguments"]
 
 _PRINTER = PythonCodePrinter({"fully_qualified_modules": False})
 

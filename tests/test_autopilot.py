@@ -8,8 +8,15 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from slosh.gnc.autopilot import (LoopConfig, initial_pid_state, initial_rate_filter_state, pid_update,
-                                 rate_filter_state_names, rate_filter_update, second_order_lowpass)
+from slosh.gnc.autopilot import (
+    LoopConfig,
+    initial_pid_state,
+    initial_rate_filter_state,
+    pid_update,
+    rate_filter_state_names,
+    rate_filter_update,
+    second_order_lowpass,
+)
 from slosh.gnc.design import GainSchedule, place_gains
 from slosh.gnc.notch import CASADI_OPS
 

@@ -5,10 +5,10 @@ one period of every slosh mode, with the tolerances at 1e-10.
 """
 
 import casadi as ca
+import newton_euler
 import numpy as np
 import pytest
 
-import newton_euler
 from slosh.plant import Plant
 
 DT, STEPS = 1e-3, 2_500  # 2.5 s

@@ -5,10 +5,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from slosh.sim.scenario import SCENARIO_DIR
 from slosh.campaign.dispersion import PARAMETERS, disperse_params, draw, load_campaign, loads_campaign, noise_rng
-from slosh.vehicle.environment import wind_velocity
 from slosh.errors import InputError
+from slosh.sim.scenario import SCENARIO_DIR
+from slosh.vehicle.environment import wind_velocity
 
 SMALL = Path(str(SCENARIO_DIR / "montecarlo_small.toml"))
 HEAD = SMALL.read_text().split("[dispersions]\n")[0]

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from ambiance import Atmosphere
 
-from slosh.vehicle.environment import G0, R_E, air, density, gravity, speed_of_sound, wind_velocity
 from slosh.vehicle.definition import Gust, Wind
+from slosh.vehicle.environment import G0, R_E, air, density, gravity, speed_of_sound, wind_velocity
 
 
 def test_standard_atmosphere_published_values():

@@ -92,4 +92,4 @@ def test_front_door_exposes_the_user_api():
     assert slosh.load("default").name == "default"
     assert slosh.Plant(1).state_names[:3] == ("x_I", "y_I", "z_I")
     with pytest.raises(AttributeError):
-        slosh.no_such_thing
+        _ = slosh.no_such_thing

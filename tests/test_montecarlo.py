@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 
 from slosh.campaign.batch import METRICS
-from slosh.sim.scenario import SCENARIO_DIR
 from slosh.campaign.dispersion import load_campaign
 from slosh.campaign.montecarlo import execute, read_rows
 from slosh.cli import main as cli
+from slosh.sim.scenario import SCENARIO_DIR
 
 SMALL = Path(str(SCENARIO_DIR / "montecarlo_small.toml"))
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")

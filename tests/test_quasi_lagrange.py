@@ -1,7 +1,6 @@
 """The generic quasi-coordinate Lagrange operator on textbook systems."""
 
 import sympy as sp
-
 from slosh.derive.quasi_lagrange import mass_matrix_form, quasi_lagrange
 
 

@@ -5,9 +5,8 @@ import pytest
 from ambiance import Atmosphere
 from scipy.integrate import solve_ivp
 
-from slosh.vehicle.environment import G0, R_E
 from slosh.plant import Plant
-from slosh.vehicle.schedule import Schedule
+from slosh.vehicle.environment import G0, R_E
 from slosh.vehicle.trajectory import pitch_command, pitch_knots
 
 

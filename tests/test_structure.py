@@ -1,10 +1,10 @@
 """Structural properties of the generated plant."""
 
+import newton_euler
 import numpy as np
 import pytest
-
-import newton_euler
 from conftest import random_case
+
 from slosh.plant import Plant
 
 

@@ -24,19 +24,19 @@ Memory per task is bounded by the chunk: its runs' inputs, states and outputs.
 """
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache, lru_cache
 
 import numpy as np
 
-from slosh.sim import closed_loop as cl
+from slosh.campaign.dispersion import LIMITS, base_name, disperse_params, draw, noise_rng
 from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
-from slosh.campaign.dispersion import LIMITS, base_name, disperse_params, draw, noise_rng
 from slosh.gnc.linear import slosh_modes
-from slosh.sim.metrics import db, slosh_band_rms
 from slosh.plant import Plant
-from slosh.vehicle.schedule import Schedule
+from slosh.sim import closed_loop as cl
+from slosh.sim.metrics import db, slosh_band_rms
 from slosh.sim.simulation import first_excitation, flight_metrics
+from slosh.vehicle.schedule import Schedule
 
 __all__ = ["Nominal", "METRICS", "nominal", "run_inputs", "fly", "metrics", "run_chunk", "chunk_runs"]
 
@@ -124,7 +124,7 @@ def nominal(campaign):
                    first_excitation_s=first)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _plant(modes):
     return Plant(modes)
 

@@ -33,11 +33,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import ndtr, ndtri
 
-from slosh.sim.closed_loop import CASES
-from slosh.vehicle.environment import wind_velocity
-from slosh.sim.scenario import MAX_SEED, loads_scenario, read_scenario
 from slosh.errors import InputError
+from slosh.sim.closed_loop import CASES
+from slosh.sim.scenario import MAX_SEED, loads_scenario, read_scenario
 from slosh.vehicle.definition import parse_toml, read_number
+from slosh.vehicle.environment import wind_velocity
 
 __all__ = ["PARAMETERS", "PER_MODE", "LIMITS", "MAX_CHUNK", "Distribution", "Campaign", "base_name", "load_campaign",
            "loads_campaign", "draw", "noise_rng", "disperse_params"]

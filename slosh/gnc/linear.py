@@ -13,7 +13,7 @@ objects.
 """
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 import control
@@ -263,7 +263,7 @@ def slosh_modes(p, u0, modes):
     return _slosh_poles(poles, p[plant.index("omega_z")].T)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _jacobian(modes):
     """``(x, u, p) -> (df/dx, df/du)`` of the plant, built once per process and mode count."""
     plant = Plant(modes)

@@ -113,7 +113,8 @@ def _fig7(sim, path):
         ax = axes[i, 0]
         for case in ("pid", "adaptive"):
             fl = sim.flights[case]
-            ax.plot(fl.t, 100 * fl.part("x")[sim.schedule.plant.index(f"e_z{i + 1}")], color=_COLOURS[case], lw=0.8, label=_LABELS[case])
+            e_z = fl.part("x")[sim.schedule.plant.index(f"e_z{i + 1}")]
+            ax.plot(fl.t, 100 * e_z, color=_COLOURS[case], lw=0.8, label=_LABELS[case])
         ax.set(ylabel=f"e_z{i + 1} (cm)", title=f"slosh displacement, {label}")
         ax.grid(alpha=0.3)
     axes[0, 0].legend()
