@@ -13,6 +13,7 @@ from scipy.spatial.transform import Rotation
 
 from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
+from slosh.sim import closed_loop as cl
 from slosh.sim.closed_loop import _attitude_error, run, run_cases
 from slosh.sim.metrics import db, energy_db, running_mean, slosh_band_rms, slosh_energy, within
 from slosh.sim.scenario import load_scenario, loads_scenario
@@ -40,6 +41,31 @@ def test_compiled_and_numpy_paths_agree(textbook):
     scale = np.abs(b.states).max(axis=1, keepdims=True) + 1e-300
     assert np.max(np.abs(a.states - b.states) / scale) <= 1e-9
     np.testing.assert_allclose(a.outputs, b.outputs, rtol=1e-9, atol=1e-12)
+
+
+def test_compiled_and_numpy_paths_agree_through_a_scheduled_switch_of_the_notch_shape(textbook):
+    """A schedule that switches the applied notch off, on with another width and off again within 6 s:
+    both paths fly it alike, no notch is reported where none is applied, and switching on leaves no kick."""
+    scenario, schedule, config, gains = textbook
+    loop = cl.make_loop("adaptive", schedule, scenario, config, gains)
+    t = np.array([0.0, 1.5, 3.0, 4.5])
+    switching = dataclasses.replace(loop.placement, t=t, offset=np.array([0.0, 0.8, 0.0, 1.0]),
+                                    rho=np.array([0.98, 0.95, 0.98, 0.97]))
+    loop = dataclasses.replace(loop, placement=switching)
+    fi = cl.case_inputs(cl.flight_inputs(schedule, scenario, loop, gains, 6.0), loop)
+    x0 = cl.initial_state(loop, schedule, scenario)
+    states, outputs = cl._numpy_flight(loop, schedule.plant, x0, fi.inputs, None)
+    c_states, c_outputs = cl.fly_chunks(cl.compiled_flight(loop, schedule.plant), x0[None], fi.inputs.T[None])
+    scale = np.abs(states).max(axis=1, keepdims=True) + 1e-300
+    assert np.max(np.abs(c_states[0].T - states) / scale) <= 1e-9
+    np.testing.assert_allclose(c_outputs[0].T, outputs, rtol=1e-9, atol=1e-12)
+    out = dict(zip(cl.Loop.OUTPUTS, outputs))
+    offset, _ = switching.at(fi.t)
+    assert np.all(out["f_notch"][offset == 0] == 0) and np.all(out["f_notch"][offset > 0] > 0)
+    assert np.all(np.isfinite(out["y"]))
+    # the notch runs on the estimate while off, so the output is the input's size at every switch
+    on = (fi.t > 0.75) & (fi.t < 2.25)
+    assert np.abs(out["y"][on]).max() <= 2 * np.abs(out["y"][fi.t <= 0.75]).max() + 1e-3
 
 
 def test_adaptive_notch_meets_the_reduction_target_on_a_short_flight(textbook_flights):
@@ -157,7 +183,9 @@ def test_untuned_vehicle_estimate_stays_on_a_true_mode(untuned):
     late = ad.t >= 20.0
     share = np.mean(within(ad.output("f_est")[late], ad.slosh_frequency[:, late], 0.10))
     assert share >= 0.9
-    assert np.all(ad.output("f_notch") > 0) and np.all(np.isfinite(ad.output("f_est")))
+    offset, _ = ad.loop.placement.at(ad.t)
+    assert np.all(ad.output("f_notch")[offset > 0] > 0) and np.all(ad.output("f_notch")[offset == 0] == 0)
+    assert np.all(np.isfinite(ad.output("f_est")))
 
 
 def test_slosh_energy_is_kinetic_plus_spring_and_the_quasi_static_part_of_a_held_offset_is_all_of_it():

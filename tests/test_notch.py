@@ -245,6 +245,26 @@ def test_casadi_update_equals_numpy(decimate):
     assert x_np[state_names(s).index("rejected")] == 21
 
 
+def test_a_scheduled_shape_is_the_constant_one_and_offset_0_passes_the_input():
+    """A per-sample ``shape`` equal to the settings' offset and width gives the same states; offset 0
+    passes the input through while the notch keeps running on the estimate (as with offset 1)."""
+    common = dict(decimate=2, snr_min=1.0, relax_time=3.0)
+    constant = notch_settings(DT, offset=0.8, notch_rho=0.95, **common)
+    base = notch_settings(DT, **common)
+    rng = np.random.default_rng(3)
+    u = np.sin(2 * np.pi * 0.9 * DT * np.arange(1000)) + 0.3 * rng.standard_normal(1000)
+    x_c, x_s, x_0, x_1 = (initial_state(s, 0.8) for s in (constant, constant, base, base))
+    for ui in u:
+        x_c, y_c = notch_update(x_c, ui, 0.0, constant, f_prior=0.8)
+        x_s, y_s = notch_update(x_s, ui, 0.0, base, f_prior=0.8, shape=(0.8, 0.95))
+        x_0, y_0 = notch_update(x_0, ui, 0.0, base, f_prior=0.8, shape=(0.0, 0.98))
+        x_1, _ = notch_update(x_1, ui, 0.0, base, f_prior=0.8, shape=(1.0, 0.98))
+        np.testing.assert_array_equal(x_s, x_c)
+        assert y_s == y_c and y_0 == ui
+        np.testing.assert_array_equal(x_0[:3], x_1[:3])
+    assert abs(x_0[2]) < 1 and y_c != u[-1]
+
+
 def test_bank_notches_two_modes():
     """Two adaptive stages in disjoint bands find 0.6 Hz and 2 Hz; a fixed stage passes."""
     t = np.arange(0, 30, DT)

@@ -14,9 +14,10 @@ from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.design import design
 from slosh.gnc.linear import linearize
 from slosh.gnc.notch import FixedNotch
-from slosh.gnc.placement import design_placement, lightest_damping
+from slosh.gnc.placement import HYSTERESIS, design_placement, lightest_damping, placement_table
 from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import open_loop, rigid_margins, slosh_damping
+from slosh.sim.closed_loop import lift_off_frequency
 from slosh.vehicle.schedule import Schedule
 
 CONFIG = LoopConfig()
@@ -188,24 +189,66 @@ def test_prior_band_holds_every_slosh_pole_with_its_dispersion(name):
     np.testing.assert_allclose(prior.at(t), f.min(axis=1), rtol=0.02)  # the lowest pole, on a 2 s grid
 
 
-@pytest.mark.parametrize("name, omega_c", [("textbook", 0.7), ("default", CONFIG.omega_c), ("slender", CONFIG.omega_c)])
-def test_placement_does_no_harm_against_the_fixed_notch(name, omega_c):
-    """Linear analysis over the flight: the lightest closed-loop pole with the designed placement is at
-    least as damped as with the fixed notch, and where PID alone destabilizes the slosh (textbook) the
-    notch goes on the mode."""
+@cache
+def placement_of(name, omega_c):
     schedule = schedule_of(VEHICLES.get(name, name))
     config = dataclasses.replace(CONFIG, omega_c=omega_c)
     gains = design(schedule, config)
-    placement = design_placement(schedule, gains, config, slosh_prior(schedule), points=6)
+    return schedule, config, gains, design_placement(schedule, gains, config, slosh_prior(schedule))
+
+
+PLACED = [("textbook", 0.7), ("default", CONFIG.omega_c), ("slender", CONFIG.omega_c), ("wide", CONFIG.omega_c)]
+
+
+@pytest.mark.parametrize("name, omega_c", PLACED)
+def test_scheduled_placement_never_worse_than_the_constant_rule_and_the_fixed_notch(name, omega_c):
+    """Linear analysis over the flight: at every design point the scheduled shape is as damped as the best
+    constant one (but for the hysteresis), and its lightest pole over the flight is at least as damped as
+    with the fixed notch (scored by python-control's interconnection, a second formulation of the loop)."""
+    schedule, config, gains, placement = placement_of(name, omega_c)
+    constant = placement.damping[placement.candidates.index(placement.constant)]
+    assert np.all(placement.scheduled_damping >= constant - HYSTERESIS)
+    assert placement.scheduled_damping.min() >= constant.min()
     lin = linearize(schedule, placement.t)
-    fixed_hz = float(np.min(schedule.params(schedule.t_start)[[schedule.param_names.index(f"omega_z{i}")
-                                                               for i in range(1, schedule.modes + 1)]]) / (2 * np.pi))
-    fixed = min(lightest_damping(open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, gains.at(t), config,
-                                           (fixed_hz,)), config.dt, placement.f_top) for k, t in enumerate(placement.t))
-    chosen = placement.damping[placement.candidates.index((placement.offset, placement.rho))].min()
-    assert chosen >= fixed
-    if name == "textbook":
-        assert placement.offset == 1.0
+    fixed = np.array([lightest_damping(open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, gains.at(t), config,
+                                                 (lift_off_frequency(schedule),)), config.dt, placement.f_top)
+                      for k, t in enumerate(placement.t)])
+    # the fixed notch knows its frequency; the scheduled shape is compared on the nominal estimate too
+    table = placement_table(schedule, gains, config, placement.t, slosh_prior(schedule).at(placement.t),
+                            placement.candidates, placement.f_top)
+    nominal = table[[placement.candidates.index(c) for c in zip(placement.offset, placement.rho)],
+                    np.arange(placement.t.size)]
+    assert nominal.min() >= fixed.min()
+    assert np.all(nominal >= fixed - 2 * HYSTERESIS)
+
+
+def test_batched_placement_scores_equal_python_control_interconnection():
+    """Candidates of the batched table against feedback(open_loop(...)) at a few points, the estimate 10 % low."""
+    schedule, config, gains, placement = placement_of("default", CONFIG.omega_c)
+    t = placement.t[[0, 20, 40]]
+    candidates = ((0.0, 0.98), (0.7, 0.98), (1.0, 0.95))
+    f = 0.9 * slosh_prior(schedule).at(t)
+    table = placement_table(schedule, gains, config, t, f, candidates, placement.f_top)
+    lin = linearize(schedule, t)
+    for c, (offset, rho) in enumerate(candidates):
+        for k in range(t.size):
+            loop = open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, gains.at(t[k]), config,
+                             (offset * f[k],) if offset else (), rho)
+            assert table[c, k] == pytest.approx(lightest_damping(loop, config.dt, placement.f_top), abs=1e-6)
+
+
+def test_scheduled_placement_keeps_a_notch_near_the_mode_where_pid_alone_destabilizes_it():
+    """Textbook vehicle (PID alone unstable slosh over the flight): a notch within 20 % of the mode throughout
+    (gain stabilization); the shape between design points is the nearest point's."""
+    schedule, config, gains, placement = placement_of("textbook", 0.7)
+    assert slosh_damping(schedule, gains, config, placement.t).damping.min() < 0
+    assert np.all((placement.offset >= 0.8) & (placement.offset <= 1.2))
+    _, _, _, placement = placement_of("default", CONFIG.omega_c)
+    mid = 0.5 * (placement.t[:-1] + placement.t[1:])
+    offset, rho = placement.at(mid - 1e-6)
+    np.testing.assert_array_equal(offset, placement.offset[:-1])
+    np.testing.assert_array_equal(rho, placement.rho[:-1])
+    assert placement.at([placement.t[-1] + 10.0])[0][0] == placement.offset[-1]
 
 
 def test_lightest_damping_is_the_slosh_damping_of_pid_alone_where_slosh_is_lightest():

@@ -430,7 +430,7 @@ def _estimate(k, x, x1, x2, y_m, n, d, p_u, p_y, u_in, lam, rho, k_prior, settin
     return ops.where(adapt, k_new, hold), n, d, p_u, p_y
 
 
-def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None):
+def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None, shape=None):
     """Advance one adaptive notch by one sample.
 
     Parameters
@@ -449,6 +449,10 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None):
     f_prior : float or array or casadi.SX, optional
         Prior frequency the estimate relaxes toward while the gate is closed,
         Hz; needed when ``settings.relax > 0``.
+    shape : (offset, notch_rho), optional
+        This sample's applied notch shape (floats, arrays or ``casadi.SX``;
+        offset 0: no filter), replacing ``settings.offset`` and
+        ``settings.notch_rho`` (a scheduled placement); decimated settings only.
 
     Returns
     -------
@@ -465,9 +469,12 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None):
     lim = s.input_limit
     u = ops.fmin(ops.fmax(u, -lim), lim)
     y_m = ops.fmin(ops.fmax(y_m, -lim), lim)
-    x = u - k0 * (1 + s.notch_rho) * x1 - s.notch_rho * x2  # (12)
+    offset, notch_rho = (s.offset, s.notch_rho) if shape is None or s.decimate == 1 else shape
+    x = u - k0 * (1 + notch_rho) * x1 - notch_rho * x2  # (12)
     y = x + 2 * k0 * x1 + x2  # (13)
-    if s.offset == 0:
+    if shape is not None and s.decimate > 1:
+        y = ops.where(offset > 0, y, u)
+    elif s.offset == 0:
         y = u
     if s.decimate == 1:
         k_prior = 0 if s.relax == 0 else -ops.cos(2 * math.pi * s.dt * f_prior)
@@ -485,7 +492,9 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None):
                                                k_prior, s, ops)
         run = phase >= s.decimate - 1
         # Applied notch at the full rate: w T_s = offset acos(-kd) / M.
-        k0_c = -ops.cos(ops.acos(-kd_c) * (max(s.offset, 1e-3) / s.decimate))
+        # with no filter applied the notch still runs on the estimate, so that it starts from a settled
+        # state when a scheduled shape switches it on (near 0 Hz its state would integrate u)
+        k0_c = -ops.cos(ops.acos(-kd_c) * (ops.where(offset > 0, offset, 1.0) / s.decimate))
         # One where() over stacked values: cheap on numpy scalars and on SX alike.
         picked = ops.where(run, ops.stack([k0_c, n_c, d_c, pu_c, py_c, kd_c, xd, xd1, 0 * phase]),
                            ops.stack([k0, n, d, p_u, p_y, kd, xd1, xd2, phase + 1]))

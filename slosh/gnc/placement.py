@@ -1,4 +1,4 @@
-"""Where the adaptive notch goes relative to its estimate: a rule designed for damping.
+"""Where the adaptive notch goes relative to its estimate: a rule designed for damping, scheduled over the flight.
 
 A notch exactly on a slosh mode gain-stabilizes it: the loop no longer sees the
 mode, whose damping falls back to the tank's passive value. Where the rigid loop
@@ -11,16 +11,25 @@ and its own pole pair, near 0.4 Hz, goes lightly damped or unstable, and the
 flight then excites more slosh than the added damping removes (measured on the
 default scenario: offset 0.6 flies 23.8 dB of slosh energy, 1.0 flies 7.3 dB).
 
-So the rule is designed as the gains are: offline, from the linear model over
-the flight (frozen-time points up to 5 s before burnout), the applied notch at
-``offset * f_est`` with the ``offset`` that maximises the damping of the
+Which of these is right changes along the flight (the gains, the tanks' fill and
+the rigid loop's crossover all move), so the rule is designed as the gains are:
+offline, from the linear model, at frozen-time points up to 5 s before burnout.
+At each point every candidate shape, the applied notch at ``offset * f_est``
+with width ``rho`` (``offset = 0``: no filter), is scored by the damping of the
 lightest closed-loop pole below twice the band's top (slosh modes, the notch's
-own poles and the rigid loop alike) over the flight, and likewise its width
-(a wider notch also covers a second tank whose mode separates late in flight), the estimate taken as the
-prior (:mod:`slosh.gnc.prior`). Because the rule is relative to the estimate,
-the notch follows the true mode when dispersions move it. ``offset = 0`` is "no
-filter". Every offset keeps ``|K0| < 1`` (the estimate is clamped to the band),
-so the digital filter is stable for every value the estimator can produce.
+own poles and the rigid loop alike), the estimate taken as the prior
+(:mod:`slosh.gnc.prior`) and also 10 % off it on either side, so that a shape
+whose own poles go unstable when the estimate errs is not chosen, and over the
+span the point's shape is flown (from halfway to the previous point to halfway
+to the next: near burnout the best shape changes within seconds). Each point
+keeps the best candidate, or the previous point's if that is within
+:data:`HYSTERESIS` of it, so the schedule does not hop between far-apart shapes
+that score alike. The rule is indexed by time (the flight condition, like the
+gains) and placed relative to the estimate, so the notch follows the true mode
+when dispersions move it. Every candidate keeps ``|K0| < 1`` (the estimate is
+clamped to the band), so the digital filter is stable for every value the
+estimator can produce. All candidates and points are one batch of the sampled
+loop (:mod:`slosh.gnc.sampled_loop`).
 """
 
 from dataclasses import dataclass
@@ -28,19 +37,28 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from slosh.gnc import sampled_loop
 from slosh.gnc.linear import linearize
-from slosh.gnc.stability import open_loop
+from slosh.gnc.stability import tf_arrays
 
-__all__ = ["Placement", "design_placement", "lightest_damping", "OFFSETS", "WIDTHS", "POINTS"]
+__all__ = ["Placement", "design_placement", "placement_table", "lightest_damping", "OFFSETS", "WIDTHS", "POINTS",
+           "ESTIMATE_ERRORS", "HYSTERESIS"]
 
-OFFSETS = (0.0, 0.5, 0.6, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0)
-"""Candidate offsets of the applied notch over the estimate; 0 is no filter."""
+OFFSETS = (0.0, 0.5, 0.6, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0, 1.1, 1.2, 1.35, 1.5)
+"""Candidate offsets of the applied notch over the estimate; 0 is no filter. Above 1 the notch adds phase
+lag at the mode (where the mode has fallen below the one the loop phase-stabilizes, as a fixed notch does)."""
 
 WIDTHS = (0.95, 0.97, 0.98)
 """Candidate width parameters ``rho`` of the applied notch (-3 dB width 0.82, 0.49, 0.32 Hz)."""
 
-POINTS = 11
-"""Frozen-time design points along the flight."""
+POINTS = 41
+"""Frozen-time design points along the flight (about every 3.5 s on the default vehicle)."""
+
+ESTIMATE_ERRORS = (0.9, 1.0, 1.1)
+"""Estimates a shape is scored at, relative to the prior: a candidate's score is its worst."""
+
+HYSTERESIS = 5e-4
+"""A point keeps the previous point's shape if that is this close to the best damping."""
 
 END_MARGIN_S = 5.0
 
@@ -51,26 +69,53 @@ class Placement:
 
     Attributes
     ----------
-    offset : float
-        Applied notch frequency over the estimate (0: no filter).
-    rho : float
-        Width parameter of the applied notch.
-    candidates : tuple of (float, float), length ``K``
-        The ``(offset, rho)`` pairs tried.
     t : ndarray, shape ``(P,)``
         Design points, s.
+    offset, rho : ndarray, shape ``(P,)``
+        The scheduled shape at each point: applied notch frequency over the
+        estimate (0: no filter) and its width parameter.
+    constant : (float, float)
+        The best single ``(offset, rho)`` for the whole flight, for comparison.
+    candidates : tuple of (float, float), length ``K``
+        The ``(offset, rho)`` pairs tried.
     damping : ndarray, shape ``(K, P)``
-        Damping of the lightest closed-loop pole below ``f_top``, per candidate and point.
+        Score of each candidate at each point: the damping of the lightest
+        closed-loop pole below ``f_top``, the worst over :data:`ESTIMATE_ERRORS`
+        and over the point and the two halfway points beside it.
     f_top : float
         Hz.
     """
 
-    offset: float
-    rho: float
-    candidates: tuple
     t: np.ndarray
+    offset: np.ndarray
+    rho: np.ndarray
+    constant: tuple
+    candidates: tuple
     damping: np.ndarray
     f_top: float
+
+    @property
+    def scheduled_damping(self):
+        """Score of the scheduled shape at each point, shape ``(P,)``."""
+        index = [self.candidates.index((o, r)) for o, r in zip(self.offset, self.rho)]
+        return self.damping[index, np.arange(self.t.size)]
+
+    def at(self, t):
+        """The scheduled shape at times ``t``: each point's shape held from halfway to the previous point.
+
+        A step rather than a blend: halfway between no filter and a notch at 0.8 of
+        the estimate, a blend would be a notch at 0.4, far below any candidate.
+
+        Parameters
+        ----------
+        t : array_like, shape ``(N,)``
+
+        Returns
+        -------
+        offset, rho : ndarray, shape ``(N,)``
+        """
+        k = np.searchsorted(0.5 * (self.t[1:] + self.t[:-1]), np.asarray(t, float))
+        return self.offset[k], self.rho[k]
 
 
 def lightest_damping(loop, dt, f_top):
@@ -96,8 +141,59 @@ def lightest_damping(loop, dt, f_top):
     return float(np.min(-s.real / np.abs(s))) if s.size else np.inf
 
 
+def _lightest(loop, dt, f_top):
+    """:func:`lightest_damping` of a batch of loop matrices, shape ``(T,)``."""
+    z = np.linalg.eigvals(sampled_loop.closed_loop_matrix(loop)).astype(complex)
+    with np.errstate(divide="ignore"):  # the delay's poles sit at z = 0
+        s = np.log(z) / dt
+    keep = (s.imag > 1e-9) & (np.abs(s) < 2 * np.pi * f_top)
+    return np.where(keep, -s.real / np.where(keep, np.abs(s), 1.0), np.inf).min(axis=1)
+
+
+def placement_table(schedule, gains, config, t, notch_hz, candidates, f_top):
+    """Lightest closed-loop damping of each candidate shape at each point, one batch per width.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+    gains : slosh.gnc.design.GainSchedule
+    config : slosh.gnc.autopilot.LoopConfig
+    t : ndarray, shape ``(P,)``
+        Points, s.
+    notch_hz : ndarray, shape ``(P,)``
+        The estimate at each point, Hz.
+    candidates : sequence of (float, float), length ``K``
+        ``(offset, rho)``; offset 0 is no filter.
+    f_top : float
+        Hz.
+
+    Returns
+    -------
+    ndarray, shape ``(K, P)``
+        As :func:`lightest_damping` of :func:`slosh.gnc.stability.open_loop`.
+    """
+    lin = linearize(schedule, t)
+    out = np.empty((len(candidates), t.size))
+    g = gains.at(t)
+    for ks, num, den in tf_arrays(lin.pitch_tf):
+        for rho in sorted({r for _, r in candidates}):
+            index = [c for c, (o, r) in enumerate(candidates) if r == rho and o > 0]
+            if not index:
+                continue
+            n = len(index)
+            hz = np.concatenate([candidates[c][0] * notch_hz[ks] for c in index])[:, None]
+            loop = sampled_loop.loop_matrices(np.tile(num, (n, 1)), np.tile(den, (n, 1)), schedule.vehicle.actuator,
+                                              tuple(np.tile(x[ks], n) for x in g), config, hz, rho)
+            out[np.ix_(index, ks)] = _lightest(loop, config.dt, f_top).reshape(n, ks.size)
+        none = [c for c, (o, _) in enumerate(candidates) if o == 0]
+        if none:
+            loop = sampled_loop.loop_matrices(num, den, schedule.vehicle.actuator, tuple(x[ks] for x in g), config)
+            out[np.ix_(none, ks)] = _lightest(loop, config.dt, f_top)
+    return out
+
+
 def design_placement(schedule, gains, config, prior, offsets=OFFSETS, widths=WIDTHS, points=POINTS):
-    """Choose the offset and width that maximise the flight's lightest closed-loop damping.
+    """Schedule the offset and width that maximise the lightest closed-loop damping at each point of the flight.
 
     Parameters
     ----------
@@ -118,13 +214,21 @@ def design_placement(schedule, gains, config, prior, offsets=OFFSETS, widths=WID
         Ties go to the earlier candidate (no filter first, narrower width last).
     """
     t = np.linspace(schedule.t_start, schedule.t_end - END_MARGIN_S, points)
-    f = prior.at(t)
-    lin = linearize(schedule, t)
     f_top = 2 * prior.f_max
-    candidates = [(0.0, widths[-1])] * (0.0 in offsets) + [(r, w) for r in offsets if r > 0 for w in widths]
-    table = np.array([[lightest_damping(open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, gains.at(t[k]), config,
-                                                  (r * f[k],) if r > 0 else (), w), config.dt, f_top)
-                       for k in range(t.size)] for r, w in candidates])
-    best = int(np.argmax(table.min(axis=1)))
-    return Placement(offset=float(candidates[best][0]), rho=float(candidates[best][1]), candidates=tuple(candidates),
-                     t=t, damping=table, f_top=f_top)
+    candidates = tuple([(0.0, widths[-1])] * (0.0 in offsets) + [(r, w) for r in offsets if r > 0 for w in widths])
+    # each point's shape is flown from halfway to the previous point to halfway to the next: score it there too
+    fine = np.linspace(t[0], t[-1], 2 * points - 1)
+    f = prior.at(fine)
+    score = np.min([placement_table(schedule, gains, config, fine, e * f, candidates, f_top)
+                    for e in ESTIMATE_ERRORS], axis=0)
+    table = np.minimum(score[:, ::2], np.minimum(score[:, np.r_[0, 1:fine.size:2]], score[:, np.r_[1:fine.size:2, -1]]))
+    chosen = []
+    for k in range(t.size):
+        best = int(np.argmax(table[:, k]))
+        if chosen and table[chosen[-1], k] >= table[best, k] - HYSTERESIS:
+            best = chosen[-1]
+        chosen.append(best)
+    constant = candidates[int(np.argmax(table.min(axis=1)))]
+    return Placement(t=t, offset=np.array([candidates[c][0] for c in chosen]),
+                     rho=np.array([candidates[c][1] for c in chosen]), constant=constant, candidates=candidates,
+                     damping=table, f_top=f_top)

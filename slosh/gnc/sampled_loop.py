@@ -99,8 +99,8 @@ def loop_matrices(num, den, actuator, gains, config, notch_hz=None, rho=0.98):
     config : slosh.gnc.autopilot.LoopConfig
     notch_hz : ndarray, shape ``(T, k)``, optional
         Frequencies of ``k`` fixed notches (11) in series in the rate path at each time, Hz.
-    rho : float
-        Notch width parameter.
+    rho : float or ndarray, shape ``(T,)``
+        Notch width parameter, or one per time.
 
     Returns
     -------

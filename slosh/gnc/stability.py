@@ -27,7 +27,7 @@ from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.linear import linearize
 from slosh.gnc.notch import FixedNotch
 
-__all__ = ["plant_zoh", "open_loop", "Margins", "rigid_margins", "SloshDamping", "slosh_damping"]
+__all__ = ["plant_zoh", "open_loop", "tf_arrays", "Margins", "rigid_margins", "SloshDamping", "slosh_damping"]
 
 
 def plant_zoh(pitch_tf, actuator, dt):
@@ -141,8 +141,20 @@ def _times(gains, times):
     return gains.t if times is None else np.atleast_1d(np.asarray(times, float))
 
 
-def _tf_arrays(tfs):
-    """Groups of equal-order transfer functions as ``(indices, num (G, m), den (G, n + 1))``."""
+def tf_arrays(tfs):
+    """Transfer functions as arrays for the batched loop, grouped by order.
+
+    Parameters
+    ----------
+    tfs : sequence of control.TransferFunction, length ``T``
+        SISO, continuous.
+
+    Returns
+    -------
+    list of (ndarray, ndarray, ndarray)
+        Per order: the indices ``(G,)`` into ``tfs``, numerators ``(G, m)`` and
+        monic denominators ``(G, n + 1)``, highest power first.
+    """
     data = []
     for g in tfs:
         num, den = (np.asarray(c[0][0], float) for c in control.tfdata(g))
@@ -179,7 +191,7 @@ def rigid_margins(schedule, gains, config=LoopConfig(), times=None):
     times = _times(gains, times)
     lin = linearize(schedule, times)
     result = [np.empty(times.size) for _ in range(5)]
-    for ks, num, den in _tf_arrays(lin.pitch_tf_rigid):
+    for ks, num, den in tf_arrays(lin.pitch_tf_rigid):
         loop = sampled_loop.loop_matrices(num, den, schedule.vehicle.actuator,
                                           tuple(g[ks] for g in gains.at(times)), config)
         for out, value in zip(result, sampled_loop.margins(loop, config.dt)):
@@ -251,8 +263,8 @@ def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, 
         at that point's open-loop slosh frequency (an adaptive notch converged).
         A list of one tuple of frequencies per time point: the notches at each
         point, e.g. as flown (entries <= 0 or NaN: no notch).
-    rho : float
-        Notch width parameter.
+    rho : float or array_like, shape ``(N,)``
+        Notch width parameter, or one per time point (e.g. a scheduled placement).
     band : (float, float), optional
         ``"tracking"`` notches are clamped to this band, Hz, as the adaptive
         notch's estimate is (``f_min``, ``f_max``).
@@ -272,16 +284,17 @@ def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, 
     used = [_notch_frequencies(notch, f_all[k] if band is None else np.clip(f_all[k], *band), k)
             for k in range(times.size)]
     damp, freq = np.empty_like(f_all), np.empty_like(f_all)
+    widths = np.broadcast_to(np.asarray(rho, float), times.shape)
     # one batch per model order and number of notches: the loop matrices of a batch share their shapes
     batches = []
-    for ks_tf, num_tf, den_tf in _tf_arrays(lin.pitch_tf):
+    for ks_tf, num_tf, den_tf in tf_arrays(lin.pitch_tf):
         counts = np.array([len(used[k]) for k in ks_tf])
         for count in np.unique(counts):
             batches.append((ks_tf[counts == count], num_tf[counts == count], den_tf[counts == count]))
     for ks, num, den in batches:
         notch_hz = np.array([used[k] for k in ks], float).reshape(ks.size, -1)
         loop = sampled_loop.loop_matrices(num, den, actuator, gains.at(times[ks]), config,
-                                          notch_hz if notch_hz.size else None, rho)
+                                          notch_hz if notch_hz.size else None, widths[ks])
         f_ol, z_ol = f_all[ks], z_all[ks]
         lam = 2 * np.pi * f_ol * (-z_ol + 1j * np.sqrt(1 - z_ol**2))
         tracked_all = np.log(_track(loop, np.exp(lam * dt))) / dt

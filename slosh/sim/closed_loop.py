@@ -108,6 +108,9 @@ class Loop:
     conditions : casadi.Function or None
         ``Schedule.flown_conditions()`` when the scenario takes the flight
         condition from the flown state; ``None`` keeps the scheduled one.
+    placement : slosh.gnc.placement.Placement or None
+        The ``adaptive`` notch's scheduled shape, fed per step (the ``shape``
+        inputs); not part of the step's code, so not compared.
     """
 
     case: str
@@ -124,6 +127,7 @@ class Loop:
     zeta_a: float
     dt: float
     conditions: object = None
+    placement: object = dataclasses.field(default=None, compare=False)
 
     @property
     def n_notch(self):
@@ -143,7 +147,7 @@ class Loop:
     def input_layout(self):
         """Name and size of each part of one step's inputs."""
         return (("p", self.n_p), ("theta_cmd", 1), ("gains", 3), ("gyro", 2), ("nav", 2),
-                ("phi", 25), ("gamma", 10), ("q_nom", 1), ("f_prior", 1))
+                ("phi", 25), ("gamma", 10), ("q_nom", 1), ("f_prior", 1), ("shape", 2))
 
     OUTPUTS = ("delta_cmd_p", "delta_cmd_y", "y", "y_m", "e", "k0", "f_est", "f_notch")
 
@@ -174,12 +178,13 @@ def _size(layout):
     return sum(size for _, size in layout)
 
 
-def _notch(loop, state, u, y_m, f_prior, ops):
+def _notch(loop, state, u, y_m, f_prior, shape, ops):
     """Returns (new state, output, K0, estimate in Hz, applied notch frequency in Hz)."""
     if loop.case in ADAPTIVE:
-        new, y = notch_mod.notch_update(state, u, y_m, loop.notch_settings, ops, f_prior)
+        shape = (shape[0], shape[1]) if loop.case == "adaptive" else None
+        new, y = notch_mod.notch_update(state, u, y_m, loop.notch_settings, ops, f_prior, shape)
         f_est, f_notch = notch_mod.notch_frequencies(new, loop.notch_settings, ops)
-        return new, y, new[2], f_est, f_notch
+        return new, y, new[2], f_est, f_notch if shape is None else ops.where(shape[0] > 0, f_notch, 0 * f_notch)
     if loop.case == "fixed":
         y, new = notch_mod.biquads((notch_mod.notch_section(loop.fixed_k0, loop.rho),), u, [state[0], state[1]])
         f = np.arccos(-loop.fixed_k0) / (2 * np.pi * loop.dt) + 0 * u
@@ -253,8 +258,8 @@ def step(loop, state, inputs, ops):
     rf_y, r_f = rate_filter_update(s["rf_y"], x[12] + i["gyro"][1], loop.config, ops)
     rf_r, y_m = rate_filter_update(s["rf_r"], s["ref"][1], loop.config, ops)
     f_prior = i["f_prior"][0]
-    notch_p, y, k0, f_est, f_notch = _notch(loop, s["notch_p"], q_f, y_m, f_prior, ops)
-    notch_y, r_n, *_ = _notch(loop, s["notch_y"], r_f, 0 * y_m, f_prior, ops)
+    notch_p, y, k0, f_est, f_notch = _notch(loop, s["notch_p"], q_f, y_m, f_prior, i["shape"], ops)
+    notch_y, r_n, *_ = _notch(loop, s["notch_y"], r_f, 0 * y_m, f_prior, i["shape"], ops)
 
     e_pitch, e_yaw = _attitude_error(x[3:7], theta_cmd, ops)
     limit = loop.gimbal_limit
@@ -376,7 +381,7 @@ def make_loop(case, schedule, scenario, config, gains=None):
     prior = slosh_prior(schedule)
     f_min = opts.f_min if opts.f_min is not None else prior.f_min
     f_max = opts.f_max if opts.f_max is not None else prior.f_max
-    settings = None
+    settings, placement = None, None
     if case == "paper":
         settings = notch_mod.notch_settings(scenario.dt, rho=opts.rho, lam=opts.lam, f_min=f_min, f_max=f_max,
                                             decimate=1, source=src)
@@ -385,15 +390,14 @@ def make_loop(case, schedule, scenario, config, gains=None):
                       prefilter_order=opts.prefilter_order, snr_min=opts.snr_min, relax_time=opts.relax_time,
                       est_width=min(notch_mod.notch_width(opts.rho, scenario.dt), (f_max - f_min) / 4), source=src)
         settings = notch_mod.notch_settings(scenario.dt, **common)  # validated before the design's work
-        offset, width = opts.offset, opts.rho
-        if offset is None:
+        if opts.offset is None:
             if gains is None:
                 from slosh.gnc.design import design
 
                 gains = design(schedule, config)
             placement = design_placement(schedule, gains, config, prior)
-            offset, width = placement.offset, placement.rho
-        settings = notch_mod.notch_settings(scenario.dt, offset=offset, notch_rho=width, **common)
+        else:  # the scenario's override: one shape for the whole flight
+            settings = notch_mod.notch_settings(scenario.dt, offset=opts.offset, notch_rho=opts.rho, **common)
     f_init = opts.f_init if opts.f_init is not None else min(max(prior.f_init, f_min), f_max)
     if settings is not None and not f_min <= f_init <= f_max:
         raise InputError(src, "notch.f_init", f_init, f"must be inside the band [{f_min:g}, {f_max:g}] Hz")
@@ -404,7 +408,8 @@ def make_loop(case, schedule, scenario, config, gains=None):
                 notch_settings=settings, fixed_k0=-float(np.cos(2 * np.pi * fixed * scenario.dt)), rho=opts.rho,
                 f_init=float(f_init), gimbal_limit=v.actuator.gimbal_limit, rate_limit=v.actuator.rate_limit,
                 omega_a=v.actuator.natural_frequency, zeta_a=v.actuator.damping, dt=scenario.dt,
-                conditions=schedule.flown_conditions() if scenario.flight_conditions == "flown" else None)
+                conditions=schedule.flown_conditions() if scenario.flight_conditions == "flown" else None,
+                placement=placement)
 
 
 def lift_off_frequency(schedule):
@@ -550,12 +555,13 @@ def flight_inputs(schedule, scenario, loop, gains, t_end):
     nav = rng.normal(scale=scenario.nav_noise, size=(2, t.size))
     q_nom = schedule.pitch_rate(t)
     f_prior = slosh_prior(schedule).at(t)
-    inputs = np.vstack([p, theta, kp, ki_dt, kd, gyro, nav, reference_inputs(schedule, t, loop), q_nom, f_prior])
+    inputs = np.vstack([p, theta, kp, ki_dt, kd, gyro, nav, reference_inputs(schedule, t, loop), q_nom, f_prior,
+                        _shape_rows(loop, t)])
     return FlightInputs(t=t, inputs=inputs, slosh_frequency=slosh_pole_frequency(schedule, t))
 
 
 def case_inputs(fi, loop):
-    """The inputs one case flies: the ``rigid`` case's plant has its slosh masses removed.
+    """The inputs one case flies: ``rigid`` has its slosh masses removed, ``adaptive`` its own notch shape.
 
     Parameters
     ----------
@@ -566,13 +572,25 @@ def case_inputs(fi, loop):
     Returns
     -------
     FlightInputs
-        ``fi`` itself, or for ``rigid`` a copy with every ``m_s`` scaled by 1e-6.
+        ``fi`` itself, or a copy: for ``rigid`` with every ``m_s`` scaled by
+        1e-6, for ``adaptive`` with the ``shape`` rows of its placement.
     """
-    if loop.case != "rigid":
+    if loop.case not in ("rigid", "adaptive"):
         return fi
     inputs = fi.inputs.copy()
-    inputs[loop.input_rows("p")[16::6]] *= 1e-6  # slosh masses removed
+    if loop.case == "rigid":
+        inputs[loop.input_rows("p")[16::6]] *= 1e-6  # slosh masses removed
+    else:
+        inputs[loop.input_rows("shape")] = _shape_rows(loop, fi.t)
     return FlightInputs(t=fi.t, inputs=inputs, slosh_frequency=fi.slosh_frequency)
+
+
+def _shape_rows(loop, t):
+    """The ``shape`` input rows, ``(2, N)``: the adaptive notch's (offset, rho), scheduled or the scenario's."""
+    if loop.placement is not None:
+        return np.vstack(loop.placement.at(t))
+    s = loop.notch_settings
+    return np.vstack([np.full(t.size, s.offset if s else 1.0), np.full(t.size, s.notch_rho if s else loop.rho)])
 
 
 def initial_state(loop, schedule, scenario):

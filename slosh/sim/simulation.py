@@ -210,14 +210,16 @@ def summary(sim):
     loops = {case: fl.loop for case, fl in f.items()}
     fixed_hz = float(np.arccos(-loops["fixed"].fixed_k0) / (2 * np.pi * sim.scenario.dt))
     prior = slosh_prior(sim.schedule)
-    offset, width = loops["adaptive"].notch_settings.offset, loops["adaptive"].notch_settings.notch_rho
+    placement = loops["adaptive"].placement
+    ad = loops["adaptive"].notch_settings
+    offset, width = placement.at(times) if placement else (np.full(times.size, ad.offset), ad.notch_rho)
     damping = {
         "pid": slosh_damping(sim.schedule, sim.gains, sim.config, times, None, rho),
         "fixed": slosh_damping(sim.schedule, sim.gains, sim.config, times, fixed_hz, rho),
         "paper": slosh_damping(sim.schedule, sim.gains, sim.config, times, "tracking", rho,
                                band=(loops["paper"].notch_settings.f_min, loops["paper"].notch_settings.f_max)),
         "adaptive": slosh_damping(sim.schedule, sim.gains, sim.config, times,
-                                  [(offset * fk,) for fk in prior.at(times)], width),
+                                  [(o * fk,) for o, fk in zip(offset, prior.at(times))], width),
     }
     flown = {case: slosh_damping(sim.schedule, sim.gains, sim.config, times, _flown_notches(f[case], times),
                                  width if case == "adaptive" else rho)
@@ -245,7 +247,6 @@ def summary(sim):
             "diverged": str(fl.divergence) if fl.divergence else None,
         }
     limits = sim.scenario.vehicle.actuator
-    ad = loops["adaptive"].notch_settings
     return {
         "scenario": sim.scenario.name,
         "backend": sim.backend,
@@ -264,8 +265,9 @@ def summary(sim):
         },
         "slosh_damping": {case: float(np.nanmin(d.damping[before])) for case, d in damping.items()},
         "slosh_damping_flown": flown_report,
-        "notch": {"band_hz": [ad.f_min, ad.f_max], "f_init_hz": loops["adaptive"].f_init, "offset": ad.offset,
-                  "notch_rho": ad.notch_rho,
+        "notch": {"band_hz": [ad.f_min, ad.f_max], "f_init_hz": loops["adaptive"].f_init, "t_s": [float(t) for t in times],
+                  "offset": [float(o) for o in offset],
+                  "notch_rho": [float(w) for w in np.broadcast_to(width, times.shape)],
                   "fixed_hz": fixed_hz},
         "estimate": estimates,
         "frequency_error_pct_median": estimates["adaptive"]["median_error_pct"],
