@@ -68,8 +68,8 @@ def _plant_zoh(num, den, actuator, dt):
     """Actuator, pitch plant and ``theta = q/s`` by zero-order hold: outputs ``[q, theta]``."""
     wa, za = actuator.natural_frequency, actuator.damping
     act = np.array([1.0, 2 * za * wa, wa**2])
-    num = np.array([np.polymul(n_, [wa**2]) for n_ in num])
-    den = np.array([np.polymul(d_, act) for d_ in den])
+    num = num * wa**2
+    den = sum(np.pad(den * a, ((0, 0), (j, 2 - j))) for j, a in enumerate(act))  # polymul(den, act), row-wise
     A, B, C = _canonical(num / den[:, :1], den / den[:, :1])
     T, n = A.shape[0], A.shape[1]
     M = np.zeros((T, n + 2, n + 2))  # [x, theta | delta]
