@@ -83,8 +83,8 @@ def plant_matrices(num, den, actuator, dt):
     """
     wa, za = actuator.natural_frequency, actuator.damping
     act = np.array([1.0, 2 * za * wa, wa**2])
-    num = np.array([np.polymul(n_, [wa**2]) for n_ in num])
-    den = np.array([np.polymul(d_, act) for d_ in den])
+    num = num * wa**2
+    den = sum(np.pad(den * a, ((0, 0), (j, 2 - j))) for j, a in enumerate(act))  # polymul(den, act), row-wise
     A, B, C = _canonical(num / den[:, :1], den / den[:, :1])
     T, n = A.shape[0], A.shape[1]
     M = np.zeros((T, n + 2, n + 2))  # [x, theta | delta]
@@ -114,8 +114,8 @@ def loop_matrices(num, den, actuator, gains, config, notch_hz=None, rho=0.98, pl
     config : slosh.gnc.autopilot.LoopConfig
     notch_hz : ndarray, shape ``(T, k)``, optional
         Frequencies of ``k`` fixed notches (11) in series in the rate path at each time, Hz.
-    rho : float
-        Notch width parameter.
+    rho : float or ndarray, shape ``(T,)``
+        Notch width parameter, or one per time.
     plant : tuple of ndarray, optional
         :func:`plant_matrices` of ``num, den`` when already computed (they do not
         depend on the gains or the notches).
