@@ -18,6 +18,7 @@ derive: venv
 	@$(PY) -m slosh.derive --out generated $(MODES)
 
 test: venv
+	$(VENV)/bin/ruff check slosh derive tests benchmarks
 	$(PY) -m pytest -q
 
 sim: venv

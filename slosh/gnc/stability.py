@@ -160,10 +160,10 @@ def tf_arrays(tfs):
         num, den = (np.asarray(c[0][0], float) for c in control.tfdata(g))
         data.append((np.trim_zeros(num, "f") / den[0], den / den[0]))  # monic denominators
     groups = {}
-    for k, (num, den) in enumerate(data):
+    for k, (_, den) in enumerate(data):
         groups.setdefault(den.size, []).append(k)
     out = []
-    for size, ks in groups.items():
+    for ks in groups.values():
         m = max(data[k][0].size for k in ks)
         num = np.array([np.concatenate([np.zeros(m - data[k][0].size), data[k][0]]) for k in ks])
         out.append((np.array(ks), num, np.array([data[k][1] for k in ks])))

@@ -28,7 +28,7 @@ In signal order at step ``k`` (``docs/simulation.md``):
 
 import dataclasses
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from types import SimpleNamespace
 
 import casadi as ca
@@ -38,15 +38,16 @@ from threadpoolctl import threadpool_limits
 
 from slosh.errors import InputError
 from slosh.gnc import notch as notch_mod
-from slosh.gnc.placement import design_placement
-from slosh.gnc.prior import slosh_prior
-from slosh.rk4 import rk4_step
 from slosh.gnc.autopilot import (
     initial_pid_state,
     initial_rate_filter_state,
     pid_update,
     rate_filter_update,
 )
+from slosh.gnc.placement import design_placement
+from slosh.gnc.prior import slosh_prior
+from slosh.plant import Plant
+from slosh.rk4 import rk4_step
 
 __all__ = ["CASES", "CHUNK", "Loop", "Flight", "FlightInputs", "Divergence", "make_loop", "flight_inputs", "case_inputs",
            "initial_state", "reference_matrices", "reference_inputs", "time_grid", "interpolate_rows", "step",
@@ -95,6 +96,8 @@ class Loop:
         One of :data:`CASES`.
     n_x, n_p : int
         Plant state and parameter sizes.
+    modes : int
+        Slosh modes of the plant.
     config : slosh.gnc.autopilot.LoopConfig
     notch_settings : slosh.gnc.notch.NotchSettings or None
         Adaptive notch settings (``paper`` and ``adaptive`` cases).
@@ -116,6 +119,7 @@ class Loop:
     case: str
     n_x: int
     n_p: int
+    modes: int
     config: object
     notch_settings: object
     fixed_k0: float
@@ -128,6 +132,11 @@ class Loop:
     dt: float
     conditions: object = None
     placement: object = dataclasses.field(default=None, compare=False)
+
+    @property
+    def plant(self):
+        """The :class:`slosh.plant.Plant` this loop flies, whose ``index`` names every position."""
+        return Plant(self.modes)
 
     @property
     def n_notch(self):
@@ -254,14 +263,15 @@ def step(loop, state, inputs, ops):
     gains = (i["gains"][0], i["gains"][1], i["gains"][2])
     theta_cmd = i["theta_cmd"][0]
 
-    rf_p, q_f = rate_filter_update(s["rf_p"], x[11] + i["gyro"][0], loop.config, ops)
-    rf_y, r_f = rate_filter_update(s["rf_y"], x[12] + i["gyro"][1], loop.config, ops)
+    ix = loop.plant.index
+    rf_p, q_f = rate_filter_update(s["rf_p"], x[ix("q")] + i["gyro"][0], loop.config, ops)
+    rf_y, r_f = rate_filter_update(s["rf_y"], x[ix("r")] + i["gyro"][1], loop.config, ops)
     rf_r, y_m = rate_filter_update(s["rf_r"], s["ref"][1], loop.config, ops)
     f_prior = i["f_prior"][0]
     notch_p, y, k0, f_est, f_notch = _notch(loop, s["notch_p"], q_f, y_m, f_prior, i["shape"], ops)
     notch_y, r_n, *_ = _notch(loop, s["notch_y"], r_f, 0 * y_m, f_prior, i["shape"], ops)
 
-    e_pitch, e_yaw = _attitude_error(x[3:7], theta_cmd, ops)
+    e_pitch, e_yaw = _attitude_error(x[ix("quaternion")], theta_cmd, ops)
     limit = loop.gimbal_limit
     pid_p, d_p = pid_update(s["pid_p"], e_pitch + i["nav"][0], 0 * theta_cmd, y, gains, limit, ops)
     pid_y, d_y = pid_update(s["pid_y"], e_yaw + i["nav"][1], 0 * theta_cmd, r_n, gains, limit, ops)
@@ -330,7 +340,7 @@ def reference_matrices(schedule, t, loop):
     gamma : ndarray, shape ``(N, 5, 2)``
     """
     p = schedule.params(t).copy()
-    p[16::6] = 0.0
+    p[schedule.plant.index("m_s")] = 0.0
     E, A, B = schedule.plant.pitch_state_space(p, schedule.axial_air_speed(t))
     E_inv = np.linalg.inv(np.moveaxis(E[:2, :2], -1, 0))
     Ar = np.einsum("nij,jkn->nik", E_inv, A[:2, :2])
@@ -404,7 +414,8 @@ def make_loop(case, schedule, scenario, config, gains=None):
     fixed = opts.fixed if opts.fixed is not None else lift_off_frequency(schedule)
     if not 0 < fixed < 0.5 / scenario.dt:
         raise InputError(src, "notch.fixed", fixed, f"must be in (0, {0.5 / scenario.dt:g}) Hz (Nyquist)")
-    return Loop(case=case, n_x=len(schedule.plant.state_names), n_p=len(schedule.param_names), config=config,
+    return Loop(case=case, n_x=len(schedule.plant.state_names), n_p=len(schedule.param_names), modes=schedule.modes,
+                config=config,
                 notch_settings=settings, fixed_k0=-float(np.cos(2 * np.pi * fixed * scenario.dt)), rho=opts.rho,
                 f_init=float(f_init), gimbal_limit=v.actuator.gimbal_limit, rate_limit=v.actuator.rate_limit,
                 omega_a=v.actuator.natural_frequency, zeta_a=v.actuator.damping, dt=scenario.dt,
@@ -579,7 +590,7 @@ def case_inputs(fi, loop):
         return fi
     inputs = fi.inputs.copy()
     if loop.case == "rigid":
-        inputs[loop.input_rows("p")[16::6]] *= 1e-6  # slosh masses removed
+        inputs[loop.input_rows("p")[loop.plant.index("m_s")]] *= 1e-6  # slosh masses removed
     else:
         inputs[loop.input_rows("shape")] = _shape_rows(loop, fi.t)
     return FlightInputs(t=fi.t, inputs=inputs, slosh_frequency=fi.slosh_frequency)
@@ -610,7 +621,8 @@ def initial_state(loop, schedule, scenario):
     """
     theta0 = float(schedule.theta(schedule.t_start))
     x = np.zeros(loop.n_x)
-    x[3], x[5] = np.cos(theta0 / 2), np.sin(theta0 / 2)
+    ix = loop.plant.index
+    x[ix("q_w")], x[ix("q_y")] = np.cos(theta0 / 2), np.sin(theta0 / 2)  # pitched by theta0 about y
     if loop.case in ADAPTIVE:
         notch0 = notch_mod.initial_state(loop.notch_settings, loop.f_init)
     else:
@@ -706,10 +718,9 @@ class Flight:
 CHUNK = 100  # steps per compiled call: the C does not depend on the flight's length
 
 
-@lru_cache(maxsize=None)
+@cache
 def _compiled_flight(loop, modes, width):
     from slosh.compiled import compiled
-    from slosh.plant import Plant
 
     one = step_function(loop, casadi_ops(Plant(modes)), f"closed_loop_{loop.case}")
     chunk = one.mapaccum(f"closed_loop_{loop.case}_chunk", CHUNK)
@@ -840,9 +851,8 @@ def envelope(flight_states, loop, plant, t):
     """
     steps = flight_states.T  # (N, n_s)
     names = plant.state_names
-    n = (loop.n_x - 13) // 4
-    checks = [(slice(10, 13), 2.0, "body rate beyond 2 rad/s"), (slice(13, 13 + 2 * n), 5.0,
-                                                                 "slosh displacement beyond 5 m")]
+    checks = [(plant.index("rates"), 2.0, "body rate beyond 2 rad/s"), (plant.index("e"), 5.0,
+                                                                       "slosh displacement beyond 5 m")]
     bad = ~np.isfinite(steps).all(axis=1)
     hits = []
     if bad.any():

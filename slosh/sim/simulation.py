@@ -18,8 +18,16 @@ from slosh.gnc.stability import rigid_margins, slosh_damping
 from slosh.output import write_folder
 from slosh.plant import Plant
 from slosh.sim.closed_loop import ADAPTIVE, CASES, Loop, run_cases
-from slosh.sim.metrics import (QUASI_STATIC_S, db, energy_db, estimator_accuracy, running_mean, slosh_band_rms,
-                               slosh_energy, within)
+from slosh.sim.metrics import (
+    QUASI_STATIC_S,
+    db,
+    energy_db,
+    estimator_accuracy,
+    running_mean,
+    slosh_band_rms,
+    slosh_energy,
+    within,
+)
 from slosh.vehicle.schedule import Schedule
 
 __all__ = ["Simulation", "simulate", "flight_metrics", "first_excitation", "summary", "write", "timeseries"]
