@@ -23,7 +23,7 @@ import numpy as np
 
 SIM_SCENARIO = "default"
 MC_SCENARIO = "montecarlo_default"
-#: Runs of the campaign (the issue's 1 000) and its workers.
+#: Runs of the campaign (1 000, the size the targets are set for) and its workers.
 MC_RUNS = int(os.environ.get("BENCH_MC_RUNS", "1000"))
 MC_WORKERS = 2
 #: Chunk sizes tried; the campaign file's own is what the 1 000-run campaign uses.

@@ -472,7 +472,7 @@ def report(results):
 
 
 def end_to_end_targets(results):
-    """The target rows of issue 12 (end-to-end speed)."""
+    """The target rows of the end-to-end speed: what users run against the compiled kernel."""
     e = results["end_to_end"]
     sim, mc = e["make_sim"], e["campaign"]
     rk = results["run_over_kernel"]
