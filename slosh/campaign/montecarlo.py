@@ -20,7 +20,7 @@ from slosh.errors import InputError, bounded_integer
 from slosh.output import Marker, alive, check_folder, safe_name
 from slosh.sim.scenario import MAX_SEED
 
-__all__ = ["execute", "finished_runs", "read_rows", "report", "replay", "add_parser", "main_montecarlo",
+__all__ = ["execute", "read_rows", "report", "replay", "add_parser", "main_montecarlo",
            "replay_command", "MARKER", "MAX_RUNS", "MAX_WORKERS"]
 
 _META = "campaign.json"
@@ -179,21 +179,6 @@ def _check_chunks(out, campaign, seed):
             raise InputError(str(path), "run", twice, f"appears twice: {delete}")
         done.update(runs)
     return done
-
-
-def finished_runs(out):
-    """Run indices present in a campaign folder's chunk files.
-
-    Parameters
-    ----------
-    out : str or os.PathLike
-
-    Returns
-    -------
-    set of int
-    """
-    rows = read_rows(out)
-    return set(int(i) for i in rows.get("run", []))
 
 
 def _write_chunk(out, chunk, rows):
