@@ -296,10 +296,11 @@ def _sim(args):
     for case, fl in sim.flights.items():
         if fl.divergence:
             print(f"{case}: {fl.divergence}; results kept up to there", file=sys.stderr)
-    r = data["reduction_db"]
-    print(f"wrote {out}/: actuator slosh band, adaptive vs PID {r['actuator_adaptive_vs_pid']:.1f} dB, "
-          f"vs fixed notch {r['actuator_adaptive_vs_fixed']:.1f} dB; frequency error "
-          f"{data['frequency_error_pct_median']:.2f} %, convergence {data['convergence_time_s']:.2f} s")
+    energy = ", ".join(f"{case} {value:.2f}" for case, value in data["slosh_energy_db"].items())
+    flown = data["slosh_damping_flown"]["adaptive"]["min_to_5s_before_burnout"]
+    flown = "none" if flown is None else f"{flown:.4f}"
+    print(f"wrote {out}/: slosh energy (dB re 1 J) {energy}; adaptive flown slosh damping {flown}; "
+          f"frequency error {data['frequency_error_pct_median']:.2f} %")
     return 0
 
 
