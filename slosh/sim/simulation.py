@@ -158,15 +158,15 @@ def first_excitation(flight, modes):
 def _energy(sim, flight):
     """Slosh energy history of a flight with the scheduled masses (as flown) and frequencies, and its
     quasi-static part, J."""
-    names, modes = sim.schedule.param_names, sim.schedule.modes
+    ix = sim.schedule.plant.index
     p = sim.schedule.params(flight.t)
-    rows = lambda key: p[[names.index(f"{key}{i}") for i in range(1, modes + 1)]]  # noqa: E731
-    mass = rows("m_s") * (1e-6 if flight.case == "rigid" else 1.0)
+    mass = p[ix("m_s")] * (1e-6 if flight.case == "rigid" else 1.0)
+    omega_y, omega_z = p[ix("omega_y")], p[ix("omega_z")]
     x = flight.part("x")
-    e = x[sim.schedule.plant.index("e")]
-    total = slosh_energy(e, x[sim.schedule.plant.index("de")], mass, rows("omega_y"), rows("omega_z"))
+    e = x[ix("e")]
+    total = slosh_energy(e, x[ix("de")], mass, omega_y, omega_z)
     n = max(1, int(round(QUASI_STATIC_S / sim.scenario.dt)))
-    static = slosh_energy(running_mean(e, n), 0 * e, mass, rows("omega_y"), rows("omega_z"))
+    static = slosh_energy(running_mean(e, n), 0 * e, mass, omega_y, omega_z)
     return total, static
 
 
@@ -217,14 +217,13 @@ def summary(sim):
                          **{f"slosh_energy_adaptive_vs_{c}": seg[c] - seg["adaptive"]
                             for c in ("pid", "fixed", "paper")}})
     t_x = first_excitation(f["pid"], modes)
-    estimates = {}
-    for case in ("paper", "adaptive"):
-        fl = f[case]
-        conv, err = estimator_accuracy(fl.t, fl.output("f_est"), fl.slosh_frequency, t_x)
-        late = fl.t >= fl.t[0] + WITHIN_AFTER_S
-        share = (float(np.mean(within(fl.output("f_est")[late], fl.slosh_frequency[:, late], 0.10)))
-                 if late.any() else None)
-        estimates[case] = {"convergence_time_s": conv, "median_error_pct": err, "within_10pct_after_20s": share}
+    metrics = {case: flight_metrics(fl, modes, t_x) for case, fl in f.items()}
+    estimates = {case: {"convergence_time_s": metrics[case]["convergence_time_s"],
+                        "median_error_pct": metrics[case]["frequency_error_pct"],
+                        # NaN: the flight ended before 20 s (JSON has no NaN)
+                        "within_10pct_after_20s": None if np.isnan(metrics[case]["within_10pct_after_20s"])
+                        else metrics[case]["within_10pct_after_20s"]}
+                 for case in ADAPTIVE}
     times = sim.gains.t
     margins = sim.gains.margins or rigid_margins(sim.schedule, sim.gains, sim.config, times)
     rho = sim.scenario.notch.rho
@@ -257,7 +256,7 @@ def summary(sim):
                               "min_over_modes": [float(v) if np.isfinite(v) else None for v in worst]}
     per_case = {}
     for case, fl in f.items():
-        m = flight_metrics(fl, modes)
+        m = metrics[case]
         per_case[case] = {
             "max_slosh_displacement_m": m["max_slosh_m"],
             "max_delta_deg": m["max_delta_deg"],
