@@ -42,6 +42,8 @@ def setup():
     """Scenario, schedule, gains, loop, per-step inputs of the 150 s flight and the initial state."""
     from slosh.gnc.autopilot import LoopConfig
     from slosh.gnc.design import design
+    from slosh.gnc.placement import design_placement
+    from slosh.gnc.prior import slosh_prior
     from slosh.sim.closed_loop import flight_inputs, initial_state, make_loop
     from slosh.sim.scenario import load_scenario
     from slosh.vehicle.schedule import Schedule
@@ -52,14 +54,17 @@ def setup():
     config = LoopConfig.from_mapping(sc.autopilot | {"dt": sc.dt}, sc.source)
     gains = design(sched, config)
     design_s = time.perf_counter() - t0
-    loop = make_loop(CASE, sched, sc, config)
+    t0 = time.perf_counter()
+    placement = design_placement(sched, gains, config, slosh_prior(sched))
+    placement_s = time.perf_counter() - t0
+    loop = make_loop(CASE, sched, sc, config, gains, placement)
     t_end = sc.t_end or sched.t_end
     t0 = time.perf_counter()
     fi = flight_inputs(sched, sc, loop, gains, t_end)
     inputs_s = time.perf_counter() - t0
     x0 = initial_state(loop, sched, sc)
-    return SimpleNamespace(sc=sc, sched=sched, config=config, gains=gains, loop=loop, fi=fi, x0=x0, t_end=t_end,
-                           design_s=design_s, flight_inputs_s=inputs_s)
+    return SimpleNamespace(sc=sc, sched=sched, config=config, gains=gains, placement=placement, loop=loop, fi=fi,
+                           x0=x0, t_end=t_end, design_s=design_s, placement_s=placement_s, flight_inputs_s=inputs_s)
 
 
 OP_NAMES = {getattr(ca, n): n[3:].lower() for n in dir(ca) if n.startswith("OP_")}
@@ -292,18 +297,20 @@ def run_all(repeats, plant_limit_2_modes, tmp):
         check=trajectory_difference(final[None], reference))
 
     print("  closed loop: slosh.sim.closed_loop.run(..., backend='compiled') ...", flush=True)
-    stats, flight = timed(lambda: run(s.sched, s.sc, CASE, s.gains, s.config, backend="compiled"), repeats)
+    stats, flight = timed(lambda: run(s.sched, s.sc, CASE, s.gains, s.config, backend="compiled",
+                                      placement=s.placement), repeats)
     rows["run_compiled"] = dict(
         stats, label="`run(..., backend='compiled')`: per-step inputs + `fly_chunks` (buffer) + envelope check",
         check=trajectory_difference(flight.states[:, -1][None], reference[-2:-1]) if flight.divergence is None
         else float("nan"), divergence=None if flight.divergence is None else str(flight.divergence))
 
-    from slosh.sim.closed_loop import make_loop
+    from slosh.gnc.placement import design_placement
+    from slosh.gnc.prior import slosh_prior
 
-    stats, _ = timed(lambda: make_loop(CASE, s.sched, s.sc, s.config, s.gains), repeats)
-    rows["make_loop"] = dict(stats, label=f"`make_loop('{CASE}', ...)` alone, inside `run`: the adaptive notch's "
-                             "placement designed for the flight's damping (7 offsets x 11 points of `slosh_damping`)",
-                             no_check=True)
+    stats, _ = timed(lambda: design_placement(s.sched, s.gains, s.config, slosh_prior(s.sched)), repeats)
+    rows["design_placement"] = dict(stats, label="`design_placement` alone, once per scenario like the gains (not in "
+                                    "`run`): the adaptive notch's shape scheduled over the flight for damping",
+                                    no_check=True)
 
     print(f"  closed loop: NumPy, first {NUMPY_STEPS} steps ...", flush=True)
     stats, final = timed(lambda: numpy_loop(loop, plant, x0, inputs[:, :NUMPY_STEPS]), repeats)
@@ -353,7 +360,7 @@ def run_all(repeats, plant_limit_2_modes, tmp):
         "closed_loop_setup": {
             "scenario": "default", "case": CASE, "steps": steps, "dt": s.sc.dt, "flight_s": steps * s.sc.dt,
             "modes": s.sched.modes, "states": int(x0.size), "inputs_per_step": int(inputs.shape[0]),
-            "design_s": s.design_s, "flight_inputs_s": s.flight_inputs_s,
+            "design_s": s.design_s, "placement_s": s.placement_s, "flight_inputs_s": s.flight_inputs_s,
             "whole_mapaccum_build_s": whole_build_s, "chunk_function_build_or_load_s": chunk_build_s,
             "plant_limit_2_modes_s": limit, "plant_limit_2_modes_per_step_us": limit / steps * 1e6,
         },
@@ -365,7 +372,6 @@ def run_all(repeats, plant_limit_2_modes, tmp):
         "closed_loop_chunks_over_limit": rows["compiled_chunks_buffer"]["median"] / limit,
         "closed_loop_run_loop_over_limit": rows["compiled_chunks_plain"]["median"] / limit,
         "run_over_kernel": rows["run_compiled"]["median"] / ours["median"],
-        "run_flight_over_kernel": (rows["run_compiled"]["median"] - rows["make_loop"]["median"]) / ours["median"],
         "speedup_vs_pydy_cython": peer2["per_step_us"] / ours["per_step_us"],
         "flight_batch_runs_per_s_1_worker": batch["workers"]["1"]["runs_per_s"],
         "flight_batch_runs_per_s_2_workers": batch["workers"]["2"]["runs_per_s"],

@@ -190,7 +190,8 @@ def closed_loop_lines(results):
         f"two adaptive notches, attitude error and PID; {setup['states']} loop states and {setup['inputs_per_step']} "
         "precomputed inputs per step. The per-step inputs (`flight_inputs`) of the 150 s flight are computed once "
         f"before the loop timings ({setup['flight_inputs_s']:.1f} s; `design` of the gain schedule "
-        f"{setup['design_s']:.1f} s). The limit is the compiled plant-only 2-mode RK4 `mapaccum` over the same "
+        f"{setup['design_s']:.1f} s and `design_placement` of the notch's shape {setup['placement_s']:.1f} s, both "
+        "once per scenario and passed to `run`). The limit is the compiled plant-only 2-mode RK4 `mapaccum` over the same "
         f"{steps} steps from the section below, measured in this run: {limit:.3f} s "
         f"({setup['plant_limit_2_modes_per_step_us']:.2f} us per step).",
         "",
@@ -480,8 +481,7 @@ def end_to_end_targets(results):
     return [
         f"| {TARGETS[5][0]} ({TARGETS[5][2]}) | {TARGETS[5][1]} | {sim['median']:.1f} s (load "
         f"{np.median(sim['load_1min_before']):.1f}) | {status(sim['median'] <= 8)} |",
-        f"| `{TARGETS[6][0]}` ({TARGETS[6][2]}) | {TARGETS[6][1]} | {rk:.2f} (the flight without the notch's "
-        f"placement design in `make_loop`: {results['run_flight_over_kernel']:.2f}) | {status(rk <= 2)} |",
+        f"| `{TARGETS[6][0]}` ({TARGETS[6][2]}) | {TARGETS[6][1]} | {rk:.2f} | {status(rk <= 2)} |",
         f"| {TARGETS[7][0]} ({TARGETS[7][2]}) | {TARGETS[7][1]} | {mc['wall_s']:.1f} s (load "
         f"{mc['load_1min_before']:.1f}) | {status(mc['wall_s'] <= 60)} |",
         f"| `{TARGETS[8][0]}` ({TARGETS[8][2]}) | {TARGETS[8][1]} | {ratio:.2f} | {status(ratio >= 0.7)} |",
@@ -519,10 +519,6 @@ def end_to_end_lines(results):
         "(root loci over 100 gain steps, eight per summary) are most of it, the flights of every case "
         f"{e['sim_stages']['stages_s'].get('per-step inputs and the flights of every case', float('nan')):.1f} s "
         "including the adaptive notch's placement design.",
-        f"- `run_over_kernel`: `make_loop('adaptive')` designs the notch's placement (7 offsets x 11 points of "
-        f"`slosh_damping`) inside every `run`: {results['closed_loop']['make_loop']['median']:.2f} s of the "
-        f"{results['closed_loop']['run_compiled']['median']:.2f} s; the flight itself (per-step inputs, the "
-        f"chunk loop, the envelope check) is {results['run_flight_over_kernel']:.2f} x the kernel.",
         f"- the campaign: it ran at a load of {mc['load_1min_before']:.1f}-{mc['load_1min_after']:.1f} on 2 "
         f"cores, the compiled batch it is compared with at {fb['load_1min_before']:.1f}; its 2 workers had well "
         "under 2 CPUs. The chunk table below gives the per-run cost on one thread, set-up excluded.",

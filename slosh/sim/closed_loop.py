@@ -114,6 +114,9 @@ class Loop:
     placement : slosh.gnc.placement.Placement or None
         The ``adaptive`` notch's scheduled shape, fed per step (the ``shape``
         inputs); not part of the step's code, so not compared.
+    prior : slosh.gnc.prior.SloshPrior
+        The vehicle's scheduled slosh prior, fed per step (``f_prior``); not
+        compared either.
     """
 
     case: str
@@ -132,6 +135,7 @@ class Loop:
     dt: float
     conditions: object = None
     placement: object = dataclasses.field(default=None, compare=False)
+    prior: object = dataclasses.field(default=None, compare=False)
 
     @property
     def plant(self):
@@ -361,7 +365,7 @@ def reference_matrices(schedule, t, loop):
     return Z[:, :5, :5], Z[:, :5, 5:]
 
 
-def make_loop(case, schedule, scenario, config, gains=None):
+def make_loop(case, schedule, scenario, config, gains=None, placement=None):
     """The loop of one case for a scenario.
 
     Parameters
@@ -373,7 +377,11 @@ def make_loop(case, schedule, scenario, config, gains=None):
     config : slosh.gnc.autopilot.LoopConfig
     gains : slosh.gnc.design.GainSchedule, optional
         The gains the placement of the ``adaptive`` notch is designed with;
-        designed here when omitted.
+        designed here when omitted and needed.
+    placement : slosh.gnc.placement.Placement, optional
+        The ``adaptive`` notch's scheduled shape, designed once per scenario like
+        the gains (:func:`design_placement`); designed here when omitted. Unused
+        when the scenario's ``[notch] offset`` fixes one shape.
 
     Returns
     -------
@@ -391,7 +399,7 @@ def make_loop(case, schedule, scenario, config, gains=None):
     prior = slosh_prior(schedule)
     f_min = opts.f_min if opts.f_min is not None else prior.f_min
     f_max = opts.f_max if opts.f_max is not None else prior.f_max
-    settings, placement = None, None
+    settings, shape = None, None
     if case == "paper":
         settings = notch_mod.notch_settings(scenario.dt, rho=opts.rho, lam=opts.lam, f_min=f_min, f_max=f_max,
                                             decimate=1, source=src)
@@ -400,14 +408,16 @@ def make_loop(case, schedule, scenario, config, gains=None):
                       prefilter_order=opts.prefilter_order, snr_min=opts.snr_min, relax_time=opts.relax_time,
                       est_width=min(notch_mod.notch_width(opts.rho, scenario.dt), (f_max - f_min) / 4), source=src)
         settings = notch_mod.notch_settings(scenario.dt, **common)  # validated before the design's work
-        if opts.offset is None:
-            if gains is None:
-                from slosh.gnc.design import design
-
-                gains = design(schedule, config)
-            placement = design_placement(schedule, gains, config, prior)
-        else:  # the scenario's override: one shape for the whole flight
+        if opts.offset is not None:  # the scenario's override: one shape for the whole flight
             settings = notch_mod.notch_settings(scenario.dt, offset=opts.offset, notch_rho=opts.rho, **common)
+        else:
+            if placement is None:
+                if gains is None:
+                    from slosh.gnc.design import design
+
+                    gains = design(schedule, config)
+                placement = design_placement(schedule, gains, config, prior)
+            shape = placement
     f_init = opts.f_init if opts.f_init is not None else min(max(prior.f_init, f_min), f_max)
     if settings is not None and not f_min <= f_init <= f_max:
         raise InputError(src, "notch.f_init", f_init, f"must be inside the band [{f_min:g}, {f_max:g}] Hz")
@@ -420,7 +430,7 @@ def make_loop(case, schedule, scenario, config, gains=None):
                 f_init=float(f_init), gimbal_limit=v.actuator.gimbal_limit, rate_limit=v.actuator.rate_limit,
                 omega_a=v.actuator.natural_frequency, zeta_a=v.actuator.damping, dt=scenario.dt,
                 conditions=schedule.flown_conditions() if scenario.flight_conditions == "flown" else None,
-                placement=placement)
+                placement=shape, prior=prior)
 
 
 def lift_off_frequency(schedule):
@@ -545,7 +555,7 @@ def flight_inputs(schedule, scenario, loop, gains, t_end):
     schedule : slosh.vehicle.schedule.Schedule
     scenario : slosh.sim.scenario.Scenario
     loop : Loop
-        Any case's loop of the scenario (only its actuator and ``dt`` are used).
+        Any case's loop of the scenario (its actuator, ``dt`` and prior are used).
     gains : slosh.gnc.design.GainSchedule
     t_end : float
         End time, s.
@@ -565,7 +575,7 @@ def flight_inputs(schedule, scenario, loop, gains, t_end):
     gyro = rng.normal(scale=sens.gyro_noise_density / np.sqrt(dt), size=(2, t.size)) + sens.gyro_bias
     nav = rng.normal(scale=scenario.nav_noise, size=(2, t.size))
     q_nom = schedule.pitch_rate(t)
-    f_prior = slosh_prior(schedule).at(t)
+    f_prior = loop.prior.at(t)
     inputs = np.vstack([p, theta, kp, ki_dt, kd, gyro, nav, reference_inputs(schedule, t, loop), q_nom, f_prior,
                         _shape_rows(loop, t)])
     return FlightInputs(t=t, inputs=inputs, slosh_frequency=slosh_pole_frequency(schedule, t))
@@ -906,7 +916,8 @@ def _numpy_flight(loop, plant, x0, inputs, progress):
     return states, outputs
 
 
-def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_end=None, progress=None):
+def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_end=None, progress=None,
+              placement=None):
     """Fly several cases of one scenario, sharing their per-step inputs.
 
     On the compiled backend the cases that run the same step code (``rigid`` and
@@ -925,6 +936,9 @@ def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_en
         End time, s; the scenario's, else burnout.
     progress : callable, optional
         ``progress(case, fraction)``.
+    placement : slosh.gnc.placement.Placement, optional
+        The ``adaptive`` notch's shape (:func:`make_loop`); designed once here
+        when omitted.
 
     Returns
     -------
@@ -933,7 +947,7 @@ def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_en
     """
     if backend not in ("compiled", "numpy"):
         raise ValueError(f"backend = {backend!r}: must be 'compiled' or 'numpy'")
-    loops = [make_loop(case, schedule, scenario, config, gains) for case in cases]
+    loops = [make_loop(case, schedule, scenario, config, gains, placement) for case in cases]
     t_end = t_end or scenario.t_end or schedule.t_end
     shared = flight_inputs(schedule, scenario, loops[0], gains, t_end) if loops else None
     flights = {}
@@ -955,8 +969,7 @@ def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_en
                                      np.stack([initial_state(loop, schedule, scenario) for loop in members]),
                                      np.stack([fi.inputs.T for fi in fis]), report)
         for b, (loop, fi) in enumerate(zip(members, fis)):
-            flights[loop.case] = finish(loop, schedule.plant, fi, np.ascontiguousarray(states[b].T),
-                                        np.ascontiguousarray(outputs[b].T))
+            flights[loop.case] = finish(loop, schedule.plant, fi, states[b].T, outputs[b].T)
     return {case: flights[case] for case in cases}
 
 
@@ -965,7 +978,7 @@ def _step_code(loop):
     return dataclasses.replace(loop, case="pid") if loop.case == "rigid" else loop
 
 
-def run(schedule, scenario, case, gains, config, backend="compiled", t_end=None, progress=None):
+def run(schedule, scenario, case, gains, config, backend="compiled", t_end=None, progress=None, placement=None):
     """Fly one case.
 
     Parameters
@@ -981,6 +994,10 @@ def run(schedule, scenario, case, gains, config, backend="compiled", t_end=None,
         End time, s; the scenario's, else burnout.
     progress : callable, optional
         Called with the fraction done.
+    placement : slosh.gnc.placement.Placement, optional
+        The ``adaptive`` notch's shape, designed once per scenario like the
+        gains (:func:`slosh.gnc.placement.design_placement`); designed here when
+        omitted.
 
     Returns
     -------
@@ -990,4 +1007,4 @@ def run(schedule, scenario, case, gains, config, backend="compiled", t_end=None,
     if case not in CASES:
         raise ValueError(f"case = {case!r}: must be one of {', '.join(CASES)}")
     report = (lambda _case, f: progress(f)) if progress else None
-    return run_cases(schedule, scenario, [case], gains, config, backend, t_end, report)[case]
+    return run_cases(schedule, scenario, [case], gains, config, backend, t_end, report, placement)[case]
