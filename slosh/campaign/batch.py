@@ -11,7 +11,8 @@ the dispersed specific force, the inertia a moved CG) and its own gyro and
 navigation noise; the gains, the command and the reference model stay nominal
 (the autopilot does not know the dispersion). Its true slosh frequency, for the
 metrics, is the slosh pole of the dispersed pitch model, on the same 2 s grid as
-:func:`slosh.sim.closed_loop.slosh_pole_frequency`.
+:func:`slosh.sim.closed_loop.slosh_pole_frequency` (:func:`true_frequency`, one
+batched eigenvalue call for the runs of a chunk).
 
 :func:`fly` advances ``B`` runs at once through
 :func:`slosh.sim.closed_loop.fly_chunks`, the chunk loop of
@@ -20,11 +21,14 @@ metrics, is the slosh pole of the dispersed pitch model, on the same 2 s grid as
 :data:`slosh.sim.closed_loop.CHUNK` steps, then ``map`` over the runs, compiled to
 C, built once per process and width). Each run's column is computed by the same
 step code as a width-1 call, so results do not depend on the batch a run is in.
-Memory per task is bounded by the chunk: its runs' inputs, states and outputs.
+Memory per task is bounded by the chunk: its runs' inputs, states and outputs,
+held by the worker from chunk to chunk; the rows of the inputs that no run
+changes are written once per campaign and worker, a run writes its parameter
+and noise rows only.
 """
 
 from dataclasses import dataclass
-from functools import cache, lru_cache
+from functools import cache
 
 import numpy as np
 
@@ -38,7 +42,8 @@ from slosh.sim.metrics import db, slosh_band_rms
 from slosh.sim.simulation import first_excitation, flight_metrics
 from slosh.vehicle.schedule import Schedule
 
-__all__ = ["Nominal", "METRICS", "nominal", "run_inputs", "fly", "metrics", "run_chunk", "chunk_runs"]
+__all__ = ["Nominal", "METRICS", "nominal", "run_inputs", "true_frequency", "fly", "metrics", "run_chunk",
+           "chunk_runs"]
 
 #: Per-run metrics, in row order.
 METRICS = ("max_slosh_m", "max_delta_deg", "max_delta_rate_deg_s", "delta_band_rms_db", "delta_band_reduction_db",
@@ -60,6 +65,9 @@ class Nominal:
     inputs : ndarray, shape ``(N, n_in)``
         Nominal per-step inputs, step-major (``Loop.input_layout`` along the rows of
         each step).
+    params : ndarray, shape ``(n_p, N)``
+        The nominal plant-parameter rows of ``inputs``, contiguous (what a run
+        disperses, and the scheduled masses and frequencies of the slosh energy).
     x0 : ndarray, shape ``(n_s,)``
         Initial loop state.
     altitude, accel : ndarray, shape ``(N,)``
@@ -82,6 +90,7 @@ class Nominal:
     modes: int
     t: np.ndarray
     inputs: np.ndarray
+    params: np.ndarray
     x0: np.ndarray
     altitude: np.ndarray
     accel: np.ndarray
@@ -117,7 +126,8 @@ def nominal(campaign):
     first = first_excitation(pid, schedule.modes)
     grid = cl.time_grid(fi.t, cl.FREQUENCY_GRID_S)
     return Nominal(campaign=campaign, loop=loop, param_names=tuple(schedule.param_names), modes=schedule.modes,
-                   t=fi.t, inputs=np.ascontiguousarray(fi.inputs.T), x0=cl.initial_state(loop, schedule, scenario),
+                   t=fi.t, inputs=np.ascontiguousarray(fi.inputs.T), params=fi.inputs[_rows(loop, "p")].copy(),
+                   x0=cl.initial_state(loop, schedule, scenario),
                    altitude=schedule.altitude(fi.t), accel=schedule.accel(fi.t), grid=grid,
                    grid_params=schedule.params(grid), grid_altitude=schedule.altitude(grid),
                    grid_speed=schedule.axial_air_speed(grid), grid_accel=schedule.accel(grid), reference_db=band,
@@ -129,14 +139,36 @@ def _plant(modes):
     return Plant(modes)
 
 
-def _true_frequency(nom, grid_params):
-    """Slosh-pole frequency of each mode of the pitch model with ``grid_params``, Hz, shape ``(modes, N)``."""
-    freq, _ = slosh_modes(grid_params, nom.grid_speed, nom.modes)
-    return cl.interpolate_rows(nom.t, nom.grid, freq.T)
+def _rows(loop, name):
+    """The rows of one part of the per-step inputs, as a slice (the parts are contiguous)."""
+    rows = loop.input_rows(name)
+    return slice(int(rows[0]), int(rows[-1]) + 1)
+
+
+def true_frequency(nom, grid_params):
+    """True slosh frequency of runs: the slosh poles of their dispersed pitch models, interpolated in time.
+
+    One eigenvalue call for all the runs' grid points (each matrix is solved on
+    its own, so a run's frequencies do not depend on the others).
+
+    Parameters
+    ----------
+    nom : Nominal
+    grid_params : sequence of ndarray, each ``(n_p, G)``
+        Dispersed parameters of each of ``B`` runs on ``nom.grid`` (:func:`run_inputs`).
+
+    Returns
+    -------
+    ndarray, shape ``(B, modes, N)``
+        Hz, at ``nom.t``.
+    """
+    count, points = len(grid_params), nom.grid.size
+    freq, _ = slosh_modes(np.concatenate(grid_params, axis=1), np.tile(nom.grid_speed, count), nom.modes)
+    return cl.interpolate_rows(nom.t, nom.grid, freq.reshape(count, points, nom.modes).transpose(0, 2, 1))
 
 
 def run_inputs(nom, seed, i, out=None):
-    """Dispersed values, per-step inputs and true slosh frequency of run ``i``.
+    """Dispersed values, per-step inputs and dispersed parameter grid of run ``i``.
 
     Parameters
     ----------
@@ -146,7 +178,9 @@ def run_inputs(nom, seed, i, out=None):
     i : int
         Run index.
     out : ndarray, shape ``(N, n_in)``, optional
-        Where to write the inputs (a slice of a chunk's array); a new array if omitted.
+        A slice of a chunk's array that holds ``nom.inputs`` in the rows no run
+        changes: only the parameter and noise rows are written. A copy of
+        ``nom.inputs`` if omitted.
 
     Returns
     -------
@@ -154,7 +188,8 @@ def run_inputs(nom, seed, i, out=None):
         From :func:`slosh.campaign.dispersion.draw`.
     inputs : ndarray, shape ``(N, n_in)``
         Step-major, as ``nom.inputs``.
-    slosh_frequency : ndarray, shape ``(modes, N)``
+    grid_params : ndarray, shape ``(n_p, G)``
+        The dispersed parameters on ``nom.grid``, for :func:`true_frequency`.
 
     Raises
     ------
@@ -164,19 +199,16 @@ def run_inputs(nom, seed, i, out=None):
     scenario = nom.campaign.scenario
     values = draw(nom.campaign, seed, i)
     wind = scenario.vehicle.wind
-    rows = nom.loop.input_rows("p")
-    params = disperse_params(nom.inputs[:, rows].T, nom.param_names, values, wind, nom.altitude, nom.accel)
+    params = disperse_params(nom.params, nom.param_names, values, wind, nom.altitude, nom.accel)
     grid_params = disperse_params(nom.grid_params, nom.param_names, values, wind, nom.grid_altitude, nom.grid_accel)
     inputs = np.array(nom.inputs) if out is None else out
-    if out is not None:
-        inputs[:] = nom.inputs
-    inputs[:, rows] = params.T
+    inputs[:, _rows(nom.loop, "p")] = params.T
     rng = noise_rng(values, seed, i)
     sensors, n = scenario.vehicle.sensors, nom.t.size
-    inputs[:, nom.loop.input_rows("gyro")] = (rng.normal(scale=sensors.gyro_noise_density / np.sqrt(scenario.dt),
-                                                         size=(2, n)) + sensors.gyro_bias).T
-    inputs[:, nom.loop.input_rows("nav")] = rng.normal(scale=scenario.nav_noise, size=(2, n)).T
-    return values, inputs, _true_frequency(nom, grid_params)
+    inputs[:, _rows(nom.loop, "gyro")] = (rng.normal(scale=sensors.gyro_noise_density / np.sqrt(scenario.dt),
+                                                     size=(2, n)) + sensors.gyro_bias).T
+    inputs[:, _rows(nom.loop, "nav")] = rng.normal(scale=scenario.nav_noise, size=(2, n)).T
+    return values, inputs, grid_params
 
 
 def fly(nom, inputs, slosh_frequency, width=None, out=None):
@@ -188,8 +220,8 @@ def fly(nom, inputs, slosh_frequency, width=None, out=None):
     inputs : ndarray, shape ``(width, N, n_in)``, or a list of ``B`` arrays ``(N, n_in)``
         Step-major per-step inputs of each run (:func:`run_inputs`); in an array of
         the full width, the columns after the ``B`` runs are flown and dropped.
-    slosh_frequency : list of ndarray, each ``(modes, N)``
-        True slosh frequency of each of the ``B`` runs.
+    slosh_frequency : sequence of ndarray, each ``(modes, N)``
+        True slosh frequency of each of the ``B`` runs (:func:`true_frequency`).
     width : int, optional
         Width of the compiled function, at least ``B``; the extra columns fly
         copies of the first run and are dropped. One width per campaign means one
@@ -235,8 +267,7 @@ def metrics(nom, flight):
         adaptive case; otherwise they are NaN.
     """
     # the scheduled (nominal) slosh masses and frequencies, as in summary.json
-    params = nom.inputs[:flight.t.size, nom.loop.input_rows("p")].T
-    m = flight_metrics(flight, nom.modes, nom.first_excitation_s, params)
+    m = flight_metrics(flight, nom.modes, nom.first_excitation_s, nom.params)
     m["delta_band_reduction_db"] = nom.reference_db - m["delta_band_rms_db"]
     return {key: m[key] for key in METRICS}
 
@@ -279,11 +310,24 @@ def _row(i, seed, chunk, nom, values, result, error):
     return row
 
 
-@lru_cache(maxsize=1)
-def _chunk_arrays(width, steps, n_in, n_s):
-    """A worker's inputs, states and outputs of one chunk, reused by its next chunks (no page faults)."""
-    return (np.empty((width, steps, n_in)), np.empty((width, steps, n_s)),
-            np.empty((width, steps, len(cl.Loop.OUTPUTS))))
+_held = {}  # the worker's chunk arrays and the nominal their inputs were filled from
+
+
+def _chunk_arrays(nom, width):
+    """A worker's inputs, states and outputs of one chunk, reused by its next chunks (no page faults).
+
+    The inputs hold ``nom.inputs`` in every run's slot: a run then writes only
+    the rows it changes (:func:`run_inputs`).
+    """
+    shape = (width, nom.t.size, nom.inputs.shape[1], nom.x0.size)
+    if _held.get("shape") != shape:
+        _held.clear()
+        _held.update(shape=shape, arrays=(np.empty(shape[:3]), np.empty(shape[:2] + shape[3:]),
+                                          np.empty(shape[:2] + (len(cl.Loop.OUTPUTS),))))
+    if _held.get("nominal") is not nom:
+        _held["arrays"][0][:] = nom.inputs
+        _held["nominal"] = nom
+    return _held["arrays"]
 
 
 def run_chunk(nom, seed, chunk, runs):
@@ -315,19 +359,19 @@ def run_chunk(nom, seed, chunk, runs):
     """
     indices = chunk_runs(chunk, nom.campaign.chunk, runs)
     width = nom.campaign.chunk
-    inputs, states, outputs = _chunk_arrays(width, nom.t.size, nom.inputs.shape[1], nom.x0.size)
+    inputs, states, outputs = _chunk_arrays(nom, width)
     rows, ready = {}, []
     for i in indices:
         values = {}
         try:
-            values, _, freq = run_inputs(nom, seed, i, out=inputs[len(ready)])
-            ready.append((i, values, freq))
+            values, _, grid_params = run_inputs(nom, seed, i, out=inputs[len(ready)])
+            ready.append((i, values, grid_params))
         except Exception as error:  # recorded in the run's row: one bad run is not the end of the campaign
             rows[i] = _row(i, seed, chunk, nom, values or draw(nom.campaign, seed, i), None,
                            f"{type(error).__name__}: {error}")
     if ready:
         inputs[len(ready):] = inputs[0]
-        flights = fly(nom, inputs, [r[2] for r in ready], width=width, out=(states, outputs))
+        flights = fly(nom, inputs, true_frequency(nom, [r[2] for r in ready]), width=width, out=(states, outputs))
         for (i, values, _), flight in zip(ready, flights):
             error = str(flight.divergence) if flight.divergence else None
             rows[i] = _row(i, seed, chunk, nom, values, metrics(nom, flight), error)

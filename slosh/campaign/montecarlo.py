@@ -1,9 +1,11 @@
 """``python -m slosh montecarlo``: a dispersed campaign on Dask, written chunk by chunk.
 
 The campaign file is a scenario with ``[dispersions]`` and ``[montecarlo]``
-tables (:mod:`slosh.campaign.dispersion`). The runs are cut into chunks of
-``[montecarlo] chunk`` runs; each chunk is one Dask task that flies its runs as
-one batch (:mod:`slosh.campaign.batch`). The client writes each finished chunk to
+tables (:mod:`slosh.campaign.dispersion`). The client designs the nominal set-up
+(:func:`slosh.campaign.batch.nominal`) while the Dask cluster starts and its
+workers import the campaign code, then sends it to every worker. The runs are
+cut into chunks of ``[montecarlo] chunk`` runs; each chunk is one Dask task that
+flies its runs as one batch (:mod:`slosh.campaign.batch`). The client writes each finished chunk to
 ``<out>/chunk-<c>.parquet`` (temporary file, then :func:`os.replace`) before it
 counts it in the progress bar, so ``--resume`` continues from the chunk files
 without redoing or duplicating a run. At the end it writes ``summary.md`` and
@@ -61,15 +63,15 @@ def replay(scenario, seed, i):
         If the file is invalid (:class:`slosh.vehicle.definition.InputError`) or the
         run's draw is not physical.
     """
-    from slosh.campaign.batch import fly, nominal, run_inputs
+    from slosh.campaign.batch import fly, nominal, run_inputs, true_frequency
     from slosh.campaign.dispersion import load_campaign
 
     i = bounded_integer("replay", "i", i, 0, MAX_SEED)
     seed = None if seed is None else bounded_integer("replay", "seed", seed, 0, MAX_SEED)
     campaign = load_campaign(scenario)
     nom = nominal(campaign)
-    _, inputs, freq = run_inputs(nom, campaign.seed if seed is None else seed, i)
-    return fly(nom, [inputs], [freq])[0]
+    _, inputs, grid_params = run_inputs(nom, campaign.seed if seed is None else seed, i)
+    return fly(nom, [inputs], true_frequency(nom, [grid_params]))[0]
 
 
 def replay_command(label, seed, default_seed, i):
@@ -280,9 +282,10 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
         is not this campaign's (the message names the file to delete). All
         before anything is flown.
     """
-    import logging
+    from concurrent.futures import ThreadPoolExecutor
 
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import as_completed
+    from threadpoolctl import threadpool_limits
     from tqdm import tqdm
 
     from slosh.campaign.batch import chunk_runs, nominal, run_chunk
@@ -298,17 +301,19 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
     already = sum(1 for i in done if i < runs)
     flown = 0
     if todo:
-        cluster = None
-        if scheduler:
-            client = Client(scheduler)
-        else:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                                   silence_logs=logging.ERROR)
-            client = Client(cluster)
+        with ThreadPoolExecutor(1) as pool:  # the cluster starts while the client designs the nominal set-up
+            starting = pool.submit(_connect, scheduler, workers)
+            try:
+                with threadpool_limits(1):  # one BLAS thread, as in Dask's workers
+                    nom = nominal(campaign)
+            except BaseException:
+                _close(*starting.result())
+                raise
+            client, cluster = starting.result()
         bar = tqdm(total=runs, initial=already, unit="run", file=sys.stderr, disable=not progress,
                    desc="montecarlo", dynamic_ncols=True)
         try:
-            nom = client.submit(nominal, campaign, pure=False)
+            nom = client.scatter(nom, broadcast=True, hash=False)
             # lowest chunks first, so that an interrupted campaign leaves the first runs done
             futures = [client.submit(run_chunk, nom, seed, c, runs, pure=False, priority=-c) for c in todo]
             failed = 0
@@ -324,14 +329,32 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
                 future.release()
         finally:
             bar.close()
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            _close(client, cluster)
     report(out, campaign, seed, runs)
     rows = read_rows(out)
     keep = rows["run"] < runs
     return {"runs": int(keep.sum()), "failed": int(rows["failed"][keep].sum()),
             "passed": int(rows["passed"][keep].sum()), "flown": flown}
+
+
+def _connect(scheduler, workers):
+    """The Dask client of ``scheduler``, or of a new ``LocalCluster`` of ``workers`` processes; and that cluster."""
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        return Client(scheduler), None
+    # each worker imports the campaign code as it starts, not on its first task
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR, preload=["slosh.campaign.batch"])
+    return Client(cluster), cluster
+
+
+def _close(client, cluster):
+    client.close()
+    if cluster is not None:
+        cluster.close()
 
 
 def _check_memory(campaign, workers):
@@ -357,13 +380,14 @@ def _stats(values):
             "p99": float(np.percentile(v, 99)), "3sigma": 3 * sigma}
 
 
-def _figure(shape, size):
+def _figure(shape, size, share=False):
+    """A figure of ``shape`` axes; shared ones (a column's x, a row's y) label only the outer axes."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=size)
     FigureCanvasAgg(fig)
-    return fig, fig.subplots(*shape, squeeze=False)
+    return fig, fig.subplots(*shape, squeeze=False, sharex="col" if share else False, sharey="row" if share else False)
 
 
 def _estimate_lines(rows, ok):
@@ -470,9 +494,12 @@ def report(out, campaign, seed, runs):
     return path
 
 
-def _save(fig, path):
+def _save(fig, path, left, bottom, top, wspace, hspace):
+    """Write ``fig`` with fixed margins (inches; a tight layout costs more than the drawing)."""
+    width, height = fig.get_size_inches()
+    fig.subplots_adjust(left=left / width, bottom=bottom / height, right=1 - 0.15 / width, top=1 - top / height,
+                        wspace=wspace, hspace=hspace)
     tmp = _temporary(path)
-    fig.tight_layout()
     fig.savefig(tmp, dpi=90)
     os.replace(tmp, path)
 
@@ -492,14 +519,14 @@ def _histograms(path, rows, ok, limit_of):
             ax.axvline(limit_of[metric][1], color="C3", ls="--", label="limit")
             ax.legend()
         ax.set(title=metric, ylabel="runs")
-    _save(fig, path)
+    _save(fig, path, left=0.7, bottom=0.4, top=0.35, wspace=0.3, hspace=0.35)
 
 
 def _scatter(path, rows, ok, names, limit_of):
     metrics = ["max_delta_deg", "max_slosh_m", "delta_band_reduction_db", "frequency_error_pct"]
     if not names:
         return
-    fig, axes = _figure((len(metrics), len(names)), (2.4 * len(names) + 1, 2.2 * len(metrics) + 0.5))
+    fig, axes = _figure((len(metrics), len(names)), (2.4 * len(names) + 1, 2.2 * len(metrics) + 0.5), share=True)
     for r, metric in enumerate(metrics):
         for c, name in enumerate(names):
             ax = axes[r, c]
@@ -512,7 +539,7 @@ def _scatter(path, rows, ok, names, limit_of):
                 ax.set_xlabel(name)
             if c == 0:
                 ax.set_ylabel(metric)
-    _save(fig, path)
+    _save(fig, path, left=0.8, bottom=0.55, top=0.1, wspace=0.06, hspace=0.06)
 
 
 def add_parser(subparsers):
