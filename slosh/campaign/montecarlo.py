@@ -300,8 +300,8 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
     todo = [c for c in range(-(-runs // size)) if not set(chunk_runs(c, size, runs)) <= done]
     already = sum(1 for i in done if i < runs)
     flown = 0
-    if todo:
-        with ThreadPoolExecutor(1) as pool:  # the cluster starts while the client designs the nominal set-up
+    with ThreadPoolExecutor(1) as pool:  # starts and stops the cluster while the client computes
+        if todo:
             starting = pool.submit(_connect, scheduler, workers)
             try:
                 with threadpool_limits(1):  # one BLAS thread, as in Dask's workers
@@ -310,28 +310,29 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
                 _close(*starting.result())
                 raise
             client, cluster = starting.result()
-        bar = tqdm(total=runs, initial=already, unit="run", file=sys.stderr, disable=not progress,
-                   desc="montecarlo", dynamic_ncols=True)
-        try:
-            nom = client.scatter(nom, broadcast=True, hash=False)
-            # lowest chunks first, so that an interrupted campaign leaves the first runs done
-            futures = [client.submit(run_chunk, nom, seed, c, runs, pure=False, priority=-c) for c in todo]
-            failed = 0
-            for future in as_completed(futures):
-                rows = future.result()
-                chunk = rows[0]["chunk"]
-                new = [r for r in rows if r["run"] not in done]
-                _write_chunk(out, chunk, rows)
-                failed += sum(r["failed"] for r in new)
-                flown += len(new)
-                bar.set_postfix(failed=failed, refresh=False)
-                bar.update(len(new))
-                future.release()
-        finally:
-            bar.close()
-            _close(client, cluster)
-    report(out, campaign, seed, runs)
-    rows = read_rows(out)
+            bar = tqdm(total=runs, initial=already, unit="run", file=sys.stderr, disable=not progress,
+                       desc="montecarlo", dynamic_ncols=True)
+            try:
+                nom = client.scatter(nom, broadcast=True, hash=False)
+                # lowest chunks first, so that an interrupted campaign leaves the first runs done
+                futures = [client.submit(run_chunk, nom, seed, c, runs, pure=False, priority=-c) for c in todo]
+                failed = 0
+                for future in as_completed(futures):
+                    rows = future.result()
+                    chunk = rows[0]["chunk"]
+                    new = [r for r in rows if r["run"] not in done]
+                    _write_chunk(out, chunk, rows)
+                    failed += sum(r["failed"] for r in new)
+                    flown += len(new)
+                    bar.set_postfix(failed=failed, refresh=False)
+                    bar.update(len(new))
+                    future.release()
+            finally:
+                bar.close()
+                closing = pool.submit(_close, client, cluster)  # the cluster shuts down while the report is drawn
+        rows = report(out, campaign, seed, runs)
+        if todo:
+            closing.result()
     keep = rows["run"] < runs
     return {"runs": int(keep.sum()), "failed": int(rows["failed"][keep].sum()),
             "passed": int(rows["passed"][keep].sum()), "flown": flown}
@@ -380,14 +381,13 @@ def _stats(values):
             "p99": float(np.percentile(v, 99)), "3sigma": 3 * sigma}
 
 
-def _figure(shape, size, share=False):
-    """A figure of ``shape`` axes; shared ones (a column's x, a row's y) label only the outer axes."""
+def _figure(shape, size):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=size)
     FigureCanvasAgg(fig)
-    return fig, fig.subplots(*shape, squeeze=False, sharex="col" if share else False, sharey="row" if share else False)
+    return fig, fig.subplots(*shape, squeeze=False)
 
 
 def _estimate_lines(rows, ok):
@@ -424,8 +424,8 @@ def report(out, campaign, seed, runs):
 
     Returns
     -------
-    pathlib.Path
-        The ``summary.md`` written.
+    dict of str to numpy.ndarray
+        The rows of the folder (:func:`read_rows`), all runs.
     """
     import numpy as np
 
@@ -433,9 +433,9 @@ def report(out, campaign, seed, runs):
     from slosh.campaign.dispersion import LIMITS
 
     out = Path(out)
-    rows = read_rows(out)
-    keep = rows["run"] < runs
-    rows = {k: v[keep] for k, v in rows.items()}
+    every = read_rows(out)
+    keep = every["run"] < runs
+    rows = {k: v[keep] for k, v in every.items()}
     ok = ~rows["failed"]
     limit_of = {LIMITS[key][0]: (key, value, LIMITS[key][1]) for key, value in campaign.limits.items()}
     names = [d.name for d in campaign.dispersions]
@@ -491,7 +491,7 @@ def report(out, campaign, seed, runs):
     tmp = _temporary(path)
     tmp.write_text("\n".join(lines))
     os.replace(tmp, path)
-    return path
+    return every
 
 
 def _save(fig, path, left, bottom, top, wspace, hspace):
@@ -523,10 +523,12 @@ def _histograms(path, rows, ok, limit_of):
 
 
 def _scatter(path, rows, ok, names, limit_of):
+    from matplotlib.ticker import NullLocator
+
     metrics = ["max_delta_deg", "max_slosh_m", "delta_band_reduction_db", "frequency_error_pct"]
     if not names:
         return
-    fig, axes = _figure((len(metrics), len(names)), (2.4 * len(names) + 1, 2.2 * len(metrics) + 0.5), share=True)
+    fig, axes = _figure((len(metrics), len(names)), (2.4 * len(names) + 1, 2.2 * len(metrics) + 0.5))
     for r, metric in enumerate(metrics):
         for c, name in enumerate(names):
             ax = axes[r, c]
@@ -535,10 +537,16 @@ def _scatter(path, rows, ok, names, limit_of):
             ax.plot(x[~ok], rows[metric][~ok], "x", ms=4, color="C3")
             if metric in limit_of:
                 ax.axhline(limit_of[metric][1], color="C3", ls="--", lw=0.8)
+            # a row plots one metric, a column one input: their ranges are the same along it, so only
+            # the outer axes carry ticks (the inner ones would cost most of the drawing)
             if r == len(metrics) - 1:
                 ax.set_xlabel(name)
+            else:
+                ax.xaxis.set_major_locator(NullLocator())
             if c == 0:
                 ax.set_ylabel(metric)
+            else:
+                ax.yaxis.set_major_locator(NullLocator())
     _save(fig, path, left=0.8, bottom=0.55, top=0.1, wspace=0.06, hspace=0.06)
 
 
