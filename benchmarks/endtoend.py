@@ -6,6 +6,10 @@ analysis, the figures and the files (and for the campaign the Dask cluster, the
 nominal set-up, the chunks, Parquet and the report). The compiled libraries
 come from the warm disk cache; nothing else is cached between runs.
 
+Where the campaign's wall time goes is measured in a second, shorter campaign
+(:data:`STAGE_RUNS` runs, the same command through ``slosh.cli.main`` in a child
+process that timestamps the stages from the client's side).
+
 The chunk size of the campaign is tuned in-process: one chunk of ``B`` runs of
 the same campaign through :func:`slosh.campaign.batch.run_chunk` on one thread,
 for several ``B``; runs per second and the arrays a chunk holds (its memory
@@ -29,6 +33,8 @@ MC_WORKERS = 2
 #: Chunk sizes tried; the campaign file's own is what the 1 000-run campaign uses.
 CHUNKS = tuple(int(c) for c in os.environ.get("BENCH_MC_CHUNKS", "4,8,16,32").split(","))
 SIM_REPEATS = int(os.environ.get("BENCH_SIM_REPEATS", "3"))
+#: Runs of the campaign whose stages are timed.
+STAGE_RUNS = int(os.environ.get("BENCH_MC_STAGE_RUNS", "200"))
 
 
 def load():
@@ -111,6 +117,53 @@ def campaign(runs=MC_RUNS, workers=MC_WORKERS):
             "command": f"python -m slosh montecarlo --scenario {MC_SCENARIO} --runs {runs} --workers {workers}"}
 
 
+def campaign_stages(runs=STAGE_RUNS, workers=MC_WORKERS):
+    """Where the wall time of a campaign goes, seen from the client, in one child process."""
+    code = """
+import json, sys, tempfile, time
+t0 = time.perf_counter()
+stamps = {}
+from slosh.campaign import batch, montecarlo
+def timed(module, name):
+    inner = getattr(module, name)
+    def wrapper(*args, **kwargs):
+        stamps.setdefault(name + " start", time.perf_counter() - t0)
+        result = inner(*args, **kwargs)
+        stamps[name + " end"] = time.perf_counter() - t0
+        return result
+    setattr(module, name, wrapper)
+for module, name in ((montecarlo, "execute"), (batch, "nominal"), (montecarlo, "_connect"), (montecarlo, "_write_chunk"),
+                     (montecarlo, "report"), (montecarlo, "_close")):
+    timed(module, name)
+from slosh.cli import main
+with tempfile.TemporaryDirectory() as out:
+    main(["montecarlo", "--scenario", sys.argv[1], "--runs", sys.argv[2], "--workers", sys.argv[3], "--out", out + "/mc"])
+stamps["main end"] = time.perf_counter() - t0
+print(json.dumps(stamps))
+"""
+    import json
+
+    load0 = load()
+    t0 = time.perf_counter()
+    done = subprocess.run([sys.executable, "-c", code, MC_SCENARIO, str(runs), str(workers)], capture_output=True,
+                          text=True, check=True)
+    wall = time.perf_counter() - t0
+    s = json.loads(done.stdout.strip().splitlines()[-1])
+    stages = {
+        "start-up, imports, campaign file": s["execute start"],
+        "nominal set-up in the client (schedule, gains, placement, PID-alone flight)": s["nominal end"] - s["nominal start"],
+        "cluster start and worker imports (alongside the nominal set-up)": s["_connect end"] - s["_connect start"],
+        "nominal to the workers, first chunk flown (library loaded)": s["_write_chunk start"] - max(s["nominal end"],
+                                                                                                     s["_connect end"]),
+        "the other chunks": s["_write_chunk end"] - s["_write_chunk start"],
+        "report (summary, figures) while the cluster shuts down": s["report end"] - s["report start"],
+        "cluster shut-down (alongside the report)": s["_close end"] - s["_close start"],
+        "interpreter exit": wall - s["main end"],
+    }
+    return {"runs": runs, "workers": workers, "wall_s": wall, "stages_s": stages, "load_1min_before": load0,
+            "load_1min_after": load()}
+
+
 def chunk_sizes(sizes=CHUNKS):
     """Runs per second of one chunk of ``B`` runs on one thread, set-up excluded, for each ``B``."""
     import dataclasses
@@ -142,4 +195,4 @@ def chunk_sizes(sizes=CHUNKS):
 if __name__ == "__main__":
     import json
 
-    print(json.dumps({"chunks": chunk_sizes(), "campaign": campaign()}, indent=2))
+    print(json.dumps({"chunks": chunk_sizes(), "campaign": campaign(), "campaign_stages": campaign_stages()}, indent=2))
