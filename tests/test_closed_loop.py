@@ -49,7 +49,7 @@ def test_compiled_and_numpy_paths_agree_through_a_scheduled_switch_of_the_notch_
     scenario, schedule, config, gains = textbook
     loop = cl.make_loop("adaptive", schedule, scenario, config, gains)
     t = np.array([0.0, 1.5, 3.0, 4.5])
-    switching = dataclasses.replace(loop.placement, t=t, offset=np.array([0.0, 0.8, 0.0, 1.0]),
+    switching = dataclasses.replace(loop.placement, t=t, mode=np.zeros(4, int), offset=np.array([0.0, 0.8, 0.0, 1.0]),
                                     rho=np.array([0.98, 0.95, 0.98, 0.97]))
     loop = dataclasses.replace(loop, placement=switching)
     fi = cl.case_inputs(cl.flight_inputs(schedule, scenario, loop, gains, 6.0), loop)

@@ -175,7 +175,7 @@ def test_a_per_point_notch_list_is_the_fixed_notch_at_each_point():
     np.testing.assert_allclose(none.damping, slosh_damping(schedule, gains, CONFIG, gains.t).damping, rtol=1e-12)
 
 
-VEHICLES = {name: str(Path(__file__).parent / "vehicles" / f"{name}.toml") for name in ("slender", "wide")}
+VEHICLES = {name: str(Path(__file__).parent / "vehicles" / f"{name}.toml") for name in ("slender", "wide", "threetank")}
 
 
 @pytest.mark.parametrize("name", ["default", *VEHICLES])
@@ -197,7 +197,8 @@ def placement_of(name, omega_c):
     return schedule, config, gains, design_placement(schedule, gains, config, slosh_prior(schedule))
 
 
-PLACED = [("textbook", 0.7), ("default", CONFIG.omega_c), ("slender", CONFIG.omega_c), ("wide", CONFIG.omega_c)]
+PLACED = [("textbook", 0.7), ("default", CONFIG.omega_c), ("slender", CONFIG.omega_c), ("wide", CONFIG.omega_c),
+          ("threetank", CONFIG.omega_c)]
 
 
 @pytest.mark.parametrize("name, omega_c", PLACED)
@@ -213,13 +214,36 @@ def test_scheduled_placement_never_worse_than_the_constant_rule_and_the_fixed_no
     fixed = np.array([lightest_damping(open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, gains.at(t), config,
                                                  (lift_off_frequency(schedule),)), config.dt, placement.f_top)
                       for k, t in enumerate(placement.t)])
-    # the fixed notch knows its frequency; the scheduled shape is compared on the nominal estimate too
-    table = placement_table(schedule, gains, config, placement.t, slosh_prior(schedule).at(placement.t),
-                            placement.candidates, placement.f_top)
-    nominal = table[[placement.candidates.index(c) for c in zip(placement.offset, placement.rho)],
-                    np.arange(placement.t.size)]
+    # the fixed notch knows its frequency; the scheduled shape is compared on the nominal estimate too, each
+    # point's notch at its pole as flown (the estimate times that pole's scheduled ratio), through python-control
+    offset, rho = placement.at(placement.t)
+    f = offset * slosh_prior(schedule).at(placement.t)
+    nominal = np.array([lightest_damping(open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, gains.at(t), config,
+                                                   (f[k],) if f[k] > 0 else (), rho[k]), config.dt, placement.f_top)
+                        for k, t in enumerate(placement.t)])
     assert nominal.min() >= fixed.min()
     assert np.all(nominal >= fixed - 2 * HYSTERESIS)
+
+
+def test_placement_on_a_higher_pole_where_the_lowest_one_is_not_the_mode_that_matters():
+    """Three-tank test vehicle: the lowest pole is the small MMH tank's; late in the flight PID alone
+    destabilizes a heavier tank's mode far above it, which no notch placed relative to the lowest pole
+    reaches (its best shape there leaves an unstable pole), and the scheduled placement moves the notch to
+    the higher pole and keeps every pole damped. The shape on a higher pole sits at the estimate times that
+    pole's scheduled ratio to the lowest."""
+    schedule, _, _, placement = placement_of("threetank", CONFIG.omega_c)
+    lowest = np.array([m == 0 for m, _, _ in placement.candidates])
+    assert placement.damping[lowest].max(axis=0).min() < 0
+    assert placement.scheduled_damping.min() > 0.004
+    assert np.any(placement.mode > 0)
+    prior = slosh_prior(schedule)
+    poles = prior.poles(placement.t)
+    np.testing.assert_allclose(poles[0], np.asarray(linearize(schedule, placement.t).slosh_frequency).min(axis=1),
+                               rtol=0.02)
+    offset, _ = placement.at(placement.t)
+    k = np.flatnonzero(placement.mode > 0)
+    np.testing.assert_allclose(offset[k] * poles[0, k], placement.offset[k] * poles[placement.mode[k], k],
+                               rtol=1e-3)  # the ratio is interpolated on the prior's 2 s grid
 
 
 def test_batched_placement_scores_equal_python_control_interconnection():
@@ -245,8 +269,9 @@ def test_scheduled_placement_keeps_a_notch_near_the_mode_where_pid_alone_destabi
     assert np.all((placement.offset >= 0.8) & (placement.offset <= 1.2))
     _, _, _, placement = placement_of("default", CONFIG.omega_c)
     mid = 0.5 * (placement.t[:-1] + placement.t[1:])
+    on_lowest = placement.mode[:-1] == 0
     offset, rho = placement.at(mid - 1e-6)
-    np.testing.assert_array_equal(offset, placement.offset[:-1])
+    np.testing.assert_array_equal(offset[on_lowest], placement.offset[:-1][on_lowest])
     np.testing.assert_array_equal(rho, placement.rho[:-1])
     assert placement.at([placement.t[-1] + 10.0])[0][0] == placement.offset[-1]
 

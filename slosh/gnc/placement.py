@@ -32,6 +32,8 @@ estimator can produce. All candidates and points are one batch of the sampled
 loop (:mod:`slosh.gnc.sampled_loop`).
 """
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import control
@@ -61,6 +63,7 @@ HYSTERESIS = 5e-4
 """A point keeps the previous point's shape if that is this close to the best damping."""
 
 END_MARGIN_S = 5.0
+_WORKERS = os.cpu_count() or 1
 
 
 @dataclass(frozen=True)
@@ -71,40 +74,54 @@ class Placement:
     ----------
     t : ndarray, shape ``(P,)``
         Design points, s.
+    mode : ndarray of int, shape ``(P,)``
+        Which slosh pole the applied notch is placed on at each point: 0 the
+        lowest (the one the estimate follows), ``j`` the ``j``-th above it.
     offset, rho : ndarray, shape ``(P,)``
-        The scheduled shape at each point: applied notch frequency over the
-        estimate (0: no filter) and its width parameter.
-    constant : (float, float)
-        The best single ``(offset, rho)`` for the whole flight, for comparison.
-    candidates : tuple of (float, float), length ``K``
-        The ``(offset, rho)`` pairs tried.
+        The scheduled shape at each point: applied notch frequency over that
+        pole (0: no filter) and its width parameter.
+    constant : (int, float, float)
+        The best single ``(mode, offset, rho)`` for the whole flight, for comparison.
+    candidates : tuple of (int, float, float), length ``K``
+        The ``(mode, offset, rho)`` triples tried.
     damping : ndarray, shape ``(K, P)``
         Score of each candidate at each point: the damping of the lightest
         closed-loop pole below ``f_top``, the worst over :data:`ESTIMATE_ERRORS`
         and over the point and the two halfway points beside it.
     f_top : float
         Hz.
+    ratio_t : ndarray, shape ``(G,)``
+        Times of the prior's grid, s.
+    ratio : ndarray, shape ``(modes, G)``
+        Each scheduled slosh pole (sorted, lowest first) over the lowest one.
     """
 
     t: np.ndarray
+    mode: np.ndarray
     offset: np.ndarray
     rho: np.ndarray
     constant: tuple
     candidates: tuple
     damping: np.ndarray
     f_top: float
+    ratio_t: np.ndarray
+    ratio: np.ndarray
 
     @property
     def scheduled_damping(self):
         """Score of the scheduled shape at each point, shape ``(P,)``."""
-        index = [self.candidates.index((o, r)) for o, r in zip(self.offset, self.rho)]
+        index = [self.candidates.index((int(m), o, r)) for m, o, r in zip(self.mode, self.offset, self.rho)]
         return self.damping[index, np.arange(self.t.size)]
 
     def at(self, t):
-        """The scheduled shape at times ``t``: each point's shape held from halfway to the previous point.
+        """The applied notch's frequency over the estimate, and its width, at times ``t``.
 
-        A step rather than a blend: halfway between no filter and a notch at 0.8 of
-        the estimate, a blend would be a notch at 0.4, far below any candidate.
+        Each point's shape is held from halfway to the previous point to halfway
+        to the next: a step rather than a blend (halfway between no filter and a
+        notch at 0.8 of the estimate, a blend would be a notch at 0.4, far below
+        any candidate). A notch on a higher pole ``j`` sits at ``offset`` times
+        the estimate times that pole's scheduled ratio to the lowest, so it
+        follows the dispersion the estimate measures.
 
         Parameters
         ----------
@@ -114,8 +131,10 @@ class Placement:
         -------
         offset, rho : ndarray, shape ``(N,)``
         """
-        k = np.searchsorted(0.5 * (self.t[1:] + self.t[:-1]), np.asarray(t, float))
-        return self.offset[k], self.rho[k]
+        t = np.asarray(t, float)
+        k = np.searchsorted(0.5 * (self.t[1:] + self.t[:-1]), t)
+        ratio = np.array([np.interp(t, self.ratio_t, r) for r in self.ratio]).reshape(len(self.ratio), t.size)
+        return self.offset[k] * ratio[self.mode[k], np.arange(t.size)], self.rho[k]
 
 
 def lightest_damping(loop, dt, f_top):
@@ -142,8 +161,10 @@ def lightest_damping(loop, dt, f_top):
 
 
 def _lightest(loop, dt, f_top):
-    """:func:`lightest_damping` of a batch of loop matrices, shape ``(T,)``."""
-    z = np.linalg.eigvals(sampled_loop.closed_loop_matrix(loop)).astype(complex)
+    """:func:`lightest_damping` of a batch of loop matrices, shape ``(T,)``; the eigenvalues on every CPU."""
+    a = sampled_loop.closed_loop_matrix(loop)
+    with ThreadPoolExecutor(_WORKERS) as pool:  # LAPACK releases the GIL
+        z = np.concatenate(list(pool.map(np.linalg.eigvals, np.array_split(a, _WORKERS)))).astype(complex)
     with np.errstate(divide="ignore"):  # the delay's poles sit at z = 0
         s = np.log(z) / dt
     keep = (s.imag > 1e-9) & (np.abs(s) < 2 * np.pi * f_top)
@@ -160,8 +181,9 @@ def placement_table(schedule, gains, config, t, notch_hz, candidates, f_top):
     config : slosh.gnc.autopilot.LoopConfig
     t : ndarray, shape ``(P,)``
         Points, s.
-    notch_hz : ndarray, shape ``(P,)``
-        The estimate at each point, Hz.
+    notch_hz : ndarray, shape ``(P,)`` or ``(R, P)``
+        The frequency the offsets apply to at each point (the estimate), Hz; or
+        ``R`` of them, scored in one batch on one linearization.
     candidates : sequence of (float, float), length ``K``
         ``(offset, rho)``; offset 0 is no filter.
     f_top : float
@@ -169,11 +191,12 @@ def placement_table(schedule, gains, config, t, notch_hz, candidates, f_top):
 
     Returns
     -------
-    ndarray, shape ``(K, P)``
+    ndarray, shape ``(K, P)`` or ``(R, K, P)``
         As :func:`lightest_damping` of :func:`slosh.gnc.stability.open_loop`.
     """
+    rows = np.atleast_2d(notch_hz)
     lin = linearize(schedule, t)
-    out = np.empty((len(candidates), t.size))
+    out = np.empty((rows.shape[0], len(candidates), t.size))
     g = gains.at(t)
     actuator = schedule.vehicle.actuator
     for ks, num, den in tf_arrays(lin.pitch_tf):
@@ -182,21 +205,22 @@ def placement_table(schedule, gains, config, t, notch_hz, candidates, f_top):
             index = [c for c, (o, r) in enumerate(candidates) if r == rho and o > 0]
             if not index:
                 continue
-            n = len(index)
-            hz = np.concatenate([candidates[c][0] * notch_hz[ks] for c in index])[:, None]
+            n = len(index) * rows.shape[0]
+            hz = np.concatenate([candidates[c][0] * row[ks] for row in rows for c in index])[:, None]
             loop = sampled_loop.loop_matrices(np.tile(num, (n, 1)), np.tile(den, (n, 1)), actuator,
                                               tuple(np.tile(x[ks], n) for x in g), config, hz, rho,
                                               plant=tuple(np.tile(m, (n, 1, 1)) for m in plant))
-            out[np.ix_(index, ks)] = _lightest(loop, config.dt, f_top).reshape(n, ks.size)
+            out[np.ix_(range(rows.shape[0]), index, ks)] = _lightest(loop, config.dt, f_top).reshape(
+                rows.shape[0], len(index), ks.size)
         none = [c for c, (o, _) in enumerate(candidates) if o == 0]
         if none:
             loop = sampled_loop.loop_matrices(num, den, actuator, tuple(x[ks] for x in g), config, plant=plant)
-            out[np.ix_(none, ks)] = _lightest(loop, config.dt, f_top)
-    return out
+            out[np.ix_(range(rows.shape[0]), none, ks)] = _lightest(loop, config.dt, f_top)
+    return out.reshape(out.shape[1:]) if np.ndim(notch_hz) == 1 else out
 
 
 def design_placement(schedule, gains, config, prior, offsets=OFFSETS, widths=WIDTHS, points=POINTS):
-    """Schedule the offset and width that maximise the lightest closed-loop damping at each point of the flight.
+    """Schedule the pole, offset and width that maximise the lightest closed-loop damping at each point.
 
     Parameters
     ----------
@@ -214,24 +238,45 @@ def design_placement(schedule, gains, config, prior, offsets=OFFSETS, widths=WID
     Returns
     -------
     Placement
-        Ties go to the earlier candidate (no filter first, narrower width last).
+        Ties go to the earlier candidate (no filter first, the lowest pole before
+        higher ones, narrower width last); a higher pole is chosen only where it
+        is more than :data:`HYSTERESIS` better than any shape on the lowest.
     """
     t = np.linspace(schedule.t_start, schedule.t_end - END_MARGIN_S, points)
     f_top = 2 * prior.f_max
-    candidates = tuple([(0.0, widths[-1])] * (0.0 in offsets) + [(r, w) for r in offsets if r > 0 for w in widths])
+    pairs = [(r, w) for r in offsets if r > 0 for w in widths]
+    candidates = tuple([(0, 0.0, widths[-1])] * (0.0 in offsets)
+                       + [(j, r, w) for j in range(schedule.modes) for r, w in pairs])
     # each point's shape is flown from halfway to the previous point to halfway to the next: score it there too
     fine = np.linspace(t[0], t[-1], 2 * points - 1)
-    f = prior.at(fine)
-    score = np.min([placement_table(schedule, gains, config, fine, e * f, candidates, f_top)
-                    for e in ESTIMATE_ERRORS], axis=0)
-    table = np.minimum(score[:, ::2], np.minimum(score[:, np.r_[0, 1:fine.size:2]], score[:, np.r_[1:fine.size:2, -1]]))
+    poles = prior.poles(fine)
+    poles[0] = prior.at(fine)  # the estimate is clamped to the band
+    none = [(0.0, widths[-1])] * (0.0 in offsets)
+    # every estimate error on every pole in one batch: rows (pole j, error e)
+    rows = np.array([e * poles[j] for j in range(schedule.modes) for e in ESTIMATE_ERRORS])
+    raw = placement_table(schedule, gains, config, fine, rows, none + pairs, f_top).reshape(
+        schedule.modes, len(ESTIMATE_ERRORS), len(none) + len(pairs), fine.size)
+    score = np.vstack([raw[0, :, :len(none)].min(axis=0)] + [raw[j, :, len(none):].min(axis=0)
+                                                             for j in range(schedule.modes)])
+
+    def spanned(score):  # a point's score is its worst over the span its shape is flown
+        return np.minimum(score[:, ::2], np.minimum(score[:, np.r_[0, 1:fine.size:2]],
+                                                    score[:, np.r_[1:fine.size:2, -1]]))
+
+    table = spanned(score)
+    lowest = np.array([m == 0 for m, _, _ in candidates])
     chosen = []
     for k in range(t.size):
         best = int(np.argmax(table[:, k]))
+        on_lowest = int(np.argmax(np.where(lowest, table[:, k], -np.inf)))
+        if table[on_lowest, k] >= table[best, k] - HYSTERESIS:
+            best = on_lowest
         if chosen and table[chosen[-1], k] >= table[best, k] - HYSTERESIS:
             best = chosen[-1]
         chosen.append(best)
     constant = candidates[int(np.argmax(table.min(axis=1)))]
-    return Placement(t=t, offset=np.array([candidates[c][0] for c in chosen]),
-                     rho=np.array([candidates[c][1] for c in chosen]), constant=constant, candidates=candidates,
-                     damping=table, f_top=f_top)
+    grid = prior.poles(prior.t)
+    return Placement(t=t, mode=np.array([candidates[c][0] for c in chosen], int),
+                     offset=np.array([candidates[c][1] for c in chosen]),
+                     rho=np.array([candidates[c][2] for c in chosen]), constant=constant, candidates=candidates,
+                     damping=table, f_top=f_top, ratio_t=prior.t, ratio=grid / grid[0])

@@ -64,6 +64,21 @@ class SloshPrior:
         f = np.interp(np.asarray(t, float), self.t, self.frequency.min(axis=0))
         return np.clip(f, self.f_min, self.f_max)
 
+    def poles(self, t):
+        """Every scheduled slosh pole at times ``t``, sorted, lowest first.
+
+        Parameters
+        ----------
+        t : array_like, shape ``(N,)``
+
+        Returns
+        -------
+        ndarray, shape ``(modes, N)``
+            Hz; row 0 is :meth:`at` before its clip to the band.
+        """
+        f = np.sort(self.frequency, axis=0)
+        return np.array([np.interp(np.asarray(t, float), self.t, row) for row in f]).reshape(len(f), -1)
+
     @property
     def f_init(self):
         """The prior at the first grid time (lift-off), Hz."""
