@@ -14,6 +14,7 @@ from slosh.gnc.notch import (
     FixedNotch,
     NotchBank,
     initial_state,
+    notch_frequencies,
     notch_function,
     notch_settings,
     notch_update,
@@ -162,6 +163,28 @@ def test_without_excitation_the_estimate_relaxes_to_the_prior():
     freq = track(f, u)[1]
     assert np.abs(freq[(t >= 10) & (t < 20)] / 0.8 - 1).max() < 0.03
     assert np.abs(freq[t >= 60] / 0.7 - 1).max() < 0.03
+
+
+@pytest.mark.parametrize("decimate", [1, 2])
+def test_a_held_estimate_moves_with_a_moving_prior(decimate):
+    """No input (the gate closed): a prior falling from 1.0 to 0.4 Hz over 30 s, as a draining tank's
+    mode does before burnout. The held estimate stays on it; a first-order lag of ``relax_time`` alone
+    would trail it by rate x relax_time (closed form r tau (1 - exp(-t / tau)): 0.06 Hz here)."""
+    settings = notch_settings(DT, f_min=0.3, f_max=2.0, snr_min=3.0, relax_time=3.0, decimate=decimate)
+    t = np.arange(0, 40, DT)
+    prior = np.clip(1.0 - 0.02 * t, 0.4, None)
+    state = initial_state(settings, 1.0)
+    est = np.empty(t.size)
+    for k, f_p in enumerate(prior):
+        state, _ = notch_update(state, 0.0, 0.0, settings, f_prior=f_p)
+        est[k] = notch_frequencies(state, settings)[0]
+    lag = 0.02 * 3.0 * (1 - np.exp(-t[t < 30] / 3.0))
+    assert np.abs(est - prior).max() < 0.01 * lag.max()
+    # relaxation still pulls an estimate off the prior back to it
+    state = initial_state(settings, 1.5, f_prior=1.0)
+    for _ in range(int(15 / DT)):
+        state, _ = notch_update(state, 0.0, 0.0, settings, f_prior=1.0)
+    assert notch_frequencies(state, settings)[0] == pytest.approx(1.0, rel=0.01)
 
 
 def test_noise_alone_keeps_the_gate_closed():

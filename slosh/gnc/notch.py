@@ -34,7 +34,10 @@ Additions to the paper, all documented in ``docs/notch.md``:
 * **Relaxation to a prior** (``relax_time``). While the gate is closed the
   estimate relaxes toward a prior frequency (the schedule's slosh frequency in
   closed loop, :mod:`slosh.gnc.prior`) with that time constant, instead of
-  freezing or drifting.
+  freezing or drifting, and moves with the prior as it moves (the prior's
+  change since the estimator's last update is added, a prediction from the
+  schedule): a held estimate on the prior stays on it however fast the
+  tanks drain, instead of lagging it by the prior's rate times ``relax_time``.
 * **Decimated estimator** (``decimate = M > 1``; default 2). At 100 Hz a
   sub-hertz slosh puts ``K0`` within 1e-3 of -1, where ``dw/dK0 = 1/(T_s sin w T_s)``
   is large. The estimator then runs every ``M``-th sample on ``u`` and ``y_m``
@@ -349,7 +352,8 @@ def state_names(settings):
     ``last_rejected`` 1 if the latest one was. With decimation also ``kd``
     (estimator's ``K0`` at its rate), ``xd1, xd2`` (its ``x``), ``phase``
     (samples since its last update) and the prefilter states ``pu<i>a, pu<i>b``
-    (of ``u``) and ``pm<i>a, pm<i>b`` (of ``y_m``) per section.
+    (of ``u``) and ``pm<i>a, pm<i>b`` (of ``y_m``) per section. With relaxation
+    also ``k_prior``, the prior's coefficient at the estimator's last update.
 
     Parameters
     ----------
@@ -365,6 +369,8 @@ def state_names(settings):
         for sig in ("pu", "pm"):
             for i in range(len(settings.sos)):
                 names += [f"{sig}{i}a", f"{sig}{i}b"]
+    if settings.relax > 0:
+        names += ["k_prior"]
     return tuple(names)
 
 
@@ -375,7 +381,7 @@ def _k_of(f, t):
     return -math.cos(2 * math.pi * f * t)
 
 
-def initial_state(settings, f_init):
+def initial_state(settings, f_init, f_prior=None):
     """State vector at rest with the estimate at ``f_init`` Hz.
 
     Parameters
@@ -383,6 +389,9 @@ def initial_state(settings, f_init):
     settings : NotchSettings
     f_init : float
         Initial estimate, Hz, inside ``[f_min, f_max]``.
+    f_prior : float, optional
+        The prior at the first sample, Hz (default ``f_init``): the estimate
+        moves with the prior's change from there.
 
     Returns
     -------
@@ -403,11 +412,16 @@ def initial_state(settings, f_init):
     else:
         state["kd"] = _k_of(f_init, s.dt * s.decimate)
         state["k0"] = _k_of(s.offset * f_init, s.dt)
+    if s.relax > 0:
+        state["k_prior"] = _k_of(f_init if f_prior is None else f_prior, s.dt * s.decimate)
     return np.array(list(state.values()))
 
 
-def _estimate(k, x, x1, x2, y_m, n, d, p_u, p_y, u_in, lam, rho, k_prior, settings, ops):
+def _estimate(k, x, x1, x2, y_m, n, d, p_u, p_y, u_in, lam, rho, k_prior, k_prior_last, settings, ops):
     """One step of (13)-(16) on ``x = u / D(z)``, with the band clamp, gate and relaxation.
+
+    Held (the gate closed), ``k`` moves with the prior (``k_prior - k_prior_last``)
+    and relaxes toward it.
 
     Returns the new ``(k, n, d, p_u, p_y)``.
     """
@@ -426,7 +440,10 @@ def _estimate(k, x, x1, x2, y_m, n, d, p_u, p_y, u_in, lam, rho, k_prior, settin
     adapt = d > 0
     if s.snr_min > 0:
         adapt = adapt * (p_u - p_y > s.snr_min * p_y)
-    hold = k if s.relax == 0 else k + s.relax * (k_prior - k)
+    if s.relax == 0:
+        hold = k
+    else:
+        hold = ops.fmin(ops.fmax(k + (k_prior - k_prior_last) + s.relax * (k_prior - k), s.k_min), s.k_max)
     return ops.where(adapt, k_new, hold), n, d, p_u, p_y
 
 
@@ -476,10 +493,12 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None, shape=Non
         y = ops.where(offset > 0, y, u)
     elif s.offset == 0:
         y = u
+    k_last = old[-1] if s.relax > 0 else 0
     if s.decimate == 1:
         k_prior = 0 if s.relax == 0 else -ops.cos(2 * math.pi * s.dt * f_prior)
-        k0_new, n, d, p_u, p_y = _estimate(k0, x, x1, x2, y_m, n, d, p_u, p_y, u, s.lam, s.rho, k_prior, s, ops)
-        est = []
+        k0_new, n, d, p_u, p_y = _estimate(k0, x, x1, x2, y_m, n, d, p_u, p_y, u, s.lam, s.rho, k_prior, k_last, s,
+                                           ops)
+        est = [k_prior] if s.relax > 0 else []
     else:
         kd, xd1, xd2, phase = old[_BASE:_BASE + 4]
         m = 2 * len(s.sos)
@@ -489,7 +508,7 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None, shape=Non
         t_est = s.dt * s.decimate
         k_prior = 0 if s.relax == 0 else -ops.cos(2 * math.pi * t_est * f_prior)
         kd_c, n_c, d_c, pu_c, py_c = _estimate(kd, xd, xd1, xd2, pm, n, d, p_u, p_y, pu, s.lam_est, s.rho_est,
-                                               k_prior, s, ops)
+                                               k_prior, k_last, s, ops)
         run = phase >= s.decimate - 1
         # Applied notch at the full rate: w T_s = offset acos(-kd) / M.
         # with no filter applied the notch still runs on the estimate, so that it starts from a settled
@@ -500,6 +519,8 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None, shape=Non
                            ops.stack([k0, n, d, p_u, p_y, kd, xd1, xd2, phase + 1]))
         k0_new, n, d, p_u, p_y, kd, xd1, xd2, phase = (picked[i] for i in range(9))
         est = [kd, xd1, xd2, phase] + zu + zm
+        if s.relax > 0:
+            est.append(ops.where(run, k_prior, k_last))
     cand = [x, x1, k0_new, y, n, d, p_u, p_y] + est
     # A sum is finite iff every term is (or it overflows, which deserves rejection too).
     ok = finite_in * ops.isfinite(sum(cand))

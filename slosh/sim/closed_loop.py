@@ -634,7 +634,8 @@ def initial_state(loop, schedule, scenario):
     ix = loop.plant.index
     x[ix("q_w")], x[ix("q_y")] = np.cos(theta0 / 2), np.sin(theta0 / 2)  # pitched by theta0 about y
     if loop.case in ADAPTIVE:
-        notch0 = notch_mod.initial_state(loop.notch_settings, loop.f_init)
+        notch0 = notch_mod.initial_state(loop.notch_settings, loop.f_init,
+                                         float(loop.prior.at([schedule.t_start])[0]))
     else:
         notch0 = np.zeros(loop.n_notch)
     parts = [x, np.zeros(4), initial_rate_filter_state(loop.config), initial_rate_filter_state(loop.config),
