@@ -13,6 +13,7 @@ from slosh.gnc.notch import (
     AdaptiveNotch,
     FixedNotch,
     NotchBank,
+    gate_open,
     initial_state,
     notch_frequencies,
     notch_function,
@@ -185,6 +186,24 @@ def test_a_held_estimate_moves_with_a_moving_prior(decimate):
     for _ in range(int(15 / DT)):
         state, _ = notch_update(state, 0.0, 0.0, settings, f_prior=1.0)
     assert notch_frequencies(state, settings)[0] == pytest.approx(1.0, rel=0.01)
+
+
+def test_gate_open_share_moves_with_the_tone():
+    """gate_open reads the update's own test from the state: on white noise alone the gate is open almost
+    never (its threshold is set above noise), with a 0.8 Hz tone 10 dB above the noise almost always once
+    the powers have filled."""
+    rng = np.random.default_rng(3)
+    t, tone = noisy_tone(0.8, 40.0, seed=4)
+    shares = []
+    for u in (rng.standard_normal(t.size), tone):
+        f = AdaptiveNotch(DT, 0.7, f_min=0.3, f_max=2.0, prefilter_order=4, snr_min=3.0, relax_time=5.0)
+        states = np.empty((f.state.size, t.size))
+        for i, ui in enumerate(u):
+            f.step(ui, 0.0)
+            states[:, i] = f.state
+        shares.append(np.mean(gate_open(states[:, t >= 10], f.settings)))
+    assert shares[0] < 0.01 and shares[1] > 0.9
+    assert gate_open(initial_state(f.settings, 0.7), f.settings) == np.False_  # nothing measured yet
 
 
 def test_noise_alone_keeps_the_gate_closed():

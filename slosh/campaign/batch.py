@@ -42,7 +42,8 @@ __all__ = ["Nominal", "METRICS", "nominal", "run_inputs", "fly", "metrics", "run
 
 #: Per-run metrics, in row order.
 METRICS = ("max_slosh_m", "max_delta_deg", "max_delta_rate_deg_s", "delta_band_rms_db", "delta_band_reduction_db",
-           "slosh_energy_db", "frequency_error_pct", "convergence_time_s", "within_10pct_after_20s", "t_end_s")
+           "slosh_energy_db", "frequency_error_pct", "convergence_time_s", "within_10pct_after_20s",
+           "gate_open_share", "t_end_s")
 
 
 @dataclass(frozen=True)

@@ -376,7 +376,9 @@ def _estimate_lines(rows, ok):
     return [f"Frequency estimate converged (within 3 % for 5 s after the first excitation) in {int(conv.sum())} of "
             f"{ok.size} runs; median error after convergence {np.nanmedian(rows['frequency_error_pct'][ok]):.2f} %; "
             "median share within 10 % of a mode after 20 s "
-            f"{100 * np.nanmedian(rows['within_10pct_after_20s'][ok]):.1f} %. "
+            f"{100 * np.nanmedian(rows['within_10pct_after_20s'][ok]):.1f} %; the estimator's gate open "
+            f"{100 * np.nanmedian(rows['gate_open_share'][ok]):.1f} % of the flight in the median run "
+            f"({100 * np.nanmax(rows['gate_open_share'][ok]):.1f} % at most). "
             f"Slosh energy: median {np.nanmedian(rows['slosh_energy_db'][ok]):.2f} dB re 1 J.", ""]
 
 
@@ -482,7 +484,9 @@ def _histograms(path, rows, ok, limit_of):
 
     from slosh.campaign.batch import METRICS
 
-    fig, axes = _figure((2, 4), (15, 6.5))
+    fig, axes = _figure((3, 4), (15, 9.5))
+    for ax in axes.flat[len(METRICS):]:
+        ax.set_visible(False)
     for ax, metric in zip(axes.flat, METRICS):
         v = rows[metric][ok]
         v = v[np.isfinite(v)]

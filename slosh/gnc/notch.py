@@ -76,6 +76,7 @@ __all__ = [
     "notch_settings",
     "state_names",
     "initial_state",
+    "gate_open",
     "notch_update",
     "notch_frequencies",
     "notch_function",
@@ -528,6 +529,24 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None, shape=Non
     new = ops.where(ok, ops.stack(cand[:8] + [rejected, 0 * rejected] + cand[8:]),
                     ops.stack(old[:8] + [rejected + 1, 0 * rejected + 1] + old[_BASE:]))
     return new, new[3]
+
+
+def gate_open(state, settings):
+    """Whether the estimator adapts with a state's sums and powers (the test of its update).
+
+    Parameters
+    ----------
+    state : ndarray, shape ``(len(state_names(settings)),)`` or ``(len(state_names(settings)), N)``
+    settings : NotchSettings
+
+    Returns
+    -------
+    bool or ndarray of bool, shape ``(N,)``
+        ``d > 0`` and, with a gate, ``P_u - P_y > snr_min * P_y``.
+    """
+    names = state_names(settings)
+    d, p_u, p_y = (np.asarray(state[names.index(k)]) for k in ("d", "p_u", "p_y"))
+    return (d > 0) & ((p_u - p_y > settings.snr_min * p_y) if settings.snr_min > 0 else True)
 
 
 def notch_frequencies(state, settings, ops=NUMPY_OPS):

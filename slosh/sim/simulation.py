@@ -13,6 +13,7 @@ import numpy as np
 
 from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
+from slosh.gnc.notch import gate_open
 from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import rigid_margins, slosh_damping
 from slosh.output import write_folder
@@ -108,7 +109,9 @@ def flight_metrics(flight, modes, first_excitation_s=None, params=None):
         ``delta_cmd_p``; NaN without one 8 s window), ``reference_error_rms``,
         ``slosh_energy_db`` (mean slosh mechanical energy, dB re 1 J),
         ``frequency_error_pct``, ``convergence_time_s``,
-        ``within_10pct_after_20s`` (NaN unless measured), ``t_end_s``.
+        ``within_10pct_after_20s`` (NaN unless measured), ``gate_open_share``
+        (the share of the flight in which the pitch estimator adapts; NaN but for
+        an adaptive case), ``t_end_s``.
     """
     t = flight.t
     act = flight.part("act")
@@ -118,6 +121,8 @@ def flight_metrics(flight, modes, first_excitation_s=None, params=None):
     with np.errstate(divide="ignore", invalid="ignore"):
         band = db(slosh_band_rms(t, flight.output("delta_cmd_p"), flight.slosh_frequency)) if t.size > 1 else np.nan
     conv = err = share = float("nan")
+    gate = float(np.mean(gate_open(flight.part("notch_p"), flight.loop.notch_settings))) \
+        if flight.case in ADAPTIVE else float("nan")
     if flight.case in ADAPTIVE and first_excitation_s is not None and t.size > 1:
         conv, err = estimator_accuracy(t, flight.output("f_est"), flight.slosh_frequency, first_excitation_s)
         late = t >= t[0] + WITHIN_AFTER_S
@@ -133,7 +138,7 @@ def flight_metrics(flight, modes, first_excitation_s=None, params=None):
             "max_delta_rate_deg_s": float(np.degrees(np.abs(act[[1, 3]]).max())), "delta_band_rms_db": band,
             "reference_error_rms": float(np.sqrt(np.mean(flight.output("e") ** 2))),
             "slosh_energy_db": energy, "frequency_error_pct": err, "convergence_time_s": conv,
-            "within_10pct_after_20s": share, "t_end_s": float(t[-1])}
+            "within_10pct_after_20s": share, "gate_open_share": gate, "t_end_s": float(t[-1])}
 
 
 def first_excitation(flight, modes):
@@ -222,7 +227,8 @@ def summary(sim):
                         "median_error_pct": metrics[case]["frequency_error_pct"],
                         # NaN: the flight ended before 20 s (JSON has no NaN)
                         "within_10pct_after_20s": None if np.isnan(metrics[case]["within_10pct_after_20s"])
-                        else metrics[case]["within_10pct_after_20s"]}
+                        else metrics[case]["within_10pct_after_20s"],
+                        "gate_open_share": metrics[case]["gate_open_share"]}
                  for case in ADAPTIVE}
     times = sim.gains.t
     margins = sim.gains.margins or rigid_margins(sim.schedule, sim.gains, sim.config, times)
