@@ -132,9 +132,25 @@ class Placement:
         offset, rho : ndarray, shape ``(N,)``
         """
         t = np.asarray(t, float)
-        k = np.searchsorted(0.5 * (self.t[1:] + self.t[:-1]), t)
+        k = self._point(t)
         ratio = np.array([np.interp(t, self.ratio_t, r) for r in self.ratio]).reshape(len(self.ratio), t.size)
         return self.offset[k] * ratio[self.mode[k], np.arange(t.size)], self.rho[k]
+
+    def pole(self, t):
+        """Which slosh pole the notch is placed on at times ``t`` (0: the lowest), held as :meth:`at`.
+
+        Parameters
+        ----------
+        t : array_like, shape ``(N,)``
+
+        Returns
+        -------
+        ndarray of int, shape ``(N,)``
+        """
+        return self.mode[self._point(np.asarray(t, float))]
+
+    def _point(self, t):
+        return np.searchsorted(0.5 * (self.t[1:] + self.t[:-1]), t)
 
 
 def lightest_damping(loop, dt, f_top):

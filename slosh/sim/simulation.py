@@ -293,6 +293,7 @@ def summary(sim):
         "slosh_damping_flown": flown_report,
         "notch": {"band_hz": [ad.f_min, ad.f_max], "f_init_hz": loops["adaptive"].f_init, "t_s": [float(t) for t in times],
                   "offset": [float(o) for o in offset],
+                  "pole": [int(j) for j in placement.pole(times)] if placement else [0] * times.size,
                   "notch_rho": [float(w) for w in np.broadcast_to(width, times.shape)],
                   "fixed_hz": fixed_hz},
         "estimate": estimates,
