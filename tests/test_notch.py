@@ -188,6 +188,24 @@ def test_a_held_estimate_moves_with_a_moving_prior(decimate):
     assert notch_frequencies(state, settings)[0] == pytest.approx(1.0, rel=0.01)
 
 
+def test_prior_range_keeps_the_estimate_near_the_prior():
+    """A tone 15 % above a 0.8 Hz prior: without a range the estimate goes to the tone; with
+    prior_range 0.1 it stops at 1.1 times the prior (the range the closed loop's placement is verified
+    for), and a tone inside the range is still tracked."""
+    t, far = noisy_tone(0.92, 40.0, seed=8)
+    _, near = noisy_tone(0.84, 40.0, seed=9)
+    common = dict(f_min=0.3, f_max=2.0, snr_min=3.0, relax_time=3.0, prefilter_order=4)
+    free = AdaptiveNotch(DT, 0.8, **common)
+    held = AdaptiveNotch(DT, 0.8, prior_range=0.1, **common)
+    inside = AdaptiveNotch(DT, 0.8, prior_range=0.1, **common)
+    late = t >= 20
+    assert np.abs(track(free, far)[1][late] / 0.92 - 1).max() < 0.03
+    assert np.abs(track(held, far)[1][late] / 0.88 - 1).max() < 1e-9
+    assert np.abs(track(inside, near)[1][late] / 0.84 - 1).max() < 0.03
+    with pytest.raises(InputError, match="notch.prior_range = 0.1: needs relax_time"):
+        notch_settings(DT, prior_range=0.1)
+
+
 def test_gate_open_share_moves_with_the_tone():
     """gate_open reads the update's own test from the state: on white noise alone the gate is open almost
     never (its threshold is set above noise), with a 0.8 Hz tone 10 dB above the noise almost always once

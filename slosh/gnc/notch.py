@@ -201,6 +201,9 @@ class NotchSettings:
         The estimate adapts only while ``(P_u - P_y) / P_y > snr_min`` (0: always).
     relax : float
         Per-estimator-step pull toward the prior while the gate is closed (0: hold).
+    prior_range : float
+        The estimate is kept within this relative distance of the prior (0: the
+        band alone).
     offset : float
         Applied notch frequency over the estimate (0: no filter applied).
     notch_rho : float
@@ -223,6 +226,7 @@ class NotchSettings:
     k_max: float
     snr_min: float
     relax: float
+    prior_range: float
     offset: float
     notch_rho: float
     input_limit: float
@@ -242,8 +246,8 @@ def _integer(source, field, value, low):
 
 
 def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, prefilter_order=2,
-                   snr_min=0.0, relax_time=None, offset=1.0, notch_rho=None, est_width=None, input_limit=10.0,
-                   source="notch_settings"):
+                   snr_min=0.0, relax_time=None, prior_range=0.0, offset=1.0, notch_rho=None, est_width=None,
+                   input_limit=10.0, source="notch_settings"):
     """Validate the options and derive the constant settings.
 
     Parameters
@@ -270,6 +274,11 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, pr
     relax_time : float, optional
         Time constant of the relaxation toward the prior while the gate is
         closed, s; None holds the estimate.
+    prior_range : float
+        Keep the estimate within ``prior * (1 -+ prior_range)``, in [0, 1) (0:
+        within the band alone); needs ``relax_time`` (the prior is fed then).
+        The closed loop uses the estimate error its notch placement is
+        verified for, so that no estimate leaves the verified range.
     offset : float
         Applied notch frequency over the estimate, in [0, 1.5]; 0 applies no
         filter. Must be 1 for the plain estimator, which shares the notch.
@@ -311,6 +320,9 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, pr
     relax = 0.0
     if relax_time is not None:
         relax = 1 - math.exp(-t_est / num("relax_time", relax_time, "must be > 0 s", lambda v: v > 0))
+    prior_range = num("prior_range", prior_range, "must be in [0, 1)", lambda v: 0 <= v < 1)
+    if prior_range > 0 and relax_time is None:
+        raise InputError(source, "notch.prior_range", prior_range, "needs relax_time (the prior is fed then)")
     offset = num("offset", offset, "must be in [0, 1.5]", lambda v: 0 <= v <= 1.5)
     if decimate == 1 and offset != 1:
         raise InputError(source, "notch.offset", offset, "must be 1 with decimate = 1 (the estimator is the notch)")
@@ -341,7 +353,8 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, pr
         lam_est=lam ** decimate,
         k_min=-math.cos(2 * math.pi * f_min * t_est),
         k_max=-math.cos(2 * math.pi * f_max * t_est),
-        snr_min=snr_min, relax=relax, offset=offset, notch_rho=notch_rho, input_limit=input_limit, sos=sos)
+        snr_min=snr_min, relax=relax, prior_range=prior_range, offset=offset, notch_rho=notch_rho,
+        input_limit=input_limit, sos=sos)
 
 
 def state_names(settings):
@@ -418,11 +431,19 @@ def initial_state(settings, f_init, f_prior=None):
     return np.array(list(state.values()))
 
 
-def _estimate(k, x, x1, x2, y_m, n, d, p_u, p_y, u_in, lam, rho, k_prior, k_prior_last, settings, ops):
+def _k_range(f_prior, t, settings, ops):
+    """``K`` at the prior times ``1 -+ prior_range`` (sample time ``t``), or None without a range."""
+    r = settings.prior_range
+    if r == 0:
+        return None
+    return tuple(-ops.cos(2 * math.pi * t * f_prior * (1 + side * r)) for side in (-1, 1))
+
+
+def _estimate(k, x, x1, x2, y_m, n, d, p_u, p_y, u_in, lam, rho, k_prior, k_prior_last, k_range, settings, ops):
     """One step of (13)-(16) on ``x = u / D(z)``, with the band clamp, gate and relaxation.
 
     Held (the gate closed), ``k`` moves with the prior (``k_prior - k_prior_last``)
-    and relaxes toward it.
+    and relaxes toward it; ``k_range`` is ``(low, high)`` around the prior, or None.
 
     Returns the new ``(k, n, d, p_u, p_y)``.
     """
@@ -445,7 +466,10 @@ def _estimate(k, x, x1, x2, y_m, n, d, p_u, p_y, u_in, lam, rho, k_prior, k_prio
         hold = k
     else:
         hold = ops.fmin(ops.fmax(k + (k_prior - k_prior_last) + s.relax * (k_prior - k), s.k_min), s.k_max)
-    return ops.where(adapt, k_new, hold), n, d, p_u, p_y
+    k_next = ops.where(adapt, k_new, hold)
+    if k_range is not None:
+        k_next = ops.fmin(ops.fmax(k_next, k_range[0]), k_range[1])
+    return k_next, n, d, p_u, p_y
 
 
 def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None, shape=None):
@@ -497,8 +521,8 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None, shape=Non
     k_last = old[-1] if s.relax > 0 else 0
     if s.decimate == 1:
         k_prior = 0 if s.relax == 0 else -ops.cos(2 * math.pi * s.dt * f_prior)
-        k0_new, n, d, p_u, p_y = _estimate(k0, x, x1, x2, y_m, n, d, p_u, p_y, u, s.lam, s.rho, k_prior, k_last, s,
-                                           ops)
+        k0_new, n, d, p_u, p_y = _estimate(k0, x, x1, x2, y_m, n, d, p_u, p_y, u, s.lam, s.rho, k_prior, k_last,
+                                           _k_range(f_prior, s.dt, s, ops), s, ops)
         est = [k_prior] if s.relax > 0 else []
     else:
         kd, xd1, xd2, phase = old[_BASE:_BASE + 4]
@@ -509,7 +533,7 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None, shape=Non
         t_est = s.dt * s.decimate
         k_prior = 0 if s.relax == 0 else -ops.cos(2 * math.pi * t_est * f_prior)
         kd_c, n_c, d_c, pu_c, py_c = _estimate(kd, xd, xd1, xd2, pm, n, d, p_u, p_y, pu, s.lam_est, s.rho_est,
-                                               k_prior, k_last, s, ops)
+                                               k_prior, k_last, _k_range(f_prior, t_est, s, ops), s, ops)
         run = phase >= s.decimate - 1
         # Applied notch at the full rate: w T_s = offset acos(-kd) / M.
         # with no filter applied the notch still runs on the estimate, so that it starts from a settled

@@ -44,7 +44,7 @@ from slosh.gnc.autopilot import (
     pid_update,
     rate_filter_update,
 )
-from slosh.gnc.placement import design_placement
+from slosh.gnc.placement import ESTIMATE_ERRORS, design_placement
 from slosh.gnc.prior import slosh_prior
 from slosh.plant import Plant
 from slosh.rk4 import rk4_step
@@ -406,6 +406,8 @@ def make_loop(case, schedule, scenario, config, gains=None, placement=None):
     elif case == "adaptive":
         common = dict(rho=opts.rho, lam=opts.lam, f_min=f_min, f_max=f_max, decimate=opts.decimate,
                       prefilter_order=opts.prefilter_order, snr_min=opts.snr_min, relax_time=opts.relax_time,
+                      # the estimate stays within the error the placement is verified for
+                      prior_range=max(abs(e - 1) for e in ESTIMATE_ERRORS),
                       est_width=min(notch_mod.notch_width(opts.rho, scenario.dt), (f_max - f_min) / 4), source=src)
         settings = notch_mod.notch_settings(scenario.dt, **common)  # validated before the design's work
         if opts.offset is not None:  # the scenario's override: one shape for the whole flight
