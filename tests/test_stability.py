@@ -14,7 +14,13 @@ from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.design import design
 from slosh.gnc.linear import linearize
 from slosh.gnc.notch import FixedNotch
-from slosh.gnc.placement import HYSTERESIS, design_placement, lightest_damping, placement_table
+from slosh.gnc.placement import (
+    HYSTERESIS,
+    design_placement,
+    lightest_as_flown,
+    lightest_damping,
+    placement_table,
+)
 from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import open_loop, rigid_margins, slosh_damping
 from slosh.sim.closed_loop import lift_off_frequency
@@ -259,6 +265,22 @@ def test_batched_placement_scores_equal_python_control_interconnection():
             loop = open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, gains.at(t[k]), config,
                              (offset * f[k],) if offset else (), rho)
             assert table[c, k] == pytest.approx(lightest_damping(loop, config.dt, placement.f_top), abs=1e-6)
+
+
+def test_lightest_pole_as_flown_equals_python_control_and_marks_what_was_not_flown():
+    """Per point one notch (or none, or not flown): the batched lightest pole of any kind equals
+    lightest_damping(open_loop(...)) through python-control, the second formulation of the loop."""
+    schedule, config, gains, placement = placement_of("default", CONFIG.omega_c)
+    t = placement.t[[2, 15, 30, 38]]
+    f = np.array([0.0, 0.9, 0.75, np.nan])
+    rho = np.array([0.98, 0.95, 0.98, 0.97])
+    got = lightest_as_flown(schedule, gains, config, t, f, rho, placement.f_top)
+    lin = linearize(schedule, t)
+    for k in range(3):
+        loop = open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, gains.at(t[k]), config,
+                         (f[k],) if f[k] > 0 else (), rho[k])
+        assert got[k] == pytest.approx(lightest_damping(loop, config.dt, placement.f_top), abs=1e-6)
+    assert np.isnan(got[3])
 
 
 def test_scheduled_placement_keeps_a_notch_near_the_mode_where_pid_alone_destabilizes_it():

@@ -43,8 +43,8 @@ from slosh.gnc import sampled_loop
 from slosh.gnc.linear import linearize
 from slosh.gnc.stability import tf_arrays
 
-__all__ = ["Placement", "design_placement", "placement_table", "lightest_damping", "OFFSETS", "WIDTHS", "POINTS",
-           "ESTIMATE_ERRORS", "HYSTERESIS"]
+__all__ = ["Placement", "design_placement", "placement_table", "lightest_damping", "lightest_as_flown", "OFFSETS",
+           "WIDTHS", "POINTS", "ESTIMATE_ERRORS", "HYSTERESIS"]
 
 OFFSETS = (0.0, 0.5, 0.6, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0, 1.1, 1.2, 1.35, 1.5)
 """Candidate offsets of the applied notch over the estimate; 0 is no filter. Above 1 the notch adds phase
@@ -233,6 +233,43 @@ def placement_table(schedule, gains, config, t, notch_hz, candidates, f_top):
             loop = sampled_loop.loop_matrices(num, den, actuator, tuple(x[ks] for x in g), config, plant=plant)
             out[np.ix_(range(rows.shape[0]), none, ks)] = _lightest(loop, config.dt, f_top)
     return out.reshape(out.shape[1:]) if np.ndim(notch_hz) == 1 else out
+
+
+def lightest_as_flown(schedule, gains, config, t, notch_hz, rho, f_top):
+    """Lightest closed-loop pole below ``f_top`` with one notch as flown at each point, of any kind.
+
+    The slosh-mode damping (:func:`slosh.gnc.stability.slosh_damping`) follows
+    each mode's root-locus branch; this takes every pole (the notch's own, the
+    rigid loop's), so that an unstable pole away from the slosh modes shows.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+    gains : slosh.gnc.design.GainSchedule
+    config : slosh.gnc.autopilot.LoopConfig
+    t : ndarray, shape ``(P,)``
+        Points, s.
+    notch_hz : ndarray, shape ``(P,)``
+        The applied notch's frequency at each point, Hz (0: none; NaN: not flown).
+    rho : float or ndarray, shape ``(P,)``
+        Its width parameter.
+    f_top : float
+        Hz.
+
+    Returns
+    -------
+    ndarray, shape ``(P,)``
+        As :func:`lightest_damping`; NaN where not flown.
+    """
+    t, f = np.asarray(t, float), np.asarray(notch_hz, float)
+    widths = np.broadcast_to(np.asarray(rho, float), t.shape)
+    out = np.full(t.size, np.nan)
+    flown = np.isfinite(f)
+    for on, r in sorted({(bool(v > 0), float(w)) for v, w in zip(f[flown], widths[flown])}):
+        k = np.flatnonzero(flown & ((f > 0) == on) & (widths == r))
+        out[k] = placement_table(schedule, gains, config, t[k], np.where(on, f[k], 1.0), [(float(on), r)],
+                                 f_top)[0]
+    return out
 
 
 def design_placement(schedule, gains, config, prior, offsets=OFFSETS, widths=WIDTHS, points=POINTS):
