@@ -13,7 +13,9 @@ from slosh.gnc.notch import (
     AdaptiveNotch,
     FixedNotch,
     NotchBank,
+    gate_open,
     initial_state,
+    notch_frequencies,
     notch_function,
     notch_settings,
     notch_update,
@@ -162,6 +164,64 @@ def test_without_excitation_the_estimate_relaxes_to_the_prior():
     freq = track(f, u)[1]
     assert np.abs(freq[(t >= 10) & (t < 20)] / 0.8 - 1).max() < 0.03
     assert np.abs(freq[t >= 60] / 0.7 - 1).max() < 0.03
+
+
+@pytest.mark.parametrize("decimate", [1, 2])
+def test_a_held_estimate_moves_with_a_moving_prior(decimate):
+    """No input (the gate closed): a prior falling from 1.0 to 0.4 Hz over 30 s, as a draining tank's
+    mode does before burnout. The held estimate stays on it; a first-order lag of ``relax_time`` alone
+    would trail it by rate x relax_time (closed form r tau (1 - exp(-t / tau)): 0.06 Hz here)."""
+    settings = notch_settings(DT, f_min=0.3, f_max=2.0, snr_min=3.0, relax_time=3.0, decimate=decimate)
+    t = np.arange(0, 40, DT)
+    prior = np.clip(1.0 - 0.02 * t, 0.4, None)
+    state = initial_state(settings, 1.0)
+    est = np.empty(t.size)
+    for k, f_p in enumerate(prior):
+        state, _ = notch_update(state, 0.0, 0.0, settings, f_prior=f_p)
+        est[k] = notch_frequencies(state, settings)[0]
+    lag = 0.02 * 3.0 * (1 - np.exp(-t[t < 30] / 3.0))
+    assert np.abs(est - prior).max() < 0.01 * lag.max()
+    # relaxation still pulls an estimate off the prior back to it
+    state = initial_state(settings, 1.5, f_prior=1.0)
+    for _ in range(int(15 / DT)):
+        state, _ = notch_update(state, 0.0, 0.0, settings, f_prior=1.0)
+    assert notch_frequencies(state, settings)[0] == pytest.approx(1.0, rel=0.01)
+
+
+def test_prior_range_keeps_the_estimate_near_the_prior():
+    """A tone 15 % above a 0.8 Hz prior: without a range the estimate goes to the tone; with
+    prior_range 0.1 it stops at 1.1 times the prior (the range the closed loop's placement is verified
+    for), and a tone inside the range is still tracked."""
+    t, far = noisy_tone(0.92, 40.0, seed=8)
+    _, near = noisy_tone(0.84, 40.0, seed=9)
+    common = dict(f_min=0.3, f_max=2.0, snr_min=3.0, relax_time=3.0, prefilter_order=4)
+    free = AdaptiveNotch(DT, 0.8, **common)
+    held = AdaptiveNotch(DT, 0.8, prior_range=0.1, **common)
+    inside = AdaptiveNotch(DT, 0.8, prior_range=0.1, **common)
+    late = t >= 20
+    assert np.abs(track(free, far)[1][late] / 0.92 - 1).max() < 0.03
+    assert np.abs(track(held, far)[1][late] / 0.88 - 1).max() < 1e-9
+    assert np.abs(track(inside, near)[1][late] / 0.84 - 1).max() < 0.03
+    with pytest.raises(InputError, match="notch.prior_range = 0.1: needs relax_time"):
+        notch_settings(DT, prior_range=0.1)
+
+
+def test_gate_open_share_moves_with_the_tone():
+    """gate_open reads the update's own test from the state: on white noise alone the gate is open almost
+    never (its threshold is set above noise), with a 0.8 Hz tone 10 dB above the noise almost always once
+    the powers have filled."""
+    rng = np.random.default_rng(3)
+    t, tone = noisy_tone(0.8, 40.0, seed=4)
+    shares = []
+    for u in (rng.standard_normal(t.size), tone):
+        f = AdaptiveNotch(DT, 0.7, f_min=0.3, f_max=2.0, prefilter_order=4, snr_min=3.0, relax_time=5.0)
+        states = np.empty((f.state.size, t.size))
+        for i, ui in enumerate(u):
+            f.step(ui, 0.0)
+            states[:, i] = f.state
+        shares.append(np.mean(gate_open(states[:, t >= 10], f.settings)))
+    assert shares[0] < 0.01 and shares[1] > 0.9
+    assert gate_open(initial_state(f.settings, 0.7), f.settings) == np.False_  # nothing measured yet
 
 
 def test_noise_alone_keeps_the_gate_closed():

@@ -14,7 +14,13 @@ from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.design import design
 from slosh.gnc.linear import linearize
 from slosh.gnc.notch import FixedNotch
-from slosh.gnc.placement import HYSTERESIS, design_placement, lightest_damping, placement_table
+from slosh.gnc.placement import (
+    HYSTERESIS,
+    design_placement,
+    lightest_as_flown,
+    lightest_damping,
+    placement_table,
+)
 from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import open_loop, rigid_margins, slosh_damping
 from slosh.sim.closed_loop import lift_off_frequency
@@ -175,7 +181,7 @@ def test_a_per_point_notch_list_is_the_fixed_notch_at_each_point():
     np.testing.assert_allclose(none.damping, slosh_damping(schedule, gains, CONFIG, gains.t).damping, rtol=1e-12)
 
 
-VEHICLES = {name: str(Path(__file__).parent / "vehicles" / f"{name}.toml") for name in ("slender", "wide")}
+VEHICLES = {name: str(Path(__file__).parent / "vehicles" / f"{name}.toml") for name in ("slender", "wide", "threetank")}
 
 
 @pytest.mark.parametrize("name", ["default", *VEHICLES])
@@ -197,7 +203,8 @@ def placement_of(name, omega_c):
     return schedule, config, gains, design_placement(schedule, gains, config, slosh_prior(schedule))
 
 
-PLACED = [("textbook", 0.7), ("default", CONFIG.omega_c), ("slender", CONFIG.omega_c), ("wide", CONFIG.omega_c)]
+PLACED = [("textbook", 0.7), ("default", CONFIG.omega_c), ("slender", CONFIG.omega_c), ("wide", CONFIG.omega_c),
+          ("threetank", CONFIG.omega_c)]
 
 
 @pytest.mark.parametrize("name, omega_c", PLACED)
@@ -213,13 +220,36 @@ def test_scheduled_placement_never_worse_than_the_constant_rule_and_the_fixed_no
     fixed = np.array([lightest_damping(open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, gains.at(t), config,
                                                  (lift_off_frequency(schedule),)), config.dt, placement.f_top)
                       for k, t in enumerate(placement.t)])
-    # the fixed notch knows its frequency; the scheduled shape is compared on the nominal estimate too
-    table = placement_table(schedule, gains, config, placement.t, slosh_prior(schedule).at(placement.t),
-                            placement.candidates, placement.f_top)
-    nominal = table[[placement.candidates.index(c) for c in zip(placement.offset, placement.rho)],
-                    np.arange(placement.t.size)]
+    # the fixed notch knows its frequency; the scheduled shape is compared on the nominal estimate too, each
+    # point's notch at its pole as flown (the estimate times that pole's scheduled ratio), through python-control
+    offset, rho = placement.at(placement.t)
+    f = offset * slosh_prior(schedule).at(placement.t)
+    nominal = np.array([lightest_damping(open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, gains.at(t), config,
+                                                   (f[k],) if f[k] > 0 else (), rho[k]), config.dt, placement.f_top)
+                        for k, t in enumerate(placement.t)])
     assert nominal.min() >= fixed.min()
     assert np.all(nominal >= fixed - 2 * HYSTERESIS)
+
+
+def test_placement_on_a_higher_pole_where_the_lowest_one_is_not_the_mode_that_matters():
+    """Three-tank test vehicle: the lowest pole is the small MMH tank's; late in the flight PID alone
+    destabilizes a heavier tank's mode far above it, which no notch placed relative to the lowest pole
+    reaches (its best shape there leaves an unstable pole), and the scheduled placement moves the notch to
+    the higher pole and keeps every pole damped. The shape on a higher pole sits at the estimate times that
+    pole's scheduled ratio to the lowest."""
+    schedule, _, _, placement = placement_of("threetank", CONFIG.omega_c)
+    lowest = np.array([m == 0 for m, _, _ in placement.candidates])
+    assert placement.damping[lowest].max(axis=0).min() < 0
+    assert placement.scheduled_damping.min() > 0.004
+    assert np.any(placement.mode > 0)
+    prior = slosh_prior(schedule)
+    poles = prior.poles(placement.t)
+    np.testing.assert_allclose(poles[0], np.asarray(linearize(schedule, placement.t).slosh_frequency).min(axis=1),
+                               rtol=0.02)
+    offset, _ = placement.at(placement.t)
+    k = np.flatnonzero(placement.mode > 0)
+    np.testing.assert_allclose(offset[k] * poles[0, k], placement.offset[k] * poles[placement.mode[k], k],
+                               rtol=1e-3)  # the ratio is interpolated on the prior's 2 s grid
 
 
 def test_batched_placement_scores_equal_python_control_interconnection():
@@ -237,6 +267,22 @@ def test_batched_placement_scores_equal_python_control_interconnection():
             assert table[c, k] == pytest.approx(lightest_damping(loop, config.dt, placement.f_top), abs=1e-6)
 
 
+def test_lightest_pole_as_flown_equals_python_control_and_marks_what_was_not_flown():
+    """Per point one notch (or none, or not flown): the batched lightest pole of any kind equals
+    lightest_damping(open_loop(...)) through python-control, the second formulation of the loop."""
+    schedule, config, gains, placement = placement_of("default", CONFIG.omega_c)
+    t = placement.t[[2, 15, 30, 38]]
+    f = np.array([0.0, 0.9, 0.75, np.nan])
+    rho = np.array([0.98, 0.95, 0.98, 0.97])
+    got = lightest_as_flown(schedule, gains, config, t, f, rho, placement.f_top)
+    lin = linearize(schedule, t)
+    for k in range(3):
+        loop = open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, gains.at(t[k]), config,
+                         (f[k],) if f[k] > 0 else (), rho[k])
+        assert got[k] == pytest.approx(lightest_damping(loop, config.dt, placement.f_top), abs=1e-6)
+    assert np.isnan(got[3])
+
+
 def test_scheduled_placement_keeps_a_notch_near_the_mode_where_pid_alone_destabilizes_it():
     """Textbook vehicle (PID alone unstable slosh over the flight): a notch within 20 % of the mode throughout
     (gain stabilization); the shape between design points is the nearest point's."""
@@ -245,8 +291,9 @@ def test_scheduled_placement_keeps_a_notch_near_the_mode_where_pid_alone_destabi
     assert np.all((placement.offset >= 0.8) & (placement.offset <= 1.2))
     _, _, _, placement = placement_of("default", CONFIG.omega_c)
     mid = 0.5 * (placement.t[:-1] + placement.t[1:])
+    on_lowest = placement.mode[:-1] == 0
     offset, rho = placement.at(mid - 1e-6)
-    np.testing.assert_array_equal(offset, placement.offset[:-1])
+    np.testing.assert_array_equal(offset[on_lowest], placement.offset[:-1][on_lowest])
     np.testing.assert_array_equal(rho, placement.rho[:-1])
     assert placement.at([placement.t[-1] + 10.0])[0][0] == placement.offset[-1]
 

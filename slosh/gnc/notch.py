@@ -34,7 +34,10 @@ Additions to the paper, all documented in ``docs/notch.md``:
 * **Relaxation to a prior** (``relax_time``). While the gate is closed the
   estimate relaxes toward a prior frequency (the schedule's slosh frequency in
   closed loop, :mod:`slosh.gnc.prior`) with that time constant, instead of
-  freezing or drifting.
+  freezing or drifting, and moves with the prior as it moves (the prior's
+  change since the estimator's last update is added, a prediction from the
+  schedule): a held estimate on the prior stays on it however fast the
+  tanks drain, instead of lagging it by the prior's rate times ``relax_time``.
 * **Decimated estimator** (``decimate = M > 1``; default 2). At 100 Hz a
   sub-hertz slosh puts ``K0`` within 1e-3 of -1, where ``dw/dK0 = 1/(T_s sin w T_s)``
   is large. The estimator then runs every ``M``-th sample on ``u`` and ``y_m``
@@ -73,6 +76,7 @@ __all__ = [
     "notch_settings",
     "state_names",
     "initial_state",
+    "gate_open",
     "notch_update",
     "notch_frequencies",
     "notch_function",
@@ -197,6 +201,9 @@ class NotchSettings:
         The estimate adapts only while ``(P_u - P_y) / P_y > snr_min`` (0: always).
     relax : float
         Per-estimator-step pull toward the prior while the gate is closed (0: hold).
+    prior_range : float
+        The estimate is kept within this relative distance of the prior (0: the
+        band alone).
     offset : float
         Applied notch frequency over the estimate (0: no filter applied).
     notch_rho : float
@@ -219,6 +226,7 @@ class NotchSettings:
     k_max: float
     snr_min: float
     relax: float
+    prior_range: float
     offset: float
     notch_rho: float
     input_limit: float
@@ -238,8 +246,8 @@ def _integer(source, field, value, low):
 
 
 def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, prefilter_order=2,
-                   snr_min=0.0, relax_time=None, offset=1.0, notch_rho=None, est_width=None, input_limit=10.0,
-                   source="notch_settings"):
+                   snr_min=0.0, relax_time=None, prior_range=0.0, offset=1.0, notch_rho=None, est_width=None,
+                   input_limit=10.0, source="notch_settings"):
     """Validate the options and derive the constant settings.
 
     Parameters
@@ -266,6 +274,11 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, pr
     relax_time : float, optional
         Time constant of the relaxation toward the prior while the gate is
         closed, s; None holds the estimate.
+    prior_range : float
+        Keep the estimate within ``prior * (1 -+ prior_range)``, in [0, 1) (0:
+        within the band alone); needs ``relax_time`` (the prior is fed then).
+        The closed loop uses the estimate error its notch placement is
+        verified for, so that no estimate leaves the verified range.
     offset : float
         Applied notch frequency over the estimate, in [0, 1.5]; 0 applies no
         filter. Must be 1 for the plain estimator, which shares the notch.
@@ -307,6 +320,9 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, pr
     relax = 0.0
     if relax_time is not None:
         relax = 1 - math.exp(-t_est / num("relax_time", relax_time, "must be > 0 s", lambda v: v > 0))
+    prior_range = num("prior_range", prior_range, "must be in [0, 1)", lambda v: 0 <= v < 1)
+    if prior_range > 0 and relax_time is None:
+        raise InputError(source, "notch.prior_range", prior_range, "needs relax_time (the prior is fed then)")
     offset = num("offset", offset, "must be in [0, 1.5]", lambda v: 0 <= v <= 1.5)
     if decimate == 1 and offset != 1:
         raise InputError(source, "notch.offset", offset, "must be 1 with decimate = 1 (the estimator is the notch)")
@@ -337,7 +353,8 @@ def notch_settings(dt, rho=0.98, lam=0.995, f_min=0.1, f_max=3.0, decimate=2, pr
         lam_est=lam ** decimate,
         k_min=-math.cos(2 * math.pi * f_min * t_est),
         k_max=-math.cos(2 * math.pi * f_max * t_est),
-        snr_min=snr_min, relax=relax, offset=offset, notch_rho=notch_rho, input_limit=input_limit, sos=sos)
+        snr_min=snr_min, relax=relax, prior_range=prior_range, offset=offset, notch_rho=notch_rho,
+        input_limit=input_limit, sos=sos)
 
 
 def state_names(settings):
@@ -349,7 +366,8 @@ def state_names(settings):
     ``last_rejected`` 1 if the latest one was. With decimation also ``kd``
     (estimator's ``K0`` at its rate), ``xd1, xd2`` (its ``x``), ``phase``
     (samples since its last update) and the prefilter states ``pu<i>a, pu<i>b``
-    (of ``u``) and ``pm<i>a, pm<i>b`` (of ``y_m``) per section.
+    (of ``u``) and ``pm<i>a, pm<i>b`` (of ``y_m``) per section. With relaxation
+    also ``k_prior``, the prior's coefficient at the estimator's last update.
 
     Parameters
     ----------
@@ -365,6 +383,8 @@ def state_names(settings):
         for sig in ("pu", "pm"):
             for i in range(len(settings.sos)):
                 names += [f"{sig}{i}a", f"{sig}{i}b"]
+    if settings.relax > 0:
+        names += ["k_prior"]
     return tuple(names)
 
 
@@ -375,7 +395,7 @@ def _k_of(f, t):
     return -math.cos(2 * math.pi * f * t)
 
 
-def initial_state(settings, f_init):
+def initial_state(settings, f_init, f_prior=None):
     """State vector at rest with the estimate at ``f_init`` Hz.
 
     Parameters
@@ -383,6 +403,9 @@ def initial_state(settings, f_init):
     settings : NotchSettings
     f_init : float
         Initial estimate, Hz, inside ``[f_min, f_max]``.
+    f_prior : float, optional
+        The prior at the first sample, Hz (default ``f_init``): the estimate
+        moves with the prior's change from there.
 
     Returns
     -------
@@ -403,11 +426,24 @@ def initial_state(settings, f_init):
     else:
         state["kd"] = _k_of(f_init, s.dt * s.decimate)
         state["k0"] = _k_of(s.offset * f_init, s.dt)
+    if s.relax > 0:
+        state["k_prior"] = _k_of(f_init if f_prior is None else f_prior, s.dt * s.decimate)
     return np.array(list(state.values()))
 
 
-def _estimate(k, x, x1, x2, y_m, n, d, p_u, p_y, u_in, lam, rho, k_prior, settings, ops):
+def _k_range(f_prior, t, settings, ops):
+    """``K`` at the prior times ``1 -+ prior_range`` (sample time ``t``), or None without a range."""
+    r = settings.prior_range
+    if r == 0:
+        return None
+    return tuple(-ops.cos(2 * math.pi * t * f_prior * (1 + side * r)) for side in (-1, 1))
+
+
+def _estimate(k, x, x1, x2, y_m, n, d, p_u, p_y, u_in, lam, rho, k_prior, k_prior_last, k_range, settings, ops):
     """One step of (13)-(16) on ``x = u / D(z)``, with the band clamp, gate and relaxation.
+
+    Held (the gate closed), ``k`` moves with the prior (``k_prior - k_prior_last``)
+    and relaxes toward it; ``k_range`` is ``(low, high)`` around the prior, or None.
 
     Returns the new ``(k, n, d, p_u, p_y)``.
     """
@@ -426,8 +462,14 @@ def _estimate(k, x, x1, x2, y_m, n, d, p_u, p_y, u_in, lam, rho, k_prior, settin
     adapt = d > 0
     if s.snr_min > 0:
         adapt = adapt * (p_u - p_y > s.snr_min * p_y)
-    hold = k if s.relax == 0 else k + s.relax * (k_prior - k)
-    return ops.where(adapt, k_new, hold), n, d, p_u, p_y
+    if s.relax == 0:
+        hold = k
+    else:
+        hold = ops.fmin(ops.fmax(k + (k_prior - k_prior_last) + s.relax * (k_prior - k), s.k_min), s.k_max)
+    k_next = ops.where(adapt, k_new, hold)
+    if k_range is not None:
+        k_next = ops.fmin(ops.fmax(k_next, k_range[0]), k_range[1])
+    return k_next, n, d, p_u, p_y
 
 
 def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None, shape=None):
@@ -476,10 +518,12 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None, shape=Non
         y = ops.where(offset > 0, y, u)
     elif s.offset == 0:
         y = u
+    k_last = old[-1] if s.relax > 0 else 0
     if s.decimate == 1:
         k_prior = 0 if s.relax == 0 else -ops.cos(2 * math.pi * s.dt * f_prior)
-        k0_new, n, d, p_u, p_y = _estimate(k0, x, x1, x2, y_m, n, d, p_u, p_y, u, s.lam, s.rho, k_prior, s, ops)
-        est = []
+        k0_new, n, d, p_u, p_y = _estimate(k0, x, x1, x2, y_m, n, d, p_u, p_y, u, s.lam, s.rho, k_prior, k_last,
+                                           _k_range(f_prior, s.dt, s, ops), s, ops)
+        est = [k_prior] if s.relax > 0 else []
     else:
         kd, xd1, xd2, phase = old[_BASE:_BASE + 4]
         m = 2 * len(s.sos)
@@ -489,7 +533,7 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None, shape=Non
         t_est = s.dt * s.decimate
         k_prior = 0 if s.relax == 0 else -ops.cos(2 * math.pi * t_est * f_prior)
         kd_c, n_c, d_c, pu_c, py_c = _estimate(kd, xd, xd1, xd2, pm, n, d, p_u, p_y, pu, s.lam_est, s.rho_est,
-                                               k_prior, s, ops)
+                                               k_prior, k_last, _k_range(f_prior, t_est, s, ops), s, ops)
         run = phase >= s.decimate - 1
         # Applied notch at the full rate: w T_s = offset acos(-kd) / M.
         # with no filter applied the notch still runs on the estimate, so that it starts from a settled
@@ -500,6 +544,8 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None, shape=Non
                            ops.stack([k0, n, d, p_u, p_y, kd, xd1, xd2, phase + 1]))
         k0_new, n, d, p_u, p_y, kd, xd1, xd2, phase = (picked[i] for i in range(9))
         est = [kd, xd1, xd2, phase] + zu + zm
+        if s.relax > 0:
+            est.append(ops.where(run, k_prior, k_last))
     cand = [x, x1, k0_new, y, n, d, p_u, p_y] + est
     # A sum is finite iff every term is (or it overflows, which deserves rejection too).
     ok = finite_in * ops.isfinite(sum(cand))
@@ -507,6 +553,24 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None, shape=Non
     new = ops.where(ok, ops.stack(cand[:8] + [rejected, 0 * rejected] + cand[8:]),
                     ops.stack(old[:8] + [rejected + 1, 0 * rejected + 1] + old[_BASE:]))
     return new, new[3]
+
+
+def gate_open(state, settings):
+    """Whether the estimator adapts with a state's sums and powers (the test of its update).
+
+    Parameters
+    ----------
+    state : ndarray, shape ``(len(state_names(settings)),)`` or ``(len(state_names(settings)), N)``
+    settings : NotchSettings
+
+    Returns
+    -------
+    bool or ndarray of bool, shape ``(N,)``
+        ``d > 0`` and, with a gate, ``P_u - P_y > snr_min * P_y``.
+    """
+    names = state_names(settings)
+    d, p_u, p_y = (np.asarray(state[names.index(k)]) for k in ("d", "p_u", "p_y"))
+    return (d > 0) & ((p_u - p_y > settings.snr_min * p_y) if settings.snr_min > 0 else True)
 
 
 def notch_frequencies(state, settings, ops=NUMPY_OPS):
