@@ -146,3 +146,22 @@ def test_resume_refuses_another_campaign(tmp_path, capsys):
     assert "not the same campaign" in capsys.readouterr().err
     assert cli(["montecarlo", "--scenario", str(SMALL), "--runs", "4", "--out", str(out)]) == 2
     assert "--resume" in capsys.readouterr().err
+
+
+def test_chunk_arrays_refilled_for_another_nominal():
+    """A worker's chunk arrays keep the nominal rows between chunks; another campaign's nominal replaces them."""
+    import dataclasses
+
+    from threadpoolctl import threadpool_limits
+
+    from slosh.campaign import batch
+
+    with threadpool_limits(1):
+        nom = batch.nominal(load_campaign(SMALL))
+    first = batch.run_chunk(nom, 11, 1, RUNS)
+    inputs = nom.inputs.copy()
+    inputs[:, nom.loop.input_rows("gains")] *= 1.5  # same loop, other nominal rows
+    other = batch.run_chunk(dataclasses.replace(nom, inputs=inputs), 11, 1, RUNS)
+    again = batch.run_chunk(nom, 11, 1, RUNS)
+    assert [r["max_delta_deg"] for r in other] != [r["max_delta_deg"] for r in first]
+    _same(*({key: np.array([r[key] for r in rows]) for key in first[0]} for rows in (first, again)))
