@@ -107,13 +107,38 @@ print(json.dumps(t))
 
 
 def campaign(runs=MC_RUNS, workers=MC_WORKERS):
-    """Wall time, throughput and peak memory of one whole campaign."""
+    """Wall time, throughput and peak memory of one whole campaign.
+
+    The resident sets are sampled every 0.2 s over the campaign's processes (the
+    client and its workers): a child's ``ru_maxrss`` would also count the pages of
+    this process it was forked from.
+    """
+    import psutil
+
     with tempfile.TemporaryDirectory() as out:
         cmd = [sys.executable, "-m", "slosh", "montecarlo", "--scenario", MC_SCENARIO, "--runs", str(runs),
                "--workers", str(workers), "--out", os.path.join(out, "mc")]
-        wall, load0, peak = _child(cmd)
-    return {"runs": runs, "workers": workers, "wall_s": wall, "runs_per_s": runs / wall, "peak_rss_mb": peak,
-            "load_1min_before": load0, "load_1min_after": load(),
+        load0 = load()
+        t0 = time.perf_counter()
+        errors = open(os.path.join(out, "stderr.txt"), "w+")  # the progress bar would fill a pipe
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=errors, text=True)
+        peak = peak_total = 0
+        while proc.poll() is None:
+            try:
+                tree = psutil.Process(proc.pid)
+                sizes = [p.memory_info().rss for p in [tree, *tree.children(recursive=True)]]
+            except psutil.Error:  # a process ended between the listing and the reading
+                sizes = [0]
+            peak, peak_total = max(peak, *sizes), max(peak_total, sum(sizes))
+            time.sleep(0.2)
+        wall = time.perf_counter() - t0
+        errors.seek(0)
+        message = errors.read().strip().splitlines()
+        errors.close()
+        if proc.returncode:
+            raise RuntimeError(f"{' '.join(cmd)} failed: {message[-1] if message else proc.returncode}")
+    return {"runs": runs, "workers": workers, "wall_s": wall, "runs_per_s": runs / wall, "peak_rss_mb": peak / 2**20,
+            "peak_rss_total_mb": peak_total / 2**20, "load_1min_before": load0, "load_1min_after": load(),
             "command": f"python -m slosh montecarlo --scenario {MC_SCENARIO} --runs {runs} --workers {workers}"}
 
 
