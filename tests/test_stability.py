@@ -10,13 +10,14 @@ import pytest
 from conftest import shared_schedule
 from scipy.optimize import linear_sum_assignment
 
+from slosh.gnc import sampled_loop, stability
 from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.design import design
 from slosh.gnc.linear import linearize
 from slosh.gnc.notch import FixedNotch
 from slosh.gnc.placement import HYSTERESIS, design_placement, lightest_damping, placement_table
 from slosh.gnc.prior import slosh_prior
-from slosh.gnc.stability import open_loop, rigid_margins, slosh_damping
+from slosh.gnc.stability import open_loop, rigid_margins, slosh_damping, slosh_dampings, tf_arrays
 from slosh.sim.closed_loop import lift_off_frequency
 from slosh.vehicle.schedule import Schedule
 
@@ -258,3 +259,63 @@ def test_lightest_damping_is_the_slosh_damping_of_pid_alone_where_slosh_is_light
     loop = open_loop(linearize(schedule, [60.0]).pitch_tf[0], schedule.vehicle.actuator, gains.at(60.0), CONFIG)
     expected = slosh_damping(schedule, gains, CONFIG, [60.0]).damping.min()
     assert lightest_damping(loop, CONFIG.dt, 3.0) == pytest.approx(expected, rel=1e-6)
+
+
+def _track_by_assignment(loop, start, steps=100):
+    """The root-locus tracking of slosh_damping with the assignment solver at every step and time."""
+    current = []
+    for eig, s in zip(np.linalg.eigvals(loop[0]), start):
+        rows, cols = linear_sum_assignment(np.abs(s[:, None] - eig[None, :]))
+        current.append(eig[cols[np.argsort(rows)]])
+    for k in np.linspace(0, 1, steps + 1)[1:]:
+        for j, eig in enumerate(np.linalg.eigvals(sampled_loop.closed_loop_matrix(loop, k))):
+            eig = eig[eig.imag >= 0]
+            rows, cols = linear_sum_assignment(np.abs(current[j][:, None] - eig[None, :]))
+            current[j] = eig[cols[np.argsort(rows)]]
+    return np.array(current)
+
+
+def test_tracking_takes_the_poles_the_assignment_solver_takes():
+    """The batched matching of the root locus picks, at every gain step, the eigenvalues linear_sum_assignment picks:
+    on the loop with a notch on the mode (its own poles close by) and on crafted near ties."""
+    schedule = schedule_of("default")
+    t = np.array([10.0, 60.0, 110.0, 140.0])
+    gains = design(schedule, CONFIG, t)
+    lin = linearize(schedule, t)
+    (ks, num, den), = tf_arrays(lin.pitch_tf)
+    loop = sampled_loop.loop_matrices(num, den, schedule.vehicle.actuator, gains.at(t[ks]), CONFIG,
+                                      np.asarray(lin.slosh_frequency)[ks, :1], 0.9)
+    f, z = np.asarray(lin.slosh_frequency)[ks], np.asarray(lin.slosh_damping)[ks]
+    start = np.exp(2 * np.pi * f * (-z + 1j * np.sqrt(1 - z**2)) * CONFIG.dt)
+    tracked, closed = stability._track(loop, start)
+    np.testing.assert_array_equal(tracked, _track_by_assignment(loop, start))
+    np.testing.assert_array_equal(closed, np.linalg.eigvals(sampled_loop.closed_loop_matrix(loop)))
+    rng = np.random.default_rng(5)
+    eig = rng.normal(size=(200, 9)) + 1j * np.abs(rng.normal(size=(200, 9))) * np.r_[np.ones(6), -np.ones(3)]
+    previous = eig[:, :2] + 1e-3 * rng.normal(size=(200, 2))
+    previous[:50, 1] = previous[:50, 0]  # both poles nearest the same eigenvalue
+    previous[50:100, 0] = 0.5 * (eig[50:100, 0] + eig[50:100, 1])  # equally near two
+    previous[100:150, 0] = eig[100:150, 7]  # nearest one below the real axis
+    for upper in (False, True):
+        expected = []
+        for p, e in zip(previous, eig):
+            e = e[e.imag >= 0] if upper else e
+            rows, cols = linear_sum_assignment(np.abs(p[:, None] - e[None, :]))
+            expected.append(e[cols[np.argsort(rows)]])
+        np.testing.assert_array_equal(stability._match(previous, eig, upper), np.array(expected))
+
+
+def test_several_analyses_on_one_linearization_equal_each_alone():
+    """slosh_dampings (one linearization, shared and stacked loops) gives each analysis's slosh_damping exactly."""
+    schedule = schedule_of("default")
+    gains = design(schedule, CONFIG, [20.0, 60.0, 100.0, 140.0])
+    analyses = {"pid": {}, "fixed": {"notch": 0.68, "rho": 0.9}, "tracking": {"notch": "tracking"},
+                "flown": {"notch": [(0.7,), (), (float("nan"),), (0.9,)], "rho": [0.9, 0.95, 0.95, 0.98]},
+                "pid again": {"notch": [(), (), (), ()]}}
+    together = slosh_dampings(schedule, gains, analyses, CONFIG)
+    for name, kwargs in analyses.items():
+        alone = slosh_damping(schedule, gains, CONFIG, **kwargs)
+        np.testing.assert_array_equal(together[name].damping, alone.damping)
+        np.testing.assert_array_equal(together[name].frequency, alone.frequency)
+        assert together[name].notch_hz == alone.notch_hz
+    np.testing.assert_array_equal(together["pid again"].damping, together["pid"].damping)

@@ -27,7 +27,7 @@ from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.linear import linearize
 from slosh.gnc.notch import FixedNotch
 
-__all__ = ["plant_zoh", "open_loop", "tf_arrays", "Margins", "rigid_margins", "SloshDamping", "slosh_damping"]
+__all__ = ["plant_zoh", "open_loop", "tf_arrays", "Margins", "rigid_margins", "SloshDamping", "slosh_damping", "slosh_dampings"]
 
 
 def plant_zoh(pitch_tf, actuator, dt):
@@ -225,6 +225,35 @@ class SloshDamping:
     notch_hz: tuple
 
 
+#: Smallest gap between a pole's nearest and second-nearest candidate for which the nearest one is taken as
+#: the assignment: far above the rounding of the costs, so it is the unique optimum the assignment solver finds.
+_CLEAR = 1e-9
+
+
+def _match(previous, eig, upper):
+    """Per row of ``previous`` ``(T, m)``, the eigenvalue of ``eig`` ``(T, s)`` that continues it.
+
+    The assignment of least total distance (``linear_sum_assignment``), among the
+    eigenvalues with ``imag >= 0`` if ``upper``. Where every pole's nearest
+    eigenvalue is its own and nearer by :data:`_CLEAR` than any other, that is the
+    unique optimum and is taken without the solver.
+    """
+    cost = np.abs(previous[:, :, None] - eig[:, None, :])
+    if upper:
+        cost[np.broadcast_to(eig.imag[:, None, :] < 0, cost.shape)] = np.inf
+    nearest = np.argmin(cost, axis=2)
+    best = np.take_along_axis(cost, nearest[:, :, None], axis=2)[:, :, 0]
+    np.put_along_axis(cost, nearest[:, :, None], np.inf, axis=2)
+    clear = np.all(cost.min(axis=2) - best > _CLEAR, axis=1)
+    clear &= np.all(np.diff(np.sort(nearest, axis=1), axis=1) > 0, axis=1)
+    out = np.take_along_axis(eig, nearest, axis=1).astype(complex)
+    for j in np.flatnonzero(~clear):
+        e = eig[j][eig[j].imag >= 0] if upper else eig[j]
+        rows, cols = linear_sum_assignment(np.abs(previous[j][:, None] - e[None, :]))
+        out[j] = e[cols[np.argsort(rows)]]
+    return out
+
+
 def _track(loop, start, steps=100):
     """Follow the closed-loop poles that start at ``start`` as the loop gain goes 0 -> 1.
 
@@ -234,17 +263,19 @@ def _track(loop, start, steps=100):
     open-loop slosh pole" cannot do once a notch or filter pole is close by.
     ``loop`` is ``(A, B, C, D)`` batched over ``T`` times and ``start`` is
     ``(T, modes)``; the eigenvalues of every time are one batched call per step.
+    Returns the tracked poles ``(T, modes)`` and every closed-loop pole at gain 1, ``(T, s)``.
     """
-    current = []
-    for eig, s in zip(np.linalg.eigvals(loop[0]), start):
-        rows, cols = linear_sum_assignment(np.abs(s[:, None] - eig[None, :]))
-        current.append(eig[cols[np.argsort(rows)]])
+    current = _match(start, np.linalg.eigvals(loop[0]), upper=False)
     for k in np.linspace(0, 1, steps + 1)[1:]:
-        for j, eig in enumerate(np.linalg.eigvals(sampled_loop.closed_loop_matrix(loop, k))):
-            eig = eig[eig.imag >= 0]
-            rows, cols = linear_sum_assignment(np.abs(current[j][:, None] - eig[None, :]))
-            current[j] = eig[cols[np.argsort(rows)]]
-    return np.array(current)
+        eig = np.linalg.eigvals(sampled_loop.closed_loop_matrix(loop, k))
+        current = _match(current, eig, upper=True)
+    return current, eig
+
+
+def _used_notches(notch, band, f_all):
+    """The notch frequencies of an analysis at each point, a tuple per point (see :func:`slosh_damping`)."""
+    return [_notch_frequencies(notch, f_all[k] if band is None else np.clip(f_all[k], *band), k)
+            for k in range(f_all.shape[0])]
 
 
 def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, rho=0.98, band=None):
@@ -277,45 +308,94 @@ def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, 
         branch from its open-loop slosh pole, or any less damped closed-loop
         pole within 25 % of the mode's frequency (a notch's own poles there).
     """
+    return slosh_dampings(schedule, gains, {None: {"notch": notch, "rho": rho, "band": band}}, config, times)[None]
+
+
+def slosh_dampings(schedule, gains, analyses, config=LoopConfig(), times=None):
+    """Several :func:`slosh_damping` analyses of one flight on one linearization.
+
+    The loops of every analysis are assembled on the same plant matrices, those
+    of equal shape are tracked together (one batched ``eigvals`` per gain step)
+    and an analysis repeating another's loops at some points shares their poles.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+    gains : slosh.gnc.design.GainSchedule
+    analyses : dict
+        Per name, a dict of the keyword arguments ``notch``, ``rho`` and
+        ``band`` of :func:`slosh_damping` (each optional).
+    config : slosh.gnc.autopilot.LoopConfig
+    times : array_like, shape ``(N,)``, optional
+        Default: the design times ``gains.t``.
+
+    Returns
+    -------
+    dict
+        Per name, its :class:`SloshDamping`, equal to ``slosh_damping(schedule,
+        gains, config, times, **analyses[name])``.
+    """
     times = _times(gains, times)
     lin = linearize(schedule, np.atleast_1d(times))
     actuator, dt = schedule.vehicle.actuator, config.dt
     f_all, z_all = np.asarray(lin.slosh_frequency), np.asarray(lin.slosh_damping)
-    used = [_notch_frequencies(notch, f_all[k] if band is None else np.clip(f_all[k], *band), k)
-            for k in range(times.size)]
-    damp, freq = np.empty_like(f_all), np.empty_like(f_all)
-    widths = np.broadcast_to(np.asarray(rho, float), times.shape)
-    # one batch per model order and number of notches: the loop matrices of a batch share their shapes
-    batches = []
+    lam = 2 * np.pi * f_all * (-z_all + 1j * np.sqrt(1 - z_all**2))
+    used = {name: _used_notches(a.get("notch"), a.get("band"), f_all) for name, a in analyses.items()}
+    widths = {name: np.broadcast_to(np.asarray(a.get("rho", 0.98), float), times.shape)
+              for name, a in analyses.items()}
+    # one unit per model order, number of notches and analysis; units with the same loops are tracked once
+    units, loops = {}, {}
     for ks_tf, num_tf, den_tf in tf_arrays(lin.pitch_tf):
-        counts = np.array([len(used[k]) for k in ks_tf])
-        for count in np.unique(counts):
-            batches.append((ks_tf[counts == count], num_tf[counts == count], den_tf[counts == count]))
-    for ks, num, den in batches:
-        notch_hz = np.array([used[k] for k in ks], float).reshape(ks.size, -1)
-        loop = sampled_loop.loop_matrices(num, den, actuator, gains.at(times[ks]), config,
-                                          notch_hz if notch_hz.size else None, widths[ks])
-        f_ol, z_ol = f_all[ks], z_all[ks]
-        lam = 2 * np.pi * f_ol * (-z_ol + 1j * np.sqrt(1 - z_ol**2))
-        tracked_all = np.log(_track(loop, np.exp(lam * dt))) / dt
-        poles_all = np.linalg.eigvals(sampled_loop.closed_loop_matrix(loop))
-        for j, k in enumerate(ks):
-            s = tracked_all[j]
-            zeta = -s.real / np.abs(s)
-            # a notch near the mode brings lightly damped poles of its own into the same band,
-            # and one of them can be the unstable one: report the worst pole within +-25 %
-            with np.errstate(divide="ignore", invalid="ignore"):  # the delay's poles sit at z = 0
-                closed = np.log(poles_all[j].astype(complex)) / dt
-            closed = closed[closed.imag > 0]
-            tracked = s.copy()
-            for i, f in enumerate(f_ol[j]):
-                others = np.delete(tracked, i)
-                near = closed[(np.abs(np.abs(closed) / (2 * np.pi * f) - 1) <= 0.25)
-                              & (np.min(np.abs(closed[:, None] - others[None, :]), axis=1, initial=np.inf) > 1e-9)]
-                if near.size:
-                    worst = near[np.argmax(near.real / np.abs(near))]
-                    if -worst.real / np.abs(worst) < zeta[i]:
-                        s[i], zeta[i] = worst, -worst.real / np.abs(worst)
-            damp[k], freq[k] = zeta, np.abs(s) / (2 * np.pi)
-    return SloshDamping(t=times, damping=damp, frequency=freq, open_loop_frequency=f_all,
-                        open_loop_damping=z_all, notch_hz=tuple(used))
+        plant = sampled_loop.plant_matrices(num_tf, den_tf, actuator, dt)  # the same for every notch
+        for name in analyses:
+            counts = np.array([len(used[name][k]) for k in ks_tf])
+            for count in np.unique(counts):
+                sel = counts == count
+                ks = ks_tf[sel]
+                notch_hz = np.array([used[name][k] for k in ks], float).reshape(ks.size, -1)
+                key = (ks.tobytes(), notch_hz.tobytes(), widths[name][ks].tobytes())
+                units.setdefault(name, []).append((ks, key))
+                if key not in loops:
+                    loops[key] = ks, sampled_loop.loop_matrices(
+                        num_tf[sel], den_tf[sel], actuator, gains.at(times[ks]), config,
+                        notch_hz if notch_hz.size else None, widths[name][ks], plant=tuple(m[sel] for m in plant))
+    poles, shapes = {}, {}
+    for key, (_, loop) in loops.items():
+        shapes.setdefault(loop[0].shape[1:], []).append(key)
+    for keys in shapes.values():
+        stacked = tuple(np.concatenate([loops[key][1][i] for key in keys]) for i in range(4))
+        tracked, closed = _track(stacked, np.exp(lam[np.concatenate([loops[key][0] for key in keys])] * dt))
+        edges = np.cumsum([0] + [loops[key][0].size for key in keys])
+        for key, lo, hi in zip(keys, edges[:-1], edges[1:]):
+            poles[key] = (np.log(tracked[lo:hi]) / dt, closed[lo:hi])
+    out = {}
+    for name in analyses:
+        damp, freq = np.empty_like(f_all), np.empty_like(f_all)
+        for ks, key in units[name]:
+            tracked_all, poles_all = poles[key]
+            for j, k in enumerate(ks):
+                damp[k], freq[k] = _worst_near(tracked_all[j].copy(), poles_all[j], f_all[k], dt)
+        out[name] = SloshDamping(t=times, damping=damp, frequency=freq, open_loop_frequency=f_all,
+                                 open_loop_damping=z_all, notch_hz=tuple(used[name]))
+    return out
+
+
+def _worst_near(s, poles, f_ol, dt):
+    """Damping ratios and frequencies (Hz) of the tracked poles ``s`` (``(modes,)``, 1/s), each replaced by
+    any less damped closed-loop pole (``poles``, z) within 25 % of its mode's open-loop frequency ``f_ol``."""
+    zeta = -s.real / np.abs(s)
+    # a notch near the mode brings lightly damped poles of its own into the same band,
+    # and one of them can be the unstable one: report the worst pole within +-25 %
+    with np.errstate(divide="ignore", invalid="ignore"):  # the delay's poles sit at z = 0
+        closed = np.log(poles.astype(complex)) / dt
+    closed = closed[closed.imag > 0]
+    tracked = s.copy()
+    for i, f in enumerate(f_ol):
+        others = np.delete(tracked, i)
+        near = closed[(np.abs(np.abs(closed) / (2 * np.pi * f) - 1) <= 0.25)
+                      & (np.min(np.abs(closed[:, None] - others[None, :]), axis=1, initial=np.inf) > 1e-9)]
+        if near.size:
+            worst = near[np.argmax(near.real / np.abs(near))]
+            if -worst.real / np.abs(worst) < zeta[i]:
+                s[i], zeta[i] = worst, -worst.real / np.abs(worst)
+    return zeta, np.abs(s) / (2 * np.pi)

@@ -13,10 +13,17 @@
 - bode.png: the loop transfer function at three flight times.
 """
 
-import control
 import numpy as np
+from scipy.signal import lfilter
+
+from slosh.gnc import sampled_loop
+from slosh.gnc.linear import linearize
+from slosh.gnc.stability import tf_arrays
 
 __all__ = ["write_all"]
+
+#: Bins of the min/max decimation of a time history: about two per pixel of the 10-inch, 110-dpi plots.
+ENVELOPE_BINS = 2000
 
 _COLOURS = {"rigid": "0.5", "pid": "tab:red", "fixed": "tab:orange", "paper": "tab:green", "adaptive": "tab:blue"}
 _LABELS = {"rigid": "rigid (no slosh)", "pid": "slosh, PID", "fixed": "slosh, PID + fixed notch",
@@ -38,12 +45,34 @@ def _snapshot_times(sim):
     return np.round(t[0] + (t[-1] - t[0]) * np.array([0.15, 0.5, 0.8]))
 
 
+def _envelope(t, y, bins=ENVELOPE_BINS):
+    """The samples at each bin's minimum and maximum of ``y``, in time order: drawn at no more than
+    ``bins`` pixels across, the line covers the pixels of the full one, every peak included."""
+    t, y = np.asarray(t), np.asarray(y)
+    per = y.size // bins
+    if per < 3 or not np.isfinite(y).all():
+        return t, y
+    n = per * (y.size // per)
+    rows = y[:n].reshape(-1, per)
+    lo, hi = rows.argmin(axis=1), rows.argmax(axis=1)
+    base = per * np.arange(rows.shape[0])
+    keep = np.concatenate([base + np.minimum(lo, hi), base + np.maximum(lo, hi), np.arange(n, y.size)])
+    keep = np.unique(np.concatenate([[0], keep]))  # sorted; the first sample too, where the line starts
+    return t[keep], y[keep]
+
+
+def _history(ax, t, y, **style):
+    """``ax.plot`` of a time history through :func:`_envelope`."""
+    ax.plot(*_envelope(t, y), **style)
+
+
 def _rate_figure(sim, cases, title, path):
     plt = _plt()
     fig, ax = plt.subplots(figsize=(10, 4.5))
     for case in cases:
         fl = sim.flights[case]
-        ax.plot(fl.t, np.degrees(fl.part("x")[sim.schedule.plant.index("q")]), color=_COLOURS[case], lw=0.8, label=_LABELS[case])
+        _history(ax, fl.t, np.degrees(fl.part("x")[sim.schedule.plant.index("q")]), color=_COLOURS[case], lw=0.8,
+                 label=_LABELS[case])
     ax.set(xlabel="flight time (s)", ylabel="pitch rate q (deg/s)", title=title)
     ax.grid(alpha=0.3)
     ax.legend()
@@ -52,28 +81,54 @@ def _rate_figure(sim, cases, title, path):
     plt.close(fig)
 
 
-def _fig5(sim, path):
-    from slosh.gnc.linear import linearize
-    from slosh.gnc.stability import open_loop, plant_zoh
+def _attitude_steps(schedule, gains, config, tfs, times, steps):
+    """Pitch rate of the sampled linear loop after a unit attitude-command step, at each time.
 
+    ``q / theta_cmd = P_q (1 + L)^-1 z^-d A`` (:mod:`slosh.gnc.stability`): the command
+    passes the attitude path ``A = Kp + Ki dt z / (z - 1)`` and the delay, then drives
+    the loop closed at the actuator input, whose plant gives ``q``. ``tfs`` are the
+    continuous ``q/delta_p`` at ``times`` ``(T,)``; returns ``(T, steps)``, sample
+    ``i`` at ``i dt`` after the step.
+    """
+    dt, d = config.dt, config.delay_steps
+    kp, ki, kd = (np.atleast_1d(g) for g in gains.at(times))
+    command = np.array([lfilter([p + i * dt, -p], [1.0, -1.0], np.ones(steps)) for p, i in zip(kp, ki)])
+    command = np.pad(command, ((0, 0), (d, 0)))[:, :steps]
+    q = np.empty((times.size, steps))
+    for ks, num, den in tf_arrays(tfs):
+        plant = sampled_loop.plant_matrices(num, den, schedule.vehicle.actuator, dt)
+        A, B, C, D = sampled_loop.loop_matrices(num, den, schedule.vehicle.actuator, (kp[ks], ki[ks], kd[ks]), config,
+                                                plant=plant)
+        Ap, Bp, Cp, Dp = plant
+        x, xp = np.zeros(A.shape[:2]), np.zeros(Ap.shape[:2])
+        for i in range(steps):
+            u = (command[ks, i] - np.einsum("tj,tj->t", C[:, 0], x)) / (1 + D[:, 0, 0])  # u = r - L u
+            q[ks, i] = np.einsum("tj,tj->t", Cp[:, 0], xp) + Dp[:, 0, 0] * u
+            x = np.einsum("tij,tj->ti", A, x) + B[:, :, 0] * u[:, None]
+            xp = np.einsum("tij,tj->ti", Ap, xp) + Bp[:, :, 0] * u[:, None]
+    return q
+
+
+def _loop_response(schedule, gains, config, tfs, times, omega):
+    """``L(exp(j omega dt))`` of the loop with PID alone at each time, ``(T, F)`` (see :func:`_attitude_steps`)."""
+    out = np.empty((times.size, omega.size), complex)
+    for ks, num, den in tf_arrays(tfs):
+        loop = sampled_loop.loop_matrices(num, den, schedule.vehicle.actuator, tuple(np.atleast_1d(g)[ks]
+                                                                                     for g in gains.at(times)), config)
+        out[ks] = sampled_loop.frequency_response(loop, omega, config.dt)
+    return out
+
+
+def _fig5(sim, lin, times, path):
     plt = _plt()
-    times = _snapshot_times(sim)
-    lin = linearize(sim.schedule, times)
     dt = sim.config.dt
     T = np.arange(int(20 / dt)) * dt
+    responses = [(_attitude_steps(sim.schedule, sim.gains, sim.config, tfs, times, T.size), label, colour)
+                 for tfs, label, colour in ((lin.pitch_tf_rigid, "rigid", "0.5"), (lin.pitch_tf, "slosh", "tab:red"))]
     fig, axes = plt.subplots(1, 3, figsize=(13, 4), sharey=True)
     for ax, k in zip(axes, range(times.size)):
-        kp, ki, kd = sim.gains.at(times[k])
-        attitude = control.tf([kp + ki * dt, -kp], [1, -1], dt)
-        delay = control.tf([1], [1] + [0] * sim.config.delay_steps, dt)
-        for tf, label, colour in ((lin.pitch_tf_rigid[k], "rigid", "0.5"), (lin.pitch_tf[k], "slosh", "tab:red")):
-            actuator = sim.schedule.vehicle.actuator
-            loop = open_loop(tf, actuator, (kp, ki, kd), sim.config)
-            to_q = plant_zoh(tf, actuator, dt)[0, :]
-            # q / theta_cmd = G_q D A / (1 + L): the command enters through the attitude path
-            closed = control.ss(to_q) * control.ss(delay) * control.ss(attitude) * control.feedback(1, loop)
-            resp = control.step_response(closed, T=T)
-            ax.plot(resp.time, np.squeeze(resp.outputs), color=colour, lw=1.0, label=label)
+        for q, label, colour in responses:
+            ax.plot(T, q[k], color=colour, lw=1.0, label=label)
         ax.set(title=f"linear model, t = {times[k]:g} s", xlabel="time after a 1 deg attitude step (s)")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("pitch rate q (deg/s)")
@@ -88,15 +143,16 @@ def _fig6(sim, path):
     fig, ax = plt.subplots(figsize=(10, 4.5))
     t = sim.flights["adaptive"].t
     for i, label in enumerate(sim.schedule.mode_labels):
-        ax.plot(t, sim.flights["adaptive"].slosh_frequency[i], "k--" if i == 0 else "k:", lw=1.2,
-                label=f"true: {label}")
+        _history(ax, t, sim.flights["adaptive"].slosh_frequency[i], color="k", ls="--" if i == 0 else ":", lw=1.2,
+                 label=f"true: {label}")
     for case, what in (("paper", "paper's estimate"), ("adaptive", "adaptive estimate")):
         fl = sim.flights[case]
-        ax.plot(fl.t, fl.output("f_est"), color=_COLOURS[case], lw=1.0, label=what)
+        _history(ax, fl.t, fl.output("f_est"), color=_COLOURS[case], lw=1.0, label=what)
     ad = sim.flights["adaptive"]
-    ax.plot(ad.t, ad.output("f_notch"), color=_COLOURS["adaptive"], lw=0.8, ls="-.", label="adaptive: applied notch")
+    _history(ax, ad.t, ad.output("f_notch"), color=_COLOURS["adaptive"], lw=0.8, ls="-.",
+             label="adaptive: applied notch")
     fx = sim.flights["fixed"]
-    ax.plot(fx.t, fx.output("f_est"), color=_COLOURS["fixed"], lw=1.0, label="fixed notch")
+    _history(ax, fx.t, fx.output("f_est"), color=_COLOURS["fixed"], lw=1.0, label="fixed notch")
     ax.set(xlabel="flight time (s)", ylabel="frequency (Hz)", title="estimation of the slosh frequency")
     ax.grid(alpha=0.3)
     ax.legend(fontsize="small")
@@ -114,7 +170,7 @@ def _fig7(sim, path):
         for case in ("pid", "adaptive"):
             fl = sim.flights[case]
             e_z = fl.part("x")[sim.schedule.plant.index(f"e_z{i + 1}")]
-            ax.plot(fl.t, 100 * e_z, color=_COLOURS[case], lw=0.8, label=_LABELS[case])
+            _history(ax, fl.t, 100 * e_z, color=_COLOURS[case], lw=0.8, label=_LABELS[case])
         ax.set(ylabel=f"e_z{i + 1} (cm)", title=f"slosh displacement, {label}")
         ax.grid(alpha=0.3)
     axes[0, 0].legend()
@@ -128,7 +184,7 @@ def _fig8(sim, path):
     plt = _plt()
     fl = sim.flights["adaptive"]
     fig, ax = plt.subplots(figsize=(10, 4.5))
-    ax.plot(fl.t, np.degrees(fl.output("e")), lw=0.7)
+    _history(ax, fl.t, np.degrees(fl.output("e")), lw=0.7)
     ax.set(xlabel="flight time (s)", ylabel="y - y_m (deg/s)", title="error between the actual and reference model")
     ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -136,20 +192,14 @@ def _fig8(sim, path):
     plt.close(fig)
 
 
-def _bode(sim, path):
-    from slosh.gnc.linear import linearize
-    from slosh.gnc.stability import open_loop
-
+def _bode(sim, lin, times, path):
     plt = _plt()
-    times = _snapshot_times(sim)
-    lin = linearize(sim.schedule, times)
     omega = np.logspace(-1.5, np.log10(np.pi / sim.config.dt) - 0.01, 1500)
+    response = _loop_response(sim.schedule, sim.gains, sim.config, lin.pitch_tf, times, omega)
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
     for k, t in enumerate(times):
-        loop = open_loop(lin.pitch_tf[k], sim.schedule.vehicle.actuator, sim.gains.at(t), sim.config)
-        resp = control.frequency_response(loop, omega)
-        a1.semilogx(omega / (2 * np.pi), 20 * np.log10(np.abs(resp.magnitude.ravel())), label=f"t = {t:g} s")
-        a2.semilogx(omega / (2 * np.pi), np.degrees(np.unwrap(resp.phase.ravel())))
+        a1.semilogx(omega / (2 * np.pi), 20 * np.log10(np.abs(response[k])), label=f"t = {t:g} s")
+        a2.semilogx(omega / (2 * np.pi), np.degrees(np.unwrap(np.angle(response[k]))))
     a1.axhline(0, color="k", lw=0.6)
     a2.axhline(-180, color="k", lw=0.6)
     a1.set(ylabel="|L| (dB)", title="loop transfer function broken at the actuator, PID alone, with slosh")
@@ -208,11 +258,13 @@ def write_all(sim, analysis, out):
     -------
     None
     """
+    times = _snapshot_times(sim)
+    lin = linearize(sim.schedule, times)  # the linear figures' models
     _rate_figure(sim, ("rigid", "pid"), "effect of fuel slosh on the pitch rate, nonlinear model", out / "fig4.png")
-    _fig5(sim, out / "fig5.png")
+    _fig5(sim, lin, times, out / "fig5.png")
     _fig6(sim, out / "fig6.png")
     _fig7(sim, out / "fig7.png")
     _fig8(sim, out / "fig8.png")
     _rate_figure(sim, ("rigid", "pid", "fixed", "paper", "adaptive"), "pitch rate in every case", out / "fig9.png")
     _stability(sim, analysis, out / "stability.png")
-    _bode(sim, out / "bode.png")
+    _bode(sim, lin, times, out / "bode.png")

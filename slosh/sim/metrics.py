@@ -17,6 +17,7 @@
 
 import numpy as np
 from scipy import signal as sps
+from threadpoolctl import ThreadpoolController
 
 __all__ = ["slosh_energy", "running_mean", "energy_db", "QUASI_STATIC_S", "slosh_band_rms", "db", "estimator_accuracy",
            "within", "WINDOW_S", "HOP_S"]
@@ -24,6 +25,8 @@ __all__ = ["slosh_energy", "running_mean", "energy_db", "QUASI_STATIC_S", "slosh
 WINDOW_S = 8.0  # s: resolves 0.125 Hz, a sixth of the band at 0.7 Hz
 QUASI_STATIC_S = 4.0  # s: several periods of the slosh (0.5-1.5 Hz), short against the wind's change
 HOP_S = 2.0
+
+_BLAS = ThreadpoolController()  # inspected once: each threadpool_limits() scans the loaded libraries again
 
 
 def db(x):
@@ -120,8 +123,11 @@ def slosh_band_rms(t, signal, slosh_frequency, t_min=None):
     x = np.asarray(signal, float)[start:]
     if x.size < n:
         return float("nan")
-    freqs, _, density = sps.spectrogram(x, fs=1 / dt, window="hann", nperseg=n, noverlap=n - hop,
-                                        detrend="linear", scaling="density", mode="psd")  # (freqs, windows)
+    # one BLAS thread: the detrend's least squares on one window per column is small, and a
+    # multithreaded BLAS runs it ten times slower on a busy machine
+    with _BLAS.limit(limits=1, user_api="blas"):
+        freqs, _, density = sps.spectrogram(x, fs=1 / dt, window="hann", nperseg=n, noverlap=n - hop,
+                                            detrend="linear", scaling="density", mode="psd")  # (freqs, windows)
     f_slosh = np.asarray(slosh_frequency, float)[:, start:]
     # (modes, windows): each window's mean slosh frequency
     centre = np.lib.stride_tricks.sliding_window_view(f_slosh, n, axis=1)[:, ::hop].mean(axis=2)[:, :density.shape[1]]

@@ -14,7 +14,7 @@ import numpy as np
 from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
 from slosh.gnc.prior import slosh_prior
-from slosh.gnc.stability import rigid_margins, slosh_damping
+from slosh.gnc.stability import rigid_margins, slosh_dampings
 from slosh.output import write_folder
 from slosh.plant import Plant
 from slosh.sim.closed_loop import ADAPTIVE, CASES, Loop, run_cases
@@ -233,17 +233,20 @@ def summary(sim):
     placement = loops["adaptive"].placement
     ad = loops["adaptive"].notch_settings
     offset, width = placement.at(times) if placement else (np.full(times.size, ad.offset), ad.notch_rho)
-    damping = {
-        "pid": slosh_damping(sim.schedule, sim.gains, sim.config, times, None, rho),
-        "fixed": slosh_damping(sim.schedule, sim.gains, sim.config, times, fixed_hz, rho),
-        "paper": slosh_damping(sim.schedule, sim.gains, sim.config, times, "tracking", rho,
-                               band=(loops["paper"].notch_settings.f_min, loops["paper"].notch_settings.f_max)),
-        "adaptive": slosh_damping(sim.schedule, sim.gains, sim.config, times,
-                                  [(o * fk,) for o, fk in zip(offset, prior.at(times))], width),
+    ideal = {
+        "pid": {"notch": None, "rho": rho},
+        "fixed": {"notch": fixed_hz, "rho": rho},
+        "paper": {"notch": "tracking", "rho": rho,
+                  "band": (loops["paper"].notch_settings.f_min, loops["paper"].notch_settings.f_max)},
+        "adaptive": {"notch": [(o * fk,) for o, fk in zip(offset, prior.at(times))], "rho": width},
     }
-    flown = {case: slosh_damping(sim.schedule, sim.gains, sim.config, times, _flown_notches(f[case], times),
-                                 width if case == "adaptive" else rho)
-             for case in ("pid", "fixed", "paper", "adaptive")}
+    as_flown = {case: {"notch": _flown_notches(f[case], times), "rho": width if case == "adaptive" else rho}
+                for case in ("pid", "fixed", "paper", "adaptive")}
+    # every analysis on one linearization, the loops they share tracked once
+    both = slosh_dampings(sim.schedule, sim.gains, {("ideal", c): a for c, a in ideal.items()}
+                          | {("flown", c): a for c, a in as_flown.items()}, sim.config, times)
+    damping = {case: both["ideal", case] for case in ideal}
+    flown = {case: both["flown", case] for case in as_flown}
     before = times <= sim.schedule.t_end - 5.0
     flown_report = {}
     for case, d in flown.items():
@@ -331,6 +334,19 @@ def timeseries(sim):
     return header, blocks
 
 
+def _write_csv(path, header, blocks):
+    """``timeseries.csv`` by Arrow's writer: each number the shortest text that reads back to the same double."""
+    import pyarrow as pa
+    from pyarrow import csv
+
+    with open(path, "wb") as fh:
+        fh.write((",".join(header) + "\n").encode())
+        options = csv.WriteOptions(include_header=False, quoting_style="none")
+        for case, rows in blocks:
+            columns = [pa.array([case] * rows.shape[0])] + [pa.array(rows[:, j]) for j in range(rows.shape[1])]
+            csv.write_csv(pa.Table.from_arrays(columns, names=header), fh, options)
+
+
 def write(sim, out, figures=True):
     """Write ``timeseries.csv``, ``summary.json`` and the figures as the folder ``out``.
 
@@ -360,12 +376,7 @@ def write(sim, out, figures=True):
     def fill(tmp):
         data, analysis = summary(sim)
         (tmp / "summary.json").write_text(json.dumps(data, indent=2) + "\n")
-        header, blocks = timeseries(sim)
-        with open(tmp / "timeseries.csv", "w") as fh:
-            fh.write(",".join(header) + "\n")
-            for case, rows in blocks:
-                line = case + "," + ",".join(["%.9g"] * rows.shape[1]) + "\n"  # one format per row
-                fh.writelines(line % tuple(row) for row in rows.tolist())
+        _write_csv(tmp / "timeseries.csv", *timeseries(sim))
         if figures:
             fig.write_all(sim, analysis, tmp)
         return data
