@@ -30,13 +30,19 @@ _LABELS = {"rigid": "rigid (no slosh)", "pid": "slosh, PID", "fixed": "slosh, PI
            "paper": "slosh, PID + the paper's adaptive notch", "adaptive": "slosh, PID + adaptive notch"}
 
 
-def _plt():
-    import matplotlib
+def _figure(rows=1, cols=1, *, figsize, **kwargs):
+    """A figure outside pyplot (no window, no global state) and its axes."""
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(rows, cols, **kwargs)
 
-    return plt
+
+def _save(fig, path):
+    fig.tight_layout()
+    # tight_layout leaves a placeholder layout engine, for which savefig would lay the figure out once more
+    fig.set_layout_engine(None)
+    fig.savefig(path, dpi=110)
 
 
 def _snapshot_times(sim):
@@ -67,8 +73,7 @@ def _history(ax, t, y, **style):
 
 
 def _rate_figure(sim, cases, title, path):
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(10, 4.5))
+    fig, ax = _figure(figsize=(10, 4.5))
     for case in cases:
         fl = sim.flights[case]
         _history(ax, fl.t, np.degrees(fl.part("x")[sim.schedule.plant.index("q")]), color=_COLOURS[case], lw=0.8,
@@ -76,9 +81,7 @@ def _rate_figure(sim, cases, title, path):
     ax.set(xlabel="flight time (s)", ylabel="pitch rate q (deg/s)", title=title)
     ax.grid(alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def _attitude_steps(schedule, gains, config, tfs, times, steps):
@@ -120,12 +123,11 @@ def _loop_response(schedule, gains, config, tfs, times, omega):
 
 
 def _fig5(sim, lin, times, path):
-    plt = _plt()
     dt = sim.config.dt
     T = np.arange(int(20 / dt)) * dt
     responses = [(_attitude_steps(sim.schedule, sim.gains, sim.config, tfs, times, T.size), label, colour)
                  for tfs, label, colour in ((lin.pitch_tf_rigid, "rigid", "0.5"), (lin.pitch_tf, "slosh", "tab:red"))]
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4), sharey=True)
+    fig, axes = _figure(1, 3, figsize=(13, 4), sharey=True)
     for ax, k in zip(axes, range(times.size)):
         for q, label, colour in responses:
             ax.plot(T, q[k], color=colour, lw=1.0, label=label)
@@ -133,14 +135,11 @@ def _fig5(sim, lin, times, path):
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("pitch rate q (deg/s)")
     axes[0].legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def _fig6(sim, path):
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(10, 4.5))
+    fig, ax = _figure(figsize=(10, 4.5))
     t = sim.flights["adaptive"].t
     for i, label in enumerate(sim.schedule.mode_labels):
         _history(ax, t, sim.flights["adaptive"].slosh_frequency[i], color="k", ls="--" if i == 0 else ":", lw=1.2,
@@ -156,15 +155,12 @@ def _fig6(sim, path):
     ax.set(xlabel="flight time (s)", ylabel="frequency (Hz)", title="estimation of the slosh frequency")
     ax.grid(alpha=0.3)
     ax.legend(fontsize="small")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def _fig7(sim, path):
-    plt = _plt()
     modes = sim.schedule.modes
-    fig, axes = plt.subplots(modes, 1, figsize=(10, 2.6 * modes + 1), sharex=True, squeeze=False)
+    fig, axes = _figure(modes, 1, figsize=(10, 2.6 * modes + 1), sharex=True, squeeze=False)
     for i, label in enumerate(sim.schedule.mode_labels):
         ax = axes[i, 0]
         for case in ("pid", "adaptive"):
@@ -175,28 +171,22 @@ def _fig7(sim, path):
         ax.grid(alpha=0.3)
     axes[0, 0].legend()
     axes[-1, 0].set_xlabel("flight time (s)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def _fig8(sim, path):
-    plt = _plt()
     fl = sim.flights["adaptive"]
-    fig, ax = plt.subplots(figsize=(10, 4.5))
+    fig, ax = _figure(figsize=(10, 4.5))
     _history(ax, fl.t, np.degrees(fl.output("e")), lw=0.7)
     ax.set(xlabel="flight time (s)", ylabel="y - y_m (deg/s)", title="error between the actual and reference model")
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def _bode(sim, lin, times, path):
-    plt = _plt()
     omega = np.logspace(-1.5, np.log10(np.pi / sim.config.dt) - 0.01, 1500)
     response = _loop_response(sim.schedule, sim.gains, sim.config, lin.pitch_tf, times, omega)
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
+    fig, (a1, a2) = _figure(2, 1, figsize=(10, 7), sharex=True)
     for k, t in enumerate(times):
         a1.semilogx(omega / (2 * np.pi), 20 * np.log10(np.abs(response[k])), label=f"t = {t:g} s")
         a2.semilogx(omega / (2 * np.pi), np.degrees(np.unwrap(np.angle(response[k]))))
@@ -207,15 +197,12 @@ def _bode(sim, lin, times, path):
     a1.legend()
     for ax in (a1, a2):
         ax.grid(alpha=0.3, which="both")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def _stability(sim, analysis, path):
-    plt = _plt()
     m = analysis["margins"]
-    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(10, 10), sharex=True)
+    fig, (a1, a2, a3) = _figure(3, 1, figsize=(10, 10), sharex=True)
     a1.plot(m.t, m.gm_db, label="gain margin (dB)")
     a1.plot(m.t, m.pm_deg, label="phase margin (deg)")
     a1.plot(m.t, m.gm_low_db, label="aerodynamic gain-reduction margin (dB)")
@@ -238,9 +225,7 @@ def _stability(sim, analysis, path):
     a2.legend(fontsize=6, ncol=2)
     for ax in (a1, a2, a3):
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def write_all(sim, analysis, out):
