@@ -82,13 +82,9 @@ t0 = time.perf_counter(); flights = cl.run_cases(schedule, sc, cl.CASES, gains, 
 t["per-step inputs and the flights of every case"] = time.perf_counter() - t0
 sim = simulation.Simulation(sc, schedule, config, gains, flights, "compiled")
 t0 = time.perf_counter(); data, analysis = simulation.summary(sim); t["summary (analysis)"] = time.perf_counter() - t0
-t0 = time.perf_counter()
 with tempfile.TemporaryDirectory() as d:
-    header, blocks = simulation.timeseries(sim)
-    with open(pathlib.Path(d) / "t.csv", "w") as fh:
-        for case, rows in blocks:
-            line = case + "," + ",".join(["%.9g"] * rows.shape[1]) + "\\n"
-            fh.writelines(line % tuple(row) for row in rows.tolist())
+    t0 = time.perf_counter()
+    simulation.write_timeseries(sim, pathlib.Path(d) / "timeseries.csv")
     t["timeseries.csv"] = time.perf_counter() - t0
     t0 = time.perf_counter(); figures.write_all(sim, analysis, pathlib.Path(d)); t["figures"] = time.perf_counter() - t0
 print(json.dumps(t))

@@ -30,7 +30,8 @@ from slosh.sim.metrics import (
 )
 from slosh.vehicle.schedule import Schedule
 
-__all__ = ["Simulation", "simulate", "flight_metrics", "first_excitation", "summary", "write", "timeseries"]
+__all__ = ["Simulation", "simulate", "flight_metrics", "first_excitation", "summary", "write", "timeseries",
+           "write_timeseries"]
 
 EXCITATION_M = 1e-3  # slosh displacement that counts as the first excitation
 SEGMENTS = 5  # flight segments of the energy reductions
@@ -334,14 +335,29 @@ def timeseries(sim):
     return header, blocks
 
 
-def _write_csv(path, header, blocks):
-    """``timeseries.csv`` by Arrow's writer: each number the shortest text that reads back to the same double."""
+def write_timeseries(sim, path):
+    """Write :func:`timeseries` as the CSV file ``path``, by Arrow's CSV writer.
+
+    Each number is the shortest decimal text that reads back to the same double
+    (``nan``, ``inf`` and ``-0`` included), so the file holds what was flown exactly.
+
+    Parameters
+    ----------
+    sim : Simulation
+    path : str or os.PathLike
+        A new file; replaced if it exists.
+
+    Returns
+    -------
+    None
+    """
     import pyarrow as pa
     from pyarrow import csv
 
+    header, blocks = timeseries(sim)
+    options = csv.WriteOptions(include_header=False, quoting_style="none")
     with open(path, "wb") as fh:
         fh.write((",".join(header) + "\n").encode())
-        options = csv.WriteOptions(include_header=False, quoting_style="none")
         for case, rows in blocks:
             columns = [pa.array([case] * rows.shape[0])] + [pa.array(rows[:, j]) for j in range(rows.shape[1])]
             csv.write_csv(pa.Table.from_arrays(columns, names=header), fh, options)
@@ -376,7 +392,7 @@ def write(sim, out, figures=True):
     def fill(tmp):
         data, analysis = summary(sim)
         (tmp / "summary.json").write_text(json.dumps(data, indent=2) + "\n")
-        _write_csv(tmp / "timeseries.csv", *timeseries(sim))
+        write_timeseries(sim, tmp / "timeseries.csv")
         if figures:
             fig.write_all(sim, analysis, tmp)
         return data
