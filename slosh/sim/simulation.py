@@ -7,6 +7,7 @@ results folder by the write rule of :mod:`slosh.output`.
 """
 
 import json
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -390,11 +391,14 @@ def write(sim, out, figures=True):
     from slosh.sim import figures as fig
 
     def fill(tmp):
-        data, analysis = summary(sim)
-        (tmp / "summary.json").write_text(json.dumps(data, indent=2) + "\n")
-        write_timeseries(sim, tmp / "timeseries.csv")
-        if figures:
-            fig.write_all(sim, analysis, tmp)
+        # Arrow writes the CSV without holding the GIL: beside the analysis and the figures
+        with ThreadPoolExecutor(1) as pool:
+            table = pool.submit(write_timeseries, sim, tmp / "timeseries.csv")
+            data, analysis = summary(sim)
+            (tmp / "summary.json").write_text(json.dumps(data, indent=2) + "\n")
+            if figures:
+                fig.write_all(sim, analysis, tmp)
+            table.result()
         return data
 
     return write_folder(out, fill, source="write", field="out")
