@@ -315,8 +315,9 @@ def slosh_dampings(schedule, gains, analyses, config=LoopConfig(), times=None):
     """Several :func:`slosh_damping` analyses of one flight on one linearization.
 
     The loops of every analysis are assembled on the same plant matrices, those
-    of equal shape are tracked together (one batched ``eigvals`` per gain step)
-    and an analysis repeating another's loops at some points shares their poles.
+    of equal shape are tracked together (one batched ``eigvals`` per gain step),
+    and a loop repeated at a point (by another analysis, or one with no notch
+    there) is tracked once.
 
     Parameters
     ----------
@@ -343,39 +344,40 @@ def slosh_dampings(schedule, gains, analyses, config=LoopConfig(), times=None):
     used = {name: _used_notches(a.get("notch"), a.get("band"), f_all) for name, a in analyses.items()}
     widths = {name: np.broadcast_to(np.asarray(a.get("rho", 0.98), float), times.shape)
               for name, a in analyses.items()}
-    # one unit per model order, number of notches and analysis; units with the same loops are tracked once
-    units, loops = {}, {}
+    # each analysis's loop at each point: (point, notches, width); without a notch the width does not matter,
+    # so an analysis with no notch at a point (PID alone, a notch not yet switched on) shares PID alone's poles
+    loops = {name: [(k, used[name][k], float(widths[name][k]) if used[name][k] else None) for k in range(times.size)]
+             for name in analyses}
+    distinct = list(dict.fromkeys(key for keys in loops.values() for key in keys))
+    # the distinct loops by model order and number of notches (the loop matrices' shape), then all of one shape
+    # tracked together
+    shapes = {}
     for ks_tf, num_tf, den_tf in tf_arrays(lin.pitch_tf):
         plant = sampled_loop.plant_matrices(num_tf, den_tf, actuator, dt)  # the same for every notch
-        for name in analyses:
-            counts = np.array([len(used[name][k]) for k in ks_tf])
-            for count in np.unique(counts):
-                sel = counts == count
-                ks = ks_tf[sel]
-                notch_hz = np.array([used[name][k] for k in ks], float).reshape(ks.size, -1)
-                key = (ks.tobytes(), notch_hz.tobytes(), widths[name][ks].tobytes())
-                units.setdefault(name, []).append((ks, key))
-                if key not in loops:
-                    loops[key] = ks, sampled_loop.loop_matrices(
-                        num_tf[sel], den_tf[sel], actuator, gains.at(times[ks]), config,
-                        notch_hz if notch_hz.size else None, widths[name][ks], plant=tuple(m[sel] for m in plant))
-    poles, shapes = {}, {}
-    for key, (_, loop) in loops.items():
-        shapes.setdefault(loop[0].shape[1:], []).append(key)
-    for keys in shapes.values():
-        stacked = tuple(np.concatenate([loops[key][1][i] for key in keys]) for i in range(4))
-        tracked, closed = _track(stacked, np.exp(lam[np.concatenate([loops[key][0] for key in keys])] * dt))
-        edges = np.cumsum([0] + [loops[key][0].size for key in keys])
-        for key, lo, hi in zip(keys, edges[:-1], edges[1:]):
-            poles[key] = (np.log(tracked[lo:hi]) / dt, closed[lo:hi])
+        row = {k: j for j, k in enumerate(ks_tf)}
+        counts = {}
+        for key in distinct:
+            if key[0] in row:
+                counts.setdefault(len(key[1]), []).append(key)
+        for count, keys in counts.items():
+            sel = np.array([row[key[0]] for key in keys])
+            ks = ks_tf[sel]
+            notch_hz = np.array([key[1] for key in keys], float).reshape(ks.size, count) if count else None
+            rho = np.array([key[2] for key in keys]) if count else 0.98
+            loop = sampled_loop.loop_matrices(num_tf[sel], den_tf[sel], actuator, gains.at(times[ks]), config,
+                                              notch_hz, rho, plant=tuple(m[sel] for m in plant))
+            shapes.setdefault(loop[0].shape[1:], []).append((keys, ks, loop))
+    poles = {}
+    for parts in shapes.values():
+        keys = [key for part in parts for key in part[0]]
+        stacked = tuple(np.concatenate([part[2][i] for part in parts]) for i in range(4))
+        tracked, closed = _track(stacked, np.exp(lam[np.concatenate([part[1] for part in parts])] * dt))
+        for key, s, z in zip(keys, np.log(tracked) / dt, closed):
+            poles[key] = _worst_near(s, z, f_all[key[0]], dt)
     out = {}
     for name in analyses:
-        damp, freq = np.empty_like(f_all), np.empty_like(f_all)
-        for ks, key in units[name]:
-            tracked_all, poles_all = poles[key]
-            for j, k in enumerate(ks):
-                damp[k], freq[k] = _worst_near(tracked_all[j].copy(), poles_all[j], f_all[k], dt)
-        out[name] = SloshDamping(t=times, damping=damp, frequency=freq, open_loop_frequency=f_all,
+        damping, frequency = (np.array([poles[key][i] for key in loops[name]]).reshape(f_all.shape) for i in (0, 1))
+        out[name] = SloshDamping(t=times, damping=damping, frequency=frequency, open_loop_frequency=f_all,
                                  open_loop_damping=z_all, notch_hz=tuple(used[name]))
     return out
 
