@@ -42,7 +42,8 @@ def _save(fig, path):
     fig.tight_layout()
     # tight_layout leaves a placeholder layout engine, for which savefig would lay the figure out once more
     fig.set_layout_engine(None)
-    fig.savefig(path, dpi=110)
+    # zlib level 3: the same pixels, encoded in about 70 % of the time of the default 6, for 9 % more bytes
+    fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 3})
 
 
 def _snapshot_times(sim):
