@@ -14,6 +14,7 @@
 """
 
 import numpy as np
+from matplotlib.figure import Figure
 from scipy.signal import lfilter
 
 from slosh.gnc import sampled_loop
@@ -32,8 +33,6 @@ _LABELS = {"rigid": "rigid (no slosh)", "pid": "slosh, PID", "fixed": "slosh, PI
 
 def _figure(rows=1, cols=1, *, figsize, **kwargs):
     """A figure outside pyplot (no window, no global state) and its axes."""
-    from matplotlib.figure import Figure
-
     fig = Figure(figsize=figsize)
     return fig, fig.subplots(rows, cols, **kwargs)
 
@@ -115,10 +114,10 @@ def _attitude_steps(schedule, gains, config, tfs, times, steps):
 
 def _loop_response(schedule, gains, config, tfs, times, omega):
     """``L(exp(j omega dt))`` of the loop with PID alone at each time, ``(T, F)`` (see :func:`_attitude_steps`)."""
+    kp, ki, kd = (np.atleast_1d(g) for g in gains.at(times))
     out = np.empty((times.size, omega.size), complex)
     for ks, num, den in tf_arrays(tfs):
-        loop = sampled_loop.loop_matrices(num, den, schedule.vehicle.actuator, tuple(np.atleast_1d(g)[ks]
-                                                                                     for g in gains.at(times)), config)
+        loop = sampled_loop.loop_matrices(num, den, schedule.vehicle.actuator, (kp[ks], ki[ks], kd[ks]), config)
         out[ks] = sampled_loop.frequency_response(loop, omega, config.dt)
     return out
 
