@@ -140,6 +140,11 @@ def test_sim_cli_writes_the_results_contract(tmp_path):
     assert cases["fixed"]["diverged"] is not None or cases["adaptive"]["diverged"] is None
     flown = summary["slosh_damping_flown"]["adaptive"]
     assert len(flown["t_s"]) == len(flown["min_over_modes"]) and flown["min_to_5s_before_burnout"] is not None
+    # every slosh pole is a pole: the lightest of any kind is at most the lightest slosh mode, point by point
+    for case in ("pid", "fixed", "paper", "adaptive"):
+        d = summary["slosh_damping_flown"][case]
+        pairs = [(a, b) for a, b in zip(d["lightest_pole"], d["min_over_modes"]) if a is not None and b is not None]
+        assert pairs and all(a <= b + 1e-9 for a, b in pairs)
     for name in ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "stability", "bode"):
         assert (out / f"{name}.png").stat().st_size > 5000
     header = (out / "timeseries.csv").open().readline().strip().split(",")

@@ -15,6 +15,7 @@ import numpy as np
 from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
 from slosh.gnc.notch import gate_open
+from slosh.gnc.placement import lightest_as_flown
 from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import rigid_margins, slosh_dampings
 from slosh.output import write_folder
@@ -256,15 +257,24 @@ def summary(sim):
     damping = {case: both["ideal", case] for case in ideal}
     flown = {case: both["flown", case] for case in as_flown}
     before = times <= sim.schedule.t_end - 5.0
+    # the lightest pole of any kind as flown, all cases in one batch: a notch's own unstable pole away from
+    # the slosh modes does not show in the modes' damping
+    cases = tuple(flown)
+    f_flown = np.concatenate([np.interp(times, f[c].t, f[c].output("f_notch"), right=np.nan) for c in cases])
+    w_flown = np.concatenate([np.broadcast_to(width if c == "adaptive" else rho, times.shape) for c in cases])
+    lightest = lightest_as_flown(sim.schedule, sim.gains, sim.config, np.tile(times, len(cases)), f_flown, w_flown,
+                                 2 * prior.f_max).reshape(len(cases), times.size)
     flown_report = {}
-    for case, d in flown.items():
+    for case, d, light in zip(cases, flown.values(), lightest):
         worst = np.nanmin(d.damping, axis=1)
         flown_at = np.isfinite(np.interp(times, f[case].t, f[case].output("f_notch"), right=np.nan))
         worst[~flown_at] = np.nan  # not flown (diverged before)
         ok = before & np.isfinite(worst)
         flown_report[case] = {"min_to_5s_before_burnout": float(np.min(worst[ok])) if ok.any() else None,
                               "t_s": [float(t) for t in times],
-                              "min_over_modes": [float(v) if np.isfinite(v) else None for v in worst]}
+                              "min_over_modes": [float(v) if np.isfinite(v) else None for v in worst],
+                              "lightest_pole_min_to_5s_before_burnout": float(np.min(light[ok])) if ok.any() else None,
+                              "lightest_pole": [float(v) if np.isfinite(v) else None for v in light]}
     per_case = {}
     for case, fl in f.items():
         m = metrics[case]
