@@ -488,6 +488,27 @@ def end_to_end_targets(results):
     ]
 
 
+def _missed_lines(results):
+    """Where the end-to-end targets are missed in this run, from the measured stages; empty if none is."""
+    e = results["end_to_end"]
+    sim, mc, fb = e["make_sim"], e["campaign"], results["flight_batch"]
+    missed = []
+    if sim["median"] > 8:
+        stages = sorted(e["sim_stages"]["stages_s"].items(), key=lambda kv: -kv[1])[:3]
+        missed.append("- `make sim`: the largest stages below are " + ", ".join(f"{k} {v:.2f} s" for k, v in stages)
+                      + f" (load {np.median(sim['load_1min_before']):.1f}).")
+    if results["run_over_kernel"] > 2:
+        missed.append(f"- `run_over_kernel`: {results['run_over_kernel']:.2f}; the per-step inputs and the envelope "
+                      "check outside the kernel.")
+    if mc["wall_s"] > 60 or results["campaign_over_batch"] < 0.7:
+        missed.append(f"- the campaign: it ran at a load of {mc['load_1min_before']:.1f}-{mc['load_1min_after']:.1f} "
+                      f"on 2 cores, the compiled batch it is compared with at {fb['load_1min_before']:.1f}. The chunk "
+                      "table below gives the per-run cost on one thread, set-up excluded.")
+    if not missed:
+        return ["Every end-to-end target is met in this run.", ""]
+    return ["Where the targets are missed in this run:", "", *missed, ""]
+
+
 def end_to_end_lines(results):
     """The sections of what users run: ``make sim``, the campaign and its chunk size, the test suite."""
     e = results["end_to_end"]
@@ -513,16 +534,7 @@ def end_to_end_lines(results):
         f"compiled batch's {batch_fs:.0f} (2 threads, {fb['flights']} flights of {fb['flight_s']:.0f} s, same run) "
         f"= **{results['campaign_over_batch']:.2f}**.",
         "",
-        "Where the targets are missed in this run:",
-        "",
-        f"- `make sim`: the stages below; the figures, the imports and the summary's slosh-damping analyses "
-        "(root loci over 100 gain steps, eight per summary) are most of it, the flights of every case "
-        f"{e['sim_stages']['stages_s'].get('per-step inputs and the flights of every case', float('nan')):.1f} s "
-        "including the adaptive notch's placement design.",
-        f"- the campaign: it ran at a load of {mc['load_1min_before']:.1f}-{mc['load_1min_after']:.1f} on 2 "
-        f"cores, the compiled batch it is compared with at {fb['load_1min_before']:.1f}; its 2 workers had well "
-        "under 2 CPUs. The chunk table below gives the per-run cost on one thread, set-up excluded.",
-        "",
+        *_missed_lines(results),
         "### Where the time of `make sim` goes",
         "",
         f"Each stage timed in one child process (load {e['sim_stages']['load_1min_before']:.1f} before it):",
