@@ -7,6 +7,7 @@ results folder by the write rule of :mod:`slosh.output`.
 """
 
 import json
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,8 +15,9 @@ import numpy as np
 from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
 from slosh.gnc.notch import gate_open
+from slosh.gnc.placement import lightest_as_flown
 from slosh.gnc.prior import slosh_prior
-from slosh.gnc.stability import rigid_margins, slosh_damping
+from slosh.gnc.stability import rigid_margins, slosh_dampings
 from slosh.output import write_folder
 from slosh.plant import Plant
 from slosh.sim.closed_loop import ADAPTIVE, CASES, Loop, run_cases
@@ -31,7 +33,8 @@ from slosh.sim.metrics import (
 )
 from slosh.vehicle.schedule import Schedule
 
-__all__ = ["Simulation", "simulate", "flight_metrics", "first_excitation", "summary", "write", "timeseries"]
+__all__ = ["Simulation", "simulate", "flight_metrics", "first_excitation", "summary", "write", "timeseries",
+           "write_timeseries"]
 
 EXCITATION_M = 1e-3  # slosh displacement that counts as the first excitation
 SEGMENTS = 5  # flight segments of the energy reductions
@@ -239,27 +242,39 @@ def summary(sim):
     placement = loops["adaptive"].placement
     ad = loops["adaptive"].notch_settings
     offset, width = placement.at(times) if placement else (np.full(times.size, ad.offset), ad.notch_rho)
-    damping = {
-        "pid": slosh_damping(sim.schedule, sim.gains, sim.config, times, None, rho),
-        "fixed": slosh_damping(sim.schedule, sim.gains, sim.config, times, fixed_hz, rho),
-        "paper": slosh_damping(sim.schedule, sim.gains, sim.config, times, "tracking", rho,
-                               band=(loops["paper"].notch_settings.f_min, loops["paper"].notch_settings.f_max)),
-        "adaptive": slosh_damping(sim.schedule, sim.gains, sim.config, times,
-                                  [(o * fk,) for o, fk in zip(offset, prior.at(times))], width),
+    ideal = {
+        "pid": {"notch": None, "rho": rho},
+        "fixed": {"notch": fixed_hz, "rho": rho},
+        "paper": {"notch": "tracking", "rho": rho,
+                  "band": (loops["paper"].notch_settings.f_min, loops["paper"].notch_settings.f_max)},
+        "adaptive": {"notch": [(o * fk,) for o, fk in zip(offset, prior.at(times))], "rho": width},
     }
-    flown = {case: slosh_damping(sim.schedule, sim.gains, sim.config, times, _flown_notches(f[case], times),
-                                 width if case == "adaptive" else rho)
-             for case in ("pid", "fixed", "paper", "adaptive")}
+    as_flown = {case: {"notch": _flown_notches(f[case], times), "rho": width if case == "adaptive" else rho}
+                for case in ("pid", "fixed", "paper", "adaptive")}
+    # every analysis on one linearization, the loops they share tracked once
+    both = slosh_dampings(sim.schedule, sim.gains, {("ideal", c): a for c, a in ideal.items()}
+                          | {("flown", c): a for c, a in as_flown.items()}, sim.config, times)
+    damping = {case: both["ideal", case] for case in ideal}
+    flown = {case: both["flown", case] for case in as_flown}
     before = times <= sim.schedule.t_end - 5.0
+    # the lightest pole of any kind as flown, all cases in one batch: a notch's own unstable pole away from
+    # the slosh modes does not show in the modes' damping
+    cases = tuple(flown)
+    f_flown = np.concatenate([np.interp(times, f[c].t, f[c].output("f_notch"), right=np.nan) for c in cases])
+    w_flown = np.concatenate([np.broadcast_to(width if c == "adaptive" else rho, times.shape) for c in cases])
+    lightest = lightest_as_flown(sim.schedule, sim.gains, sim.config, np.tile(times, len(cases)), f_flown, w_flown,
+                                 2 * prior.f_max).reshape(len(cases), times.size)
     flown_report = {}
-    for case, d in flown.items():
+    for case, d, light in zip(cases, flown.values(), lightest):
         worst = np.nanmin(d.damping, axis=1)
         flown_at = np.isfinite(np.interp(times, f[case].t, f[case].output("f_notch"), right=np.nan))
         worst[~flown_at] = np.nan  # not flown (diverged before)
         ok = before & np.isfinite(worst)
         flown_report[case] = {"min_to_5s_before_burnout": float(np.min(worst[ok])) if ok.any() else None,
                               "t_s": [float(t) for t in times],
-                              "min_over_modes": [float(v) if np.isfinite(v) else None for v in worst]}
+                              "min_over_modes": [float(v) if np.isfinite(v) else None for v in worst],
+                              "lightest_pole_min_to_5s_before_burnout": float(np.min(light[ok])) if ok.any() else None,
+                              "lightest_pole": [float(v) if np.isfinite(v) else None for v in light]}
     per_case = {}
     for case, fl in f.items():
         m = metrics[case]
@@ -338,6 +353,34 @@ def timeseries(sim):
     return header, blocks
 
 
+def write_timeseries(sim, path):
+    """Write :func:`timeseries` as the CSV file ``path``, by Arrow's CSV writer.
+
+    Each number is the shortest decimal text that reads back to the same double
+    (``nan``, ``inf`` and ``-0`` included), so the file holds what was flown exactly.
+
+    Parameters
+    ----------
+    sim : Simulation
+    path : str or os.PathLike
+        A new file; replaced if it exists.
+
+    Returns
+    -------
+    None
+    """
+    import pyarrow as pa
+    from pyarrow import csv
+
+    header, blocks = timeseries(sim)
+    options = csv.WriteOptions(include_header=False, quoting_style="none")
+    with open(path, "wb") as fh:
+        fh.write((",".join(header) + "\n").encode())
+        for case, rows in blocks:
+            columns = [pa.array([case] * rows.shape[0])] + [pa.array(rows[:, j]) for j in range(rows.shape[1])]
+            csv.write_csv(pa.Table.from_arrays(columns, names=header), fh, options)
+
+
 def write(sim, out, figures=True):
     """Write ``timeseries.csv``, ``summary.json`` and the figures as the folder ``out``.
 
@@ -365,16 +408,14 @@ def write(sim, out, figures=True):
     from slosh.sim import figures as fig
 
     def fill(tmp):
-        data, analysis = summary(sim)
-        (tmp / "summary.json").write_text(json.dumps(data, indent=2) + "\n")
-        header, blocks = timeseries(sim)
-        with open(tmp / "timeseries.csv", "w") as fh:
-            fh.write(",".join(header) + "\n")
-            for case, rows in blocks:
-                line = case + "," + ",".join(["%.9g"] * rows.shape[1]) + "\n"  # one format per row
-                fh.writelines(line % tuple(row) for row in rows.tolist())
-        if figures:
-            fig.write_all(sim, analysis, tmp)
+        # Arrow writes the CSV without holding the GIL: beside the analysis and the figures
+        with ThreadPoolExecutor(1) as pool:
+            table = pool.submit(write_timeseries, sim, tmp / "timeseries.csv")
+            data, analysis = summary(sim)
+            (tmp / "summary.json").write_text(json.dumps(data, indent=2) + "\n")
+            if figures:
+                fig.write_all(sim, analysis, tmp)
+            table.result()
         return data
 
     return write_folder(out, fill, source="write", field="out")
