@@ -394,16 +394,21 @@ def _estimate_lines(rows, ok):
     """The estimate's convergence share and error, and the slosh energy, as report lines."""
     import numpy as np
 
+    def stat(name, reduce, scale=1.0, digits=1):
+        # "n/a" where no run measured it (every flight shorter than 20 s), instead of an all-NaN warning
+        v = rows[name][ok]
+        v = v[np.isfinite(v)]
+        return f"{scale * reduce(v):.{digits}f}" if v.size else "n/a"
+
     conv = np.isfinite(rows["convergence_time_s"]) & ok
     if not np.isfinite(rows["frequency_error_pct"]).any():
         return []
     return [f"Frequency estimate converged (within 3 % for 5 s after the first excitation) in {int(conv.sum())} of "
-            f"{ok.size} runs; median error after convergence {np.nanmedian(rows['frequency_error_pct'][ok]):.2f} %; "
-            "median share within 10 % of a mode after 20 s "
-            f"{100 * np.nanmedian(rows['within_10pct_after_20s'][ok]):.1f} %; the estimator's gate open "
-            f"{100 * np.nanmedian(rows['gate_open_share'][ok]):.1f} % of the flight in the median run "
-            f"({100 * np.nanmax(rows['gate_open_share'][ok]):.1f} % at most). "
-            f"Slosh energy: median {np.nanmedian(rows['slosh_energy_db'][ok]):.2f} dB re 1 J.", ""]
+            f"{ok.size} runs; median error after convergence {stat('frequency_error_pct', np.median, digits=2)} %; "
+            f"median share within 10 % of a mode after 20 s {stat('within_10pct_after_20s', np.median, 100)} %; "
+            f"the estimator's gate open {stat('gate_open_share', np.median, 100)} % of the flight in the median run "
+            f"({stat('gate_open_share', np.max, 100)} % at most). "
+            f"Slosh energy: median {stat('slosh_energy_db', np.median, digits=2)} dB re 1 J.", ""]
 
 
 def report(out, campaign, seed, runs):
