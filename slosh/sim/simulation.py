@@ -178,14 +178,6 @@ def _energy(sim, flight):
     return total, static
 
 
-def _flown_notches(flight, times):
-    """The applied notch frequency of a flight at each design time, as a per-point list (NaN: not flown)."""
-    if flight.case == "pid":
-        return [() for _ in times]
-    f = np.interp(times, flight.t, flight.output("f_notch"), right=np.nan)
-    return [(float(v),) for v in f]
-
-
 def summary(sim):
     """The ``summary.json`` contract as a dict (see ``docs/simulation.md``), and the analysis behind it.
 
@@ -249,8 +241,11 @@ def summary(sim):
                   "band": (loops["paper"].notch_settings.f_min, loops["paper"].notch_settings.f_max)},
         "adaptive": {"notch": [(o * fk,) for o, fk in zip(offset, prior.at(times))], "rho": width},
     }
-    as_flown = {case: {"notch": _flown_notches(f[case], times), "rho": width if case == "adaptive" else rho}
+    # the applied notch frequency of each flight at the design times, read once (NaN: not flown, diverged before)
+    notch_hz = {case: np.interp(times, f[case].t, f[case].output("f_notch"), right=np.nan)
                 for case in ("pid", "fixed", "paper", "adaptive")}
+    as_flown = {case: {"notch": [() for _ in times] if case == "pid" else [(float(v),) for v in hz],
+                       "rho": width if case == "adaptive" else rho} for case, hz in notch_hz.items()}
     # every analysis on one linearization, the loops they share tracked once
     both = slosh_dampings(sim.schedule, sim.gains, {("ideal", c): a for c, a in ideal.items()}
                           | {("flown", c): a for c, a in as_flown.items()}, sim.config, times)
@@ -260,15 +255,14 @@ def summary(sim):
     # the lightest pole of any kind as flown, all cases in one batch: a notch's own unstable pole away from
     # the slosh modes does not show in the modes' damping
     cases = tuple(flown)
-    f_flown = np.concatenate([np.interp(times, f[c].t, f[c].output("f_notch"), right=np.nan) for c in cases])
+    f_flown = np.concatenate([notch_hz[c] for c in cases])
     w_flown = np.concatenate([np.broadcast_to(width if c == "adaptive" else rho, times.shape) for c in cases])
     lightest = lightest_as_flown(sim.schedule, sim.gains, sim.config, np.tile(times, len(cases)), f_flown, w_flown,
                                  2 * prior.f_max).reshape(len(cases), times.size)
     flown_report = {}
     for case, d, light in zip(cases, flown.values(), lightest):
         worst = np.nanmin(d.damping, axis=1)
-        flown_at = np.isfinite(np.interp(times, f[case].t, f[case].output("f_notch"), right=np.nan))
-        worst[~flown_at] = np.nan  # not flown (diverged before)
+        worst[~np.isfinite(notch_hz[case])] = np.nan  # not flown (diverged before)
         ok = before & np.isfinite(worst)
         flown_report[case] = {"min_to_5s_before_burnout": float(np.min(worst[ok])) if ok.any() else None,
                               "t_s": [float(t) for t in times],
