@@ -431,6 +431,15 @@ def initial_state(settings, f_init, f_prior=None):
     return np.array(list(state.values()))
 
 
+def _adapts(d, p_u, p_y, settings):
+    """The update's test: ``d > 0`` and, with a gate, ``P_u - P_y > snr_min * P_y`` (numbers, arrays or SX)."""
+    # d == 0 (zero input) fails the strict test, so it never adapts.
+    adapt = d > 0
+    if settings.snr_min > 0:
+        adapt = adapt * (p_u - p_y > settings.snr_min * p_y)
+    return adapt
+
+
 def _k_range(f_prior, t, settings, ops):
     """``K`` at the prior times ``1 -+ prior_range`` (sample time ``t``), or None without a range."""
     r = settings.prior_range
@@ -458,10 +467,7 @@ def _estimate(k, x, x1, x2, y_m, n, d, p_u, p_y, u_in, lam, rho, k_prior, k_prio
     p_u = lam * p_u + r_in * r_in
     p_y = lam * p_y + r_out * r_out
     k_new = ops.fmin(ops.fmax(-n / ops.fmax(d, _TINY), s.k_min), s.k_max)
-    # d == 0 (zero input) fails the strict test, so it never adapts.
-    adapt = d > 0
-    if s.snr_min > 0:
-        adapt = adapt * (p_u - p_y > s.snr_min * p_y)
+    adapt = _adapts(d, p_u, p_y, s)
     if s.relax == 0:
         hold = k
     else:
@@ -569,8 +575,7 @@ def gate_open(state, settings):
         ``d > 0`` and, with a gate, ``P_u - P_y > snr_min * P_y``.
     """
     names = state_names(settings)
-    d, p_u, p_y = (np.asarray(state[names.index(k)]) for k in ("d", "p_u", "p_y"))
-    return (d > 0) & ((p_u - p_y > settings.snr_min * p_y) if settings.snr_min > 0 else True)
+    return np.asarray(_adapts(*(np.asarray(state[names.index(k)]) for k in ("d", "p_u", "p_y")), settings), bool)
 
 
 def notch_frequencies(state, settings, ops=NUMPY_OPS):
