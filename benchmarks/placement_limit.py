@@ -4,7 +4,7 @@ Run ``.venv/bin/python benchmarks/placement_limit.py SCENARIO [SCENARIO ...]``; 
 prints a markdown table (the one in ``docs/notch.md``). For each scenario it designs
 the gains and the placement as ``make sim`` does and, at the gains' design times up
 to 5 s before burnout, computes the closed-loop damping of every slosh mode
-(:func:`slosh.gnc.stability.slosh_damping`, the analysis of ``summary.json``) with
+(:func:`slosh.gnc.stability.slosh_dampings`, the analysis of ``summary.json``) with
 the notch exactly on the nominal estimate (the prior):
 
 * ``passive``: the open-loop damping of the mode that is lightest with the best shape;
@@ -28,7 +28,7 @@ from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
 from slosh.gnc.placement import design_placement
 from slosh.gnc.prior import slosh_prior
-from slosh.gnc.stability import slosh_damping
+from slosh.gnc.stability import slosh_dampings
 from slosh.sim.scenario import load_scenario
 from slosh.vehicle.schedule import Schedule
 
@@ -44,16 +44,15 @@ def limit(name):
     times = gains.t[gains.t <= schedule.t_end - 5.0]
     poles = prior.poles(times)
     poles[0] = prior.at(times)
-    runs = {(0, 0.0, 0.98): slosh_damping(schedule, gains, config, times, None)}
-    for mode, offset, rho in placement.candidates:
-        if offset > 0:
-            runs[(mode, offset, rho)] = slosh_damping(schedule, gains, config, times,
-                                                      [(offset * f,) for f in poles[mode]], rho)
+    offset, width = placement.at(times)
+    # every candidate and the scheduled shape on one linearization
+    analyses = {(0, 0.0, 0.98): {}} | {(mode, o, rho): {"notch": [(o * f,) for f in poles[mode]], "rho": rho}
+                                       for mode, o, rho in placement.candidates if o > 0}
+    runs = slosh_dampings(schedule, gains, analyses | {"scheduled": {
+        "notch": [(o * f,) for o, f in zip(offset, prior.at(times))], "rho": width}}, config, times)
+    scheduled = runs.pop("scheduled").damping.min(axis=1)
     lightest = {c: d.damping.min(axis=1) for c, d in runs.items()}
     best = np.max(list(lightest.values()), axis=0)
-    offset, width = placement.at(times)
-    scheduled = slosh_damping(schedule, gains, config, times, [(o * f,) for o, f in zip(offset, prior.at(times))],
-                              width).damping.min(axis=1)
     k = int(np.argmin(best))
     winner = max(runs, key=lambda c: lightest[c][k])
     mode = int(np.argmin(runs[winner].damping[k]))
