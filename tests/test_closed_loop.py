@@ -132,7 +132,7 @@ def test_sim_cli_writes_the_results_contract(tmp_path):
     assert {"slosh_energy_adaptive_vs_pid", "slosh_energy_adaptive_vs_fixed", "slosh_energy_adaptive_vs_paper",
             "segments", "actuator_adaptive_vs_pid", "actuator_adaptive_vs_fixed"} <= set(summary["reduction_db"])
     energy = summary["slosh_energy_db"]
-    assert set(energy) == {"rigid", "pid", "fixed", "paper", "adaptive"}
+    assert set(energy) == {"rigid", "pid", "fixed", "paper", "scheduled", "informed", "adaptive"}
     # the metric moves with the slosh: the rigid case (slosh masses 1e-6) sits 60 dB below
     assert energy["rigid"] < min(energy[c] for c in ("pid", "fixed", "paper", "adaptive")) - 40
     # never lose a flight the fixed notch keeps

@@ -39,7 +39,7 @@ from slosh.gnc.linear import slosh_modes
 from slosh.plant import Plant
 from slosh.sim import closed_loop as cl
 from slosh.sim.metrics import db, slosh_band_rms
-from slosh.sim.simulation import first_excitation, flight_metrics
+from slosh.sim.simulation import first_excitation, flight_metrics, flight_visibility, within_once_visible
 from slosh.vehicle.schedule import Schedule
 
 __all__ = ["Nominal", "METRICS", "nominal", "run_inputs", "true_frequency", "fly", "metrics", "run_chunk",
@@ -48,6 +48,7 @@ __all__ = ["Nominal", "METRICS", "nominal", "run_inputs", "true_frequency", "fly
 #: Per-run metrics, in row order.
 METRICS = ("max_slosh_m", "max_delta_deg", "max_delta_rate_deg_s", "delta_band_rms_db", "delta_band_reduction_db",
            "slosh_energy_db", "frequency_error_pct", "convergence_time_s", "within_10pct_after_20s",
+           "within_3pct_after_20s", "first_visible_s", "visible_share", "within_5pct_once_visible",
            "gate_open_share", "t_end_s")
 
 
@@ -244,8 +245,13 @@ def fly(nom, inputs, slosh_frequency, width=None, out=None):
         stacked = np.empty((width,) + inputs[0].shape)
         stacked[:count] = inputs[:count]
         stacked[count:] = inputs[0]
-    fn = cl.compiled_flight(nom.loop, _plant(nom.modes), width)
-    states, outputs = cl.fly_chunks(fn, np.repeat(nom.x0[None, :], width, axis=0), stacked, out=out)
+    if nom.loop.case == "informed":  # the prior of each run's true plant: its lowest slosh pole
+        row = int(nom.loop.input_rows("f_prior")[0])
+        for b, f in enumerate(slosh_frequency):
+            stacked[b, :, row] = f.min(axis=0)
+    fn = cl.compiled_flight(cl.step_code(nom.loop), _plant(nom.modes), width)
+    states, outputs = cl.fly_chunks(fn, np.repeat(nom.x0[None, :], width, axis=0), stacked, out=out,
+                                    estimator=cl.estimation([nom.loop] * width, nom.t))
     plant = _plant(nom.modes)
     fi = [cl.FlightInputs(t=nom.t, inputs=None, slosh_frequency=f) for f in slosh_frequency]
     return [cl.finish(nom.loop, plant, fi[b], states[b].T, outputs[b].T) for b in range(count)]
@@ -270,6 +276,9 @@ def metrics(nom, flight):
     # the scheduled (nominal) slosh masses and frequencies, as in summary.json
     m = flight_metrics(flight, nom.modes, nom.first_excitation_s, nom.params)
     m["delta_band_reduction_db"] = nom.reference_db - m["delta_band_rms_db"]
+    visible = flight_visibility(flight)
+    m["first_visible_s"], m["visible_share"] = visible["first_s"], visible["share"]
+    m["within_5pct_once_visible"] = within_once_visible(flight, visible, 0.05) if flight.case != "pid" else np.nan
     return {key: m[key] for key in METRICS}
 
 

@@ -81,6 +81,7 @@ __all__ = [
     "notch_frequencies",
     "notch_function",
     "notch_section",
+    "tracking_notch",
     "notch_width",
     "biquads",
     "NUMPY_OPS",
@@ -160,6 +161,32 @@ def notch_width(rho, dt):
     float
     """
     return math.atan((1 - rho) / (1 + rho)) / (math.pi * dt)
+
+
+def tracking_notch(state, u, k0, rho):
+    """One sample of the notch (11) in the paper's form (12)-(13), with this sample's coefficients.
+
+    The state is the internal signal ``x = u / D(z)`` of the last two samples,
+    so coefficients that change from sample to sample (a notch that follows an
+    estimate) act on a settled state.
+
+    Parameters
+    ----------
+    state : sequence, length 2
+        ``(x(n-1), x(n-2))``.
+    u : float or array or casadi.SX
+        Input sample.
+    k0, rho : same kind as ``u``, or float
+        ``-cos(omega_n T_s)`` and the width parameter in (0, 1).
+
+    Returns
+    -------
+    new_state : list, length 2
+    y : same kind as ``u``
+    """
+    x1, x2 = state[0], state[1]
+    x = u - k0 * (1 + rho) * x1 - rho * x2  # (12)
+    return [x, x1], x + 2 * k0 * x1 + x2  # (13)
 
 
 def notch_section(k0, rho):
@@ -518,8 +545,7 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS, f_prior=None, shape=Non
     u = ops.fmin(ops.fmax(u, -lim), lim)
     y_m = ops.fmin(ops.fmax(y_m, -lim), lim)
     offset, notch_rho = (s.offset, s.notch_rho) if shape is None or s.decimate == 1 else shape
-    x = u - k0 * (1 + notch_rho) * x1 - notch_rho * x2  # (12)
-    y = x + 2 * k0 * x1 + x2  # (13)
+    (x, _), y = tracking_notch((x1, x2), u, k0, notch_rho)
     if shape is not None and s.decimate > 1:
         y = ops.where(offset > 0, y, u)
     elif s.offset == 0:

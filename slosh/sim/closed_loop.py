@@ -44,24 +44,33 @@ from slosh.gnc.autopilot import (
     pid_update,
     rate_filter_update,
 )
-from slosh.gnc.placement import ESTIMATE_ERRORS, design_placement
+from slosh.gnc.estimator import ScaleEstimator
+from slosh.gnc.placement import design_placement
 from slosh.gnc.prior import slosh_prior
 from slosh.plant import Plant
 from slosh.rk4 import rk4_step
+from slosh.vehicle.perturbation import disperse_params
 
 __all__ = ["CASES", "CHUNK", "Loop", "Flight", "FlightInputs", "Divergence", "make_loop", "flight_inputs", "case_inputs",
            "initial_state", "reference_matrices", "reference_inputs", "time_grid", "interpolate_rows", "step",
-           "step_function", "casadi_ops", "envelope", "compiled_flight", "fly_chunks", "finish", "run_cases", "run",
-           "lift_off_frequency", "slosh_pole_frequency"]
+           "step_function", "casadi_ops", "envelope",
+           "Estimation", "estimation", "step_code", "compiled_flight", "fly_chunks", "finish", "run_cases", "run",
+           "lift_off_frequency", "slosh_pole_frequency", "true_params", "PLACED"]
 
-CASES = ("rigid", "pid", "fixed", "paper", "adaptive")
+CASES = ("rigid", "pid", "fixed", "paper", "scheduled", "informed", "adaptive")
 """rigid: no slosh; pid: slosh, PID alone; fixed: PID + notch at the lift-off frequency;
 paper: PID + the paper's adaptive notch (11)-(16) as written, with the safety rules only
-(band clamp, input saturation, non-finite rejection); adaptive: PID + this project's
-adaptive notch (prefiltered decimated estimator, SNR gate, relaxation to the prior,
-placement designed for damping)."""
+(band clamp, input saturation, non-finite rejection); scheduled: PID + a notch on the
+scheduled prior, its shape placed for damping (:mod:`slosh.gnc.placement`), estimation
+off; informed: the same with the prior taken from the true plant (the limit that
+adaptation can reach); adaptive: the scheduled notch on the prior times the scale that
+:mod:`slosh.gnc.estimator` learns from the reference error."""
 
 ADAPTIVE = ("paper", "adaptive")
+"""The cases that estimate the slosh frequency."""
+
+PLACED = ("scheduled", "informed", "adaptive")
+"""The cases whose notch sits at the placement's shape on a per-step frequency (``f_prior``)."""
 
 
 def _numpy_ops(plant):
@@ -100,11 +109,11 @@ class Loop:
         Slosh modes of the plant.
     config : slosh.gnc.autopilot.LoopConfig
     notch_settings : slosh.gnc.notch.NotchSettings or None
-        Adaptive notch settings (``paper`` and ``adaptive`` cases).
+        The ``paper`` case's adaptive notch settings.
     fixed_k0, rho : float
         Fixed-notch coefficient and the notch width parameter.
     f_init : float
-        Initial estimate of the adaptive notches, Hz.
+        Initial estimate of the ``paper`` notch, Hz.
     gimbal_limit, rate_limit, omega_a, zeta_a : float
         TVC actuator: limits (rad, rad/s), natural frequency and damping.
     dt : float
@@ -117,6 +126,9 @@ class Loop:
     prior : slosh.gnc.prior.SloshPrior
         The vehicle's scheduled slosh prior, fed per step (``f_prior``); not
         compared either.
+    offset : float
+        The scenario's ``[notch] offset``, one shape for the whole flight of the
+        placed cases when it overrides the placement (``placement`` is then None).
     """
 
     case: str
@@ -136,6 +148,7 @@ class Loop:
     conditions: object = None
     placement: object = dataclasses.field(default=None, compare=False)
     prior: object = dataclasses.field(default=None, compare=False)
+    offset: float = dataclasses.field(default=1.0, compare=False)
 
     @property
     def plant(self):
@@ -145,9 +158,9 @@ class Loop:
     @property
     def n_notch(self):
         """Size of one axis' notch state (0 without a notch)."""
-        if self.case in ADAPTIVE:
+        if self.case == "paper":
             return len(notch_mod.state_names(self.notch_settings))
-        return 2 if self.case == "fixed" else 0
+        return 2 if self.case == "fixed" or self.case in PLACED else 0
 
     @property
     def state_layout(self):
@@ -162,7 +175,9 @@ class Loop:
         return (("p", self.n_p), ("theta_cmd", 1), ("gains", 3), ("gyro", 2), ("nav", 2),
                 ("phi", 25), ("gamma", 10), ("q_nom", 1), ("f_prior", 1), ("shape", 2))
 
-    OUTPUTS = ("delta_cmd_p", "delta_cmd_y", "y", "y_m", "e", "k0", "f_est", "f_notch")
+    OUTPUTS = ("delta_cmd_p", "delta_cmd_y", "y", "y_m", "e", "r", "k0", "f_est", "f_notch")
+    """``y``: the pitch notch's output; ``e = y - y_m``; ``r = u - y_m``, the reference error before the
+    notch (what the estimator reads: a notch on the line removes it from ``y``)."""
 
     def input_rows(self, name):
         """Row indices of one part of the per-step inputs.
@@ -193,11 +208,18 @@ def _size(layout):
 
 def _notch(loop, state, u, y_m, f_prior, shape, ops):
     """Returns (new state, output, K0, estimate in Hz, applied notch frequency in Hz)."""
-    if loop.case in ADAPTIVE:
-        shape = (shape[0], shape[1]) if loop.case == "adaptive" else None
-        new, y = notch_mod.notch_update(state, u, y_m, loop.notch_settings, ops, f_prior, shape)
+    if loop.case == "paper":
+        new, y = notch_mod.notch_update(state, u, y_m, loop.notch_settings, ops)
         f_est, f_notch = notch_mod.notch_frequencies(new, loop.notch_settings, ops)
-        return new, y, new[2], f_est, f_notch if shape is None else ops.where(shape[0] > 0, f_notch, 0 * f_notch)
+        return new, y, new[2], f_est, f_notch
+    if loop.case in PLACED:
+        offset, rho = shape[0], shape[1]
+        # with no filter applied the notch still runs on the estimate, so that it starts from a settled
+        # state when the placement switches it on (near 0 Hz its state would integrate u)
+        on = offset > 0
+        k0 = -ops.cos(2 * np.pi * loop.dt * f_prior * ops.where(on, offset, 1.0))
+        new, y = notch_mod.tracking_notch(state, u, k0, rho)
+        return ops.stack(new), ops.where(on, y, u), k0, f_prior, ops.where(on, offset * f_prior, 0 * f_prior)
     if loop.case == "fixed":
         y, new = notch_mod.biquads((notch_mod.notch_section(loop.fixed_k0, loop.rho),), u, [state[0], state[1]])
         f = np.arccos(-loop.fixed_k0) / (2 * np.pi * loop.dt) + 0 * u
@@ -300,7 +322,7 @@ def step(loop, state, inputs, ops):
 
     new = ops.concat([xa[:loop.n_x], act, rf_p, rf_y, notch_p, notch_y, pid_p, pid_y,
                       ops.stack([d_p, d_y]), ref_new, rf_r, pid_r, ops.stack([d_r])])
-    outputs = ops.stack([cmd[0], cmd[1], y, y_m, y - y_m, k0, f_est, f_notch])
+    outputs = ops.stack([cmd[0], cmd[1], y, y_m, y - y_m, q_f - y_m, k0, f_est, f_notch])
     return new, outputs
 
 
@@ -403,16 +425,8 @@ def make_loop(case, schedule, scenario, config, gains=None, placement=None):
     if case == "paper":
         settings = notch_mod.notch_settings(scenario.dt, rho=opts.rho, lam=opts.lam, f_min=f_min, f_max=f_max,
                                             decimate=1, source=src)
-    elif case == "adaptive":
-        common = dict(rho=opts.rho, lam=opts.lam, f_min=f_min, f_max=f_max, decimate=opts.decimate,
-                      prefilter_order=opts.prefilter_order, snr_min=opts.snr_min, relax_time=opts.relax_time,
-                      # the estimate stays within the error the placement is verified for
-                      prior_range=max(abs(e - 1) for e in ESTIMATE_ERRORS),
-                      est_width=min(notch_mod.notch_width(opts.rho, scenario.dt), (f_max - f_min) / 4), source=src)
-        settings = notch_mod.notch_settings(scenario.dt, **common)  # validated before the design's work
-        if opts.offset is not None:  # the scenario's override: one shape for the whole flight
-            settings = notch_mod.notch_settings(scenario.dt, offset=opts.offset, notch_rho=opts.rho, **common)
-        else:
+    elif case in PLACED:
+        if opts.offset is None:  # else the scenario's override: one shape for the whole flight
             if placement is None:
                 if gains is None:
                     from slosh.gnc.design import design
@@ -432,7 +446,7 @@ def make_loop(case, schedule, scenario, config, gains=None, placement=None):
                 f_init=float(f_init), gimbal_limit=v.actuator.gimbal_limit, rate_limit=v.actuator.rate_limit,
                 omega_a=v.actuator.natural_frequency, zeta_a=v.actuator.damping, dt=scenario.dt,
                 conditions=schedule.flown_conditions() if scenario.flight_conditions == "flown" else None,
-                placement=shape, prior=prior)
+                placement=shape, prior=prior, offset=1.0 if opts.offset is None else opts.offset)
 
 
 def lift_off_frequency(schedule):
@@ -492,14 +506,38 @@ def interpolate_rows(t, grid, values):
     return values[..., i] * (1 - w) + values[..., i + 1] * w
 
 
-def slosh_pole_frequency(schedule, t):
-    """Frequency of each slosh pole of the pitch model along ``t``, Hz.
+def true_params(schedule, t, truth):
+    """The flown plant's parameters at times ``t``: the schedule's, with the scenario's ``[truth]`` applied.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+    t : ndarray, shape ``(N,)``
+    truth : dict
+        ``{name: value}`` in the vocabulary of :mod:`slosh.vehicle.perturbation`
+        (empty: the plant is the model).
+
+    Returns
+    -------
+    ndarray, shape ``(n_p, N)``
+    """
+    p = schedule.params(t)
+    if not truth:
+        return p
+    return disperse_params(p, schedule.param_names, truth, schedule.vehicle.wind, schedule.altitude(t),
+                           schedule.accel(t))
+
+
+def slosh_pole_frequency(schedule, t, truth=None):
+    """Frequency of each slosh pole of the flown plant's pitch model along ``t``, Hz.
 
     Parameters
     ----------
     schedule : slosh.vehicle.schedule.Schedule
     t : ndarray, shape ``(N,)``
         Flight times, s.
+    truth : dict, optional
+        The scenario's ``[truth]`` (:func:`true_params`).
 
     Returns
     -------
@@ -509,7 +547,7 @@ def slosh_pole_frequency(schedule, t):
     from slosh.gnc.linear import slosh_modes
 
     grid = time_grid(t, FREQUENCY_GRID_S)
-    f, _ = slosh_modes(schedule.params(grid), schedule.axial_air_speed(grid), schedule.modes)
+    f, _ = slosh_modes(true_params(schedule, grid, truth), schedule.axial_air_speed(grid), schedule.modes)
     return interpolate_rows(t, grid, f.T)
 
 
@@ -569,7 +607,7 @@ def flight_inputs(schedule, scenario, loop, gains, t_end):
     """
     dt = scenario.dt
     t = np.arange(0, int(round((t_end - schedule.t_start) / dt))) * dt + schedule.t_start
-    p = schedule.params(t)
+    p = true_params(schedule, t, scenario.truth)
     theta = schedule.theta(t)
     kp, ki_dt, kd = gains.pid_gains(t)
     rng = np.random.default_rng(scenario.seed)
@@ -580,11 +618,11 @@ def flight_inputs(schedule, scenario, loop, gains, t_end):
     f_prior = loop.prior.at(t)
     inputs = np.vstack([p, theta, kp, ki_dt, kd, gyro, nav, reference_inputs(schedule, t, loop), q_nom, f_prior,
                         _shape_rows(loop, t)])
-    return FlightInputs(t=t, inputs=inputs, slosh_frequency=slosh_pole_frequency(schedule, t))
+    return FlightInputs(t=t, inputs=inputs, slosh_frequency=slosh_pole_frequency(schedule, t, scenario.truth))
 
 
 def case_inputs(fi, loop):
-    """The inputs one case flies: ``rigid`` has its slosh masses removed, ``adaptive`` its own notch shape.
+    """The inputs one case flies: ``rigid`` has its slosh masses removed, the placed cases their notch shape.
 
     Parameters
     ----------
@@ -596,15 +634,18 @@ def case_inputs(fi, loop):
     -------
     FlightInputs
         ``fi`` itself, or a copy: for ``rigid`` with every ``m_s`` scaled by
-        1e-6, for ``adaptive`` with the ``shape`` rows of its placement.
+        1e-6, for the placed cases with the ``shape`` rows of their placement,
+        for ``informed`` with ``f_prior`` the true plant's lowest slosh pole.
     """
-    if loop.case not in ("rigid", "adaptive"):
+    if loop.case not in ("rigid",) + PLACED:
         return fi
     inputs = fi.inputs.copy()
     if loop.case == "rigid":
         inputs[loop.input_rows("p")[loop.plant.index("m_s")]] *= 1e-6  # slosh masses removed
     else:
         inputs[loop.input_rows("shape")] = _shape_rows(loop, fi.t)
+    if loop.case == "informed":  # the prior of the true plant: its lowest slosh pole
+        inputs[loop.input_rows("f_prior")] = fi.slosh_frequency.min(axis=0)
     return FlightInputs(t=fi.t, inputs=inputs, slosh_frequency=fi.slosh_frequency)
 
 
@@ -612,8 +653,7 @@ def _shape_rows(loop, t):
     """The ``shape`` input rows, ``(2, N)``: the adaptive notch's (offset, rho), scheduled or the scenario's."""
     if loop.placement is not None:
         return np.vstack(loop.placement.at(t))
-    s = loop.notch_settings
-    return np.vstack([np.full(t.size, s.offset if s else 1.0), np.full(t.size, s.notch_rho if s else loop.rho)])
+    return np.vstack([np.full(t.size, loop.offset), np.full(t.size, loop.rho)])
 
 
 def initial_state(loop, schedule, scenario):
@@ -635,9 +675,8 @@ def initial_state(loop, schedule, scenario):
     x = np.zeros(loop.n_x)
     ix = loop.plant.index
     x[ix("q_w")], x[ix("q_y")] = np.cos(theta0 / 2), np.sin(theta0 / 2)  # pitched by theta0 about y
-    if loop.case in ADAPTIVE:
-        notch0 = notch_mod.initial_state(loop.notch_settings, loop.f_init,
-                                         float(loop.prior.at([schedule.t_start])[0]))
+    if loop.case == "paper":
+        notch0 = notch_mod.initial_state(loop.notch_settings, loop.f_init)
     else:
         notch0 = np.zeros(loop.n_notch)
     parts = [x, np.zeros(4), initial_rate_filter_state(loop.config), initial_rate_filter_state(loop.config),
@@ -764,7 +803,69 @@ def compiled_flight(loop, plant, width=1):
     return _compiled_flight(loop, plant.modes, int(width))
 
 
-def fly_chunks(function, x0, inputs, progress=None, out=None):
+@dataclass
+class Estimation:
+    """The link between a batch's chunk loop and its :class:`slosh.gnc.estimator.ScaleEstimator`.
+
+    Attributes
+    ----------
+    estimator : slosh.gnc.estimator.ScaleEstimator
+    row : int
+        The ``f_prior`` row of the per-step inputs, which the scale multiplies.
+    adapts : ndarray of bool, shape ``(B,)``
+        Which flights of the batch adapt (the ``scheduled`` and ``informed``
+        cases fly the same step code beside them, unscaled).
+    """
+
+    estimator: object
+    row: int
+    adapts: np.ndarray
+
+    def scale(self, k, outputs):
+        """The scale of the steps from ``k`` on, from the outputs of the steps before.
+
+        Parameters
+        ----------
+        k : int
+            Steps flown.
+        outputs : ndarray, shape ``(B, N, len(Loop.OUTPUTS))``
+            The outputs so far (steps ``0 .. k - 1`` are read).
+
+        Returns
+        -------
+        ndarray, shape ``(B,)``
+        """
+        if k == 0:
+            scale = self.estimator.scale
+        else:
+            span = min(k, self.estimator.window * self.estimator.block + CHUNK)
+            scale = self.estimator.update(k, outputs[:, k - span:k, Loop.OUTPUTS.index("r")])
+        return np.where(self.adapts, scale, 1.0)
+
+
+def estimation(loops, t):
+    """The estimation of a batch of flights, or None if none of them adapts.
+
+    Parameters
+    ----------
+    loops : sequence of Loop, length ``B``
+        The loops of the batch (one step code); the ``adaptive`` ones adapt.
+    t : ndarray, shape ``(N,)``
+        Step times, s.
+
+    Returns
+    -------
+    Estimation or None
+    """
+    adapts = np.array([loop.case == "adaptive" for loop in loops])
+    if not adapts.any():
+        return None
+    loop = loops[int(np.argmax(adapts))]
+    return Estimation(ScaleEstimator(loop.prior.poles(t), loop.dt, len(loops)), int(loop.input_rows("f_prior")[0]),
+                      adapts)
+
+
+def fly_chunks(function, x0, inputs, progress=None, out=None, estimator=None):
     """Fly ``B`` flights through a :func:`compiled_flight` function, chunk by chunk.
 
     The one chunk loop of the project (single flights and Monte Carlo batches): the
@@ -784,6 +885,9 @@ def fly_chunks(function, x0, inputs, progress=None, out=None):
     out : tuple of ndarray, optional
         ``(states, outputs)`` arrays of the shapes returned, to write into (a
         Monte Carlo worker reuses them from chunk to chunk).
+    estimator : Estimation, optional
+        The ``adaptive`` case's estimator: before each chunk it reads the
+        reference error flown so far and scales the chunk's ``f_prior`` rows.
 
     Returns
     -------
@@ -808,6 +912,8 @@ def fly_chunks(function, x0, inputs, progress=None, out=None):
         m = min(CHUNK, n - k)
         arg[:, :m] = inputs[:, k:k + m]
         arg[:, m:] = inputs[:, n - 1:n]  # the last chunk is padded with the last step's inputs
+        if estimator is not None:
+            arg[:, :, estimator.row] *= estimator.scale(k, outputs)[:, None]
         states[:, k] = state
         evaluate()
         states[:, k + 1:k + m] = xs[:, :m - 1]
@@ -904,14 +1010,21 @@ def finish(loop, plant, fi, states, outputs):
                   slosh_frequency=fi.slosh_frequency[:, :end], loop=loop, divergence=None if hit is None else hit[1])
 
 
-def _numpy_flight(loop, plant, x0, inputs, progress):
+def _numpy_flight(loop, plant, x0, inputs, progress, estimator=None):
     n = inputs.shape[1]
     states = np.full((x0.size, n), np.nan)
     outputs = np.full((len(Loop.OUTPUTS), n), np.nan)
     ops, state = _numpy_ops(plant), x0
+    factor = 1.0
     for k in range(n):
+        if estimator is not None and k % CHUNK == 0:  # the compiled path's chunks
+            factor = estimator.scale(k, outputs.T[None])[0]
+        column = inputs[:, k]
+        if estimator is not None:
+            column = column.copy()
+            column[estimator.row] *= factor
         states[:, k] = state
-        state, outputs[:, k] = step(loop, state, inputs[:, k], ops)
+        state, outputs[:, k] = step(loop, state, column, ops)
         if progress and k % CHUNK == 0:
             progress((k + 1) / n)
         if not np.all(np.isfinite(state)):
@@ -959,26 +1072,41 @@ def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_en
             fi = case_inputs(shared, loop)
             report = (lambda f, c=loop.case: progress(c, f)) if progress else None
             states, outputs = _numpy_flight(loop, schedule.plant, initial_state(loop, schedule, scenario),
-                                            fi.inputs, report)
+                                            fi.inputs, report, estimation([loop], fi.t))
             flights[loop.case] = finish(loop, schedule.plant, fi, states, outputs)
         return flights
     groups = {}  # cases that run the same step code fly as one batch
     for loop in loops:
-        groups.setdefault(_step_code(loop), []).append(loop)
+        groups.setdefault(step_code(loop), []).append(loop)
     for code, members in groups.items():
         fis = [case_inputs(shared, loop) for loop in members]
         report = (lambda f, m=members: [progress(loop.case, f) for loop in m]) if progress else None
         states, outputs = fly_chunks(compiled_flight(code, schedule.plant, len(members)),
                                      np.stack([initial_state(loop, schedule, scenario) for loop in members]),
-                                     np.stack([fi.inputs.T for fi in fis]), report)
+                                     np.stack([fi.inputs.T for fi in fis]), report,
+                                     estimator=estimation(members, shared.t))
         for b, (loop, fi) in enumerate(zip(members, fis)):
             flights[loop.case] = finish(loop, schedule.plant, fi, states[b].T, outputs[b].T)
     return {case: flights[case] for case in cases}
 
 
-def _step_code(loop):
-    """The loop whose compiled step a case runs: ``rigid`` is ``pid``'s step (its inputs differ)."""
-    return dataclasses.replace(loop, case="pid") if loop.case == "rigid" else loop
+def step_code(loop):
+    """The loop whose compiled step a case runs.
+
+    ``rigid`` runs ``pid``'s step and the placed cases run ``scheduled``'s:
+    they differ in their inputs only, so they share one compiled function.
+
+    Parameters
+    ----------
+    loop : Loop
+
+    Returns
+    -------
+    Loop
+    """
+    if loop.case == "rigid":
+        return dataclasses.replace(loop, case="pid")
+    return dataclasses.replace(loop, case="scheduled") if loop.case in PLACED else loop
 
 
 def run(schedule, scenario, case, gains, config, backend="compiled", t_end=None, progress=None, placement=None):

@@ -7,6 +7,13 @@
   Its *quasi-static* part, the potential energy of the displacement's 4 s
   running mean (the slosh masses held off-centre by the lateral load of the
   wind), is the floor that no filter in the rate path moves.
+* **Visibility** of the slosh, from what was flown and the true plant alone,
+  not from what the estimator believes: a slosh line is visible at ``t`` when
+  the spectrum of the reference error ``r = u - y_m`` over ``[t - 10 s, t]``
+  (one Hann-windowed segment, :func:`scipy.signal.welch`) has a peak within 5 %
+  of a true slosh pole that stands at least 10 times above the median power
+  density of the band from 0.6 times the lowest to 1.4 times the highest true
+  pole. Evaluated every second.
 * **Actuator slosh-band RMS**: the RMS of a signal inside ``+-20 %`` of each
   mode's true slosh frequency (the union over modes), over Hann-windowed
   segments of a spectrogram (:func:`scipy.signal.spectrogram`, linear
@@ -20,7 +27,11 @@ from scipy import signal as sps
 from threadpoolctl import ThreadpoolController
 
 __all__ = ["slosh_energy", "running_mean", "energy_db", "QUASI_STATIC_S", "slosh_band_rms", "db", "estimator_accuracy",
-           "within", "WINDOW_S", "HOP_S"]
+           "within", "WINDOW_S", "HOP_S", "visibility", "VISIBLE_WINDOW_S", "VISIBLE_RATIO", "VISIBLE_TOLERANCE"]
+
+VISIBLE_WINDOW_S = 10.0  # s: the spectrum that says whether a slosh line is visible
+VISIBLE_RATIO = 10.0  # a visible line stands this many times above the band's median power density
+VISIBLE_TOLERANCE = 0.05  # and lies this close to a true slosh pole
 
 WINDOW_S = 8.0  # s: resolves 0.125 Hz, a sixth of the band at 0.7 Hz
 QUASI_STATIC_S = 4.0  # s: several periods of the slosh (0.5-1.5 Hz), short against the wind's change
@@ -190,3 +201,46 @@ def estimator_accuracy(t, f_est, slosh_frequency, t_excited, tolerance=0.03, hol
         k = int(held[0])
         return float(t[k] - t_excited), float(100 * np.median(err[k:]))
     return float("nan"), float("nan")
+
+
+def visibility(t, reference_error, slosh_frequency, step_s=1.0):
+    """When a slosh line is visible in the reference error (module docstring).
+
+    Parameters
+    ----------
+    t : ndarray, shape ``(N,)``
+        Step times, s (uniform).
+    reference_error : ndarray, shape ``(N,)``
+        ``r = u - y_m`` as flown.
+    slosh_frequency : ndarray, shape ``(modes, N)``
+        The true plant's slosh poles, Hz.
+    step_s : float
+        Spacing of the tests, s.
+
+    Returns
+    -------
+    dict
+        ``t`` (test times, ``(M,)``), ``visible`` (bool, ``(M,)``), ``first_s``
+        (the first visible time, NaN if never) and ``share`` (the share of the
+        tests that see a line; NaN without a test).
+    """
+    dt = t[1] - t[0] if t.size > 1 else 1.0
+    n = int(round(VISIBLE_WINDOW_S / dt))
+    ends = np.arange(n, t.size + 1, max(1, int(round(step_s / dt))))
+    if ends.size == 0:
+        return {"t": np.empty(0), "visible": np.zeros(0, bool), "first_s": float("nan"), "share": float("nan")}
+    r = np.nan_to_num(np.asarray(reference_error, float))
+    segments = np.lib.stride_tricks.sliding_window_view(r, n)[ends - n]
+    freq, psd = sps.welch(segments, fs=1 / dt, window="hann", nperseg=n, axis=-1)
+    poles = np.asarray(slosh_frequency, float)[:, ends - 1].T  # (M, modes)
+    lo, hi = 0.6 * poles.min(axis=1), 1.4 * poles.max(axis=1)
+    band = (freq[None, :] >= lo[:, None]) & (freq[None, :] <= hi[:, None])
+    floor = np.array([np.median(p[b]) if b.any() else np.nan for p, b in zip(psd, band)])
+    near = (np.abs(freq[None, :, None] / poles[:, None, :] - 1) <= VISIBLE_TOLERANCE).any(axis=2) & band
+    # a peak: a local maximum of the spectrum
+    peak = np.zeros_like(near)
+    peak[:, 1:-1] = (psd[:, 1:-1] >= psd[:, :-2]) & (psd[:, 1:-1] >= psd[:, 2:])
+    visible = (near & peak & (psd >= VISIBLE_RATIO * floor[:, None])).any(axis=1)
+    times = t[ends - 1]
+    return {"t": times, "visible": visible, "first_s": float(times[np.argmax(visible)]) if visible.any() else
+            float("nan"), "share": float(np.mean(visible))}

@@ -38,38 +38,41 @@ class NotchOptions:
     ``f_min``, ``f_max`` and ``f_init`` of ``None`` come from the schedule's slosh
     poles (:mod:`slosh.gnc.prior`), ``offset`` from the placement design
     (:mod:`slosh.gnc.placement`) and ``fixed`` is the lift-off slosh frequency.
-    Frequencies in Hz, ``relax_time`` in s; see :func:`slosh.gnc.notch.notch_settings`.
+    Frequencies in Hz; see :func:`slosh.gnc.notch.notch_settings`.
 
     Attributes
     ----------
-    rho, lam : float
-        Notch width parameter and forgetting factor.
-    f_min, f_max : float or None
-        Band of the estimate, Hz.
-    decimate, prefilter_order : int
-        Estimator decimation and Butterworth order of its band-pass.
-    snr_min : float
-        Signal-to-noise gate of the adaptation.
-    relax_time : float
-        Time constant of the relaxation toward the prior, s.
+    rho : float
+        Notch width parameter (every notch; the placed cases' where no placement
+        is designed).
+    lam : float
+        Forgetting factor of the ``paper`` estimator.
+    f_min, f_max, f_init : float or None
+        Band and initial estimate of the ``paper`` estimator, Hz.
     offset : float or None
-        Applied notch frequency over the estimate (0: no filter).
-    f_init, fixed : float or None
-        Initial estimate and fixed-notch frequency, Hz.
+        One notch shape for the whole flight of the placed cases (notch frequency
+        over the estimate, 0: no filter) instead of the designed placement.
+    fixed : float or None
+        The fixed notch's frequency, Hz.
     """
 
     rho: float = 0.98
     lam: float = 0.995
     f_min: float | None = None
     f_max: float | None = None
-    decimate: int = 2
-    prefilter_order: int = 4
-    snr_min: float = 3.0
-    relax_time: float = 3.0
     offset: float | None = None
     f_init: float | None = None
     fixed: float | None = None
 
+
+#: ``[truth]`` keys: name -> (low, high, why). Each also exists per mode (``slosh_frequency2``).
+TRUTH = {
+    "slosh_frequency": (0.5, 2.0, "a scale on the tank's SP-106 frequency: beyond a factor of 2 the tank is "
+                                  "another tank"),
+    "slosh_mass": (0.0, 3.0, "a scale on the slosh mass: up to three times the model's, never negative"),
+    "slosh_damping": (0.0, 20.0, "a scale on the damping ratio: 20 times a bare tank's 0.005 is a baffled one"),
+    "x_s": (-5.0, 5.0, "an offset of the slosh mass's station, m: within the tank's length"),
+}
 
 @dataclass(frozen=True)
 class Scenario:
@@ -94,6 +97,11 @@ class Scenario:
     flight_conditions : {"nominal", "flown"}
         Where density, wind and aerodynamic coefficients come from: the nominal
         trajectory, or the flown state (``Schedule.flown_conditions``).
+    truth : dict
+        ``[truth]``: how the flown plant differs from the vehicle file the
+        autopilot, the notch's prior and its placement are designed from,
+        ``{name: value}`` in the vocabulary of :mod:`slosh.vehicle.perturbation`
+        (:data:`TRUTH`); empty when the model is right.
     """
 
     name: str
@@ -106,6 +114,7 @@ class Scenario:
     autopilot: dict
     notch: NotchOptions
     flight_conditions: str = "nominal"
+    truth: dict = dataclasses.field(default_factory=dict)
 
 
 def load_scenario(scenario):
@@ -252,7 +261,7 @@ def loads_scenario(text, label, name):
     data = parse_toml(text, label)
     top = TableReader(label, "", data, ("vehicle",),
                   ("description", "simulation", "autopilot", "notch", "pitch_program", "wind",
-                   "dispersions", "montecarlo"))
+                   "dispersions", "montecarlo", "truth"))
     vehicle = load(top.string("vehicle"))
     overrides = {}
     if top.has("pitch_program"):
@@ -306,14 +315,12 @@ def loads_scenario(text, label, name):
         for key in keys:
             if not n.has(key):
                 continue
-            if key in ("decimate", "prefilter_order"):
-                values[key] = n.integer(key, 1)
-            elif key == "rho":
+            if key == "rho":
                 values[key] = n.number(key, gt=0, lt=1)
             elif key == "lam":
                 values[key] = n.number(key, gt=0, le=1)
-            elif key in ("snr_min", "offset"):
-                values[key] = n.number(key, ge=0)
+            elif key == "offset":
+                values[key] = n.number(key, ge=0, le=1.5)
             else:
                 values[key] = n.number(key, gt=0)
             if key in ("f_min", "f_max", "f_init", "fixed") and not values[key] < nyquist:
@@ -326,5 +333,19 @@ def loads_scenario(text, label, name):
             if (lo is not None and notch.f_init < lo) or (hi is not None and notch.f_init > hi):
                 n.fail("f_init", f"must be inside the band [{lo if lo is not None else 'prior'}, "
                                  f"{hi if hi is not None else 'prior'}] Hz")
+    truth = _truth(top, vehicle) if top.has("truth") else {}
     return Scenario(name=name, source=label, vehicle=vehicle, dt=dt, t_end=t_end, seed=seed,
-                    nav_noise=nav_noise, autopilot=autopilot, notch=notch, flight_conditions=conditions)
+                    nav_noise=nav_noise, autopilot=autopilot, notch=notch, flight_conditions=conditions, truth=truth)
+
+
+def _truth(top, vehicle):
+    """The ``[truth]`` table, validated against :data:`TRUTH` and the vehicle's mode count."""
+    modes = sum(t.modes for t in vehicle.tanks) if vehicle.form == "physical" else len(vehicle.lumped.modes)
+    names = tuple(TRUTH) + tuple(f"{k}{i}" for k in TRUTH for i in range(1, modes + 1))
+    reader = top.child("truth", (), names)
+    values = {}
+    for name in names:
+        if reader.has(name):
+            low, high, _ = TRUTH[re.sub(r"\d+$", "", name)]
+            values[name] = reader.number(name, ge=low, le=high)
+    return values

@@ -20,7 +20,7 @@ from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import rigid_margins, slosh_dampings
 from slosh.output import write_folder
 from slosh.plant import Plant
-from slosh.sim.closed_loop import ADAPTIVE, CASES, Loop, run_cases
+from slosh.sim.closed_loop import CASES, PLACED, Loop, run_cases, true_params
 from slosh.sim.metrics import (
     QUASI_STATIC_S,
     db,
@@ -29,16 +29,19 @@ from slosh.sim.metrics import (
     running_mean,
     slosh_band_rms,
     slosh_energy,
+    visibility,
     within,
 )
 from slosh.vehicle.schedule import Schedule
 
-__all__ = ["Simulation", "simulate", "flight_metrics", "first_excitation", "summary", "write", "timeseries",
+__all__ = ["Simulation", "simulate", "flight_metrics", "flight_visibility", "within_once_visible",
+           "first_excitation", "summary", "write", "timeseries",
            "write_timeseries"]
 
 EXCITATION_M = 1e-3  # slosh displacement that counts as the first excitation
 SEGMENTS = 5  # flight segments of the energy reductions
-WITHIN_AFTER_S = 20.0  # the estimate's share within 10 % of a mode is counted from here
+WITHIN_AFTER_S = 20.0  # the estimate's shares within 3 % and 10 % of a true pole are counted from here
+ESTIMATED = ("paper",) + PLACED  # the cases with a frequency estimate (the placed cases' is their prior)
 
 
 @dataclass
@@ -112,9 +115,12 @@ def flight_metrics(flight, modes, first_excitation_s=None, params=None):
         ``delta_cmd_p``; NaN without one 8 s window), ``reference_error_rms``,
         ``slosh_energy_db`` (mean slosh mechanical energy, dB re 1 J),
         ``frequency_error_pct``, ``convergence_time_s``,
-        ``within_10pct_after_20s`` (NaN unless measured), ``gate_open_share``
-        (the share of the flight in which the pitch estimator adapts; NaN but for
-        an adaptive case), ``t_end_s``.
+        ``within_10pct_after_20s``, ``within_3pct_after_20s`` (the estimate's share
+        of the flight after 20 s within 10 % and 3 % of a true pole; NaN unless
+        measured), ``gate_open_share`` (the share of the flight in which the
+        ``paper`` estimator adapts; NaN for the other cases), ``t_end_s``.
+        Every frequency measure is against ``flight.slosh_frequency``, the flown
+        plant's poles.
     """
     t = flight.t
     act = flight.part("act")
@@ -123,14 +129,15 @@ def flight_metrics(flight, modes, first_excitation_s=None, params=None):
     e, de = x[plant.index("e")], x[plant.index("de")]
     with np.errstate(divide="ignore", invalid="ignore"):
         band = db(slosh_band_rms(t, flight.output("delta_cmd_p"), flight.slosh_frequency)) if t.size > 1 else np.nan
-    conv = err = share = float("nan")
+    conv = err = share = share3 = float("nan")
     gate = float(np.mean(gate_open(flight.part("notch_p"), flight.loop.notch_settings))) \
-        if flight.case in ADAPTIVE else float("nan")
-    if flight.case in ADAPTIVE and first_excitation_s is not None and t.size > 1:
+        if flight.case == "paper" else float("nan")
+    if flight.case in ESTIMATED and first_excitation_s is not None and t.size > 1:
         conv, err = estimator_accuracy(t, flight.output("f_est"), flight.slosh_frequency, first_excitation_s)
         late = t >= t[0] + WITHIN_AFTER_S
         if late.any():
             share = float(np.mean(within(flight.output("f_est")[late], flight.slosh_frequency[:, late], 0.10)))
+            share3 = float(np.mean(within(flight.output("f_est")[late], flight.slosh_frequency[:, late], 0.03)))
     energy = float("nan")
     if params is not None:
         p = params[:, :t.size]
@@ -141,7 +148,44 @@ def flight_metrics(flight, modes, first_excitation_s=None, params=None):
             "max_delta_rate_deg_s": float(np.degrees(np.abs(act[[1, 3]]).max())), "delta_band_rms_db": band,
             "reference_error_rms": float(np.sqrt(np.mean(flight.output("e") ** 2))),
             "slosh_energy_db": energy, "frequency_error_pct": err, "convergence_time_s": conv,
-            "within_10pct_after_20s": share, "gate_open_share": gate, "t_end_s": float(t[-1])}
+            "within_10pct_after_20s": share, "within_3pct_after_20s": share3, "gate_open_share": gate,
+            "t_end_s": float(t[-1])}
+
+
+def flight_visibility(flight):
+    """:func:`slosh.sim.metrics.visibility` of a flight's reference error against its true poles.
+
+    Parameters
+    ----------
+    flight : slosh.sim.closed_loop.Flight
+
+    Returns
+    -------
+    dict
+    """
+    return visibility(flight.t, flight.output("r"), flight.slosh_frequency)
+
+
+def within_once_visible(flight, visible, tolerance):
+    """The share of the flight from the first visible line on with the estimate within ``tolerance`` of a true pole.
+
+    Parameters
+    ----------
+    flight : slosh.sim.closed_loop.Flight
+    visible : dict
+        :func:`flight_visibility` (of the flight itself, or of the case whose signals define it).
+    tolerance : float
+        Relative.
+
+    Returns
+    -------
+    float
+        NaN if the slosh is never visible.
+    """
+    if not np.isfinite(visible["first_s"]):
+        return float("nan")
+    late = flight.t >= visible["first_s"]
+    return float(np.mean(within(flight.output("f_est")[late], flight.slosh_frequency[:, late], tolerance)))
 
 
 def first_excitation(flight, modes):
@@ -164,10 +208,10 @@ def first_excitation(flight, modes):
 
 
 def _energy(sim, flight):
-    """Slosh energy history of a flight with the scheduled masses (as flown) and frequencies, and its
-    quasi-static part, J."""
+    """Slosh energy history of a flight with the flown plant's masses and frequencies, and its quasi-static
+    part, J."""
     ix = sim.schedule.plant.index
-    p = sim.schedule.params(flight.t)
+    p = true_params(sim.schedule, flight.t, sim.scenario.truth)
     mass = p[ix("m_s")] * (1e-6 if flight.case == "rigid" else 1.0)
     omega_y, omega_z = p[ix("omega_y")], p[ix("omega_z")]
     x = flight.part("x")
@@ -218,13 +262,21 @@ def summary(sim):
                             for c in ("pid", "fixed", "paper")}})
     t_x = first_excitation(f["pid"], modes)
     metrics = {case: flight_metrics(fl, modes, t_x) for case, fl in f.items()}
-    estimates = {case: {"convergence_time_s": metrics[case]["convergence_time_s"],
-                        "median_error_pct": metrics[case]["frequency_error_pct"],
-                        # NaN: the flight ended before 20 s (JSON has no NaN)
-                        "within_10pct_after_20s": None if np.isnan(metrics[case]["within_10pct_after_20s"])
-                        else metrics[case]["within_10pct_after_20s"],
-                        "gate_open_share": metrics[case]["gate_open_share"]}
-                 for case in ADAPTIVE}
+    def finite(v):  # NaN: not measured (a flight shorter than 20 s; JSON has no NaN)
+        return None if not np.isfinite(v) else float(v)
+
+    visible = flight_visibility(f["adaptive"])
+    estimates = {case: {"convergence_time_s": finite(metrics[case]["convergence_time_s"]),
+                        "median_error_pct": finite(metrics[case]["frequency_error_pct"]),
+                        "within_10pct_after_20s": finite(metrics[case]["within_10pct_after_20s"]),
+                        "within_3pct_after_20s": finite(metrics[case]["within_3pct_after_20s"]),
+                        "within_5pct_once_visible": finite(within_once_visible(f[case], visible, 0.05)),
+                        "gate_open_share": finite(metrics[case]["gate_open_share"])}
+                 for case in ESTIMATED}
+    estimates["adaptive"] |= {"first_visible_s": finite(visible["first_s"]),
+                              "visible_share": finite(visible["share"]),
+                              "adaptation_gain_db": energy["scheduled"] - energy["adaptive"],
+                              "adaptation_limit_db": energy["scheduled"] - energy["informed"]}
     times = sim.gains.t
     margins = sim.gains.margins or rigid_margins(sim.schedule, sim.gains, sim.config, times)
     rho = sim.scenario.notch.rho
@@ -232,8 +284,7 @@ def summary(sim):
     fixed_hz = float(np.arccos(-loops["fixed"].fixed_k0) / (2 * np.pi * sim.scenario.dt))
     prior = slosh_prior(sim.schedule)
     placement = loops["adaptive"].placement
-    ad = loops["adaptive"].notch_settings
-    offset, width = placement.at(times) if placement else (np.full(times.size, ad.offset), ad.notch_rho)
+    offset, width = placement.at(times) if placement else (np.full(times.size, loops["adaptive"].offset), rho)
     ideal = {
         "pid": {"notch": None, "rho": rho},
         "fixed": {"notch": fixed_hz, "rho": rho},
@@ -300,7 +351,7 @@ def summary(sim):
         },
         "slosh_damping": {case: float(np.nanmin(d.damping[before])) for case, d in damping.items()},
         "slosh_damping_flown": flown_report,
-        "notch": {"band_hz": [ad.f_min, ad.f_max], "f_init_hz": loops["adaptive"].f_init, "t_s": [float(t) for t in times],
+        "notch": {"band_hz": [prior.f_min, prior.f_max], "f_init_hz": prior.f_init, "t_s": [float(t) for t in times],
                   "offset": [float(o) for o in offset],
                   "pole": [int(j) for j in placement.pole(times)] if placement else [0] * times.size,
                   "notch_rho": [float(w) for w in np.broadcast_to(width, times.shape)],

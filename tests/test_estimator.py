@@ -1,0 +1,78 @@
+"""The slosh estimator on signals whose answer is known: a line at a known scale, a hump, a burst, noise."""
+
+import numpy as np
+import pytest
+
+from slosh.gnc.estimator import CONFIRM, WINDOW_S, ScaleEstimator
+
+DT = 0.01
+T = np.arange(0, 120, DT)
+PRIOR = np.vstack([0.7 + 0.3 * T / T[-1], 0.8 + 0.4 * T / T[-1]])  # two scheduled poles, drifting as tanks drain
+
+
+def phase(f):
+    return 2 * np.pi * np.cumsum(f) * DT
+
+
+def fly(signal, estimator=None):
+    """Feed ``signal`` chunk by chunk as the closed loop does; the scale after each update."""
+    est = estimator or ScaleEstimator(PRIOR, DT, 1)
+    history = []
+    for k in range(100, T.size + 1, 100):
+        history.append(float(est.update(k, signal[None, :k])[0]))
+    return np.array(history), est
+
+
+def tone(scale, pole=0, amplitude=1.0, start=0.0, stop=np.inf):
+    on = (T >= start) & (T < stop)
+    return amplitude * np.sin(scale * phase(PRIOR[pole])) * on
+
+
+def noise(seed=0, sigma=1.0):
+    return np.random.default_rng(seed).normal(scale=sigma, size=T.size)
+
+
+@pytest.mark.parametrize("scale", [1.3, 0.7, 1.12, 0.88])
+def test_a_line_at_a_scale_of_one_pole_is_acquired_and_followed(scale):
+    """A drifting line at ``scale`` times the one scheduled pole, in white noise: the estimate is that scale."""
+    one = ScaleEstimator(PRIOR[:1], DT, 1)
+    history, _ = fly(tone(scale, amplitude=0.3) + noise(), one)
+    t = np.arange(1, history.size + 1)
+    acquired = t[np.argmax(np.abs(history / scale - 1) < 0.03)]
+    # the window fills in 20 s; then three updates confirm a new line
+    assert acquired <= WINDOW_S + CONFIRM + 2
+    assert np.all(np.abs(history[t >= acquired] / scale - 1) < 0.02)
+
+
+@pytest.mark.parametrize("scale, pole", [(1.3, 0), (0.7, 0), (1.25, 1), (0.65, 1)])
+def test_with_two_poles_one_of_the_estimated_poles_sits_on_the_line(scale, pole):
+    """One line cannot say which tank it is: the scale puts one of the scheduled poles on it, and stays."""
+    history, _ = fly(tone(scale, pole, amplitude=0.3) + noise())
+    line = scale * PRIOR[pole][99::100]
+    error = np.min(np.abs(history[None, :] * PRIOR[:, 99::100] / line - 1), axis=0)
+    assert np.all(error[WINDOW_S.__int__() + CONFIRM + 2:] < 0.03)
+
+
+def test_a_line_near_the_prior_is_followed_at_once():
+    history, _ = fly(tone(1.03, amplitude=0.3) + noise())
+    assert abs(history[25] - 1.03) < 0.005
+
+
+def test_white_noise_alone_leaves_the_prior():
+    history, _ = fly(noise(3))
+    assert np.all(history == 1.0)
+
+
+def test_the_scale_depends_on_the_past_only_and_not_on_the_batch():
+    """Causal: the scale after step k is the same whatever follows; a flight's scale is its own in a batch."""
+    base = tone(1.3, amplitude=0.3) + noise(8)
+    changed = base.copy()
+    changed[6000:] = noise(9)[6000:]
+    a, _ = fly(base)
+    b, _ = fly(changed)
+    np.testing.assert_array_equal(a[:60], b[:60])
+    batch = ScaleEstimator(PRIOR, DT, 2)
+    both = np.vstack([base, noise(3)])
+    scales = [batch.update(k, both[:, :k]).copy() for k in range(100, T.size + 1, 100)]
+    np.testing.assert_allclose(np.array(scales)[:, 0], a, rtol=1e-12)  # the batch's matrix product rounds alike
+    np.testing.assert_array_equal(np.array(scales)[:, 1], 1.0)
