@@ -4,9 +4,14 @@ A vehicle is a TOML file in ``vehicles/`` (a name such as ``default``) or any
 path. Two forms exist, told apart by the top-level key ``form``:
 
 - ``"physical"``: structure, cylindrical propellant tanks, engine, aerodynamics;
-  mass properties and slosh parameters are computed from them.
+  mass properties and slosh parameters are computed from them. An optional
+  ``[bending]`` table gives the dry structure as a beam (stations, EI, mass per
+  length, point masses) for the bending modes of :mod:`slosh.vehicle.bending`.
 - ``"lumped"``: tables against flight time of the parameters of ``docs/conventions.md``, for
-  engineers who already have mass-property tables.
+  engineers who already have mass-property tables; optional ``[[lumped.bending]]``
+  tables give the bending modes' data against time.
+
+Without either bending table the vehicle flies rigid.
 
 Every field is checked for type, unit and range and unknown keys are rejected.
 The first violation raises :class:`InputError`, whose one-line message names
@@ -15,6 +20,7 @@ the file, the field, the value and the rule, e.g.
 zero-based. ``docs/vehicles.md`` lists every key.
 """
 
+import dataclasses
 import math
 import os
 import re
@@ -36,6 +42,8 @@ __all__ = [
     "MAX_FLIGHT_S",
     "MAX_THRUST_TO_WEIGHT",
     "MAX_TANK_MODES",
+    "MAX_BENDING_MODES",
+    "BENDING_MASS_TOLERANCE",
     "read_file",
     "parse_toml",
     "MAX_KEY_DEPTH",
@@ -52,7 +60,10 @@ __all__ = [
     "PitchProgram",
     "Gust",
     "Wind",
+    "PointMass",
+    "Bending",
     "LumpedMode",
+    "LumpedBending",
     "Lumped",
     "Vehicle",
     "resolve",
@@ -71,6 +82,12 @@ MIN_FLIGHT_S, MAX_FLIGHT_S = 1.0, 1000.0
 
 #: Most slosh modes of one tank.
 MAX_TANK_MODES = 100
+
+#: Most elastic bending modes of a vehicle.
+MAX_BENDING_MODES = 10
+
+#: Largest relative difference accepted between the bending table's dry mass and the structure's.
+BENDING_MASS_TOLERANCE = 0.01
 
 #: Largest thrust-to-weight ratio at lift-off accepted.
 MAX_THRUST_TO_WEIGHT = 100.0
@@ -281,6 +298,60 @@ class Wind:
 
 
 @dataclass(frozen=True)
+class PointMass:
+    """A concentrated mass on the bending structure, such as the engine.
+
+    Attributes
+    ----------
+    name : str
+    mass : float
+        kg.
+    station : float
+        From the vehicle base, + forward, m.
+    """
+
+    name: str
+    mass: float
+    station: float
+
+
+@dataclass(frozen=True)
+class Bending:
+    """The dry structure of a physical vehicle as a beam, for its bending modes.
+
+    Attributes
+    ----------
+    modes : int
+        Elastic modes computed, lowest first.
+    damping : float
+        Structural damping ratio of every mode.
+    gyro_station : float
+        Station of the rate gyro, m.
+    station : numpy.ndarray, shape (k,)
+        Strictly increasing stations from the vehicle base, m; the beam spans the first to the last.
+    EI : numpy.ndarray, shape (k,)
+        Bending stiffness at the stations, N m^2, linear between them.
+    mass_per_length : numpy.ndarray, shape (k,)
+        Dry mass per length at the stations, kg/m, linear between them.
+    point_masses : tuple of PointMass
+    """
+
+    modes: int
+    damping: float
+    gyro_station: float
+    station: np.ndarray
+    EI: np.ndarray
+    mass_per_length: np.ndarray
+    point_masses: tuple
+
+    @property
+    def dry_mass(self):
+        """Distributed plus point masses, kg."""
+        distributed = np.sum(np.diff(self.station) * (self.mass_per_length[1:] + self.mass_per_length[:-1]) / 2)
+        return float(distributed) + sum(p.mass for p in self.point_masses)
+
+
+@dataclass(frozen=True)
 class LumpedMode:
     """Tables of one slosh mode against ``Lumped.time``.
 
@@ -303,6 +374,38 @@ class LumpedMode:
 
 
 @dataclass(frozen=True)
+class LumpedBending:
+    """Tables of one elastic bending mode against ``Lumped.time`` (the modal data of
+    :class:`slosh.vehicle.bending.BendingModes`, in the file's own normalization).
+
+    Attributes
+    ----------
+    omega : numpy.ndarray, shape (n_t,)
+        Natural frequency, rad/s.
+    zeta : numpy.ndarray, shape (n_t,)
+        Structural damping ratio.
+    modal_mass : numpy.ndarray, shape (n_t,)
+        Generalized mass, kg.
+    shape_gimbal, slope_gimbal : numpy.ndarray, shape (n_t,)
+        Mode shape and slope (1/m) at the gimbal.
+    shape_gyro, slope_gyro : numpy.ndarray, shape (n_t,)
+        The same at the rate gyro.
+    shape_slosh, slope_slosh : numpy.ndarray, shape (n_slosh, n_t)
+        The same at each slosh mass, in the order of ``Lumped.modes``.
+    """
+
+    omega: np.ndarray
+    zeta: np.ndarray
+    modal_mass: np.ndarray
+    shape_gimbal: np.ndarray
+    slope_gimbal: np.ndarray
+    shape_gyro: np.ndarray
+    slope_gyro: np.ndarray
+    shape_slosh: np.ndarray
+    slope_slosh: np.ndarray
+
+
+@dataclass(frozen=True)
 class Lumped:
     """Tables of the parameters of ``docs/conventions.md`` against flight time (s).
 
@@ -320,6 +423,8 @@ class Lumped:
         Gimbal station relative to O, + forward (negative), m.
     modes : tuple of LumpedMode
         In file order.
+    bending : tuple of LumpedBending
+        Elastic modes, lowest first; empty: the vehicle flies rigid.
     """
 
     time: np.ndarray
@@ -330,6 +435,7 @@ class Lumped:
     T: np.ndarray
     x_g: np.ndarray
     modes: tuple
+    bending: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -364,6 +470,8 @@ class Vehicle:
         Physical.
     lumped : Lumped or None
         Lumped.
+    bending : Bending or None
+        Physical; ``None``: the vehicle flies rigid.
     """
 
     name: str
@@ -381,6 +489,14 @@ class Vehicle:
     engine: Engine | None = None
     aero: Aero | None = None
     lumped: Lumped | None = None
+    bending: Bending | None = None
+
+    @property
+    def elastic_modes(self):
+        """Number of elastic bending modes; 0: the vehicle flies rigid."""
+        if self.form == "lumped":
+            return len(self.lumped.bending)
+        return 0 if self.bending is None else self.bending.modes
 
     @property
     def propellant(self):
@@ -874,7 +990,7 @@ def read_wind(top):
 
 def _physical(source, name, data):
     top = TableReader(source, "", data, ("form", "vehicle", "structure", "tanks", "engine", "aero") + _COMMON,
-                      _OPTIONAL)
+                      _OPTIONAL + ("bending",))
     body = top.child("vehicle", ("length", "diameter"))
     length = body.number("length", gt=0)
     diameter = body.number("diameter", gt=0)
@@ -955,7 +1071,58 @@ def _physical(source, name, data):
         **_common(top),
     )
     _check_gimbal_aft(engine, vehicle)
+    if top.has("bending"):
+        vehicle = dataclasses.replace(vehicle, bending=_bending(top, vehicle))
     return vehicle
+
+
+def _bending(top, vehicle):
+    """The ``[bending]`` table of a physical vehicle: its dry structure as a beam."""
+    b = top.child("bending", ("modes", "damping", "gyro_station", "station", "EI", "mass_per_length"),
+                  ("point_masses",))
+    modes = b.integer("modes", 1, MAX_BENDING_MODES)
+    damping = b.number("damping", ge=0, lt=1)
+    station = b.array("station", increasing=True, ge=0, le=vehicle.length)
+    n = len(station)
+    if n < 2:
+        b.fail("station", "must have at least 2 entries")
+    aft, fore = station[0], station[-1]
+    # the beam carries the thrust at the gimbal and the liquid of every tank
+    carried = [(vehicle.engine.gimbal_station, "the gimbal")]
+    for i, tank in enumerate(vehicle.tanks):
+        carried += [(tank.bottom, f"the bottom of tanks[{i}]"), (tank.bottom + tank.length, f"the top of tanks[{i}]")]
+    low, high = min(carried), max(carried)
+    if aft > low[0]:
+        raise InputError(vehicle.source, "bending.station[0]", b.table["station"][0],
+                         f"must be <= {low[0]:g}: the structure must reach {low[1]}")
+    if fore < high[0]:
+        raise InputError(vehicle.source, f"bending.station[{n - 1}]", b.table["station"][-1],
+                         f"must be >= {high[0]:g}: the structure must reach {high[1]}")
+
+    def on_structure(reader, key):
+        x = reader.number(key)
+        if not aft <= x <= fore:
+            reader.fail(key, f"must lie on the structure, stations {aft:g} .. {fore:g} m")
+        return x
+
+    points = ()
+    if b.has("point_masses"):
+        points = tuple(PointMass(name=p.string("name"), mass=p.number("mass", gt=0), station=on_structure(p, "station"))
+                       for p in b.children("point_masses", ("name", "mass", "station")))
+    bending = Bending(
+        modes=modes,
+        damping=damping,
+        gyro_station=on_structure(b, "gyro_station"),
+        station=station,
+        EI=b.array("EI", length=n, gt=0),
+        mass_per_length=b.array("mass_per_length", length=n, gt=0),
+        point_masses=points,
+    )
+    structure = sum(item.mass for item in vehicle.structure)
+    if not abs(bending.dry_mass - structure) <= BENDING_MASS_TOLERANCE * structure:
+        b.fail("mass_per_length", f"gives a dry mass (with the point masses) of {bending.dry_mass:.6g} kg: must "
+                                  f"equal the structure's {structure:.6g} kg to {BENDING_MASS_TOLERANCE:.0%}")
+    return bending
 
 
 def _check_thrust(source, field, thrust, weight):
@@ -977,7 +1144,7 @@ def _check_gimbal_aft(engine, vehicle):
 
 def _lumped(source, name, data):
     top = TableReader(source, "", data, ("form", "lumped") + _COMMON, _OPTIONAL)
-    tables = top.child("lumped", ("time", "m", "I_xx", "I_yy", "I_zz", "T", "x_g", "modes"))
+    tables = top.child("lumped", ("time", "m", "I_xx", "I_yy", "I_zz", "T", "x_g", "modes"), ("bending",))
     time = tables.array("time", increasing=True, ge=0)
     n = len(time)
     if n < 2:
@@ -1010,6 +1177,41 @@ def _lumped(source, name, data):
             T=thrust,
             x_g=tables.array("x_g", length=n, lt=0),
             modes=modes,
+            bending=_lumped_bending(tables, n, len(modes)) if tables.has("bending") else (),
         ),
         **_common(top),
     )
+
+
+def _lumped_bending(tables, n, slosh_modes):
+    """The ``[[lumped.bending]]`` tables: one elastic mode each, against ``lumped.time``."""
+    keys = ("omega", "zeta", "modal_mass", "shape_gimbal", "slope_gimbal", "shape_gyro", "slope_gyro",
+            "shape_slosh", "slope_slosh")
+    modes = tables.children("bending", keys)
+    if len(modes) > MAX_BENDING_MODES:
+        tables.fail("bending", f"must have at most {MAX_BENDING_MODES} modes")
+    return tuple(
+        LumpedBending(
+            omega=mode.array("omega", length=n, gt=0),
+            zeta=mode.array("zeta", length=n, ge=0, lt=1),
+            modal_mass=mode.array("modal_mass", length=n, gt=0),
+            **{key: mode.array(key, length=n) for key in ("shape_gimbal", "slope_gimbal", "shape_gyro", "slope_gyro")},
+            shape_slosh=_rows(mode, "shape_slosh", slosh_modes, n),
+            slope_slosh=_rows(mode, "slope_slosh", slosh_modes, n),
+        )
+        for mode in modes
+    )
+
+
+def _rows(reader, key, rows, length):
+    """The array at ``key`` of ``rows`` arrays of ``length`` numbers (one per slosh mode, one entry per time)."""
+    values, field = reader.table[key], reader.name(key)
+    if not isinstance(values, list) or len(values) != rows:
+        reader.fail(key, f"must be an array of {rows} array(s), one per slosh mode")
+    for i, row in enumerate(values):
+        if not isinstance(row, list) or len(row) != length:
+            raise InputError(reader.source, f"{field}[{i}]", row, f"must be an array of {length} numbers, one per time")
+    out = np.array([[read_number(reader.source, f"{field}[{i}][{j}]", v, {}) for j, v in enumerate(row)]
+                    for i, row in enumerate(values)])
+    out.setflags(write=False)
+    return out
