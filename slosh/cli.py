@@ -72,6 +72,26 @@ def _report(schedule, times):
                     (f"f_{i} Hz", p[f"omega_y{i}"] / (2 * np.pi))]
     for title, values in columns:
         lines.append(f"{title:>11} " + " ".join(f"{value:>10.4g}" for value in values))
+    return lines + _bending_report(v, times)
+
+
+def _bending_report(vehicle, times):
+    """The vehicle's bending modes at ``times`` as lines of text; one line if it flies rigid."""
+    from slosh.vehicle.bending import bending_modes
+
+    if not vehicle.elastic_modes:
+        return ["no bending structure: the vehicle flies rigid"]
+    b = bending_modes(vehicle, times)
+    lines = [f"{vehicle.elastic_modes} bending mode(s): shape phi and slope sig (1/m) at the gimbal (_g), the gyro "
+             "and each slosh mass (_s<i>)"]
+    for j in range(vehicle.elastic_modes):
+        k = j + 1
+        columns = [(f"fb{k} Hz", b.omega[j] / (2 * np.pi)), (f"Mb{k} kg", b.modal_mass[j]), (f"zeta_b{k}", b.zeta[j]),
+                   (f"phi{k}_g", b.shape_gimbal[j]), (f"sig{k}_g", b.slope_gimbal[j]),
+                   (f"phi{k}_gyro", b.shape_gyro[j]), (f"sig{k}_gyro", b.slope_gyro[j])]
+        for i in range(b.shape_slosh.shape[1]):
+            columns += [(f"phi{k}_s{i + 1}", b.shape_slosh[j, i]), (f"sig{k}_s{i + 1}", b.slope_slosh[j, i])]
+        lines += [f"{title:>11} " + " ".join(f"{value:>10.4g}" for value in values) for title, values in columns]
     return lines
 
 
@@ -84,7 +104,8 @@ def _plot(schedule, path):
     t = np.linspace(schedule.t_start, schedule.t_end, 301)
     p = dict(zip(schedule.param_names, schedule.params(t)))
     slosh = [p[f"m_s{i}"] for i in range(1, schedule.modes + 1)]
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
+    flexible = schedule.vehicle.elastic_modes > 0
+    fig, axes = plt.subplots(3 if flexible else 2, 2, figsize=(10, 10 if flexible else 7), sharex=True)
     axes[0, 0].plot(t, p["m"] / 1e3, label="rigid part")
     axes[0, 0].plot(t, (p["m"] + sum(slosh)) / 1e3, label="total")
     axes[0, 0].set(ylabel="mass (t)")
@@ -97,10 +118,25 @@ def _plot(schedule, path):
     axes[1, 0].set(xlabel="time (s)", ylabel="slosh frequency (Hz)")
     axes[1, 1].set(xlabel="time (s)", ylabel="slosh mass (kg)")
     axes[1, 0].legend()
+    if flexible:
+        _plot_bending(axes[2], schedule)
     fig.suptitle(f"vehicle {schedule.vehicle.name}")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def _plot_bending(axes, schedule):
+    """Bending frequencies, and the mode slope at the gyro, against time on the two ``axes``."""
+    from slosh.vehicle.bending import bending_modes
+
+    b = bending_modes(schedule.vehicle, np.linspace(schedule.t_start, schedule.t_end, 61))
+    for j in range(schedule.vehicle.elastic_modes):
+        axes[0].plot(b.t, b.omega[j] / (2 * np.pi), label=f"bending mode {j + 1}")
+        axes[1].plot(b.t, b.slope_gyro[j], label=f"bending mode {j + 1}")
+    axes[0].set(xlabel="time (s)", ylabel="bending frequency (Hz)")
+    axes[1].set(xlabel="time (s)", ylabel="mode slope at the gyro (1/m)")
+    axes[0].legend()
 
 
 _PNG = b"\x89PNG\r\n\x1a\n"
