@@ -40,7 +40,7 @@ from slosh.vehicle.mass_properties import fill_height, mass_properties, propella
 __all__ = ["ELEMENTS", "Beam", "BeamModes", "BendingModes", "bending_modes", "beam_mass"]
 
 #: Elements of the vehicle's beam mesh (each table segment gets its share by length, at least one). Finer meshes
-#: gain nothing in double precision: the frequencies of the default vehicle move by under 1e-6 from 80 to 160
+#: gain nothing in double precision: the frequencies of the default vehicle move by about 1e-6 from 80 to 160
 #: elements, and rounding grows with the stiffness's spread of scales (about the fourth power of the count).
 ELEMENTS = 80
 
