@@ -18,8 +18,9 @@ SciPy's generalized symmetric eigensolver gives ``K v = omega^2 M v``; a
 free-free beam has two rigid-body modes of zero frequency (translation and
 rotation), which are skipped: the first elastic mode is the third eigenpair.
 Euler–Bernoulli means no shear deformation and no rotary inertia of the
-cross-sections; both lower the frequencies of slender beams by a fraction of
-order ``(radius / mode half-wavelength)^2``.
+cross-sections; Timoshenko's estimate of what they would take off,
+``1/2 (beta r)^2 (1 + E / (kappa G))`` with ``r`` the section's radius of
+gyration, is 3.9 % for the default vehicle's first mode (``docs/bending.md``).
 
 Normalization: each mode shape ``phi_j`` has its largest nodal deflection
 equal to 1 in magnitude, with a positive deflection at the aft end of the
@@ -101,9 +102,9 @@ class Beam:
     nodes : numpy.ndarray, shape (n_nodes,)
         Node stations, m.
     stiffness : numpy.ndarray, shape (2 n_nodes, 2 n_nodes)
-        Stiffness matrix, N m^2 units per (deflection, slope) pair.
+        Stiffness matrix over the nodal (deflection, slope) pairs, node 0 first.
     mass : numpy.ndarray, shape (2 n_nodes, 2 n_nodes)
-        Consistent mass matrix of ``mass_per_length`` alone.
+        Consistent mass matrix of ``mass_per_length`` alone, same ordering.
     """
 
     def __init__(self, station, EI, mass_per_length, elements=ELEMENTS):
