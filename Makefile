@@ -3,15 +3,19 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 MODES ?= 1 2 3
+# setuptools reports every editable install of a package mapped from several folders (derive/ and generated/
+# are slosh.derive and slosh.generated) with an "Editable installation" information-only warning; nothing is
+# wrong, so that one message is not shown
+PIP := PYTHONWARNINGS="ignore:Editable installation" $(PY) -m pip
 
-.PHONY: venv derive test sim
+.PHONY: venv derive test sim docs
 
 venv: $(STAMP)
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[dev]'
+	$(PIP) install --quiet --upgrade pip
+	$(PIP) install --quiet -e '.[dev]'
 	touch $(STAMP)
 
 derive: venv
@@ -22,13 +26,23 @@ test: venv
 	$(PY) -m pytest -q
 
 sim: venv
-	$(PY) -m slosh sim --scenario default
+	$(VENV)/bin/slosh sim --scenario default
+
+# the HTML documentation in build/docs/: API reference, docs/*.md, the tutorials of examples/ run in a kernel
+DOCS_STAMP := $(VENV)/.installed-docs
+
+$(DOCS_STAMP): pyproject.toml $(STAMP)
+	$(PIP) install --quiet -e '.[dev,docs]'
+	touch $(DOCS_STAMP)
+
+docs: venv $(DOCS_STAMP)
+	$(VENV)/bin/sphinx-build -W --keep-going -q -b html docs build/docs
 
 .PHONY: bench
 BENCH_STAMP := $(VENV)/.installed-bench
 
 $(BENCH_STAMP): pyproject.toml $(STAMP)
-	$(PY) -m pip install --quiet -e '.[dev,bench]'
+	$(PIP) install --quiet -e '.[dev,bench]'
 	touch $(BENCH_STAMP)
 
 bench: venv $(BENCH_STAMP)
