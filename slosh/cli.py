@@ -1,4 +1,6 @@
-"""Command-line interface of ``python -m slosh``.
+"""Command-line interface: ``slosh`` (the console command of the package) or ``python -m slosh``.
+
+- ``--version``: the installed package's version;
 
 - ``vehicle show NAME|FILE [--plot PNG]``: the schedule of a vehicle;
 - ``linearize --vehicle NAME|FILE --t T [--json] [--plot PNG]``: the pitch
@@ -31,9 +33,18 @@ from slosh.sim.scenario import MAX_SEED
 __all__ = ["main"]
 
 
+def _version():
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("slosh")
+    except PackageNotFoundError:  # the source tree on sys.path without an install
+        return "unknown (not installed)"
+
+
 def _parser():
-    parser = argparse.ArgumentParser(prog="python -m slosh",
-                                     description="Launch-vehicle attitude dynamics with fuel slosh.")
+    parser = argparse.ArgumentParser(prog="slosh", description="Launch-vehicle attitude dynamics with fuel slosh.")
+    parser.add_argument("--version", action="version", version=f"slosh {_version()}")
     commands = parser.add_subparsers(dest="command", required=True)
     vehicle = commands.add_parser("vehicle", help="vehicle descriptions")
     actions = vehicle.add_subparsers(dest="action", required=True)
@@ -62,17 +73,24 @@ def _report(schedule, times):
     lines = [f"vehicle {v.name} ({v.form}): {v.description}",
              f"span {schedule.t_start:g} .. {schedule.t_end:g} s, {schedule.modes} slosh mode(s): "
              + ", ".join(schedule.mode_labels),
-             "stations x_g, x_cp, x_s are relative to O, the rigid-part CG"]
+             "stations x_g, x_cp, x_s are relative to O, the rigid-part CG",
+             f"tank f_i: frequency of slosh mode i alone, sqrt(k_i / m_si), {_tank_source(schedule)}; "
+             "the slosh poles of the coupled pitch dynamics differ (slosh linearize)"]
     columns = [("t s", times), ("h km", schedule.altitude(times) / 1e3), ("Mach", schedule.mach(times)),
                ("qbar kPa", schedule.qbar(times) / 1e3), ("a m/s2", schedule.accel(times)),
                ("theta deg", np.degrees(schedule.theta(times))), ("m kg", p["m"]), ("I_yy kg m2", p["I_yy"]),
                ("T kN", p["T"] / 1e3), ("x_g m", p["x_g"]), ("x_cp m", p["x_cp"]), ("rho kg/m3", p["rho"])]
     for i in range(1, schedule.modes + 1):
         columns += [(f"m_s{i} kg", p[f"m_s{i}"]), (f"x_s{i} m", p[f"x_s{i}"]),
-                    (f"f_{i} Hz", p[f"omega_y{i}"] / (2 * np.pi))]
+                    (f"tank f_{i} Hz", p[f"omega_y{i}"] / (2 * np.pi))]
     for title, values in columns:
         lines.append(f"{title:>11} " + " ".join(f"{value:>10.4g}" for value in values))
     return lines
+
+
+def _tank_source(schedule):
+    """Where a vehicle's tank slosh frequencies come from, for the printed labels."""
+    return "SP-106" if schedule.vehicle.form == "physical" else "lumped table"
 
 
 def _plot(schedule, path):
@@ -94,7 +112,7 @@ def _plot(schedule, path):
     for i, label in enumerate(schedule.mode_labels, start=1):
         axes[1, 0].plot(t, p[f"omega_y{i}"] / (2 * np.pi), label=label)
         axes[1, 1].plot(t, p[f"m_s{i}"], label=label)
-    axes[1, 0].set(xlabel="time (s)", ylabel="slosh frequency (Hz)")
+    axes[1, 0].set(xlabel="time (s)", ylabel="SP-106 tank slosh frequency (Hz)")
     axes[1, 1].set(xlabel="time (s)", ylabel="slosh mass (kg)")
     axes[1, 0].legend()
     fig.suptitle(f"vehicle {schedule.vehicle.name}")
@@ -161,16 +179,19 @@ def _complex_pairs(values):
 
 def _linear_report(lin, schedule):
     tf, rigid = lin.pitch_tf, lin.pitch_tf_rigid
+    p = dict(zip(schedule.param_names, schedule.params(lin.t)))
+    tank = [float(p[f"omega_z{i}"] / (2 * np.pi)) for i in range(1, schedule.modes + 1)]
     return {
-        "vehicle": schedule.vehicle.name, "t": lin.t, "u0": float(lin.u0),
+        "vehicle": schedule.vehicle.name, "t": lin.t, "u0": float(lin.u0), "tank": _tank_source(schedule),
         "num": [float(c) for c in tf.num[0][0]], "den": [float(c) for c in tf.den[0][0]],
         "poles": _complex_pairs(lin.poles), "zeros": _complex_pairs(lin.zeros),
         "rigid": {"num": [float(c) for c in rigid.num[0][0]], "den": [float(c) for c in rigid.den[0][0]],
                   "poles": _complex_pairs(rigid.poles())},
+        # frequency_hz and damping: the slosh pole of the pitch model; tank_frequency_hz: SP-106, the mode alone
         "slosh_modes": [{"label": label, "empty": bool(e), "frequency_hz": None if e else float(f),
-                         "damping": None if e else float(z)}
-                        for label, e, f, z in zip(schedule.mode_labels, _empty_modes(schedule, lin.t),
-                                                  lin.slosh_frequency, lin.slosh_damping)],
+                         "damping": None if e else float(z), "tank_frequency_hz": None if e else f_tank}
+                        for label, e, f, z, f_tank in zip(schedule.mode_labels, _empty_modes(schedule, lin.t),
+                                                          lin.slosh_frequency, lin.slosh_damping, tank)],
     }
 
 
@@ -194,7 +215,8 @@ def _linear_text(report):
              f"poles: {fmt(report['poles'])}", f"zeros: {fmt(report['zeros'])}",
              f"rigid poles: {fmt(report['rigid']['poles'])}"]
     lines += [f"slosh {m['label']}: tank empty, no slosh" if m["empty"] else
-              f"slosh {m['label']}: {m['frequency_hz']:.4f} Hz, damping {m['damping']:.4g}"
+              f"slosh {m['label']}: pole in pitch {m['frequency_hz']:.4f} Hz, damping {m['damping']:.4g} "
+              f"(tank alone, {report['tank']}: {m['tank_frequency_hz']:.4f} Hz)"
               for m in report["slosh_modes"]]
     return lines
 
@@ -268,6 +290,32 @@ def _replay(args):
     return 0
 
 
+class _Progress:
+    """``progress(case, fraction)`` of :func:`slosh.sim.simulation.simulate` as one tqdm bar per case.
+
+    Nothing is drawn when stderr is not a terminal (``disable=None``), so a log file gets no ``\\r`` lines.
+    """
+
+    def __init__(self):
+        self.bars = {}
+
+    def __call__(self, case, fraction):
+        from tqdm import tqdm
+
+        if case not in self.bars:
+            self.bars[case] = tqdm(total=100, desc=f"{case:>8}", file=sys.stderr, disable=None, leave=True,
+                                   bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}")
+        bar = self.bars[case]
+        bar.update(100 * fraction - bar.n)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        for bar in self.bars.values():
+            bar.close()
+
+
 def _sim(args):
     from slosh.sim.scenario import load_scenario
     from slosh.sim.simulation import simulate, write
@@ -279,12 +327,8 @@ def _sim(args):
         scenario = load_scenario(args.scenario)
         out = args.out or f"results/{safe_name(scenario.name)}"
         check_folder(out)  # before the flights: a folder slosh may not write is refused now
-
-        def progress(case, fraction):
-            print(f"\r  {case:>8}: {100 * fraction:5.1f} %", end="" if fraction < 1 else "\n",
-                  file=sys.stderr, flush=True)
-
-        sim = simulate(scenario, backend=args.backend, progress=progress)
+        with _Progress() as progress:
+            sim = simulate(scenario, backend=args.backend, progress=progress)
     except ValueError as error:  # InputError and the loop's configuration errors
         print(error, file=sys.stderr)
         return 2

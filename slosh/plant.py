@@ -10,13 +10,26 @@ are the same equations as ``casadi.Function`` objects.
 """
 
 import importlib
+import re
 from functools import cached_property
+from pathlib import Path
 
 import numpy as np
 
 from slosh.errors import InputError, bounded_integer
 
 __all__ = ["Plant"]
+
+
+def _derive_command(modes):
+    """How to add a model of ``modes`` modes to the installed ``slosh.generated``: a command every install has."""
+    import slosh.generated
+
+    folder = Path(slosh.generated.__file__).parent
+    have = {int(m[1]) for f in folder.glob("plant_*.py") if (m := re.fullmatch(r"plant_(\d+)\.py", f.name))}
+    counts = " ".join(map(str, sorted(have | {modes})))
+    return (f"no generated model: `python -m slosh.derive --out {folder} {counts}` regenerates this installation's "
+            f'models with it (in a source checkout: make derive MODES="{counts}")')
 
 
 class Plant:
@@ -26,7 +39,7 @@ class Plant:
     ----------
     modes : int
         Number of slosh modes; a model for it must have been generated
-        (``make derive MODES="..."``).
+        (``python -m slosh.derive``; the error message gives the command).
 
     Raises
     ------
@@ -41,8 +54,7 @@ class Plant:
             self._numpy = importlib.import_module(f"slosh.generated.plant_{modes}")
             self._casadi_module = importlib.import_module(f"slosh.generated.casadi_plant_{modes}")
         except ModuleNotFoundError:
-            raise InputError("Plant", "modes", modes, f'no generated model: run `make derive MODES="1 2 3 {modes}"` '
-                                                      "to generate it") from None
+            raise InputError("Plant", "modes", modes, _derive_command(modes)) from None
         self.modes = modes
 
     @property

@@ -1,6 +1,7 @@
 """Simulation scenarios: a vehicle plus the pitch program, wind, noise and loop settings.
 
-A scenario file (``scenarios/*.toml``) names a vehicle and may override its
+A scenario file (``scenarios/*.toml``) names a vehicle (a shipped name, or a
+path: a relative one is looked up in the scenario file's folder) and may override its
 ``[pitch_program]`` and ``[wind]`` tables (same keys as in a vehicle file).
 ``[simulation]`` sets the step (the vehicle's gyro sample period, which it
 must equal if given), the end time (inside the vehicle's span) and the noise
@@ -125,7 +126,8 @@ def load_scenario(scenario):
     slosh.errors.InputError
         One line naming the file, the field, the value and the rule.
     """
-    return loads_scenario(*read_scenario(scenario))
+    path, _ = resolve_scenario(scenario)
+    return loads_scenario(*read_scenario(scenario), folder=path.parent)
 
 
 def read_scenario(scenario):
@@ -223,7 +225,14 @@ def flight_bytes(vehicle, steps):
     return 8.0 * steps * (4 * (64 + 30 * modes) + 150)
 
 
-def loads_scenario(text, label, name):
+def _beside(vehicle, folder):
+    """A vehicle path written in a scenario file, relative to ``folder`` (the file's); a shipped name as it is."""
+    if re.fullmatch(r"[A-Za-z0-9_-]+", vehicle) or Path(vehicle).is_absolute():
+        return vehicle
+    return str(Path(folder) / vehicle) if str(folder) != "." else vehicle
+
+
+def loads_scenario(text, label, name, folder=None):
     """Validate a scenario given as TOML text.
 
     The ``[dispersions]`` and ``[montecarlo]`` tables of a campaign file are
@@ -239,6 +248,10 @@ def loads_scenario(text, label, name):
         The file's name in messages.
     name : str
         The scenario's name (the file's stem).
+    folder : str or os.PathLike, optional
+        Where a relative ``vehicle`` path is looked up: the scenario file's
+        folder. By default the folder of ``label``, the file's path as the user
+        gave it.
 
     Returns
     -------
@@ -253,7 +266,7 @@ def loads_scenario(text, label, name):
     top = TableReader(label, "", data, ("vehicle",),
                   ("description", "simulation", "autopilot", "notch", "pitch_program", "wind",
                    "dispersions", "montecarlo"))
-    vehicle = load(top.string("vehicle"))
+    vehicle = load(_beside(top.string("vehicle"), Path(label).parent if folder is None else folder))
     overrides = {}
     if top.has("pitch_program"):
         overrides["pitch_program"] = read_pitch_program(top)
