@@ -79,9 +79,15 @@ def running_mean(signal, n):
     ndarray, shape ``(rows, N)``
     """
     x = np.asarray(signal, float)
-    kernel = np.ones(n)
-    count = np.convolve(np.ones(x.shape[1]), kernel, mode="same")
-    return np.array([np.convolve(row, kernel, mode="same") / count for row in x])
+    kernel, size, start = np.ones(n), x.shape[1], (n - 1) // 2
+    # the centred part of the full convolution: NumPy's mode="same" is as long as the longer input, and a
+    # window longer than the flight (a flight shorter than QUASI_STATIC_S) would lengthen the signal
+
+    def centred(row):
+        return np.convolve(row, kernel, mode="full")[start:start + size]
+
+    count = centred(np.ones(size))
+    return np.array([centred(row) / count for row in x])
 
 
 def energy_db(energy):
