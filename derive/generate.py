@@ -11,8 +11,9 @@ from .emitter import build_model, header_lines, source_hash
 
 __all__ = ["EMITTERS", "MARKER", "generate", "write"]
 
-#: A folder is the generator's own when its ``manifest.json`` holds the source hash.
-MARKER = Marker("manifest.json", '"source_sha256"')
+#: A folder is the generator's own when this marker lists every file in it with its digest (:mod:`slosh.output`).
+MARKER = Marker(".slosh-generated", "slosh generated code: written by python -m slosh.derive (make derive), replaced "
+                "whole by its next run\n")
 
 EMITTERS = (NumpyEmitter(), CasadiEmitter(), EquationsEmitter())
 
@@ -52,7 +53,7 @@ def write(files, out):
     files : dict of str to str
         File name to text, as :func:`generate` returns them (``manifest.json`` included).
     out : str or os.PathLike
-        The folder: new, empty, or one this generator wrote (it holds its ``manifest.json``).
+        The folder: new, empty, or one this generator wrote (its ``.slosh-generated`` lists every file in it).
 
     Raises
     ------

@@ -9,31 +9,41 @@
 - ``montecarlo --scenario FILE --runs N ...``: a dispersed campaign on Dask
   (:mod:`slosh.campaign.montecarlo`).
 
-Exit status 0 on success, 2 on a usage error or invalid input (one line on
-stderr, nothing on stdout, no file written). Output folders follow the write
-rule of :mod:`slosh.output`.
+Exit status (``docs/reliability.md``): 0 on success; 2 on a usage error or
+invalid input (one line on stderr, ``FILE: FIELD = VALUE: RULE``, nothing on
+stdout, no file written); 130 when interrupted (Ctrl-C: one line, nothing
+partial left); 1 when the operating system refuses a write (one line naming the
+path) or on an internal error, a bug: one line saying so and naming the log
+file that holds its traceback. Output folders and plots follow the write rule
+of :mod:`slosh.output`; JSON output is strict (``null``, never ``NaN``).
 """
 
 import argparse
-import json
 import os
 import sys
-from pathlib import Path
+import tempfile
+import traceback
 
 import numpy as np
 
 from slosh.campaign.montecarlo import MAX_RUNS, main_montecarlo
 from slosh.campaign.montecarlo import add_parser as add_montecarlo_parser
 from slosh.errors import InputError, bounded_integer
-from slosh.output import check_folder, safe_name
+from slosh.output import check_folder, check_plot, json_text, safe_name, write_plot
 from slosh.sim.scenario import MAX_SEED
 
 __all__ = ["main"]
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its usage errors as one line (``command line: ...``), exit status 2."""
+
+    def error(self, message):
+        self.exit(2, f"command line: {message} (see {self.prog} --help)\n")
+
+
 def _parser():
-    parser = argparse.ArgumentParser(prog="python -m slosh",
-                                     description="Launch-vehicle attitude dynamics with fuel slosh.")
+    parser = _Parser(prog="python -m slosh", description="Launch-vehicle attitude dynamics with fuel slosh.")
     commands = parser.add_subparsers(dest="command", required=True)
     vehicle = commands.add_parser("vehicle", help="vehicle descriptions")
     actions = vehicle.add_subparsers(dest="action", required=True)
@@ -75,7 +85,7 @@ def _report(schedule, times):
     return lines
 
 
-def _plot(schedule, path):
+def _plot(schedule, target):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -99,58 +109,20 @@ def _plot(schedule, path):
     axes[1, 0].legend()
     fig.suptitle(f"vehicle {schedule.vehicle.name}")
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    fig.savefig(target, dpi=100, format="png")
     plt.close(fig)
-
-
-_PNG = b"\x89PNG\r\n\x1a\n"
-
-
-def _check_plot(path):
-    """Refuse a ``--plot`` target before the work: only a new file, or a PNG (an earlier plot), is replaced."""
-    if path is None:
-        return
-    target = Path(path)
-    if target.is_dir() or target.is_symlink() or (target.exists() and not target.is_file()):
-        raise InputError("command line", "--plot", path, "must be a PNG file, not a folder or a link")
-    if target.exists():
-        with open(target, "rb") as handle:
-            if handle.read(len(_PNG)) != _PNG:
-                raise InputError("command line", "--plot", path, "is an existing file that is not a PNG: slosh "
-                                                                 "replaces only a plot")
-    if not target.absolute().parent.is_dir():
-        raise InputError("command line", "--plot", path, "must be in an existing folder")
-
-
-def _plotted(draw, subject, path):
-    """Draw ``subject`` into ``path`` (a temporary file, then one rename); on an OS error say so and return False."""
-    target = Path(path).absolute()
-    tmp = target.with_name(f".{target.stem}.{os.getpid()}.tmp{target.suffix}")
-    try:
-        draw(subject, tmp)
-        os.replace(tmp, target)
-    except OSError as error:
-        print(InputError("command line", "--plot", path, f"cannot be written ({error.strerror})"), file=sys.stderr)
-        return False
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return True
 
 
 def _vehicle_show(args):
     from slosh.vehicle.schedule import Schedule
 
-    try:
-        _check_plot(args.plot)
-        schedule = Schedule(args.vehicle)
-    except InputError as error:
-        print(error, file=sys.stderr)
-        return 2
+    if args.plot is not None:
+        check_plot(args.plot)  # before the work: a file slosh did not write is never replaced
+    schedule = Schedule(args.vehicle)
     times = np.linspace(schedule.t_start, schedule.t_end, 6)
     lines = _report(schedule, times)
-    if args.plot and not _plotted(_plot, schedule, args.plot):
-        return 2
+    if args.plot is not None:
+        write_plot(args.plot, lambda target: _plot(schedule, target))
     print("\n".join(lines))
     return 0
 
@@ -199,7 +171,7 @@ def _linear_text(report):
     return lines
 
 
-def _linear_plot(lin, path):
+def _linear_plot(lin, target):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -224,7 +196,7 @@ def _linear_plot(lin, path):
         ax.set(xlabel="Re (1/s)", ylabel="Im (rad/s)", title=title)
         ax.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    fig.savefig(target, dpi=100, format="png")
     plt.close(fig)
 
 
@@ -232,19 +204,16 @@ def _linearize(args):
     from slosh.gnc.linear import linearize
     from slosh.vehicle.schedule import Schedule
 
-    try:
-        if not np.isfinite(args.t):
-            raise InputError("command line", "--t", args.t, "must be a finite flight time, s")
-        _check_plot(args.plot)
-        schedule = Schedule(args.vehicle)
-        lin = linearize(schedule, args.t)
-    except ValueError as error:  # InputError is one
-        print(error, file=sys.stderr)
-        return 2
+    if not np.isfinite(args.t):
+        raise InputError("command line", "--t", args.t, "must be a finite flight time, s")
+    if args.plot is not None:
+        check_plot(args.plot)
+    schedule = Schedule(args.vehicle)
+    lin = linearize(schedule, args.t)
     report = _linear_report(lin, schedule)
-    if args.plot and not _plotted(_linear_plot, lin, args.plot):
-        return 2
-    print(json.dumps(report, indent=2) if args.json else "\n".join(_linear_text(report)))
+    if args.plot is not None:
+        write_plot(args.plot, lambda target: _linear_plot(lin, target))
+    print(json_text(report) if args.json else "\n".join(_linear_text(report)), end="" if args.json else "\n")
     return 0
 
 
@@ -253,18 +222,14 @@ def _replay(args):
     from slosh.campaign.dispersion import load_campaign
     from slosh.campaign.montecarlo import replay
 
-    try:
-        bounded_integer("command line", "--mc-run", args.mc_run, 0, MAX_RUNS - 1)
-        if args.mc_seed is not None:
-            bounded_integer("command line", "--mc-seed", args.mc_seed, 0, MAX_SEED)
-        campaign = load_campaign(args.scenario)
-        flight = replay(args.scenario, args.mc_seed, args.mc_run)
-    except ValueError as error:
-        print(error, file=sys.stderr)
-        return 2
+    bounded_integer("command line", "--mc-run", args.mc_run, 0, MAX_RUNS - 1)
+    if args.mc_seed is not None:
+        bounded_integer("command line", "--mc-seed", args.mc_seed, 0, MAX_SEED)
+    campaign = load_campaign(args.scenario)
+    flight = replay(args.scenario, args.mc_seed, args.mc_run)
     if flight.divergence:
         print(f"run {args.mc_run}: {flight.divergence}", file=sys.stderr)
-    print(json.dumps(metrics(nominal(campaign), flight), indent=2, default=float))
+    print(json_text(metrics(nominal(campaign), flight)), end="")
     return 0
 
 
@@ -274,34 +239,46 @@ def _sim(args):
 
     if args.mc_run is not None:
         return _replay(args)
+    scenario = load_scenario(args.scenario)
+    out = args.out if args.out is not None else f"results/{safe_name(scenario.name)}"
+    check_folder(out)  # before the flights: a folder slosh may not write is refused now
 
-    try:
-        scenario = load_scenario(args.scenario)
-        out = args.out or f"results/{safe_name(scenario.name)}"
-        check_folder(out)  # before the flights: a folder slosh may not write is refused now
+    def progress(case, fraction):
+        print(f"\r  {case:>8}: {100 * fraction:5.1f} %", end="" if fraction < 1 else "\n",
+              file=sys.stderr, flush=True)
 
-        def progress(case, fraction):
-            print(f"\r  {case:>8}: {100 * fraction:5.1f} %", end="" if fraction < 1 else "\n",
-                  file=sys.stderr, flush=True)
-
-        sim = simulate(scenario, backend=args.backend, progress=progress)
-    except ValueError as error:  # InputError and the loop's configuration errors
-        print(error, file=sys.stderr)
-        return 2
-    try:
-        data = write(sim, out)
-    except ValueError as error:  # the analysis refused what was flown: the folder is left as it was
-        print(error, file=sys.stderr)
-        return 2
+    sim = simulate(scenario, backend=args.backend, progress=progress)
+    data = write(sim, out)  # the analysis refusing what was flown leaves the folder as it was
     for case, fl in sim.flights.items():
         if fl.divergence:
             print(f"{case}: {fl.divergence}; results kept up to there", file=sys.stderr)
     energy = ", ".join(f"{case} {value:.2f}" for case, value in data["slosh_energy_db"].items())
     flown = data["slosh_damping_flown"]["adaptive"]["min_to_5s_before_burnout"]
     flown = "none" if flown is None else f"{flown:.4f}"
+    error = data["frequency_error_pct_median"]
+    error = "n/a" if error is None or not np.isfinite(error) else f"{error:.2f} %"
     print(f"wrote {out}/: slosh energy (dB re 1 J) {energy}; adaptive flown slosh damping {flown}; "
-          f"frequency error {data['frequency_error_pct_median']:.2f} %")
+          f"frequency error {error}")
     return 0
+
+
+_INTERRUPTED = {"montecarlo": "the chunk files finished so far are kept; --resume continues the campaign"}
+
+
+def _internal_error(command, error):
+    """One line for a bug, its traceback kept in a log file; the path of that file (None if it cannot be written)."""
+    first = (str(error).strip().splitlines() or [""])[0][:200]
+    try:
+        fd, path = tempfile.mkstemp(prefix="slosh-internal-error-", suffix=".log")
+        with os.fdopen(fd, "w", encoding="utf-8") as log:
+            log.write(f"python -m slosh {' '.join(sys.argv[1:])}\n\n")
+            traceback.print_exception(error, file=log)
+        where = f"traceback in {path}"
+    except OSError:
+        path, where = None, "its traceback could not be written"
+    print(f"python -m slosh {command}: internal error, a bug in slosh, not in your input "
+          f"({type(error).__name__}: {first}); {where}", file=sys.stderr)
+    return path
 
 
 def main(argv=None):
@@ -315,15 +292,24 @@ def main(argv=None):
     Returns
     -------
     int
-        Exit status.
+        Exit status: 0, 2 (bad input: one line), 130 (interrupted), 1 (a write
+        the system refused, or an internal error: one line naming its log).
     """
     args = _parser().parse_args(argv)
     commands = {"vehicle": _vehicle_show, "linearize": _linearize, "sim": _sim, "montecarlo": main_montecarlo}
     try:
         return commands[args.command](args)
-    except InputError as error:  # e.g. the results folder changed under a running simulation
+    except InputError as error:  # the one kind of refusal: bad input, named in one line
         print(error, file=sys.stderr)
         return 2
-    except OSError as error:  # a full disk, say: the folder being written was removed, nothing else changed
-        print(f"python -m slosh {args.command}: {error.filename or ''}: {error.strerror}", file=sys.stderr)
+    except KeyboardInterrupt:
+        print(f"python -m slosh {args.command}: interrupted; "
+              + _INTERRUPTED.get(args.command, "nothing was written"), file=sys.stderr)
+        return 130
+    except OSError as error:  # a full disk, say: the file being written was removed, nothing else changed
+        where = error.filename if error.filename is not None else "(the system named no file)"
+        print(f"python -m slosh {args.command}: {where}: {error.strerror or error}", file=sys.stderr)
+        return 1
+    except Exception as error:  # anything else is a bug, never dressed as an input error
+        _internal_error(args.command, error)
         return 1

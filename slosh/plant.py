@@ -14,7 +14,7 @@ from functools import cached_property
 
 import numpy as np
 
-from slosh.errors import InputError, bounded_integer
+from slosh.errors import InputError, bounded_integer, front_door
 
 __all__ = ["Plant"]
 
@@ -136,9 +136,11 @@ class Plant:
             a = value if type(value) is np.ndarray and value.dtype == np.float64 else None
             if a is None:
                 try:
+                    if np.iscomplexobj(value) or isinstance(value, (str, bytes)):
+                        raise TypeError(name)
                     a = np.asarray(value, dtype=float)
                 except (TypeError, ValueError):
-                    raise InputError(f"Plant.{method}", name, value, "must be an array of numbers") from None
+                    raise InputError(f"Plant.{method}", name, value, "must be an array of real numbers") from None
             shape = a.shape
             if not 1 <= len(shape) <= 2 or shape[0] != sizes[name]:
                 raise InputError(f"Plant.{method}", f"{name}.shape", shape,
@@ -151,6 +153,7 @@ class Plant:
             out.append(a)
         return out
 
+    @front_door
     def rhs(self, x, u, p):
         """State derivative.
 
@@ -173,6 +176,7 @@ class Plant:
         """
         return self._numpy.rhs(*self._arrays("rhs", "xup", (x, u, p)))
 
+    @front_door
     def mass_matrix(self, x, p):
         """Mass matrix ``M(e)`` for ``nu = [V, omega, de]``.
 
@@ -192,6 +196,7 @@ class Plant:
         """
         return self._numpy.mass_matrix(*self._arrays("mass_matrix", "xp", (x, p)))
 
+    @front_door
     def forcing(self, x, u, p):
         """Forcing ``f`` of ``M nu_dot = f``.
 

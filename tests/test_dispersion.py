@@ -32,10 +32,10 @@ def test_small_scenario_covers_every_parameter():
 
 
 def test_draws_reproducible_per_run_and_independent_of_other_dispersions():
-    one = campaign('thrust = { distribution = "normal", sigma = 0.01 }\n')
-    two = campaign('wind = { choices = [0.5, 1.5] }\nthrust = { distribution = "normal", sigma = 0.01 }\n')
+    one = campaign('x_cp = { distribution = "normal", sigma = 0.01 }\n')
+    two = campaign('wind = { choices = [0.5, 1.5] }\nx_cp = { distribution = "normal", sigma = 0.01 }\n')
     assert draw(one, 5, 3) == draw(one, 5, 3)
-    assert draw(one, 5, 3)["thrust"] == draw(two, 5, 3)["thrust"]
+    assert draw(one, 5, 3)["x_cp"] == draw(two, 5, 3)["x_cp"]
     assert draw(one, 5, 3) != draw(one, 5, 4) and draw(one, 5, 3) != draw(one, 6, 3)
     a, b = noise_rng({}, 5, 3).normal(size=3), noise_rng({}, 5, 3).normal(size=3)
     np.testing.assert_array_equal(a, b)
@@ -53,16 +53,17 @@ def test_distributions_respect_their_bounds():
     assert all(-0.1 <= d["cg"] <= 0.1 for d in draws)
     assert {d["wind"] for d in draws} == {0.5, 1.5}
     assert {d["noise_seed"] for d in draws} == {3, 4, 5}
-    plain = campaign('mass = { distribution = "normal", sigma = 0.02, mean = 1.1 }\n')
-    masses = np.array([draw(plain, 1, i)["mass"] for i in range(2000)])
+    plain = campaign('x_s = { distribution = "normal", sigma = 0.02, mean = 1.1 }\n')  # a station: no bounds needed
+    masses = np.array([draw(plain, 1, i)["x_s"] for i in range(2000)])
     assert abs(masses.mean() - 1.1) < 0.003 and abs(masses.std() - 0.02) < 0.002
 
 
 @pytest.mark.parametrize("lines, field, rule", [
     ('nope = { choices = [1.0] }', "dispersions.nope = ", "unknown parameter"),
     ('slosh_mass3 = { choices = [1.0] }', "dispersions.slosh_mass3 = ", "2 slosh mode(s)"),
-    ('thrust = { distribution = "normal", sigma = -1 }', "dispersions.thrust.sigma = -1", "must be >= 0"),
-    ('thrust = { distribution = "normal" }', "dispersions.thrust.sigma", "required"),
+    ('thrust = { distribution = "normal", sigma = -1, bounds = [0.9, 1.1] }', "dispersions.thrust.sigma = -1",
+     "must be >= 0"),
+    ('thrust = { distribution = "normal", bounds = [0.9, 1.1] }', "dispersions.thrust.sigma", "required"),
     ('cg = { distribution = "uniform", bounds = [1.0, 1.0] }', "dispersions.cg.bounds = [1.0, 1.0]", "low < high"),
     ('cg = { distribution = "uniform" }', "dispersions.cg.bounds", "[low, high]"),
     ('cg = { distribution = "uniform", bounds = [0, 1], sigma = 1 }', "dispersions.cg.sigma", "unknown key"),

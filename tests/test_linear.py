@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from scipy.linalg import eigvals
 
+from slosh.errors import InputError
 from slosh.gnc.linear import TrimError, linearize, pitch_coefficients, pitch_tf, reference_state, trim
 from slosh.plant import Plant
 from slosh.vehicle.definition import VEHICLE_DIR
@@ -306,7 +307,7 @@ def test_pitch_tf_names_missing_and_unknown_parameters():
 
 
 def test_linearize_rejects_times_outside_the_schedule(default):
-    with pytest.raises(ValueError, match="t = 200: must lie in the schedule span 0 .. 150 s"):
+    with pytest.raises(InputError, match=r"^linearize: t = 200.0: must lie in the span 0 .. 150 s$"):
         linearize(default, [10.0, 200.0])
 
 

@@ -32,7 +32,7 @@ from functools import cache
 
 import numpy as np
 
-from slosh.campaign.dispersion import LIMITS, base_name, disperse_params, draw, noise_rng
+from slosh.campaign.dispersion import LIMITS, base_name, check_draws, disperse_params, draw, noise_rng
 from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
 from slosh.gnc.linear import slosh_modes
@@ -114,10 +114,17 @@ def nominal(campaign):
     Returns
     -------
     Nominal
+
+    Raises
+    ------
+    slosh.errors.InputError
+        If the thrust and mass dispersions can leave no positive axial specific
+        force (:func:`slosh.campaign.dispersion.check_draws`).
     """
     scenario = campaign.scenario
     config = LoopConfig.from_mapping(scenario.autopilot | {"dt": scenario.dt}, scenario.source)
     schedule = Schedule(scenario.vehicle)
+    check_draws(campaign, schedule)  # before anything is flown: the one dispersion rule that needs the flight
     gains = design(schedule, config)
     t_end = scenario.t_end or schedule.t_end
     loop = cl.make_loop(campaign.case, schedule, scenario, config, gains)
@@ -275,7 +282,7 @@ def metrics(nom, flight):
 
 def _passed(values, limits):
     for key, limit in limits.items():
-        metric, sense = LIMITS[key]
+        metric, sense, _ = LIMITS[key]
         value = values[metric]
         if not (value <= limit if sense == "max" else value >= limit):
             return False

@@ -15,6 +15,15 @@ equally likely. See :data:`PARAMETERS` for the names and what each value does
 to a flight's inputs. ``[montecarlo]`` sets the flown case, the chunk size, the
 default seed and the pass/fail limits (:data:`LIMITS`).
 
+No run may fail for a reason the file already shows: every distribution is
+checked, when the file is read, against the rule of its parameter over the
+whole range it can draw (:data:`RULES`; a ``normal`` on a parameter with a rule
+must have ``bounds``), and against the vehicle (damping below 1, a moved CG
+leaving positive inertia and the gimbal aft of it, the wind within
+:data:`slosh.vehicle.definition.MAX_WIND_SPEED`); once the nominal flight is
+known, :func:`check_draws` checks the axial specific force of the extreme
+thrust and masses. Each refusal is one line naming the dispersion.
+
 Run ``i`` of seed ``s`` draws parameter ``name`` from
 ``numpy.random.default_rng([s, i, crc32(name)])``, so a run is reproducible on
 its own and adding a dispersion does not change the draws of the others. The
@@ -26,6 +35,7 @@ Errors read ``file: field = value: rule`` (:class:`slosh.vehicle.definition.Inpu
 
 import dataclasses
 import hashlib
+import json
 import re
 import zlib
 from dataclasses import dataclass
@@ -33,14 +43,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import ndtr, ndtri
 
-from slosh.errors import InputError
+from slosh.errors import MISSING, InputError
 from slosh.sim.closed_loop import CASES
 from slosh.sim.scenario import MAX_SEED, loads_scenario, read_scenario
-from slosh.vehicle.definition import parse_toml, read_number
+from slosh.vehicle.definition import MAX_WIND_ALTITUDE, MAX_WIND_SPEED, parse_toml, read_file, read_number, resolve
 from slosh.vehicle.environment import wind_velocity
 
-__all__ = ["PARAMETERS", "PER_MODE", "LIMITS", "MAX_CHUNK", "Distribution", "Campaign", "base_name", "load_campaign",
-           "loads_campaign", "draw", "noise_rng", "disperse_params"]
+__all__ = ["PARAMETERS", "PER_MODE", "LIMITS", "RULES", "MAX_CHUNK", "Distribution", "Campaign", "base_name",
+           "load_campaign", "loads_campaign", "draw", "noise_rng", "disperse_params", "check_draws"]
 
 #: Dispersible parameters: name -> (kind, unit, what it does to the plant parameters).
 #: A ``scale`` multiplies (nominal 1), an ``offset`` adds (nominal 0).
@@ -65,23 +75,41 @@ PARAMETERS = {
 #: Parameters that also exist per mode, as ``<name><i>`` with ``i`` = 1 .. modes.
 PER_MODE = ("x_s", "slosh_mass", "slosh_frequency", "slosh_damping")
 
-#: ``[montecarlo]`` limits: key -> (metric, sense). A run passes when it did not
-#: fail and every limit set holds (a NaN metric fails its limit).
+#: ``[montecarlo]`` limits: key -> (metric, sense, bounds of the limit itself). A run
+#: passes when it did not fail and every limit set holds (a NaN metric fails its
+#: limit). A limit on a magnitude, a share of time or an error must be > 0 (no
+#: run could pass one <= 0); the reduction, a difference of dB, may have any sign.
 LIMITS = {
-    "max_delta_deg": ("max_delta_deg", "max"),
-    "max_delta_rate_deg_s": ("max_delta_rate_deg_s", "max"),
-    "max_slosh_m": ("max_slosh_m", "max"),
-    "min_reduction_db": ("delta_band_reduction_db", "min"),
-    "max_frequency_error_pct": ("frequency_error_pct", "max"),
-    "max_convergence_s": ("convergence_time_s", "max"),
+    "max_delta_deg": ("max_delta_deg", "max", {"gt": 0}),
+    "max_delta_rate_deg_s": ("max_delta_rate_deg_s", "max", {"gt": 0}),
+    "max_slosh_m": ("max_slosh_m", "max", {"gt": 0}),
+    "min_reduction_db": ("delta_band_reduction_db", "min", {}),
+    "max_frequency_error_pct": ("frequency_error_pct", "max", {"gt": 0}),
+    "max_convergence_s": ("convergence_time_s", "max", {"gt": 0}),
+}
+
+#: The rule every value a dispersion can draw must keep, by parameter: the
+#: physical floor of a scale (a mass, an inertia, a thrust or a frequency must
+#: stay > 0; a normal-force slope >= 0). Parameters whose rule needs the vehicle
+#: are checked against it too: ``slosh_damping`` times every mode's damping
+#: must stay in [0, 1) (the vehicle file's rule), a ``cg`` or ``x_g`` offset must
+#: keep the gimbal aft of the CG and, for ``cg``, the inertia about the moved CG
+#: positive, ``wind`` times the strongest wind within
+#: :data:`slosh.vehicle.definition.MAX_WIND_SPEED`, ``gust_start`` the gust
+#: within 0 .. :data:`slosh.vehicle.definition.MAX_WIND_ALTITUDE`. ``x_cp`` and
+#: ``x_s`` (stations) and ``noise_seed`` (its own integer range) have none.
+RULES = {
+    "thrust": "gt", "mass": "gt", "inertia": "gt", "slosh_mass": "gt", "slosh_frequency": "gt",
+    "slosh_damping": "ge", "C_N_alpha": "ge", "cg": "vehicle", "x_g": "vehicle", "wind": "vehicle",
+    "gust_start": "vehicle",
 }
 
 #: Largest ``[montecarlo] chunk``: the runs of a chunk are flown as one batch, in memory at once.
 MAX_CHUNK = 1024
 
-# Physical floor of each scale after the draw: a run whose draw breaks it fails with that error.
-_POSITIVE = {"thrust", "mass", "inertia", "slosh_frequency"}
-_NON_NEGATIVE = {"slosh_mass", "slosh_damping", "C_N_alpha"}
+# Physical floor of each scale after the draw (a draw given through the Python API; a file's are checked first).
+_POSITIVE = {name for name, rule in RULES.items() if rule == "gt"}
+_NON_NEGATIVE = {name for name, rule in RULES.items() if rule == "ge"}
 
 
 @dataclass(frozen=True)
@@ -107,6 +135,22 @@ class Distribution:
     sigma: float = 0.0
     bounds: tuple | None = None
     choices: tuple | None = None
+
+    @property
+    def span(self):
+        """The lowest and highest value the distribution can draw (infinite for a normal without bounds).
+
+        Returns
+        -------
+        (float, float)
+        """
+        if self.kind == "choices":
+            return float(min(self.choices)), float(max(self.choices))
+        if self.kind == "uniform" or (self.bounds is not None and self.sigma > 0):
+            return float(self.bounds[0]), float(self.bounds[1])
+        if self.sigma == 0:
+            return float(self.mean), float(self.mean)
+        return -float("inf"), float("inf")
 
     def sample(self, rng):
         """One value of the distribution.
@@ -153,7 +197,9 @@ class Campaign:
     text, label : str
         The file's text and its name in messages; workers reload from ``text``.
     digest : str
-        SHA-256 of ``text``: a resumed campaign must have the same.
+        SHA-256 of ``text`` and of the text of the vehicle file it names: a
+        resumed campaign must have the same (with the seed and the code,
+        :func:`slosh.campaign.montecarlo.campaign_digest`).
     """
 
     scenario: object
@@ -230,8 +276,154 @@ def loads_campaign(text, label, name):
                          f"the flown-state flight condition would discard the dispersions of {', '.join(lost)}; "
                          'use "nominal"')
     case, chunk, seed, limits = _montecarlo(label, data.get("montecarlo", {}), scenario.seed)
+    _check_rules(label, dispersions, v)
+    path, vehicle_label = resolve(data["vehicle"])
+    vehicle_text = read_file(path, vehicle_label)
+    inputs = hashlib.sha256(json.dumps([text, vehicle_text]).encode()).hexdigest()
     return Campaign(scenario=scenario, dispersions=dispersions, case=case, chunk=chunk, seed=seed, limits=limits,
-                    text=text, label=label, digest=hashlib.sha256(text.encode()).hexdigest())
+                    text=text, label=label, digest=inputs)
+
+
+def _fail(label, d, value, rule):
+    """The refusal of dispersion ``d``: named by the key that sets its range."""
+    key = "choices" if d.kind == "choices" else "bounds" if d.bounds is not None else "sigma"
+    raise InputError(label, f"dispersions.{d.name}.{key}", value, rule)
+
+
+def _shown(d):
+    return list(d.choices) if d.kind == "choices" else list(d.bounds) if d.bounds is not None else d.sigma
+
+
+def _combined(dispersions, base, mode):
+    """The span of the factor (scale) or shift (offset) mode ``mode`` of parameter ``base`` gets: its own and the
+    all-modes dispersion together."""
+    spans = [d.span for d in dispersions if d.name in (base, f"{base}{mode}")]
+    if PARAMETERS[base][0] == "scale":
+        lo = hi = 1.0
+        for a, b in spans:  # both ranges are >= 0 here: their product's range is the product of the ends
+            lo, hi = lo * a, hi * b
+        return lo, hi
+    return sum(a for a, _ in spans), sum(b for _, b in spans)
+
+
+def _check_rules(label, dispersions, vehicle):
+    """Refuse a distribution that can draw a value its parameter's rule forbids (:data:`RULES`), before any run."""
+    from slosh.vehicle.mass_properties import mass_properties
+
+    for d in dispersions:
+        base = base_name(d.name)
+        rule = RULES.get(base)
+        lo, hi = d.span
+        if rule is None:
+            continue
+        if d.kind == "normal" and d.bounds is None and d.sigma > 0:
+            raise InputError(label, f"dispersions.{d.name}.bounds", MISSING,
+                             f"required: a normal distribution can draw any value, and {d.name} has a rule "
+                             f"({_RULE_TEXT.get(rule, 'it depends on the vehicle')}); give bounds = [low, high]")
+        if rule == "gt" and not lo > 0:
+            _fail(label, d, _shown(d), f"can draw {lo:g}: {d.name} must stay > 0 (a {PARAMETERS[base][2]} scale)")
+        if rule == "ge" and not lo >= 0:
+            _fail(label, d, _shown(d), f"can draw {lo:g}: {d.name} must stay >= 0")
+    by_name = {d.name: d for d in dispersions}
+    modes = sum(t.modes for t in vehicle.tanks) if vehicle.form == "physical" else len(vehicle.lumped.modes)
+    if vehicle.form == "physical":
+        zeta = [t.damping for t in vehicle.tanks for _ in range(t.modes)]
+    else:
+        zeta = [float(np.max(m.zeta)) for m in vehicle.lumped.modes]
+    for i in range(1, modes + 1):
+        hi = _combined(dispersions, "slosh_damping", i)[1] * zeta[i - 1]
+        if not hi < 1:
+            d = by_name.get(f"slosh_damping{i}", by_name.get("slosh_damping"))
+            _fail(label, d, _shown(d), f"gives mode {i} a damping of {hi:.6g}: must stay < 1 (its damping "
+                                       f"{zeta[i - 1]:g} times the dispersion)")
+    if "wind" in by_name and vehicle.wind is not None:
+        w = vehicle.wind
+        strongest = float(np.max(np.hypot(w.wind_x, w.wind_y))) + (abs(w.gust.amplitude) if w.gust else 0.0)
+        lo, hi = by_name["wind"].span
+        worst = max(abs(lo), abs(hi)) * strongest
+        if not worst <= MAX_WIND_SPEED:
+            _fail(label, by_name["wind"], _shown(by_name["wind"]),
+                  f"gives a wind of {worst:.6g} m/s: at most {MAX_WIND_SPEED:g} m/s (the wind rule of the scenario)")
+    if "gust_start" in by_name:
+        g, d = vehicle.wind.gust, by_name["gust_start"]
+        lo, hi = d.span
+        if not (g.start + lo >= 0 and g.start + hi <= MAX_WIND_ALTITUDE):
+            _fail(label, d, _shown(d), f"moves the gust start ({g.start:g} m) to {g.start + lo:g} .. {g.start + hi:g} "
+                                       f"m: must stay in 0 .. {MAX_WIND_ALTITUDE:g} m")
+    if "cg" not in by_name and "x_g" not in by_name:
+        return
+    # the moved CG against the mass properties over the flight (the trajectory is not needed for these)
+    if vehicle.form == "physical":
+        t = np.linspace(0.0, vehicle.burn_time, 201)
+        mp = mass_properties(vehicle, t)
+        m, i_yy, i_zz, x_g = mp.m, mp.I_yy, mp.I_zz, vehicle.engine.gimbal_station - mp.x_cg
+    else:
+        tab = vehicle.lumped
+        m, i_yy, i_zz, x_g = tab.m, tab.I_yy, tab.I_zz, tab.x_g
+    cg_lo, cg_hi = by_name["cg"].span if "cg" in by_name else (0.0, 0.0)
+    xg_lo, xg_hi = by_name["x_g"].span if "x_g" in by_name else (0.0, 0.0)
+    forward = float(np.max(x_g)) + xg_hi - cg_lo
+    if not forward < 0:
+        d = by_name["x_g"] if xg_hi - cg_lo == xg_hi and "x_g" in by_name else by_name.get("cg", by_name.get("x_g"))
+        _fail(label, d, _shown(d), f"can put the gimbal {forward:.6g} m forward of the CG: it must stay aft "
+                                   f"(x_g < 0; x_g reaches {float(np.max(x_g)):.6g} m)")
+    if "cg" in by_name:
+        shift = max(abs(cg_lo), abs(cg_hi))
+        scale_m = by_name["mass"].span[1] if "mass" in by_name else 1.0
+        scale_i = by_name["inertia"].span[0] if "inertia" in by_name else 1.0
+        left = float(np.min(scale_i * np.minimum(i_yy, i_zz) - scale_m * m * shift**2))
+        if not left > 0:
+            d = by_name["cg"]
+            _fail(label, d, _shown(d), f"moves the CG by up to {shift:g} m: the inertia about it, I - m d^2, "
+                                       f"reaches {left:.6g} kg m^2; it must stay > 0")
+
+
+_RULE_TEXT = {"gt": "it must stay > 0", "ge": "it must stay >= 0"}
+
+
+def check_draws(campaign, schedule):
+    """Refuse thrust and mass dispersions whose extremes leave no positive axial specific force.
+
+    The one rule that needs the nominal flight: a run's ``a = (T - D) / M``
+    (:func:`disperse_params`) with the lowest thrust and the highest masses the
+    file can draw, against the nominal axial aerodynamic force ``D``, must stay
+    > 0 over the flight. Called by :func:`slosh.campaign.batch.nominal`, before any
+    run.
+
+    Parameters
+    ----------
+    campaign : Campaign
+    schedule : slosh.vehicle.schedule.Schedule
+        The campaign vehicle's schedule.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    slosh.errors.InputError
+        Naming the thrust dispersion (or the mass one, if thrust is not dispersed).
+    """
+    by_name = {d.name: d for d in campaign.dispersions}
+    if not {"thrust", "mass", "slosh_mass"} & set(by_name) and not any(n.startswith("slosh_mass") for n in by_name):
+        return
+    t = np.linspace(schedule.t_start, campaign.scenario.t_end or schedule.t_end, 401)
+    p, accel = schedule.params(t), schedule.accel(t)
+    row = {n: k for k, n in enumerate(schedule.param_names)}
+    slosh = np.array([p[row[f"m_s{i}"]] * _combined(campaign.dispersions, "slosh_mass", i)[1]
+                      for i in range(1, schedule.modes + 1)])
+    nominal_total = p[row["m"]] + sum(p[row[f"m_s{i}"]] for i in range(1, schedule.modes + 1))
+    drag = p[row["T"]] - accel * nominal_total
+    thrust = (by_name["thrust"].span[0] if "thrust" in by_name else 1.0) * p[row["T"]]
+    mass = (by_name["mass"].span[1] if "mass" in by_name else 1.0) * p[row["m"]]
+    a = (thrust - drag) / (mass + slosh.sum(axis=0))
+    if not np.all(a > 0):
+        d = by_name.get("thrust") or by_name.get("mass") or next(v for k, v in by_name.items()
+                                                                  if k.startswith("slosh_mass"))
+        k = int(np.argmin(a))
+        _fail(campaign.label, d, _shown(d), f"the lowest thrust and highest masses it allows leave an axial "
+                                            f"specific force of {a[k]:.4g} m/s^2 at t = {t[k]:g} s: it must stay > 0")
 
 
 def _dispersions(label, table, modes, has_gust):
@@ -320,7 +512,7 @@ def _montecarlo(label, table, default_seed):
         if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
             raise InputError(label, f"montecarlo.{key}", value, f"must be an integer in {low} .. {high}")
         ints[key] = value
-    limits = {key: read_number(label, f"montecarlo.{key}", table[key], {}) for key in LIMITS if key in table}
+    limits = {key: read_number(label, f"montecarlo.{key}", table[key], LIMITS[key][2]) for key in LIMITS if key in table}
     return case, ints["chunk"], ints["seed"], limits
 
 

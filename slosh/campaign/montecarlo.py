@@ -6,29 +6,42 @@ tables (:mod:`slosh.campaign.dispersion`). The client designs the nominal set-up
 workers import the campaign code, then sends it to every worker. The runs are
 cut into chunks of ``[montecarlo] chunk`` runs; each chunk is one Dask task that
 flies its runs as one batch (:mod:`slosh.campaign.batch`). The client writes each finished chunk to
-``<out>/chunk-<c>.parquet`` (temporary file, then :func:`os.replace`) before it
+``<out>/chunk-<c>-<tag>.parquet`` (temporary file, then :func:`os.replace`) before it
 counts it in the progress bar, so ``--resume`` continues from the chunk files
 without redoing or duplicating a run. At the end it writes ``summary.md`` and
 the figures (:func:`report`). See ``docs/montecarlo.md``.
+
+Provenance: every chunk carries the campaign's digest (:func:`campaign_digest`:
+the campaign file, its vehicle file, the seed and the code that makes the rows)
+in its Parquet metadata and, as ``<tag>``, its first 16 hex digits in its name;
+the folder's manifest (:data:`MARKER`, :mod:`slosh.output`) lists every file the
+campaign wrote there with its SHA-256. ``--resume`` uses only the chunks both
+prove; any other chunk file is named on stderr, never counted and never touched.
 """
 
+import hashlib
 import json
 import os
 import re
 import sys
+from functools import cache
 from pathlib import Path
 
 from slosh.errors import InputError, bounded_integer
-from slosh.output import Marker, alive, check_folder, safe_name
+from slosh.output import PENDING, Marker, alive, check_folder, digest, json_text, manifest, record, safe_name, start
 from slosh.sim.scenario import MAX_SEED
 
-__all__ = ["execute", "read_rows", "report", "replay", "add_parser", "main_montecarlo",
-           "replay_command", "MARKER", "MAX_RUNS", "MAX_WORKERS"]
+__all__ = ["execute", "read_rows", "report", "replay", "add_parser", "main_montecarlo", "campaign_digest",
+           "code_digest", "replay_command", "MARKER", "MAX_RUNS", "MAX_WORKERS", "SCHEDULER_TIMEOUT_S"]
 
 _META = "campaign.json"
 
-#: A campaign folder is slosh's own when its ``campaign.json`` holds the campaign's digest.
-MARKER = Marker(_META, '"digest"')
+#: A campaign folder is slosh's own when this marker lists every file in it with its digest (:mod:`slosh.output`).
+MARKER = Marker(".slosh-campaign", "slosh campaign folder: written by python -m slosh montecarlo, continued by "
+                                   "--resume\n")
+
+#: Seconds ``--scheduler`` is given to answer.
+SCHEDULER_TIMEOUT_S = 5
 
 #: Largest ``--runs``.
 MAX_RUNS = 1_000_000
@@ -36,8 +49,64 @@ MAX_RUNS = 1_000_000
 #: Largest ``--workers``.
 MAX_WORKERS = 256
 
-_CHUNK = re.compile(r"chunk-(\d{5,})\.parquet")
+_CHUNK = re.compile(r"chunk-(\d{5,})-([0-9a-f]{16})\.parquet")
 _TEMPORARY = re.compile(r"\..+\.(\d+)\.tmp(?:\.\w+)?")
+_DIGEST_KEY = b"slosh.campaign_digest"
+_SCHEDULER = re.compile(r"(?P<scheme>tcp|tls|ws|wss)://(?P<host>[A-Za-z0-9._-]+|\[[0-9A-Fa-f:.]+\]):(?P<port>\d{1,5})")
+
+
+@cache
+def code_digest():
+    """SHA-256 of the code that makes a campaign's rows.
+
+    Every Python file of the ``slosh`` and ``slosh.generated`` packages (by
+    relative path, then bytes), and the versions of Python and of the numerical
+    libraries a flight goes through. Any change to them may change a row's bits,
+    so a campaign folder of other code is another campaign.
+
+    Returns
+    -------
+    str
+        64 hex digits.
+    """
+    import platform
+
+    import casadi
+    import numpy
+    import scipy
+
+    import slosh
+    import slosh.generated
+
+    h = hashlib.sha256()
+    for package in (slosh, slosh.generated):
+        root = Path(package.__file__).parent
+        for path in sorted(root.rglob("*.py")):
+            h.update(f"{package.__name__}/{path.relative_to(root).as_posix()}\0".encode())
+            h.update(path.read_bytes())
+    versions = f"python {platform.python_version()} numpy {numpy.__version__} scipy {scipy.__version__} " \
+               f"casadi {casadi.__version__}"
+    h.update(versions.encode())
+    return h.hexdigest()
+
+
+def campaign_digest(campaign, seed):
+    """The digest a campaign's chunks carry: what decides their rows.
+
+    Parameters
+    ----------
+    campaign : slosh.campaign.dispersion.Campaign
+        Its ``digest`` covers the campaign file's text and its vehicle file's.
+    seed : int
+        Campaign seed.
+
+    Returns
+    -------
+    str
+        SHA-256 hex of the campaign's ``digest``, the seed and :func:`code_digest`.
+    """
+    text = json.dumps({"inputs": campaign.digest, "seed": int(seed), "code": code_digest()}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def replay(scenario, seed, i):
@@ -94,24 +163,73 @@ def replay_command(label, seed, default_seed, i):
     return f"python -m slosh sim --scenario {label} --mc-run {i}{extra}"
 
 
-def _chunk_path(out, chunk):
-    return Path(out) / f"chunk-{chunk:05d}.parquet"
+def _tag(key):
+    """The part of a campaign digest a chunk's file name carries."""
+    return key[:16]
 
 
-def _chunk_files(out):
-    """The chunk files of a folder as ``{chunk: path}``; a stray ``chunk-*`` name is an InputError."""
-    files = {}
-    for path in sorted(Path(out).glob("chunk-*")):
-        match = _CHUNK.fullmatch(path.name)
-        if not match or not path.is_file():
-            raise InputError(str(path), "file", path.name, "is not a chunk file slosh wrote (chunk-NNNNN.parquet): "
-                                                           "delete or move it")
-        files[int(match[1])] = path
-    return files
+def _chunk_name(chunk, key):
+    return f"chunk-{chunk:05d}-{_tag(key)}.parquet"
+
+
+def _chunk_like(rel):
+    """Whether a folder entry looks like a chunk file of some campaign: ignored on resume unless it is this one's."""
+    return "/" not in rel and rel.startswith("chunk-")
+
+
+def _proven(path, listed):
+    try:
+        return path.is_file() and not path.is_symlink() and digest(path) in listed.get(path.name, ())
+    except OSError:
+        return False
+
+
+def _chunks(path, listed, key):
+    """The chunk files of a campaign folder, sorted into three kinds.
+
+    Returns
+    -------
+    ours : dict of int to pathlib.Path
+        This campaign's chunk files that the manifest proves were written here.
+    blocked : dict of int to str
+        Files at this campaign's chunk names that it did not write (it cannot fly those chunks).
+    ignored : list of str
+        Every other ``chunk-*`` entry: another campaign's chunk, a copy, an old name.
+    """
+    ours, blocked, ignored = {}, {}, []
+    for entry in sorted(path.iterdir()):
+        if not _chunk_like(entry.name):
+            continue
+        match = _CHUNK.fullmatch(entry.name)
+        if not match or match[2] != _tag(key):
+            ignored.append(entry.name)
+        elif _proven(entry, listed):
+            ours[int(match[1])] = entry
+        else:
+            blocked[int(match[1])] = entry.name
+    return ours, blocked, ignored
+
+
+def _record_of(path, listed):
+    """The campaign record of a proven folder, or None if it has none yet (killed before writing it)."""
+    meta_path = path / _META
+    if not meta_path.exists():
+        return None
+    try:
+        old = json.loads(meta_path.read_text(encoding="utf-8"))
+        if not isinstance(old, dict) or not isinstance(old.get("digest"), str):
+            raise ValueError("not an object with a digest")
+    except (ValueError, OSError) as error:
+        raise InputError(str(meta_path), "file", _META, f"is not a campaign record ({type(error).__name__}): "
+                                                        "choose another --out") from None
+    return old
 
 
 def read_rows(out):
-    """All rows of a campaign folder, as ``{column: numpy array}`` sorted by run (empty dict if none).
+    """The rows of a campaign folder, as ``{column: numpy array}`` sorted by run (empty dict if none).
+
+    Only the chunk files of the campaign that ``campaign.json`` names, and that
+    the folder's manifest proves it wrote, are read.
 
     Parameters
     ----------
@@ -131,10 +249,15 @@ def read_rows(out):
     import numpy as np
     import pyarrow as pa
 
-    files = _chunk_files(out)
-    if not files:
+    path = Path(out)
+    listed = manifest(path, MARKER)
+    meta = None if listed is None else _record_of(path, listed)
+    if meta is None:
         return {}
-    table = pa.concat_tables([_read_chunk(path) for path in files.values()], promote_options="default")
+    ours = _chunks(path, listed, meta["digest"])[0]
+    if not ours:
+        return {}
+    table = pa.concat_tables([_read_chunk(p) for p in ours.values()], promote_options="default")
     order = np.argsort(table.column("run").to_numpy(), kind="stable")
     return {name: np.asarray(table.column(name).to_numpy(zero_copy_only=False))[order] for name in table.column_names}
 
@@ -149,20 +272,23 @@ def _read_chunk(path):
                                                        "delete it and --resume flies its runs again") from None
 
 
-def _check_chunks(out, campaign, seed):
-    """Validate every chunk file of ``out`` against the campaign; returns the finished runs.
+def _check_chunks(ours, campaign, seed, key):
+    """Validate this campaign's chunk files; returns the finished runs.
 
-    Each file must hold exactly the columns this campaign writes, the seed, its
-    own chunk number and runs inside its chunk's range, each once; so no run
-    can be counted twice.
+    Each file must carry the campaign digest and hold exactly the columns this
+    campaign writes, the seed, its own chunk number and runs inside its chunk's
+    range, each once; so no run can be counted twice.
     """
     from slosh.campaign.batch import METRICS
 
     columns = {"run", "seed", "chunk", "failed", "passed", "error", *METRICS, *(d.name for d in campaign.dispersions)}
     size, done = campaign.chunk, set()
-    for chunk, path in _chunk_files(out).items():
+    for chunk, path in ours.items():
         table = _read_chunk(path)
         delete = f"delete {path} and --resume flies its runs again"
+        carried = (table.schema.metadata or {}).get(_DIGEST_KEY, b"").decode(errors="replace")
+        if carried != key:
+            raise InputError(str(path), "campaign digest", carried[:16] or None, f"must be {key[:16]}...: {delete}")
         if set(table.column_names) != columns:
             odd = sorted(set(table.column_names) ^ columns)
             raise InputError(str(path), "columns", odd[:3], f"not this campaign's schema: {delete}")
@@ -183,17 +309,37 @@ def _check_chunks(out, campaign, seed):
     return done
 
 
-def _write_chunk(out, chunk, rows):
+def _write_file(out, name, write):
+    """Write ``out/name`` by the write rule: a temporary file the manifest lists first, its digest, one rename.
+
+    ``write(tmp)`` writes the bytes to the temporary path. An OSError names the
+    file (a full disk reports none); no temporary file is left.
+    """
+    path = Path(out) / name
+    tmp = _temporary(path)
+    try:
+        record(out, MARKER, tmp.name, PENDING)
+        write(tmp)
+        record(out, MARKER, name, digest(tmp))
+        os.replace(tmp, path)
+    except OSError as error:
+        if error.filename is None or str(error.filename) == str(tmp):
+            error.filename = str(path)
+        raise
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def _write_chunk(out, chunk, rows, key):
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    columns = {key: [row[key] for row in rows] for key in rows[0]}
-    table = pa.table({key: pa.array(values, type=pa.string() if key == "error" else None)
-                      for key, values in columns.items()})
-    path = _chunk_path(out, chunk)
-    tmp = _temporary(path)
-    pq.write_table(table, tmp)
-    os.replace(tmp, path)
+    columns = {name: [row[name] for row in rows] for name in rows[0]}
+    table = pa.table({name: pa.array(values, type=pa.string() if name == "error" else None)
+                      for name, values in columns.items()})
+    table = table.replace_schema_metadata({_DIGEST_KEY: key.encode()})
+    _write_file(out, _chunk_name(chunk, key), lambda tmp: pq.write_table(table, tmp))
 
 
 def _temporary(path):
@@ -201,50 +347,81 @@ def _temporary(path):
     return path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
 
 
-def _clean_temporaries(out):
-    """Remove the temporary files that killed processes left in the campaign folder."""
+def _clean_temporaries(out, listed):
+    """Remove the temporary files that killed processes left: listed as pending in the manifest, process gone."""
     for path in Path(out).glob(".*.tmp*"):
         match = _TEMPORARY.fullmatch(path.name)
-        if match and path.is_file() and not alive(int(match[1])):
+        if match and PENDING in listed.get(path.name, ()) and path.is_file() and not alive(int(match[1])):
             path.unlink()
 
 
-def _prepare(out, campaign, seed, resume):
-    """Create or check the folder by the write rule; returns the set of finished runs.
+def _survey(out, campaign, seed, key, resume):
+    """Check the folder by the write rule and read what this campaign already did there; writes nothing.
+
+    Returns
+    -------
+    path : pathlib.Path
+    new : bool
+        Whether the campaign record is still to be written.
+    done : set of int
+        Finished runs.
+    blocked : dict of int to str
+        Chunks this campaign cannot write (a file it did not write holds the name).
+    ignored : list of str
+        Chunk files of other campaigns (or copies): never counted.
 
     Raises
     ------
     slosh.errors.InputError
-        If ``out`` may not be written (:func:`slosh.output.check_folder`), holds
-        a campaign and ``resume`` is false, holds another campaign, or a chunk
-        file is not this campaign's.
+        If ``out`` may not be written (:func:`slosh.output.check_folder`, chunk
+        files of any campaign aside), holds a campaign and ``resume`` is false,
+        holds another campaign, or a chunk file of this one fails its checks.
     """
-    given, out = str(out), check_folder(out, MARKER)
-    meta = {"scenario": campaign.label, "digest": campaign.digest, "seed": seed, "chunk": campaign.chunk,
-            "case": campaign.case}
-    meta_path = out / _META
-    if meta_path.exists():
-        if not resume:
-            raise InputError("command line", "--out", given,
-                             "holds a campaign: pass --resume to continue it, or choose another --out")
-        try:
-            old = json.loads(meta_path.read_text(encoding="utf-8"))
-            if not isinstance(old, dict):
-                raise ValueError("not an object")
-        except (ValueError, OSError) as error:
-            raise InputError(str(meta_path), "file", _META, f"is not a campaign record ({type(error).__name__}): "
-                                                            "delete the folder or choose another --out") from None
-        for key in ("digest", "seed", "chunk"):
-            if old.get(key) != meta[key]:
-                raise InputError(str(meta_path), key, old.get(key), f"is {meta[key]!r} now: not the same campaign; "
-                                                                    "choose another --out")
-        _clean_temporaries(out)
-        return _check_chunks(out, campaign, seed)
-    out.mkdir(parents=True, exist_ok=True)
-    tmp = _temporary(meta_path)
-    tmp.write_text(json.dumps(meta, indent=2) + "\n")
-    os.replace(tmp, meta_path)
-    return set()
+    given = str(out)
+    path = check_folder(out, MARKER, ignore=_chunk_like)
+    listed = manifest(path, MARKER)
+    old = None if listed is None else _record_of(path, listed)
+    if old is None:
+        ignored = [] if listed is None else _chunks(path, listed, key)[2]
+        return path, True, set(), {}, ignored
+    if not resume:
+        raise InputError("command line", "--out", given,
+                         "holds a campaign: pass --resume to continue it, or choose another --out")
+    meta = _meta(campaign, seed, key)
+    for name in ("digest", "seed", "chunk"):
+        if old.get(name) != meta[name]:
+            raise InputError(str(path / _META), name, old.get(name),
+                             f"is {meta[name]!r} now: not the same campaign (its file, its vehicle file, the seed or "
+                             "the slosh code differ); choose another --out")
+    _clean_temporaries(path, listed)
+    ours, blocked, ignored = _chunks(path, listed, key)
+    return path, False, _check_chunks(ours, campaign, seed, key), blocked, ignored
+
+
+def _meta(campaign, seed, key):
+    return {"scenario": campaign.label, "digest": key, "seed": seed, "chunk": campaign.chunk, "case": campaign.case}
+
+
+def _begin(path, campaign, seed, key):
+    """Make the campaign folder: its marker, then its record."""
+    try:
+        start(path, MARKER)
+    except OSError as error:
+        if error.filename is None:
+            error.filename = str(path)
+        raise
+    _write_file(path, _META, lambda tmp: tmp.write_text(json_text(_meta(campaign, seed, key)), encoding="utf-8"))
+
+
+def _named(names, most=3):
+    return ", ".join(names[:most]) + (f" and {len(names) - most} more" if len(names) > most else "")
+
+
+def _task(nom, seed, chunk, runs):
+    """The Dask task of one chunk: the worker's code digest (it must be the client's) and the chunk's rows."""
+    from slosh.campaign.batch import run_chunk
+
+    return code_digest(), run_chunk(nom, seed, chunk, runs)
 
 
 def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=False, progress=True):
@@ -262,7 +439,9 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
     workers : int
         Worker processes of the embedded ``LocalCluster`` (one thread each).
     scheduler : str, optional
-        Address of an existing Dask scheduler to use instead.
+        Address of an existing Dask scheduler to use instead, ``tcp://HOST:PORT``
+        (or ``tls``, ``ws``, ``wss``); it must answer within
+        :data:`SCHEDULER_TIMEOUT_S`, and its workers must run the same code.
     resume : bool
         Continue the campaign in ``out``: fly only chunks with missing runs.
     progress : bool
@@ -271,16 +450,20 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
     Returns
     -------
     dict
-        ``runs``, ``failed``, ``passed`` (counts over all runs in ``out``) and
-        ``flown`` (runs flown by this call).
+        ``runs``, ``failed``, ``passed`` (counts over all runs in ``out``),
+        ``flown`` (runs flown by this call) and ``ignored`` (the chunk files of
+        other campaigns in ``out``, named on stderr and never counted).
 
     Raises
     ------
     slosh.errors.InputError
         If an argument is out of range, ``out`` may not be written, holds another
-        campaign, holds one and ``resume`` is false, or holds a chunk file that
-        is not this campaign's (the message names the file to delete). All
-        before anything is flown.
+        campaign, holds one and ``resume`` is false, holds a file at a chunk name
+        this campaign needs, or a chunk file of this campaign fails its checks
+        (the message names the file to delete); a dispersion that can draw a
+        value its parameter forbids (:func:`slosh.campaign.dispersion.check_draws`);
+        a scheduler that is malformed or does not answer. All before anything
+        is flown or written.
     """
     from concurrent.futures import ThreadPoolExecutor
 
@@ -288,54 +471,82 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
     from threadpoolctl import threadpool_limits
     from tqdm import tqdm
 
-    from slosh.campaign.batch import chunk_runs, nominal, run_chunk
+    from slosh.campaign.batch import chunk_runs, nominal
 
     runs = bounded_integer("execute", "runs", runs, 1, MAX_RUNS)
     workers = bounded_integer("execute", "workers", workers, 1, MAX_WORKERS)
     seed = campaign.seed if seed is None else bounded_integer("execute", "seed", seed, 0, MAX_SEED)
-    if not scheduler:
+    if scheduler is not None:
+        _check_scheduler(scheduler)
+    else:
         _check_memory(campaign, workers)
-    done = _prepare(out, campaign, seed, resume)
+    key = campaign_digest(campaign, seed)
+    path, new, done, blocked, ignored = _survey(out, campaign, seed, key, resume)
     size = campaign.chunk
     todo = [c for c in range(-(-runs // size)) if not set(chunk_runs(c, size, runs)) <= done]
+    for c in todo:
+        if c in blocked:
+            raise InputError(str(path / blocked[c]), "file", blocked[c],
+                             f"holds the name of this campaign's chunk {c}, but the campaign did not write it here: "
+                             "move it away and --resume flies its runs")
+    if ignored:
+        print(f"{out}: ignoring {len(ignored)} chunk file(s) that this campaign did not write (never counted): "
+              f"{_named(ignored)}", file=sys.stderr)
     already = sum(1 for i in done if i < runs)
     flown = 0
     with ThreadPoolExecutor(1) as pool:  # starts and stops the cluster while the client computes
         if todo:
-            starting = pool.submit(_connect, scheduler, workers)
+            # an external scheduler answers (or not) before the set-up; a new cluster starts beside it
+            starting = None if scheduler is not None else pool.submit(_connect, None, workers)
+            client, cluster = _connect(scheduler, workers) if scheduler is not None else (None, None)
             try:
                 with threadpool_limits(1):  # one BLAS thread, as in Dask's workers
                     nom = nominal(campaign)
+                if new:
+                    _begin(path, campaign, seed, key)
             except BaseException:
-                _close(*starting.result())
+                _close(*(starting.result() if starting else (client, cluster)))
                 raise
-            client, cluster = starting.result()
+            if starting:
+                client, cluster = starting.result()
             bar = tqdm(total=runs, initial=already, unit="run", file=sys.stderr, disable=not progress,
                        desc="montecarlo", dynamic_ncols=True)
             try:
                 nom = client.scatter(nom, broadcast=True, hash=False)
                 # lowest chunks first, so that an interrupted campaign leaves the first runs done
-                futures = [client.submit(run_chunk, nom, seed, c, runs, pure=False, priority=-c) for c in todo]
+                futures = [client.submit(_task, nom, seed, c, runs, pure=False, priority=-c) for c in todo]
                 failed = 0
                 for future in as_completed(futures):
-                    rows = future.result()
+                    code, rows = future.result()
+                    if code != code_digest():
+                        raise InputError("execute", "scheduler", scheduler,
+                                         f"a worker runs other slosh code (digest {code[:12]}, this client's "
+                                         f"{code_digest()[:12]}): give the workers the same slosh")
                     chunk = rows[0]["chunk"]
-                    new = [r for r in rows if r["run"] not in done]
-                    _write_chunk(out, chunk, rows)
-                    failed += sum(r["failed"] for r in new)
-                    flown += len(new)
+                    new_rows = [r for r in rows if r["run"] not in done]
+                    _write_chunk(path, chunk, rows, key)
+                    failed += sum(r["failed"] for r in new_rows)
+                    flown += len(new_rows)
                     bar.set_postfix(failed=failed, refresh=False)
-                    bar.update(len(new))
+                    bar.update(len(new_rows))
                     future.release()
             finally:
                 bar.close()
                 closing = pool.submit(_close, client, cluster)  # the cluster shuts down while the report is drawn
-        rows = report(out, campaign, seed, runs)
+        rows = report(path, campaign, seed, runs)
         if todo:
             closing.result()
     keep = rows["run"] < runs
     return {"runs": int(keep.sum()), "failed": int(rows["failed"][keep].sum()),
-            "passed": int(rows["passed"][keep].sum()), "flown": flown}
+            "passed": int(rows["passed"][keep].sum()), "flown": flown, "ignored": ignored}
+
+
+def _check_scheduler(scheduler, source="execute", field="scheduler"):
+    """Refuse a scheduler address that is not ``SCHEME://HOST:PORT``, at once."""
+    match = _SCHEDULER.fullmatch(scheduler) if isinstance(scheduler, str) else None
+    if match is None or not 1 <= int(match["port"]) <= 65535:
+        raise InputError(source, field, scheduler, "must be a Dask scheduler address, tcp://HOST:PORT (or tls, ws, "
+                                                   "wss), port 1 .. 65535")
 
 
 def _connect(scheduler, workers):
@@ -344,8 +555,13 @@ def _connect(scheduler, workers):
 
     from distributed import Client, LocalCluster
 
-    if scheduler:
-        return Client(scheduler), None
+    if scheduler is not None:
+        try:
+            return Client(scheduler, timeout=SCHEDULER_TIMEOUT_S), None
+        except (OSError, ValueError) as error:  # a timeout is an OSError
+            raise InputError("execute", "scheduler", scheduler,
+                             f"no Dask scheduler answered there within {SCHEDULER_TIMEOUT_S} s "
+                             f"({type(error).__name__})") from None
     # each worker imports the campaign code as it starts, not on its first task
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                            silence_logs=logging.ERROR, preload=["slosh.campaign.batch"])
@@ -353,7 +569,8 @@ def _connect(scheduler, workers):
 
 
 def _close(client, cluster):
-    client.close()
+    if client is not None:
+        client.close()
     if cluster is not None:
         cluster.close()
 
@@ -492,26 +709,21 @@ def report(out, campaign, seed, runs):
         lines.append(f"- ... and {failed.size - 20} more (see the chunk files)")
     lines += ["", "Figures: `histograms.png` (metrics), `scatter.png` (metrics against the dispersed inputs; "
               "failed runs in red).", ""]
-    _histograms(out / "histograms.png", rows, ok, limit_of)
-    _scatter(out / "scatter.png", rows, ok, names, limit_of)
-    path = out / "summary.md"
-    tmp = _temporary(path)
-    tmp.write_text("\n".join(lines))
-    os.replace(tmp, path)
+    _histograms(out, rows, ok, limit_of)
+    _scatter(out, rows, ok, names, limit_of)
+    _write_file(out, "summary.md", lambda tmp: tmp.write_text("\n".join(lines), encoding="utf-8"))
     return every
 
 
-def _save(fig, path, left, bottom, top, wspace, hspace):
-    """Write ``fig`` with fixed margins (inches; a tight layout costs more than the drawing)."""
+def _save(fig, out, name, left, bottom, top, wspace, hspace):
+    """Write ``fig`` as ``out/name`` with fixed margins (inches; a tight layout costs more than the drawing)."""
     width, height = fig.get_size_inches()
     fig.subplots_adjust(left=left / width, bottom=bottom / height, right=1 - 0.15 / width, top=1 - top / height,
                         wspace=wspace, hspace=hspace)
-    tmp = _temporary(path)
-    fig.savefig(tmp, dpi=90)
-    os.replace(tmp, path)
+    _write_file(out, name, lambda tmp: fig.savefig(tmp, dpi=90, format="png"))
 
 
-def _histograms(path, rows, ok, limit_of):
+def _histograms(out, rows, ok, limit_of):
     import numpy as np
 
     from slosh.campaign.batch import METRICS
@@ -528,10 +740,10 @@ def _histograms(path, rows, ok, limit_of):
             ax.axvline(limit_of[metric][1], color="C3", ls="--", label="limit")
             ax.legend()
         ax.set(title=metric, ylabel="runs")
-    _save(fig, path, left=0.7, bottom=0.4, top=0.35, wspace=0.3, hspace=0.35)
+    _save(fig, out, "histograms.png", left=0.7, bottom=0.4, top=0.35, wspace=0.3, hspace=0.35)
 
 
-def _scatter(path, rows, ok, names, limit_of):
+def _scatter(out, rows, ok, names, limit_of):
     from matplotlib.ticker import NullLocator
 
     metrics = ["max_delta_deg", "max_slosh_m", "delta_band_reduction_db", "frequency_error_pct"]
@@ -556,7 +768,7 @@ def _scatter(path, rows, ok, names, limit_of):
                 ax.set_ylabel(metric)
             else:
                 ax.yaxis.set_major_locator(NullLocator())
-    _save(fig, path, left=0.8, bottom=0.55, top=0.1, wspace=0.06, hspace=0.06)
+    _save(fig, out, "scatter.png", left=0.8, bottom=0.55, top=0.1, wspace=0.06, hspace=0.06)
 
 
 def add_parser(subparsers):
@@ -601,21 +813,30 @@ def main_montecarlo(args):
     Returns
     -------
     int
-        Exit status: 0, or 2 on invalid input (one line on stderr, nothing flown).
+        Exit status 0.
+
+    Raises
+    ------
+    slosh.errors.InputError
+        On invalid input (nothing flown): the arguments :func:`execute` refuses
+        are named as the command line's options.
     """
     from slosh.campaign.dispersion import load_campaign
 
+    for name, low, high in (("runs", 1, MAX_RUNS), ("workers", 1, MAX_WORKERS), ("seed", 0, MAX_SEED)):
+        if getattr(args, name) is not None:
+            bounded_integer("command line", f"--{name}", getattr(args, name), low, high)
+    if args.scheduler is not None:
+        _check_scheduler(args.scheduler, "command line", "--scheduler")
+    campaign = load_campaign(args.scenario)
+    out = args.out if args.out is not None else f"results/{safe_name(campaign.scenario.name)}-mc"
     try:
-        for name, low, high in (("runs", 1, MAX_RUNS), ("workers", 1, MAX_WORKERS), ("seed", 0, MAX_SEED)):
-            if getattr(args, name) is not None:
-                bounded_integer("command line", f"--{name}", getattr(args, name), low, high)
-        campaign = load_campaign(args.scenario)
-        out = args.out or f"results/{safe_name(campaign.scenario.name)}-mc"
         result = execute(campaign, args.runs, out, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
                          resume=args.resume)
     except InputError as error:
-        print(error, file=sys.stderr)
-        return 2
+        if error.source != "execute":
+            raise
+        raise InputError("command line", f"--{error.field}", error.value, error.rule) from None
     print(f"wrote {out}/: {result['runs']} runs ({result['flown']} flown now), {result['failed']} failed, "
           f"{result['passed']} passed; summary.md")
     return 0

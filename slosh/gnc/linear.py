@@ -12,14 +12,16 @@ included.  Results are python-control ``TransferFunction`` and ``StateSpace``
 objects.
 """
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cache
+from os import PathLike
 
 import casadi as ca
 import control
 import numpy as np
 
-from slosh.errors import InputError
+from slosh.errors import InputError, front_door, real_number, real_times
 from slosh.plant import Plant
 
 __all__ = ["pitch_coefficients", "pitch_tf", "slosh_modes", "Linearization", "linearize", "Trim", "TrimError", "trim",
@@ -33,9 +35,10 @@ def _pitch_vector(plant, params):
     if unknown or missing:
         parts = (["missing " + ", ".join(missing)] if missing else []) + (
             ["unknown " + ", ".join(unknown)] if unknown else [])
-        raise ValueError(f"pitch_tf(modes={plant.modes}): " + "; ".join(parts))
+        raise InputError("pitch_tf", "params", sorted(params), "; ".join(parts))
+    values = {name: real_number("pitch_tf", f"params[{name!r}]", value) for name, value in params.items()}
     ignored = dict.fromkeys(plant.param_names, 0.0)
-    return plant.params(**(ignored | dict(params)))
+    return plant.params(**(ignored | values))
 
 
 def _poly_from_roots(roots):
@@ -99,6 +102,7 @@ def _tf(num, den):
     return control.tf(num if num.size else [0.0], den)
 
 
+@front_door
 def pitch_tf(params, u0, modes=1):
     """The pitch transfer function ``q/delta_p`` as a ``control.TransferFunction``.
 
@@ -120,11 +124,16 @@ def pitch_tf(params, u0, modes=1):
 
     Raises
     ------
-    ValueError
-        Naming missing and unknown parameters.
+    slosh.errors.InputError
+        Naming missing and unknown parameters, or a value that is not a finite
+        real number.
     """
+    if not isinstance(params, Mapping):
+        raise InputError("pitch_tf", "params", params, "must be a mapping of parameter names to numbers")
     plant = Plant(modes)
-    num, den = pitch_coefficients(_pitch_vector(plant, params), u0, modes)
+    p = _pitch_vector(plant, params)
+    u0 = real_number("pitch_tf", "u0", u0)
+    num, den = pitch_coefficients(p, u0, modes)
     return _tf(num, den)
 
 
@@ -204,21 +213,16 @@ class Linearization:
     slosh_damping: np.ndarray
 
 
-def _as_schedule(vehicle):
+def _as_schedule(vehicle, source):
+    from slosh.vehicle.definition import Vehicle
     from slosh.vehicle.schedule import Schedule
 
-    return vehicle if isinstance(vehicle, Schedule) else Schedule(vehicle)
+    if isinstance(vehicle, Schedule):
+        return vehicle
+    if not isinstance(vehicle, (Vehicle, str, PathLike)):
+        raise InputError(source, "vehicle", vehicle, "must be a Schedule, a Vehicle, a vehicle name or a path")
+    return Schedule(vehicle)
 
-
-def _check_times(schedule, t):
-    t = np.asarray(t, dtype=float)
-    if t.ndim > 1:
-        raise InputError("linearize", "t.shape", t.shape, "must be a scalar or 1-D")
-    bad = t[(t < schedule.t_start) | (t > schedule.t_end) | ~np.isfinite(t)]
-    if bad.size:
-        raise ValueError(f"t = {bad.flat[0]:g}: must lie in the schedule span "
-                         f"{schedule.t_start:g} .. {schedule.t_end:g} s of vehicle {schedule.vehicle.name}")
-    return t
 
 
 def _slosh_poles(poles, omegas):
@@ -272,6 +276,7 @@ def _jacobian(modes):
     return ca.Function("plant_jacobian", [x, u, pp], [ca.jacobian(xdot, x), ca.jacobian(xdot, u)])
 
 
+@front_door
 def linearize(vehicle, t):
     """Linearize a vehicle about its nominal flight at time(s) ``t``.
 
@@ -288,11 +293,12 @@ def linearize(vehicle, t):
 
     Raises
     ------
-    ValueError
-        If a time lies outside the schedule span.
+    slosh.errors.InputError
+        If ``vehicle`` is not one of those, or a time is not a finite real
+        number inside the schedule span.
     """
-    schedule = _as_schedule(vehicle)
-    t = _check_times(schedule, t)
+    schedule = _as_schedule(vehicle, "linearize")
+    t = real_times("linearize", "t", t, schedule.t_start, schedule.t_end)
     scalar = t.ndim == 0
     tt = np.atleast_1d(t)
     modes = schedule.modes
@@ -361,6 +367,7 @@ class Trim:
     residual: float
 
 
+@front_door
 def trim(vehicle, t):
     """Gimbal angle, angle of attack and static slosh that balance the pitch plane.
 
@@ -389,11 +396,14 @@ def trim(vehicle, t):
 
     Raises
     ------
+    slosh.errors.InputError
+        If ``vehicle`` is not one of those, or ``t`` is not a finite real number
+        inside the schedule span.
     TrimError
         If Newton fails or the trim gimbal angle exceeds the vehicle's limit.
     """
-    schedule = _as_schedule(vehicle)
-    t = float(_check_times(schedule, t))
+    schedule = _as_schedule(vehicle, "trim")
+    t = float(real_times("trim", "t", real_number("trim", "t", t), schedule.t_start, schedule.t_end))
     plant, n = schedule.plant, schedule.modes
     p = schedule.params(t)
     x0 = reference_state(schedule, t, n)[:, 0]

@@ -17,10 +17,19 @@ from importlib import resources
 from pathlib import Path
 
 from slosh.errors import InputError
-from slosh.vehicle.definition import TableReader, load, parse_toml, read_file, read_pitch_program, read_wind
+from slosh.vehicle.definition import (
+    MAX_FLIGHT_S,
+    TableReader,
+    load,
+    parse_toml,
+    read_file,
+    read_pitch_program,
+    read_wind,
+)
 
 __all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "read_scenario", "resolve_scenario",
-           "SCENARIO_DIR", "MAX_SEED", "MAX_STEPS", "flight_bytes", "flight_steps", "machine_memory"]
+           "SCENARIO_DIR", "MAX_SEED", "MAX_STEPS", "MAX_NAV_NOISE_DEG", "MAX_DECIMATE", "MAX_PREFILTER_ORDER",
+           "MAX_SNR_MIN", "MAX_OFFSET", "flight_bytes", "flight_steps", "machine_memory"]
 
 SCENARIO_DIR = resources.files("slosh") / "data" / "scenarios"
 
@@ -29,6 +38,24 @@ MAX_SEED = 2**63 - 1
 
 #: Largest number of loop steps of one flight.
 MAX_STEPS = 1_000_000
+
+#: Largest navigation attitude error, 1 sigma, deg: the noise enters the attitude error of every
+#: step; at 1 deg, 100 times the shipped scenarios', it alone moves the gimbal by about its limit.
+MAX_NAV_NOISE_DEG = 1.0
+
+#: Largest estimator decimation of ``[notch]``: beyond it the estimator samples too slowly for any
+#: slosh band below 0.4 of its rate.
+MAX_DECIMATE = 100
+
+#: Largest Butterworth order of the estimator's band-pass (``[notch] prefilter_order``): higher
+#: orders lose the filter's accuracy in double precision for no gain.
+MAX_PREFILTER_ORDER = 8
+
+#: Largest signal-to-noise gate of ``[notch]``: a gate that never opens.
+MAX_SNR_MIN = 1000.0
+
+#: Largest ``[notch] offset`` (applied notch frequency over the estimate), as the notch settings allow.
+MAX_OFFSET = 1.5
 
 
 @dataclass(frozen=True)
@@ -285,7 +312,7 @@ def loads_scenario(text, label, name):
     seed = sim.integer("seed", 0) if sim and sim.has("seed") else 0
     if seed > MAX_SEED:
         sim.fail("seed", f"must be <= {MAX_SEED} (64-bit)")
-    nav_noise = get(sim, "nav_noise_deg", 0.01, ge=0) * 3.141592653589793 / 180
+    nav_noise = get(sim, "nav_noise_deg", 0.01, ge=0, le=MAX_NAV_NOISE_DEG) * 3.141592653589793 / 180
     conditions = sim.string("flight_conditions") if sim and sim.has("flight_conditions") else "nominal"
     if conditions not in ("nominal", "flown"):
         sim.fail("flight_conditions", 'must be "nominal" or "flown"')
@@ -307,13 +334,17 @@ def loads_scenario(text, label, name):
             if not n.has(key):
                 continue
             if key in ("decimate", "prefilter_order"):
-                values[key] = n.integer(key, 1)
+                values[key] = n.integer(key, 1, MAX_DECIMATE if key == "decimate" else MAX_PREFILTER_ORDER)
             elif key == "rho":
                 values[key] = n.number(key, gt=0, lt=1)
             elif key == "lam":
                 values[key] = n.number(key, gt=0, le=1)
-            elif key in ("snr_min", "offset"):
-                values[key] = n.number(key, ge=0)
+            elif key == "snr_min":
+                values[key] = n.number(key, ge=0, le=MAX_SNR_MIN)
+            elif key == "offset":
+                values[key] = n.number(key, ge=0, le=MAX_OFFSET)
+            elif key == "relax_time":
+                values[key] = n.number(key, gt=0, le=MAX_FLIGHT_S)
             else:
                 values[key] = n.number(key, gt=0)
             if key in ("f_min", "f_max", "f_init", "fixed") and not values[key] < nyquist:

@@ -6,19 +6,19 @@ the noise seed, so their differences are the slosh and the notch alone.
 results folder by the write rule of :mod:`slosh.output`.
 """
 
-import json
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
+from slosh.errors import InputError, front_door
 from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
 from slosh.gnc.notch import gate_open
 from slosh.gnc.placement import lightest_as_flown
 from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import rigid_margins, slosh_dampings
-from slosh.output import write_folder
+from slosh.output import json_text, write_folder
 from slosh.plant import Plant
 from slosh.sim.closed_loop import ADAPTIVE, CASES, Loop, run_cases
 from slosh.sim.metrics import (
@@ -31,6 +31,7 @@ from slosh.sim.metrics import (
     slosh_energy,
     within,
 )
+from slosh.sim.scenario import Scenario
 from slosh.vehicle.schedule import Schedule
 
 __all__ = ["Simulation", "simulate", "flight_metrics", "first_excitation", "summary", "write", "timeseries",
@@ -65,6 +66,7 @@ class Simulation:
     backend: str
 
 
+@front_door
 def simulate(scenario, backend="compiled", progress=None):
     """Design the gains and fly every case.
 
@@ -81,7 +83,19 @@ def simulate(scenario, backend="compiled", progress=None):
         The schedule, loop settings and gains (designed once), and ``flights``:
         ``{case: slosh.sim.closed_loop.Flight}`` for every case of
         :data:`slosh.sim.closed_loop.CASES`, flown on the shared per-step inputs.
+
+    Raises
+    ------
+    slosh.errors.InputError
+        If an argument is of the wrong type (a scenario name instead of
+        ``slosh.load_scenario(name)``, say) or an unknown backend.
     """
+    if not isinstance(scenario, Scenario):
+        raise InputError("simulate", "scenario", scenario, "must be a Scenario: slosh.load_scenario(NAME or FILE)")
+    if backend not in ("compiled", "numpy"):
+        raise InputError("simulate", "backend", backend, 'must be "compiled" or "numpy"')
+    if progress is not None and not callable(progress):
+        raise InputError("simulate", "progress", progress, "must be callable as progress(case, fraction), or None")
     config = LoopConfig.from_mapping(scenario.autopilot | {"dt": scenario.dt}, scenario.source)
     schedule = Schedule(scenario.vehicle)
     gains = design(schedule, config)
@@ -406,7 +420,7 @@ def write(sim, out, figures=True):
         with ThreadPoolExecutor(1) as pool:
             table = pool.submit(write_timeseries, sim, tmp / "timeseries.csv")
             data, analysis = summary(sim)
-            (tmp / "summary.json").write_text(json.dumps(data, indent=2) + "\n")
+            (tmp / "summary.json").write_text(json_text(data))  # strict JSON: a NaN is null
             if figures:
                 fig.write_all(sim, analysis, tmp)
             table.result()

@@ -36,6 +36,22 @@ __all__ = [
     "MAX_FLIGHT_S",
     "MAX_THRUST_TO_WEIGHT",
     "MAX_TANK_MODES",
+    "MAX_LENGTH_M",
+    "MAX_DIAMETER_M",
+    "MAX_MASS_KG",
+    "MAX_INERTIA_KG_M2",
+    "MAX_DENSITY",
+    "MAX_THRUST_N",
+    "MAX_S_REF_M2",
+    "MAX_MACH",
+    "MAX_C_A",
+    "MAX_C_N_ALPHA",
+    "MAX_GIMBAL_RATE_DEG_S",
+    "MAX_POLE_STEP",
+    "MAX_GYRO_NOISE_DENSITY",
+    "MAX_GYRO_BIAS",
+    "MAX_WIND_SPEED",
+    "MAX_WIND_ALTITUDE",
     "read_file",
     "parse_toml",
     "MAX_KEY_DEPTH",
@@ -74,6 +90,45 @@ MAX_TANK_MODES = 100
 
 #: Largest thrust-to-weight ratio at lift-off accepted.
 MAX_THRUST_TO_WEIGHT = 100.0
+
+# Physical bounds of the other numbers (docs/reliability.md gives the reason of each). Every one is
+# an order of magnitude or more beyond the vehicles slosh models; their purpose is that a number no
+# vehicle has (1e300, a typing slip) is refused when the file is read, instead of flying to a NaN.
+
+#: Vehicle length and stations, m (about 5 times the longest launch vehicle built).
+MAX_LENGTH_M = 500.0
+#: Vehicle diameter, m.
+MAX_DIAMETER_M = 50.0
+#: Any one mass of the file (a structural item, a tank's propellant, a lumped mass), kg.
+MAX_MASS_KG = 1e8
+#: Any one inertia, kg m^2 (1e8 kg at 100 m radius of gyration).
+MAX_INERTIA_KG_M2 = 1e12
+#: Propellant density, kg/m^3 (denser than any liquid).
+MAX_DENSITY = 25000.0
+#: Thrust, N (a lumped table's at every time; a physical engine's is bounded by MAX_THRUST_TO_WEIGHT).
+MAX_THRUST_N = 1e10
+#: Aerodynamic reference area, m^2 (5 times the cross-section of a MAX_DIAMETER_M body).
+MAX_S_REF_M2 = 10000.0
+#: Largest Mach number of an aerodynamic table.
+MAX_MACH = 50.0
+#: Largest axial-force coefficient.
+MAX_C_A = 10.0
+#: Largest normal-force slope, 1/rad (slender-body theory gives 2).
+MAX_C_N_ALPHA = 50.0
+#: Largest gimbal rate limit, deg/s.
+MAX_GIMBAL_RATE_DEG_S = 1000.0
+#: Largest |s| dt of an actuator pole or a lumped slosh frequency at the loop step: RK4 is stable
+#: for real and imaginary |s| dt up to about 2.8; 2 keeps a margin.
+MAX_POLE_STEP = 2.0
+#: Largest rate-gyro noise density, rad/s/sqrt(Hz) (200 times the shipped vehicles').
+MAX_GYRO_NOISE_DENSITY = 0.01
+#: Largest rate-gyro bias, rad/s (about 6 deg/s).
+MAX_GYRO_BIAS = 0.1
+#: Largest wind speed of a profile entry or a gust amplitude, m/s (beyond the strongest jet streams).
+MAX_WIND_SPEED = 150.0
+#: Highest altitude of a wind profile entry, a gust's start or its length, m (no air above it: the
+#: atmosphere model ends at 81 km).
+MAX_WIND_ALTITUDE = 100_000.0
 
 
 @dataclass(frozen=True)
@@ -803,18 +858,26 @@ _OPTIONAL = ("description", "pitch_program", "wind")
 def _common(top):
     actuator = top.child("actuator", ("gimbal_limit_deg", "rate_limit_deg_s", "natural_frequency", "damping"))
     sensors = top.child("sensors", ("gyro_noise_density", "gyro_bias", "sample_period"))
+    period = sensors.number("sample_period", gt=0, le=0.05)
+    omega, zeta = actuator.number("natural_frequency", gt=0), actuator.number("damping", gt=0, le=10)
+    # the actuator is integrated with the plant by RK4 at the loop step: its fastest pole must be resolved
+    fastest = omega * (zeta + math.sqrt(zeta * zeta - 1) if zeta > 1 else 1.0)
+    if not fastest * period <= MAX_POLE_STEP:
+        actuator.fail("natural_frequency", f"gives an actuator pole at {fastest:.6g} rad/s: at most "
+                                           f"{MAX_POLE_STEP:g} / sensors.sample_period = {MAX_POLE_STEP / period:.6g} "
+                                           "rad/s (RK4 at the loop step)")
     return dict(
         description=top.string("description") if top.has("description") else "",
         actuator=Actuator(
             gimbal_limit=math.radians(actuator.number("gimbal_limit_deg", gt=0, lt=90)),
-            rate_limit=math.radians(actuator.number("rate_limit_deg_s", gt=0)),
-            natural_frequency=actuator.number("natural_frequency", gt=0),
-            damping=actuator.number("damping", gt=0),
+            rate_limit=math.radians(actuator.number("rate_limit_deg_s", gt=0, le=MAX_GIMBAL_RATE_DEG_S)),
+            natural_frequency=omega,
+            damping=zeta,
         ),
         sensors=Sensors(
-            gyro_noise_density=sensors.number("gyro_noise_density", ge=0),
-            gyro_bias=sensors.number("gyro_bias"),
-            sample_period=sensors.number("sample_period", gt=0, le=0.05),
+            gyro_noise_density=sensors.number("gyro_noise_density", ge=0, le=MAX_GYRO_NOISE_DENSITY),
+            gyro_bias=sensors.number("gyro_bias", ge=-MAX_GYRO_BIAS, le=MAX_GYRO_BIAS),
+            sample_period=period,
         ),
         pitch_program=read_pitch_program(top) if top.has("pitch_program") else None,
         wind=read_wind(top) if top.has("wind") else None,
@@ -834,9 +897,9 @@ def read_pitch_program(top):
     PitchProgram
     """
     prog = top.child("pitch_program", ("vertical_rise", "kick_deg", "kick_duration", "time", "pitch_deg"))
-    rise = prog.number("vertical_rise", ge=0)
-    duration = prog.number("kick_duration", gt=0)
-    time = prog.array("time", increasing=True, gt=rise + duration)
+    rise = prog.number("vertical_rise", ge=0, le=MAX_FLIGHT_S)
+    duration = prog.number("kick_duration", gt=0, le=MAX_FLIGHT_S)
+    time = prog.array("time", increasing=True, gt=rise + duration, le=2 * MAX_FLIGHT_S)
     return PitchProgram(
         vertical_rise=rise,
         kick=math.radians(prog.number("kick_deg", ge=0, lt=90)),
@@ -859,15 +922,17 @@ def read_wind(top):
     Wind
     """
     wind = top.child("wind", ("altitude", "wind_x", "wind_y"), ("gust",))
-    altitude = wind.array("altitude", increasing=True)
+    altitude = wind.array("altitude", increasing=True, ge=-MAX_WIND_ALTITUDE, le=MAX_WIND_ALTITUDE)
+    speed = dict(ge=-MAX_WIND_SPEED, le=MAX_WIND_SPEED)
     gust = None
     if wind.has("gust"):
         g = wind.child("gust", ("amplitude", "start", "length"))
-        gust = Gust(amplitude=g.number("amplitude"), start=g.number("start", ge=0), length=g.number("length", gt=0))
+        gust = Gust(amplitude=g.number("amplitude", **speed), start=g.number("start", ge=0, le=MAX_WIND_ALTITUDE),
+                    length=g.number("length", gt=0, le=MAX_WIND_ALTITUDE))
     return Wind(
         altitude=altitude,
-        wind_x=wind.array("wind_x", length=len(altitude)),
-        wind_y=wind.array("wind_y", length=len(altitude)),
+        wind_x=wind.array("wind_x", length=len(altitude), **speed),
+        wind_y=wind.array("wind_y", length=len(altitude), **speed),
         gust=gust,
     )
 
@@ -876,17 +941,17 @@ def _physical(source, name, data):
     top = TableReader(source, "", data, ("form", "vehicle", "structure", "tanks", "engine", "aero") + _COMMON,
                       _OPTIONAL)
     body = top.child("vehicle", ("length", "diameter"))
-    length = body.number("length", gt=0)
-    diameter = body.number("diameter", gt=0)
+    length = body.number("length", gt=0, le=MAX_LENGTH_M)
+    diameter = body.number("diameter", gt=0, le=MAX_DIAMETER_M)
 
     structure = []
     for item in top.children("structure", ("name", "mass", "x_cg", "I_xx", "I_yy", "I_zz")):
         structure.append(
             RigidItem(
                 name=item.string("name"),
-                mass=item.number("mass", gt=0),
+                mass=item.number("mass", gt=0, le=MAX_MASS_KG),
                 x_cg=item.number("x_cg", ge=0, le=length),
-                **{key: item.number(key, gt=0) for key in ("I_xx", "I_yy", "I_zz")},
+                **{key: item.number(key, gt=0, le=MAX_INERTIA_KG_M2) for key in ("I_xx", "I_yy", "I_zz")},
             )
         )
 
@@ -896,9 +961,9 @@ def _physical(source, name, data):
         radius = tank.number("radius", gt=0, le=diameter / 2)
         bottom = tank.number("bottom", ge=0, lt=length)
         tank_length = tank.number("length", gt=0, le=length - bottom)
-        density = tank.number("density", gt=0)
+        density = tank.number("density", gt=0, le=MAX_DENSITY)
         capacity = density * math.pi * radius**2 * tank_length
-        mass = tank.number("mass", gt=0)
+        mass = tank.number("mass", gt=0, le=MAX_MASS_KG)
         if not mass <= capacity:
             tank.fail("mass", f"must fit the tank: at most its capacity density * pi * radius^2 * length "
                               f"= {capacity:.6g} kg")
@@ -933,7 +998,7 @@ def _physical(source, name, data):
                     f"gives a burn time of {burn:.6g} s: must give {MIN_FLIGHT_S:g} .. {MAX_FLIGHT_S:g} s")
 
     aero = top.child("aero", ("S_ref", "mach", "C_A", "C_N_alpha", "x_cp"))
-    mach = aero.array("mach", increasing=True, ge=0)
+    mach = aero.array("mach", increasing=True, ge=0, le=MAX_MACH)
     n = len(mach)
     vehicle = Vehicle(
         name=name,
@@ -946,10 +1011,10 @@ def _physical(source, name, data):
         engine=Engine(thrust=thrust, mass_flow=mass_flow, gimbal_station=engine.number("gimbal_station", ge=0,
                                                                                      le=length)),
         aero=Aero(
-            S_ref=aero.number("S_ref", gt=0),
+            S_ref=aero.number("S_ref", gt=0, le=MAX_S_REF_M2),
             mach=mach,
-            C_A=aero.array("C_A", length=n, ge=0),
-            C_N_alpha=aero.array("C_N_alpha", length=n, ge=0),
+            C_A=aero.array("C_A", length=n, ge=0, le=MAX_C_A),
+            C_N_alpha=aero.array("C_N_alpha", length=n, ge=0, le=MAX_C_N_ALPHA),
             x_cp=aero.array("x_cp", length=n, ge=0, le=length),
         ),
         **_common(top),
@@ -975,26 +1040,34 @@ def _check_gimbal_aft(engine, vehicle):
         engine.fail("gimbal_station", f"must lie aft of the rigid-part CG, which reaches station {x_cg.min():.6g} m")
 
 
+def _common_period(top):
+    """The loop step of the file (``sensors.sample_period``), read ahead of the other sensor fields."""
+    return top.child("sensors", ("gyro_noise_density", "gyro_bias", "sample_period")).number(
+        "sample_period", gt=0, le=0.05)
+
+
 def _lumped(source, name, data):
     top = TableReader(source, "", data, ("form", "lumped") + _COMMON, _OPTIONAL)
     tables = top.child("lumped", ("time", "m", "I_xx", "I_yy", "I_zz", "T", "x_g", "modes"))
-    time = tables.array("time", increasing=True, ge=0)
+    time = tables.array("time", increasing=True, ge=0, le=2 * MAX_FLIGHT_S)
     n = len(time)
     if n < 2:
         tables.fail("time", "must have at least 2 entries")
     if not MIN_FLIGHT_S <= time[-1] - time[0] <= MAX_FLIGHT_S:
         tables.fail("time", f"spans {time[-1] - time[0]:.6g} s: must span {MIN_FLIGHT_S:g} .. {MAX_FLIGHT_S:g} s")
+    # a slosh mode is integrated with the plant by RK4 at the loop step, as the actuator is
+    period = _common_period(top)
     modes = tuple(
         LumpedMode(
-            m_s=mode.array("m_s", length=n, gt=0),
-            x_s=mode.array("x_s", length=n),
-            omega=mode.array("omega", length=n, gt=0),
+            m_s=mode.array("m_s", length=n, gt=0, le=MAX_MASS_KG),
+            x_s=mode.array("x_s", length=n, ge=-MAX_LENGTH_M, le=MAX_LENGTH_M),
+            omega=mode.array("omega", length=n, gt=0, le=MAX_POLE_STEP / period),
             zeta=mode.array("zeta", length=n, ge=0, lt=1),
         )
         for mode in tables.children("modes", ("m_s", "x_s", "omega", "zeta"))
     )
-    m = tables.array("m", length=n, gt=0)
-    thrust = tables.array("T", length=n, gt=0)
+    m = tables.array("m", length=n, gt=0, le=MAX_MASS_KG)
+    thrust = tables.array("T", length=n, gt=0, le=MAX_THRUST_N)
     weight = G0 * (m[0] + sum(mode.m_s[0] for mode in modes))
     _check_thrust(source, "lumped.T[0]", data["lumped"]["T"][0], weight)
     return Vehicle(
@@ -1004,11 +1077,11 @@ def _lumped(source, name, data):
         lumped=Lumped(
             time=time,
             m=m,
-            I_xx=tables.array("I_xx", length=n, gt=0),
-            I_yy=tables.array("I_yy", length=n, gt=0),
-            I_zz=tables.array("I_zz", length=n, gt=0),
+            I_xx=tables.array("I_xx", length=n, gt=0, le=MAX_INERTIA_KG_M2),
+            I_yy=tables.array("I_yy", length=n, gt=0, le=MAX_INERTIA_KG_M2),
+            I_zz=tables.array("I_zz", length=n, gt=0, le=MAX_INERTIA_KG_M2),
             T=thrust,
-            x_g=tables.array("x_g", length=n, lt=0),
+            x_g=tables.array("x_g", length=n, lt=0, ge=-MAX_LENGTH_M),
             modes=modes,
         ),
         **_common(top),

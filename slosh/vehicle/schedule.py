@@ -24,7 +24,7 @@ file order). Times outside the span hold the end values.
 import casadi as ca
 import numpy as np
 
-from slosh.errors import InputError
+from slosh.errors import InputError, front_door, real_times
 from slosh.plant import Plant
 from slosh.vehicle.definition import Vehicle, load
 from slosh.vehicle.environment import G0, R_E, air, density, wind_velocity
@@ -277,21 +277,30 @@ class Schedule:
         """
         return self._along("u", t), self._along("w", t)
 
+    @front_door
     def params(self, t):
         """Plant parameter vector(s) at time ``t``.
 
         Parameters
         ----------
         t : float or array_like
-            Flight time, s; scalar or 1-D.
+            Flight time, s; scalar or 1-D, finite, inside the span
+            ``t_start .. t_end`` (as :func:`slosh.gnc.linear.linearize` requires).
 
         Returns
         -------
         numpy.ndarray
             Shape ``(n_p,)`` for a scalar ``t``, ``(n_p, len(t))`` otherwise,
             rows in ``param_names`` order.
+
+        Raises
+        ------
+        slosh.errors.InputError
+            If ``t`` is not that (a flight's last step may pass ``t_end`` by a
+            rounding error: 1e-9 of the span is allowed).
         """
-        t = np.asarray(t, float)
+        slack = 1e-9 * max(1.0, self.t_end - self.t_start)
+        t = real_times("Schedule.params", "t", t, self.t_start - slack, self.t_end + slack)
         h = self.altitude(t)
         values = self._condition(self._structural(t), t, density(h), wind_velocity(self.vehicle.wind, h),
                                  self.mach(t), self.accel(t))
