@@ -18,10 +18,18 @@ from importlib import resources
 from pathlib import Path
 
 from slosh.errors import InputError
-from slosh.vehicle.definition import TableReader, load, parse_toml, read_file, read_pitch_program, read_wind
+from slosh.vehicle.definition import (
+    TableReader,
+    load,
+    parse_toml,
+    read_file,
+    read_pitch_program,
+    read_wind,
+)
 
 __all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "read_scenario", "resolve_scenario",
-           "SCENARIO_DIR", "MAX_SEED", "MAX_STEPS", "flight_bytes", "flight_steps", "machine_memory"]
+           "SCENARIO_DIR", "MAX_SEED", "MAX_STEPS", "MAX_NAV_NOISE_DEG", "MAX_OFFSET",
+           "flight_bytes", "flight_steps", "machine_memory"]
 
 SCENARIO_DIR = resources.files("slosh") / "data" / "scenarios"
 
@@ -30,6 +38,13 @@ MAX_SEED = 2**63 - 1
 
 #: Largest number of loop steps of one flight.
 MAX_STEPS = 1_000_000
+
+#: Largest navigation attitude error, 1 sigma, deg: the noise enters the attitude error of every
+#: step; at 1 deg, 100 times the shipped scenarios', it alone moves the gimbal by about its limit.
+MAX_NAV_NOISE_DEG = 1.0
+
+#: Largest ``[notch] offset`` (applied notch frequency over the estimate), as the notch settings allow.
+MAX_OFFSET = 1.5
 
 
 @dataclass(frozen=True)
@@ -307,7 +322,7 @@ def loads_scenario(text, label, name, folder=None):
     seed = sim.integer("seed", 0) if sim and sim.has("seed") else 0
     if seed > MAX_SEED:
         sim.fail("seed", f"must be <= {MAX_SEED} (64-bit)")
-    nav_noise = get(sim, "nav_noise_deg", 0.01, ge=0) * 3.141592653589793 / 180
+    nav_noise = get(sim, "nav_noise_deg", 0.01, ge=0, le=MAX_NAV_NOISE_DEG) * 3.141592653589793 / 180
     conditions = sim.string("flight_conditions") if sim and sim.has("flight_conditions") else "nominal"
     if conditions not in ("nominal", "flown"):
         sim.fail("flight_conditions", 'must be "nominal" or "flown"')
@@ -333,7 +348,7 @@ def loads_scenario(text, label, name, folder=None):
             elif key == "lam":
                 values[key] = n.number(key, gt=0, le=1)
             elif key == "offset":
-                values[key] = n.number(key, ge=0, le=1.5)
+                values[key] = n.number(key, ge=0, le=MAX_OFFSET)
             else:
                 values[key] = n.number(key, gt=0)
             if key in ("f_min", "f_max", "f_init", "fixed") and not values[key] < nyquist:
