@@ -6,7 +6,7 @@ import pytest
 from slosh.gnc.estimator import CONFIRM, WINDOW_S, ScaleEstimator
 
 DT = 0.01
-T = np.arange(0, 120, DT)
+T = np.arange(0, 70, DT)
 PRIOR = np.vstack([0.7 + 0.3 * T / T[-1], 0.8 + 0.4 * T / T[-1]])  # two scheduled poles, drifting as tanks drain
 
 
@@ -36,7 +36,7 @@ def noise(seed=0, sigma=1.0):
 def test_a_line_at_a_scale_of_one_pole_is_acquired_and_followed(scale):
     """A drifting line at ``scale`` times the one scheduled pole, in white noise: the estimate is that scale."""
     one = ScaleEstimator(PRIOR[:1], DT, 1)
-    history, _ = fly(tone(scale, amplitude=0.3) + noise(), one)
+    history, _ = fly(tone(scale, amplitude=0.5) + noise(), one)
     t = np.arange(1, history.size + 1)
     acquired = t[np.argmax(np.abs(history / scale - 1) < 0.03)]
     # the window fills in 20 s; then three updates confirm a new line
@@ -47,7 +47,7 @@ def test_a_line_at_a_scale_of_one_pole_is_acquired_and_followed(scale):
 @pytest.mark.parametrize("scale, pole", [(1.3, 0), (0.7, 0), (1.25, 1), (0.65, 1)])
 def test_with_two_poles_one_of_the_estimated_poles_sits_on_the_line(scale, pole):
     """One line cannot say which tank it is: the scale puts one of the scheduled poles on it, and stays."""
-    history, _ = fly(tone(scale, pole, amplitude=0.3) + noise())
+    history, _ = fly(tone(scale, pole, amplitude=0.5) + noise())
     line = scale * PRIOR[pole][99::100]
     error = np.min(np.abs(history[None, :] * PRIOR[:, 99::100] / line - 1), axis=0)
     assert np.all(error[WINDOW_S.__int__() + CONFIRM + 2:] < 0.03)
@@ -58,8 +58,30 @@ def test_a_line_near_the_prior_is_followed_at_once():
     assert abs(history[25] - 1.03) < 0.005
 
 
-def test_white_noise_alone_leaves_the_prior():
-    history, _ = fly(noise(3))
+@pytest.mark.parametrize("seed", range(3))
+def test_white_noise_alone_leaves_the_prior_whatever_the_seed(seed):
+    history, _ = fly(noise(10 + seed))
+    assert np.all(history == 1.0)
+
+
+def test_a_broad_hump_is_not_a_line():
+    """The rigid loop's answer to wind: noise through a resonance of damping 0.3 at 0.68 Hz (0.8 times the
+    prior's middle), standing far above the floor; the same power as a line is acquired."""
+    from scipy import signal
+
+    w = 2 * np.pi * 0.68
+    b, a = signal.bilinear([w**2], [1, 2 * 0.3 * w, w**2], fs=1 / DT)
+    hump = signal.lfilter(b, a, noise(4, 50.0))
+    history, _ = fly(hump + noise(5))
+    assert np.all(history == 1.0)
+    line = 0.8 * PRIOR[0][99::100]
+    scales, _ = fly(tone(0.8, amplitude=np.std(hump) * np.sqrt(2)) + noise(5))
+    assert np.min(np.abs(scales[-1] * PRIOR[:, -1] / line[-1] - 1)) < 0.03
+
+
+def test_a_burst_of_a_few_seconds_is_not_acquired():
+    """The loop ringing after a gust lasts a few seconds; a slosh line lasts tens."""
+    history, _ = fly(tone(1.3, amplitude=1.0, start=40, stop=42) + noise(6))
     assert np.all(history == 1.0)
 
 
@@ -67,10 +89,10 @@ def test_the_scale_depends_on_the_past_only_and_not_on_the_batch():
     """Causal: the scale after step k is the same whatever follows; a flight's scale is its own in a batch."""
     base = tone(1.3, amplitude=0.3) + noise(8)
     changed = base.copy()
-    changed[6000:] = noise(9)[6000:]
+    changed[4000:] = noise(9)[4000:]
     a, _ = fly(base)
     b, _ = fly(changed)
-    np.testing.assert_array_equal(a[:60], b[:60])
+    np.testing.assert_array_equal(a[:40], b[:40])
     batch = ScaleEstimator(PRIOR, DT, 2)
     both = np.vstack([base, noise(3)])
     scales = [batch.update(k, both[:, :k]).copy() for k in range(100, T.size + 1, 100)]

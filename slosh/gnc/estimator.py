@@ -20,13 +20,23 @@ answer is broad. The estimator therefore looks for a narrow peak:
   drain. The power of every cell is the Hann-windowed DFT over the last
   :data:`WINDOW_S` seconds of ``r`` (block means over :data:`BLOCK_S`, the
   anti-alias filter), recomputed every :data:`UPDATE_S`.
-* **A line, not a hump.** The peak of a pole's cells is a line when it is a
-  local maximum, stands :data:`LINE_RATIO` times above the median of those
-  cells (the band's floor) and :data:`WIDTH_RATIO` times above the mean power
-  between one and two :data:`WIDTH_HZ` either side of it. The rigid loop's
-  answer to wind (damping 0.2-0.5) is a hump whose power 0.15-0.3 Hz away is
-  still a good part of its peak, so it fails the last test; a slosh line
-  passes it.
+* **A line, not a hump.** Each cell is tested by Thomson's harmonic F-test
+  over :data:`TAPERS` Slepian tapers of time-bandwidth :data:`TAPERS_NW`
+  (each cell sees +-NW / T = +-0.15 Hz): the tapers' spectra of a sinusoid are
+  one complex amplitude times each taper's mean, while those of noise, of the
+  rigid loop's broad answer to wind and of a short burst scatter from taper to
+  taper. With no line, ``F`` follows an F distribution with 2 and
+  ``2 TAPERS - 2`` degrees of freedom, whatever the colour of the noise; a
+  cell is a line when ``F`` exceeds its :data:`F_LEVEL` quantile and the line's
+  power stands :data:`LINE_RATIO` times above the band's floor (as a Hann
+  periodogram of the window would show them, :func:`line_search`). The F-test peaks within about
+  1 / T of the line, so it locates it too.
+* **Not the loop's own.** Near the rigid loop's gain crossover the loop
+  amplifies what the reference model does not see (its sensitivity peaks
+  there): wind and gust put a narrow, coherent response in ``r`` that no
+  F-test tells from a tank's. Cells below :data:`CROSSOVER_MARGIN` times the
+  crossover (:class:`slosh.gnc.stability.Margins` ``w_pm``, scheduled with the
+  gains) are left out; the placement keeps the notch above it anyway.
 * **Which pole.** A line at cell ``c`` of pole ``j`` says ``s = c``; the same
   line seen in another pole's cells says another scale. The estimator takes the
   strongest line, and among lines within 1 dB of it the one whose scale is
@@ -49,9 +59,10 @@ steps only.
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import signal, stats
 
-__all__ = ["SCALES", "BLOCK_S", "WINDOW_S", "UPDATE_S", "LINE_RATIO", "WIDTH_HZ", "WIDTH_RATIO", "FOLLOW_RANGE",
-           "FOLLOW_GAIN", "ACQUIRE_RATIO", "CONFIRM", "ScaleEstimator", "scale_cells",
+__all__ = ["SCALES", "BLOCK_S", "WINDOW_S", "UPDATE_S", "LINE_RATIO", "TAPERS_NW", "TAPERS", "F_LEVEL", "FOLLOW_RANGE",
+           "FOLLOW_GAIN", "ACQUIRE_RATIO", "CONFIRM", "CROSSOVER_MARGIN", "ScaleEstimator", "scale_cells",
            "line_search"]
 
 SCALES = np.round(np.arange(0.6, 1.4 + 1e-9, 0.005), 6)
@@ -61,19 +72,24 @@ BLOCK_S = 0.1
 """s: the reference error is averaged over blocks this long (10 Hz, far above the 2 Hz band's top)."""
 
 WINDOW_S = 20.0
-"""s: the cells' Hann window; 0.1 Hz from the main lobe's peak to its null."""
+"""s: the cells' window."""
 
 UPDATE_S = 1.0
 """s: the cells are recomputed this often."""
 
-LINE_RATIO = 10.0
+LINE_RATIO = 5.0
 """A peak is a line when it stands this many times above the median of its pole's cells."""
 
-WIDTH_HZ = 0.15
-"""Hz: where the width of a peak is tested (past the 20 s window's main lobe, 0.1 Hz)."""
+TAPERS_NW = 3.0
+"""Time-bandwidth product of the Slepian tapers: each cell sees +-NW / :data:`WINDOW_S` = +-0.15 Hz."""
 
-WIDTH_RATIO = 10.0
-"""A line's peak stands this many times above the mean power one to two :data:`WIDTH_HZ` either side."""
+TAPERS = 5
+"""Slepian tapers, ``2 NW - 1``."""
+
+F_LEVEL = 0.999
+"""Quantile of the F distribution (2 and ``2 TAPERS - 2`` degrees of freedom) a line's F-test must exceed."""
+
+_F_CRITICAL = float(stats.f.ppf(F_LEVEL, 2, 2 * TAPERS - 2))
 
 FOLLOW_RANGE = 0.05
 """A line within this scale of the estimate is followed; one farther away must be confirmed."""
@@ -81,11 +97,14 @@ FOLLOW_RANGE = 0.05
 FOLLOW_GAIN = 0.5
 """Per-update gain of the estimate toward a followed line's scale."""
 
-ACQUIRE_RATIO = 20.0
+ACQUIRE_RATIO = 10.0
 """A line at a new scale must stand this many times above the floor to be acquired."""
 
 CONFIRM = 3
 """Updates in a row that must find a new line at one scale before it is acquired."""
+
+CROSSOVER_MARGIN = 1.15
+"""Cells below this times the rigid loop's gain crossover are left out of the search."""
 
 _TIE_DB = 1.0  # lines within 1 dB of the strongest compete on their distance to the estimate
 
@@ -112,47 +131,58 @@ def scale_cells(poles, dt, block):
     return phase[:, :n * block].reshape(len(poles), n, block).mean(axis=2)
 
 
-def line_search(power, poles_now):
-    """The strongest narrow line of each flight's cells, per pole.
+def line_search(spectra, taper_means, window, allowed=None):
+    """The strongest line of each flight's cells, per pole, by the harmonic F-test.
 
     Parameters
     ----------
-    power : ndarray, shape ``(B, J, K)``
-        Power of each cell (:data:`SCALES` along the last axis).
-    poles_now : ndarray, shape ``(J,)``
-        The scheduled poles at the window's end, Hz (the width test in Hz).
+    spectra : ndarray, complex, shape ``(B, TAPERS, J, K)``
+        Each taper's spectrum of each cell (:data:`SCALES` along the last axis).
+    taper_means : ndarray, shape ``(TAPERS,)``
+        Each taper's sum over the window (zero for the odd tapers).
+    window : int
+        Samples in the window.
+    allowed : ndarray of bool, shape ``(J, K)``, optional
+        The cells a line may be found in (default all); the floor reads every cell.
 
     Returns
     -------
     found : ndarray of bool, shape ``(B, J)``
-        A line passes every test: a local maximum of the power, inside the
-        range, :data:`LINE_RATIO` above the floor, and :data:`WIDTH_RATIO`
-        above the mean power between one and two :data:`WIDTH_HZ` away.
+        The cell of largest ``F`` is a line: ``F`` above the :data:`F_LEVEL`
+        quantile, a local maximum inside the range, and :data:`LINE_RATIO`
+        above the floor.
     scale : ndarray, shape ``(B, J)``
         Its interpolated scale (NaN where none).
     strength : ndarray, shape ``(B, J)``
-        Its peak over the median of the pole's cells.
+        The line's power in a Hann periodogram of the window over the floor: the
+        median over the pole's cells of the noise spectrum the F-test leaves
+        once each cell's line is taken out (so a strong line does not raise
+        its own floor). A Hann window of ``W`` samples puts a line of
+        amplitude ``a`` at ``(a / 2)^2 2 W / 3`` over unit-density noise.
     """
-    b, j, k = power.shape
-    floor = np.median(power, axis=2)
-    peak = np.argmax(power, axis=2)
-    top = np.take_along_axis(power, peak[..., None], axis=2)[..., 0]
-    left = np.take_along_axis(power, np.clip(peak - 1, 0, k - 1)[..., None], axis=2)[..., 0]
-    right = np.take_along_axis(power, np.clip(peak + 1, 0, k - 1)[..., None], axis=2)[..., 0]
-    step = SCALES[1] - SCALES[0]
-    # the width test, in cells of each pole: WIDTH_HZ is a different scale on each; the mean over the
-    # ring between one and two WIDTH_HZ either side averages the noise of single cells out
-    offset = np.maximum(1, np.round(WIDTH_HZ / np.maximum(poles_now, 1e-6) / step).astype(int))
-    distance = np.abs(np.arange(k)[None, None, :] - peak[..., None])
-    ring = (distance >= offset[None, :, None]) & (distance <= 2 * offset[None, :, None])
-    side = np.sum(power * ring, axis=2) / np.maximum(ring.sum(axis=2), 1)
-    inside = (peak > 0) & (peak < k - 1) & (top >= left) & (top >= right)  # a local maximum, not a slope
+    tapers = spectra.shape[1]
+    u2 = float(np.sum(taper_means**2))
+    mu = np.einsum("k,bkjc->bjc", taper_means, spectra) / u2
+    residual = np.sum(np.abs(spectra - mu[:, None] * taper_means[None, :, None, None]) ** 2, axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        strength = top / floor
-        found = inside & (strength >= LINE_RATIO) & (side * WIDTH_RATIO <= top) & np.isfinite(strength)
-        # parabola through the log power of the peak and its neighbours
+        f_stat = (tapers - 1) * np.abs(mu) ** 2 * u2 / residual
+    f_stat = np.nan_to_num(f_stat)
+    floor = np.median(residual / (tapers - 1), axis=2)  # (B, J)
+    line = np.abs(mu) ** 2 * (2 * window / 3)  # as a Hann periodogram of the window shows it
+    k = f_stat.shape[2]
+    peak = np.argmax(f_stat if allowed is None else np.where(allowed[None], f_stat, -1.0), axis=2)
+    take = lambda a, i: np.take_along_axis(a, np.clip(i, 0, k - 1)[..., None], axis=2)[..., 0]  # noqa: E731
+    top, left, right = take(f_stat, peak), take(f_stat, peak - 1), take(f_stat, peak + 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        strength = take(line, peak) / floor
+        found = ((peak > 0) & (peak < k - 1) & (top >= left) & (top >= right) & (top >= _F_CRITICAL)
+                 & (strength >= LINE_RATIO) & np.isfinite(strength))
+    if allowed is not None:
+        found &= np.take_along_axis(np.broadcast_to(allowed, f_stat.shape), peak[..., None], axis=2)[..., 0]
+        # parabola through the log F of the peak and its neighbours
         p0, p1, p2 = np.log(left), np.log(top), np.log(right)
         shift = np.clip(0.5 * (p0 - p2) / (p0 - 2 * p1 + p2), -0.5, 0.5)
+    step = SCALES[1] - SCALES[0]
     scale = np.where(found, SCALES[peak] + np.nan_to_num(shift) * step, np.nan)
     return found, scale, np.where(found, strength, np.nan)
 
@@ -170,6 +200,9 @@ class ScaleEstimator:
         Step, s.
     width : int
         Flights in the batch.
+    crossover : ndarray, shape ``(N,)``, optional
+        The rigid loop's gain crossover at every step, Hz; cells below
+        :data:`CROSSOVER_MARGIN` times it are left out.
 
     Attributes
     ----------
@@ -182,17 +215,24 @@ class ScaleEstimator:
     poles: np.ndarray
     dt: float
     width: int
+    crossover: np.ndarray | None = None
 
     def __post_init__(self):
         self.block = max(1, int(round(BLOCK_S / self.dt)))
         self.window = int(round(WINDOW_S / (self.block * self.dt)))
         phase = scale_cells(np.asarray(self.poles, float), self.dt, self.block)
-        self._poles_blocks = np.asarray(self.poles, float)[:, self.block // 2::self.block][:, :phase.shape[1]]
-        # every cell's demodulating phasor at every block, once: shared by the flights and the updates
-        self._kernel = np.exp(-1j * SCALES[None, :, None] * phase[:, None, :]).reshape(-1, phase.shape[1])
+        # every cell's demodulating phasor at every block, once: shared by the flights and the updates; as
+        # real cosine and sine tables, blocks along the rows, since real products are the fast ones in BLAS
+        angle = (SCALES[None, :, None] * phase[:, None, :]).reshape(-1, phase.shape[1]).T
+        self._cos, self._sin = np.ascontiguousarray(np.cos(angle)), np.ascontiguousarray(np.sin(angle))
         self._cells = (len(phase), SCALES.size)
+        centre = slice(self.block // 2, None, self.block)
+        self._poles_blocks = np.asarray(self.poles, float)[:, centre][:, :phase.shape[1]]
+        self._crossover_blocks = (None if self.crossover is None
+                                  else np.asarray(self.crossover, float)[centre][:phase.shape[1]])
         self._n_blocks = phase.shape[1]
-        self._taper = np.hanning(self.window + 2)[1:-1]
+        self._tapers = signal.windows.dpss(self.window, TAPERS_NW, TAPERS)  # (TAPERS, W), unit energy
+        self._taper_means = self._tapers.sum(axis=1)
         self.scale = np.ones(self.width)
         self._pending = np.full(self.width, np.nan)
         self._count = np.zeros(self.width, int)
@@ -223,9 +263,15 @@ class ScaleEstimator:
         steps = r[:, r.shape[1] - (end - first * self.block):][:, :self.window * self.block]
         blocks = steps.reshape(self.width, self.window, self.block).mean(axis=2)
         blocks = np.where(np.isfinite(blocks), blocks, 0.0)
-        blocks = (blocks - blocks.mean(axis=1, keepdims=True)) * self._taper
-        power = np.abs(blocks @ self._kernel[:, first:n_blocks].T).reshape((self.width,) + self._cells) ** 2
-        found, scale, strength = line_search(power, self._poles_blocks[:, n_blocks - 1])
+        blocks = blocks - blocks.mean(axis=1, keepdims=True)
+        tapered = (blocks[:, None, :] * self._tapers[None]).reshape(-1, self.window)
+        spectra = tapered @ self._cos[first:n_blocks] - 1j * (tapered @ self._sin[first:n_blocks])
+        spectra = spectra.reshape((self.width, TAPERS) + self._cells)
+        allowed = None
+        if self._crossover_blocks is not None:
+            lowest = CROSSOVER_MARGIN * self._crossover_blocks[n_blocks - 1]
+            allowed = SCALES[None, :] * self._poles_blocks[:, n_blocks - 1, None] >= lowest
+        found, scale, strength = line_search(spectra, self._taper_means, self.window, allowed)
         self._decide(found, scale, strength)
         self.history.append(self.scale.copy())
         return self.scale

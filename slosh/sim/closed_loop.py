@@ -47,6 +47,7 @@ from slosh.gnc.autopilot import (
 from slosh.gnc.estimator import ScaleEstimator
 from slosh.gnc.placement import design_placement
 from slosh.gnc.prior import slosh_prior
+from slosh.gnc.stability import rigid_margins
 from slosh.plant import Plant
 from slosh.rk4 import rk4_step
 from slosh.vehicle.perturbation import disperse_params
@@ -126,6 +127,9 @@ class Loop:
     prior : slosh.gnc.prior.SloshPrior
         The vehicle's scheduled slosh prior, fed per step (``f_prior``); not
         compared either.
+    crossover : (ndarray, ndarray) or None
+        The ``adaptive`` case's rigid-loop gain crossover, ``(t, Hz)`` at the
+        gain schedule's times: its estimator searches above it.
     offset : float
         The scenario's ``[notch] offset``, one shape for the whole flight of the
         placed cases when it overrides the placement (``placement`` is then None).
@@ -149,6 +153,7 @@ class Loop:
     placement: object = dataclasses.field(default=None, compare=False)
     prior: object = dataclasses.field(default=None, compare=False)
     offset: float = dataclasses.field(default=1.0, compare=False)
+    crossover: tuple = dataclasses.field(default=None, compare=False)
 
     @property
     def plant(self):
@@ -434,6 +439,14 @@ def make_loop(case, schedule, scenario, config, gains=None, placement=None):
                     gains = design(schedule, config)
                 placement = design_placement(schedule, gains, config, prior)
             shape = placement
+    crossover = None
+    if case == "adaptive":
+        if gains is None:
+            from slosh.gnc.design import design
+
+            gains = design(schedule, config)
+        m = gains.margins or rigid_margins(schedule, gains, config, gains.t)
+        crossover = (np.asarray(m.t, float), np.asarray(m.w_pm, float) / (2 * np.pi))
     f_init = opts.f_init if opts.f_init is not None else min(max(prior.f_init, f_min), f_max)
     if settings is not None and not f_min <= f_init <= f_max:
         raise InputError(src, "notch.f_init", f_init, f"must be inside the band [{f_min:g}, {f_max:g}] Hz")
@@ -446,7 +459,7 @@ def make_loop(case, schedule, scenario, config, gains=None, placement=None):
                 f_init=float(f_init), gimbal_limit=v.actuator.gimbal_limit, rate_limit=v.actuator.rate_limit,
                 omega_a=v.actuator.natural_frequency, zeta_a=v.actuator.damping, dt=scenario.dt,
                 conditions=schedule.flown_conditions() if scenario.flight_conditions == "flown" else None,
-                placement=shape, prior=prior, offset=1.0 if opts.offset is None else opts.offset)
+                placement=shape, prior=prior, crossover=crossover, offset=1.0 if opts.offset is None else opts.offset)
 
 
 def lift_off_frequency(schedule):
@@ -861,8 +874,11 @@ def estimation(loops, t):
     if not adapts.any():
         return None
     loop = loops[int(np.argmax(adapts))]
-    return Estimation(ScaleEstimator(loop.prior.poles(t), loop.dt, len(loops)), int(loop.input_rows("f_prior")[0]),
-                      adapts)
+    t_c, hz = loop.crossover
+    ok = np.isfinite(hz)
+    crossover = np.interp(t, t_c[ok], hz[ok]) if ok.any() else None
+    return Estimation(ScaleEstimator(loop.prior.poles(t), loop.dt, len(loops), crossover),
+                      int(loop.input_rows("f_prior")[0]), adapts)
 
 
 def fly_chunks(function, x0, inputs, progress=None, out=None, estimator=None):
