@@ -21,6 +21,7 @@ of :mod:`slosh.output`; JSON output is strict (``null``, never ``NaN``).
 """
 
 import argparse
+import dataclasses
 import os
 import sys
 import tempfile
@@ -284,11 +285,26 @@ def _replay(args):
     bounded_integer("command line", "--mc-run", args.mc_run, 0, MAX_RUNS - 1)
     if args.mc_seed is not None:
         bounded_integer("command line", "--mc-seed", args.mc_seed, 0, MAX_SEED)
+    from slosh.campaign.dispersion import draw, noise_rng
+    from slosh.sim.simulation import simulate, write
+
     campaign = load_campaign(args.scenario)
+    out = args.out if args.out is not None else f"results/{safe_name(campaign.scenario.name)}-run{args.mc_run}"
+    check_folder(out)  # before the flights
     flight = replay(args.scenario, args.mc_seed, args.mc_run)
     if flight.divergence:
         print(f"run {args.mc_run}: {flight.divergence}", file=sys.stderr)
     print(json_text(metrics(nominal(campaign), flight)), end="")
+    # the run's whole results folder: every case on its flown plant (the scenario's [truth], then the run's
+    # dispersions) and its noise
+    seed = campaign.seed if args.mc_seed is None else args.mc_seed
+    values = draw(campaign, seed, args.mc_run)
+    scenario = dataclasses.replace(campaign.scenario, truth=(campaign.scenario.truth,
+                                                             {k: v for k, v in values.items() if k != "noise_seed"}))
+    with _Progress() as progress:
+        sim = simulate(scenario, backend=args.backend, progress=progress, rng=noise_rng(values, seed, args.mc_run))
+    write(sim, out)
+    print(f"wrote {out}/", file=sys.stderr)
     return 0
 
 

@@ -48,7 +48,7 @@ __all__ = ["Nominal", "METRICS", "nominal", "run_inputs", "true_frequency", "fly
 #: Per-run metrics, in row order.
 METRICS = ("max_slosh_m", "max_delta_deg", "max_delta_rate_deg_s", "delta_band_rms_db", "delta_band_reduction_db",
            "slosh_energy_db", "frequency_error_pct", "convergence_time_s", "within_10pct_after_20s",
-           "within_3pct_after_20s", "first_visible_s", "visible_share", "within_5pct_once_visible",
+           "within_5pct_after_20s", "within_3pct_after_20s", "first_visible_s", "visible_share", "within_5pct_once_visible",
            "gate_open_share", "t_end_s")
 
 
@@ -138,7 +138,7 @@ def nominal(campaign):
                    t=fi.t, inputs=np.ascontiguousarray(fi.inputs.T), params=fi.inputs[_rows(loop, "p")].copy(),
                    x0=cl.initial_state(loop, schedule, scenario),
                    altitude=schedule.altitude(fi.t), accel=schedule.accel(fi.t), grid=grid,
-                   grid_params=schedule.params(grid), grid_altitude=schedule.altitude(grid),
+                   grid_params=cl.true_params(schedule, grid, scenario.truth), grid_altitude=schedule.altitude(grid),
                    grid_speed=schedule.axial_air_speed(grid), grid_accel=schedule.accel(grid), reference_db=band,
                    first_excitation_s=first)
 
@@ -264,13 +264,16 @@ def fly(nom, inputs, slosh_frequency, width=None, out=None):
     return [cl.finish(nom.loop, plant, fi[b], states[b].T, outputs[b].T) for b in range(count)]
 
 
-def metrics(nom, flight):
+def metrics(nom, flight, params=None):
     """Summary metrics of one run.
 
     Parameters
     ----------
     nom : Nominal
     flight : slosh.sim.closed_loop.Flight
+    params : ndarray, shape ``(n_p, N)``, optional
+        The run's flown plant parameters (its dispersed slosh masses and
+        frequencies weigh its slosh energy); default the campaign's nominal.
 
     Returns
     -------
@@ -280,8 +283,7 @@ def metrics(nom, flight):
         8 s window (:data:`slosh.sim.metrics.WINDOW_S`), the frequency metrics the
         adaptive case; otherwise they are NaN.
     """
-    # the scheduled (nominal) slosh masses and frequencies, as in summary.json
-    m = flight_metrics(flight, nom.modes, nom.first_excitation_s, nom.params)
+    m = flight_metrics(flight, nom.modes, nom.first_excitation_s, nom.params if params is None else params)
     m["delta_band_reduction_db"] = nom.reference_db - m["delta_band_rms_db"]
     visible = flight_visibility(flight)
     m["first_visible_s"], m["visible_share"] = visible["first_s"], visible["share"]
@@ -389,7 +391,8 @@ def run_chunk(nom, seed, chunk, runs):
     if ready:
         inputs[len(ready):] = inputs[0]
         flights = fly(nom, inputs, true_frequency(nom, [r[2] for r in ready]), width=width, out=(states, outputs))
-        for (i, values, _), flight in zip(ready, flights):
+        for b, ((i, values, _), flight) in enumerate(zip(ready, flights)):
             error = str(flight.divergence) if flight.divergence else None
-            rows[i] = _row(i, seed, chunk, nom, values, metrics(nom, flight), error)
+            # the run's own slosh masses and frequencies weigh its slosh energy
+            rows[i] = _row(i, seed, chunk, nom, values, metrics(nom, flight, inputs[b, :, _rows(nom.loop, "p")].T), error)
     return [rows[i] for i in indices]

@@ -526,19 +526,21 @@ def true_params(schedule, t, truth):
     ----------
     schedule : slosh.vehicle.schedule.Schedule
     t : ndarray, shape ``(N,)``
-    truth : dict
+    truth : dict or tuple of dict
         ``{name: value}`` in the vocabulary of :mod:`slosh.vehicle.perturbation`
-        (empty: the plant is the model).
+        (empty: the plant is the model); several are applied in order, as a
+        campaign applies a run's dispersions to its scenario's ``[truth]``.
 
     Returns
     -------
     ndarray, shape ``(n_p, N)``
     """
     p = schedule.params(t)
-    if not truth:
-        return p
-    return disperse_params(p, schedule.param_names, truth, schedule.vehicle.wind, schedule.altitude(t),
-                           schedule.accel(t))
+    for values in (truth,) if isinstance(truth, dict) else truth or ():
+        if values:
+            p = disperse_params(p, schedule.param_names, values, schedule.vehicle.wind, schedule.altitude(t),
+                                schedule.accel(t))
+    return p
 
 
 def slosh_pole_frequency(schedule, t, truth=None):
@@ -597,7 +599,7 @@ def reference_inputs(schedule, t, loop):
     return interpolate_rows(t, grid, np.hstack([phi.reshape(grid.size, 25), gamma.reshape(grid.size, 10)]).T)
 
 
-def flight_inputs(schedule, scenario, loop, gains, t_end):
+def flight_inputs(schedule, scenario, loop, gains, t_end, rng=None):
     """Per-step inputs of a scenario: schedule, command, gains, seeded noise, reference model.
 
     They are the same for every case (see :func:`case_inputs` for the one
@@ -612,6 +614,9 @@ def flight_inputs(schedule, scenario, loop, gains, t_end):
     gains : slosh.gnc.design.GainSchedule
     t_end : float
         End time, s.
+    rng : numpy.random.Generator, optional
+        Of the gyro and navigation noise (gyro rows first); default
+        ``default_rng(scenario.seed)``. A campaign's replay gives its run's.
 
     Returns
     -------
@@ -623,7 +628,7 @@ def flight_inputs(schedule, scenario, loop, gains, t_end):
     p = true_params(schedule, t, scenario.truth)
     theta = schedule.theta(t)
     kp, ki_dt, kd = gains.pid_gains(t)
-    rng = np.random.default_rng(scenario.seed)
+    rng = np.random.default_rng(scenario.seed) if rng is None else rng
     sens = scenario.vehicle.sensors
     gyro = rng.normal(scale=sens.gyro_noise_density / np.sqrt(dt), size=(2, t.size)) + sens.gyro_bias
     nav = rng.normal(scale=scenario.nav_noise, size=(2, t.size))
@@ -1049,7 +1054,7 @@ def _numpy_flight(loop, plant, x0, inputs, progress, estimator=None):
 
 
 def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_end=None, progress=None,
-              placement=None):
+              placement=None, rng=None):
     """Fly several cases of one scenario, sharing their per-step inputs.
 
     On the compiled backend the cases that run the same step code (``rigid`` and
@@ -1071,6 +1076,8 @@ def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_en
     placement : slosh.gnc.placement.Placement, optional
         The ``adaptive`` notch's shape (:func:`make_loop`); designed once here
         when omitted.
+    rng : numpy.random.Generator, optional
+        Of the sensor noise (:func:`flight_inputs`).
 
     Returns
     -------
@@ -1081,7 +1088,7 @@ def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_en
         raise ValueError(f"backend = {backend!r}: must be 'compiled' or 'numpy'")
     loops = [make_loop(case, schedule, scenario, config, gains, placement) for case in cases]
     t_end = t_end or scenario.t_end or schedule.t_end
-    shared = flight_inputs(schedule, scenario, loops[0], gains, t_end) if loops else None
+    shared = flight_inputs(schedule, scenario, loops[0], gains, t_end, rng) if loops else None
     flights = {}
     if backend == "numpy":
         for loop in loops:

@@ -70,7 +70,7 @@ class Simulation:
 
 
 @front_door
-def simulate(scenario, backend="compiled", progress=None):
+def simulate(scenario, backend="compiled", progress=None, rng=None):
     """Design the gains and fly every case.
 
     Parameters
@@ -79,6 +79,9 @@ def simulate(scenario, backend="compiled", progress=None):
     backend : {"compiled", "numpy"}
     progress : callable, optional
         ``progress(case, fraction)``.
+    rng : numpy.random.Generator, optional
+        Of the sensor noise; default the scenario's seed (a campaign replay
+        gives its run's).
 
     Returns
     -------
@@ -102,7 +105,7 @@ def simulate(scenario, backend="compiled", progress=None):
     config = LoopConfig.from_mapping(scenario.autopilot | {"dt": scenario.dt}, scenario.source)
     schedule = Schedule(scenario.vehicle)
     gains = design(schedule, config)
-    flights = run_cases(schedule, scenario, CASES, gains, config, backend=backend, progress=progress)
+    flights = run_cases(schedule, scenario, CASES, gains, config, backend=backend, progress=progress, rng=rng)
     return Simulation(scenario, schedule, config, gains, flights, backend)
 
 
@@ -129,9 +132,9 @@ def flight_metrics(flight, modes, first_excitation_s=None, params=None):
         ``delta_cmd_p``; NaN without one 8 s window), ``reference_error_rms``,
         ``slosh_energy_db`` (mean slosh mechanical energy, dB re 1 J),
         ``frequency_error_pct``, ``convergence_time_s``,
-        ``within_10pct_after_20s``, ``within_3pct_after_20s`` (the estimate's share
-        of the flight after 20 s within 10 % and 3 % of a true pole; NaN unless
-        measured), ``gate_open_share`` (the share of the flight in which the
+        ``within_10pct_after_20s``, ``within_5pct_after_20s``,
+        ``within_3pct_after_20s`` (the estimate's share of the flight after 20 s
+        within 10 %, 5 % and 3 % of a true pole; NaN unless measured), ``gate_open_share`` (the share of the flight in which the
         ``paper`` estimator adapts; NaN for the other cases), ``t_end_s``.
         Every frequency measure is against ``flight.slosh_frequency``, the flown
         plant's poles.
@@ -143,7 +146,7 @@ def flight_metrics(flight, modes, first_excitation_s=None, params=None):
     e, de = x[plant.index("e")], x[plant.index("de")]
     with np.errstate(divide="ignore", invalid="ignore"):
         band = db(slosh_band_rms(t, flight.output("delta_cmd_p"), flight.slosh_frequency)) if t.size > 1 else np.nan
-    conv = err = share = share3 = float("nan")
+    conv = err = share = share3 = share5 = float("nan")
     gate = float(np.mean(gate_open(flight.part("notch_p"), flight.loop.notch_settings))) \
         if flight.case == "paper" else float("nan")
     if flight.case in ESTIMATED and first_excitation_s is not None and t.size > 1:
@@ -152,6 +155,7 @@ def flight_metrics(flight, modes, first_excitation_s=None, params=None):
         if late.any():
             share = float(np.mean(within(flight.output("f_est")[late], flight.slosh_frequency[:, late], 0.10)))
             share3 = float(np.mean(within(flight.output("f_est")[late], flight.slosh_frequency[:, late], 0.03)))
+            share5 = float(np.mean(within(flight.output("f_est")[late], flight.slosh_frequency[:, late], 0.05)))
     energy = float("nan")
     if params is not None:
         p = params[:, :t.size]
@@ -162,7 +166,8 @@ def flight_metrics(flight, modes, first_excitation_s=None, params=None):
             "max_delta_rate_deg_s": float(np.degrees(np.abs(act[[1, 3]]).max())), "delta_band_rms_db": band,
             "reference_error_rms": float(np.sqrt(np.mean(flight.output("e") ** 2))),
             "slosh_energy_db": energy, "frequency_error_pct": err, "convergence_time_s": conv,
-            "within_10pct_after_20s": share, "within_3pct_after_20s": share3, "gate_open_share": gate,
+            "within_10pct_after_20s": share, "within_5pct_after_20s": share5, "within_3pct_after_20s": share3,
+            "gate_open_share": gate,
             "t_end_s": float(t[-1])}
 
 
@@ -283,6 +288,7 @@ def summary(sim):
     estimates = {case: {"convergence_time_s": finite(metrics[case]["convergence_time_s"]),
                         "median_error_pct": finite(metrics[case]["frequency_error_pct"]),
                         "within_10pct_after_20s": finite(metrics[case]["within_10pct_after_20s"]),
+                        "within_5pct_after_20s": finite(metrics[case]["within_5pct_after_20s"]),
                         "within_3pct_after_20s": finite(metrics[case]["within_3pct_after_20s"]),
                         "within_5pct_once_visible": finite(within_once_visible(f[case], visible, 0.05)),
                         "gate_open_share": finite(metrics[case]["gate_open_share"])}
