@@ -204,7 +204,7 @@ def foreign(folder, marker, listed=None, ignore=None):
     """
     root = Path(folder)
     listed = manifest(root, marker) if listed is None else listed
-    listed = listed or {}
+    marked, listed = listed is not None, listed or {}
 
     def visit(directory, prefix):
         try:
@@ -214,7 +214,7 @@ def foreign(folder, marker, listed=None, ignore=None):
         proven = False
         for entry in entries:
             rel = prefix + entry.name
-            if rel == marker.name or (ignore is not None and ignore(rel)):
+            if (rel == marker.name and marked) or (ignore is not None and ignore(rel)):
                 continue
             if entry.is_symlink():
                 return rel, False
@@ -317,13 +317,32 @@ def _absolute(text, source, field):
     return Path(os.path.abspath(Path(text).expanduser()))
 
 
-def _existing_ancestor(path, text, source, field):
-    ancestor = path.parent
-    while not ancestor.exists() and not ancestor.is_symlink():
-        ancestor = ancestor.parent
+def _existing_ancestor(path):
+    """The deepest existing folder above ``path``, found from the root down (no name too long is ever looked up)."""
+    ancestor = Path(path.anchor)
+    for part in path.parent.parts[1:]:
+        if len(os.fsencode(part)) > _name_max(ancestor):
+            break
+        below = ancestor / part
+        try:
+            if not (below.exists() or below.is_symlink()):
+                break
+        except OSError:
+            break
+        ancestor = below
+    return ancestor
+
+
+def _place(text, source, field, extra):
+    """``text`` made absolute, and the deepest existing entry above it, once its new names are proven to fit."""
+    path = _absolute(text, source, field)
+    if path.parent == path:
+        raise InputError(source, field, text, "must not be a file-system root")
+    ancestor = _existing_ancestor(path)
     if not ancestor.is_dir():
         raise InputError(source, field, text, f"lies under {ancestor}, which is not a folder")
-    return ancestor
+    _check_names(text, path, ancestor, source, field, extra)
+    return path, ancestor
 
 
 def check_folder(out, marker=RESULTS, source="command line", field="--out", ignore=None):
@@ -355,9 +374,7 @@ def check_folder(out, marker=RESULTS, source="command line", field="--out", igno
         no folder can be made where it would be.
     """
     text = str(out)
-    path = _absolute(text, source, field)
-    if path.parent == path:
-        raise InputError(source, field, text, "must not be a file-system root")
+    path, ancestor = _place(text, source, field, len(".slosh-tmp-.") + _PID_DIGITS)
     if path.is_symlink() or (path.exists() and not path.is_dir()):
         raise InputError(source, field, text, "is an existing file or link: slosh writes only folders it made")
     if path.is_dir():
@@ -370,8 +387,6 @@ def check_folder(out, marker=RESULTS, source="command line", field="--out", igno
             raise InputError(source, field, text, f"holds {bad}, which slosh did not write (not in its "
                                                   f"{marker.name} with that digest): move it away or choose another "
                                                   "folder")
-    ancestor = _existing_ancestor(path, text, source, field)
-    _check_names(text, path, ancestor, source, field, len(".slosh-tmp-.") + _PID_DIGITS)
     try:  # the one sure test that a folder can be made there
         os.rmdir(tempfile.mkdtemp(prefix=".slosh-probe-", dir=ancestor))
     except OSError as error:
@@ -595,15 +610,14 @@ def check_plot(path, source="command line", field="--plot"):
         or too long a name.
     """
     text = str(path)
-    target = _absolute(text, source, field)
+    target, ancestor = _place(text, source, field, len("..tmp") + _PID_DIGITS)
+    if ancestor != target.parent:
+        raise InputError(source, field, text, "must be in an existing folder")
     if target.is_dir() or target.is_symlink() or (target.exists() and not target.is_file()):
         raise InputError(source, field, text, "must be a PNG file, not a folder or a link")
     if target.exists() and not is_own_png(target):
         raise InputError(source, field, text, "is an existing file slosh did not write (not an unchanged slosh "
                                               "plot): choose another name")
-    if not target.parent.is_dir():
-        raise InputError(source, field, text, "must be in an existing folder")
-    _check_names(text, target, target.parent, source, field, len("..tmp") + _PID_DIGITS)
     return target
 
 
@@ -631,11 +645,11 @@ def write_plot(path, draw, source="command line", field="--plot"):
         If writing fails: ``filename`` names ``path``; no temporary file is left.
     """
     target = check_plot(path, source, field)
-    buffer = io.BytesIO()
-    draw(buffer)
-    data = mark_png(buffer.getvalue())
     tmp = _plot_tmp(target)
     try:
+        buffer = io.BytesIO()
+        draw(buffer)
+        data = mark_png(buffer.getvalue())
         with open(tmp, "xb") as handle:
             handle.write(data)
         check_plot(path, source, field)  # again: the user may have put a file there meanwhile

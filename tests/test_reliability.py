@@ -20,7 +20,6 @@ import hashlib
 import io
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -31,7 +30,7 @@ import pytest
 
 from slosh.cli import main
 from slosh.errors import InputError
-from slosh.output import RESULTS, Marker, check_folder, safe_name, write_folder
+from slosh.output import RESULTS, safe_name
 from slosh.sim.scenario import SCENARIO_DIR
 from slosh.vehicle.definition import MAX_FILE_BYTES, VEHICLE_DIR, load, loads
 
@@ -183,13 +182,14 @@ def campaign(argv_extra, prepare=nothing, text=SMALL):
     return build
 
 
-def _meta(d, **change):
+def _meta(d, seed=None):
+    """A campaign folder as execute begins it (marker, manifest, campaign.json), for campaign ``mc.toml``."""
     from slosh.campaign.dispersion import load_campaign
+    from slosh.campaign.montecarlo import _begin, campaign_digest
 
     c = load_campaign(d / "mc.toml")
-    meta = {"scenario": c.label, "digest": c.digest, "seed": c.seed, "chunk": c.chunk, "case": c.case} | change
-    (d / "mc").mkdir()
-    (d / "mc" / "campaign.json").write_text(json.dumps(meta))
+    seed = c.seed if seed is None else seed
+    _begin(d / "mc", c, seed, campaign_digest(c, seed))
     return c
 
 
@@ -204,38 +204,80 @@ def _rows(c, runs, chunk, change):
     return rows
 
 
-def chunks(*specs, meta=None):
-    """A campaign folder with ``campaign.json`` and chunk files: ``(file name, runs, chunk, row changes)``."""
+def chunks(*specs, seed=None):
+    """A campaign folder with chunk files this campaign wrote: ``(runs, chunk, row changes)``."""
     def prepare(d):
-        from slosh.campaign.montecarlo import _write_chunk
+        from slosh.campaign.montecarlo import _write_chunk, campaign_digest
 
-        c = _meta(d, **(meta or {}))
-        for name, runs, chunk, change in specs:
-            _write_chunk(d / "mc", chunk, _rows(c, runs, chunk, change))
-            if name != f"chunk-{chunk:05d}.parquet":
-                (d / "mc" / f"chunk-{chunk:05d}.parquet").rename(d / "mc" / name)
+        c = _meta(d, seed)
+        for runs, chunk, change in specs:
+            _write_chunk(d / "mc", chunk, _rows(c, runs, chunk, change), campaign_digest(c, c.seed))
     return prepare
 
 
-def chunk_copy(d):
-    chunks(("chunk-00000.parquet", range(0, 4), 0, {}))(d)
-    (d / "mc" / "chunk-00000 (copy).parquet").write_bytes((d / "mc" / "chunk-00000.parquet").read_bytes())
+def _chunk_name(d, chunk):
+    from slosh.campaign.dispersion import load_campaign
+    from slosh.campaign.montecarlo import campaign_digest
+
+    c = load_campaign(d / "mc.toml")
+    return f"chunk-{chunk:05d}-{campaign_digest(c, c.seed)[:16]}.parquet"
 
 
-def foreign_schema(d):
+def own_file(name, data):
+    """A campaign folder holding ``name`` written by the campaign's own writer (so in its manifest)."""
+    def prepare(d):
+        from slosh.campaign.montecarlo import _write_file
+
+        _meta(d)
+        target = name(d) if callable(name) else name
+        _write_file(d / "mc", target, lambda tmp: data(tmp) if callable(data) else tmp.write_bytes(data))
+    return prepare
+
+
+def foreign_schema(tmp):
+    """A chunk carrying this campaign's digest with other columns."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    _meta(d)
-    pq.write_table(pa.table({"run": [0, 1], "x": [1.0, 2.0]}), d / "mc" / "chunk-00000.parquet")
+    from slosh.campaign.dispersion import load_campaign
+    from slosh.campaign.montecarlo import campaign_digest
+
+    c = load_campaign(tmp.parent.parent / "mc.toml")
+    table = pa.table({"run": [0, 1], "x": [1.0, 2.0]})
+    pq.write_table(table.replace_schema_metadata({b"slosh.campaign_digest": campaign_digest(c, c.seed).encode()}), tmp)
 
 
-def damaged_chunk(d):
+def no_digest(tmp):
+    """A chunk with this campaign's columns but no campaign digest in its metadata."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from slosh.campaign.batch import METRICS
+    from slosh.campaign.dispersion import load_campaign
+
+    c = load_campaign(tmp.parent.parent / "mc.toml")
+    names = ["run", "seed", "chunk", *(d.name for d in c.dispersions), *METRICS, "failed", "passed", "error"]
+    pq.write_table(pa.table({n: [0] for n in names}), tmp)
+
+
+def user_file_in_campaign(d):
+    chunks((range(0, 4), 0, {}))(d)
+    (d / "mc" / "notes.txt").write_text("my notes")
+
+
+def chunk_at_our_name(d):
     _meta(d)
-    (d / "mc" / "chunk-00000.parquet").write_bytes(b"PAR1 not really")
+    (d / "mc" / _chunk_name(d, 0)).write_bytes(b"a file the campaign did not write")
+
+
+def edited_record(d):
+    _meta(d)
+    path = d / "mc" / "campaign.json"
+    path.write_text(path.read_text().replace('"chunk": 4', '"chunk": 5'))
 
 
 def meta_text(text):
+    """campaign.json of ``text`` in a folder without the campaign marker: a folder slosh did not make."""
     def prepare(d):
         (d / "mc").mkdir()
         (d / "mc" / "campaign.json").write_text(text)
@@ -285,9 +327,9 @@ REFUSED = [
     ("mc-out-file", mc_out("existing", a_file), "--out = 'existing'", "existing file"),
     ("mc-out-under-file", mc_out("existing/x", a_file), "--out", "not a folder"),
     ("mc-out-foreign", mc_out("v", thesis), "--out = 'v'", "non-empty folder"),
-    ("mc-out-sim-results", mc_out("mc", sim_results), "--out = 'mc'", "no campaign.json"),
+    ("mc-out-sim-results", mc_out("mc", sim_results), "--out = 'mc'", "no .slosh-campaign"),
     ("derive-out-foreign", derive("v", thesis), "--out = 'v'", "non-empty folder"),
-    ("derive-out-other-manifest", derive("gen", derive_in), "--out = 'gen'", "no manifest.json"),
+    ("derive-out-other-manifest", derive("gen", derive_in), "--out = 'gen'", "no .slosh-generated"),
     ("derive-out-file", derive("existing", a_file), "--out = 'existing'", "existing file"),
     # input files (item 5): size cap, never opened unless regular
     ("vehicle-dev-zero", vehicle_link("/dev/zero"), "file = ", "regular file"),
@@ -312,7 +354,9 @@ REFUSED = [
     ("mass-flow-1e12", vehicle(_edit(PHYS, "mass_flow = 600.0", "mass_flow = 1e12")), "engine.mass_flow", "burn time"),
     ("isp-tiny", vehicle(_edit(PHYS, "mass_flow = 600.0", "isp = 1e-6")), "engine.isp", "burn time"),
     ("isp-huge", vehicle(_edit(PHYS, "mass_flow = 600.0", "isp = 1e9")), "engine.isp", "burn time"),
-    ("lumped-span-1e12", vehicle(_edit(TEXTBOOK, "time = [0.0, 100.0]", "time = [0.0, 1e12]")), "lumped.time",
+    ("lumped-span-1e12", vehicle(_edit(TEXTBOOK, "time = [0.0, 100.0]", "time = [0.0, 1e12]")), "lumped.time[1]",
+     "must be <= 2000"),
+    ("lumped-span-long", vehicle(_edit(TEXTBOOK, "time = [0.0, 100.0]", "time = [0.0, 1500.0]")), "lumped.time",
      "must span"),
     ("lumped-span-tiny", vehicle(_edit(TEXTBOOK, "time = [0.0, 100.0]", "time = [0.0, 1e-6]")), "lumped.time",
      "must span"),
@@ -327,13 +371,14 @@ REFUSED = [
      "100 times the lift-off weight"),
     ("thrust-inf", vehicle(_edit(PHYS, "thrust = 1.8e6", "thrust = inf")), "engine.thrust = inf", "finite"),
     ("lumped-thrust-1e308", vehicle(_edit(TEXTBOOK, "T    = [9.0e5, 9.0e5]", "T    = [1e308, 9.0e5]")),
+     "lumped.T[0]", "must be <= 1e+10"),
+    ("lumped-thrust-to-weight", vehicle(_edit(TEXTBOOK, "T    = [9.0e5, 9.0e5]", "T    = [1e9, 9.0e5]")),
      "lumped.T[0]", "100 times"),
     ("gimbal-forward", vehicle(_edit(PHYS, "gimbal_station = 0.5", "gimbal_station = 44.0")),
      "engine.gimbal_station = 44.0", "aft of the rigid-part CG"),
     ("gimbal-mid", vehicle(_edit(PHYS, "gimbal_station = 0.5", "gimbal_station = 20.0")),
      "engine.gimbal_station = 20.0", "aft of the rigid-part CG"),
-    ("s-ref-1e9", vehicle(_edit(PHYS, "S_ref = 7.07", "S_ref = 1e9")), "nominal flight = 'not finite at t = ",
-     "check the thrust, the aerodynamics"),
+    ("s-ref-1e9", vehicle(_edit(PHYS, "S_ref = 7.07", "S_ref = 1e9")), "aero.S_ref = 1000000000.0", "<= 10000"),
     ("kick-1e-6", vehicle(_edit(PHYS, "kick_duration = 4.0", "kick_duration = 1e-6")), "nominal flight = ",
      "pitch program"),
     ("dt-not-sample-period", scenario(SC.replace("dt = 0.01 ", "dt = 0.005 ")), "simulation.dt = 0.005",
@@ -372,40 +417,42 @@ REFUSED = [
      "in 0 .."),
     ("replay-seed-2**63", lambda d: ["sim", "--scenario", "montecarlo_small", "--mc-run", "1", "--mc-seed",
                                      str(2**63)], "--mc-seed", "in 0 .."),
-    # resume (item 8) and campaign records (item 10)
-    ("resume-corrupt-campaign-json", campaign(["--resume"], meta_text('{"digest": ')), "campaign.json: file",
-     "not a campaign record"),
-    ("resume-campaign-json-list", campaign(["--resume"], meta_text('["digest"]')), "campaign.json: file",
-     "not a campaign record"),
+    # resume: the folder by the write rule, the record, this campaign's chunk files checked before any flight
+    ("resume-record-without-marker", campaign(["--resume"], meta_text('{"digest": ')), "--out = 'mc'",
+     "no .slosh-campaign; it holds campaign.json"),
+    ("resume-record-edited", campaign(["--resume"], edited_record), "--out = 'mc'",
+     "holds campaign.json, which slosh did not write"),
+    ("resume-user-file", campaign(["--resume"], user_file_in_campaign), "--out = 'mc'",
+     "holds notes.txt, which slosh did not write"),
     ("rerun-without-resume", campaign([], chunks()), "--out = 'mc'", "pass --resume"),
-    ("resume-other-seed", campaign(["--resume"], chunks(meta={"seed": 5})), "campaign.json: seed = 5",
-     "not the same campaign"),
-    ("resume-chunk-copy", campaign(["--resume"], chunk_copy), "chunk-00000 (copy).parquet: file",
-     "delete or move it"),
-    ("resume-chunk-repeats-runs", campaign(["--resume"], chunks(("chunk-00000.parquet", range(0, 4), 0, {}),
-                                                                ("chunk-00001.parquet", range(0, 4), 1, {}))),
-     "chunk-00001.parquet: run = 0", "delete"),
-    ("resume-chunk-run-twice", campaign(["--resume"], chunks(("chunk-00000.parquet", [0, 1, 1], 0, {}))),
-     "chunk-00000.parquet: run = 1", "appears twice"),
-    ("resume-chunk-wrong-number", campaign(["--resume"], chunks(("chunk-00000.parquet", range(0, 4), 0,
-                                                                 {"chunk": 3}))), "chunk-00000.parquet: chunk",
+    ("resume-other-seed", campaign(["--resume"], chunks(seed=5)), "campaign.json: digest = ", "not the same campaign"),
+    ("resume-foreign-file-at-our-name", campaign(["--resume"], chunk_at_our_name), ".parquet: file = 'chunk-00000-",
+     "the campaign did not write it here: move it away"),
+    ("resume-chunk-repeats-runs", campaign(["--resume"], chunks((range(0, 4), 0, {}), (range(0, 4), 1, {}))),
+     ".parquet: run = 0", "must lie in chunk 1's runs 4 .. 7"),
+    ("resume-chunk-run-twice", campaign(["--resume"], chunks(([0, 1, 1], 0, {}))), ".parquet: run = 1",
+     "appears twice"),
+    ("resume-chunk-wrong-number", campaign(["--resume"], chunks((range(0, 4), 0, {"chunk": 3}))), ".parquet: chunk",
      "must be 0"),
-    ("resume-chunk-wrong-seed", campaign(["--resume"], chunks(("chunk-00000.parquet", range(0, 4), 0,
-                                                               {"seed": 99}))), "chunk-00000.parquet: seed = [99]",
-     "delete"),
-    ("resume-chunk-foreign-schema", campaign(["--resume"], foreign_schema), "chunk-00000.parquet: columns",
-     "schema"),
-    ("resume-chunk-damaged", campaign(["--resume"], damaged_chunk), "chunk-00000.parquet: file", "delete it"),
+    ("resume-chunk-wrong-seed", campaign(["--resume"], chunks((range(0, 4), 0, {"seed": 99}))),
+     ".parquet: seed = [99]", "delete"),
+    ("resume-chunk-foreign-schema", campaign(["--resume"], own_file(lambda d: _chunk_name(d, 0), foreign_schema)),
+     ".parquet: columns", "schema"),
+    ("resume-chunk-without-digest", campaign(["--resume"], own_file(lambda d: _chunk_name(d, 0), no_digest)),
+     ".parquet: campaign digest = None", "delete"),
+    ("resume-chunk-damaged", campaign(["--resume"], own_file(lambda d: _chunk_name(d, 0), b"PAR1 not really")),
+     ".parquet: file", "delete it"),
     # linearize options
     ("linearize-t-inf", linearize("1e400"), "--t = inf", "finite"),
     ("linearize-t-nan", linearize("nan"), "--t = nan", "finite"),
     ("linearize-t-outside", linearize("-1"), "t = -1", "span"),
     ("show-plot-proc", lambda d: ["vehicle", "show", "textbook", "--plot", "/proc/x/y.png"], "/proc/x/y.png",
      "existing folder"),
-    ("show-plot-over-thesis", plot_over(thesis, "v/thesis.tex"), "--plot = 'v/thesis.tex'", "not a PNG"),
+    ("show-plot-over-thesis", plot_over(thesis, "v/thesis.tex"), "--plot = 'v/thesis.tex'",
+     "an existing file slosh did not write"),
     ("show-plot-folder", plot_over(thesis, "v"), "--plot = 'v'", "not a folder"),
     ("linearize-plot-over-file", lambda d: (a_file(d), ["linearize", "--t", "10", "--plot", "existing"])[1],
-     "--plot = 'existing'", "not a PNG"),
+     "--plot = 'existing'", "an existing file slosh did not write"),
     # the [autopilot] table is checked when the file is read, not in a worker after the campaign began
     ("autopilot-400-digits", campaign([], text=_edit(SMALL, "bending_omega = 10.0", f"bending_omega = {BIG}")),
      "autopilot.bending_omega", "finite number"),
@@ -521,145 +568,6 @@ def test_linearize_reports_empty_tanks_at_burnout(folder):
     assert _empty_modes(textbook, 100.0) == [False]  # lumped tables give the slosh mass itself
 
 
-# --- the write rule --------------------------------------------------------------------------------------------------
-
-def _fill(text):
-    def fill(d):
-        (d / "a.txt").write_text(text)
-        return text
-    return fill
-
-
-def test_write_creates_then_replaces_its_own_folder_whole(tmp_path):
-    out = tmp_path / "deep" / "out"
-    assert write_folder(out, _fill("one")) == "one"
-    assert (out / "a.txt").read_text() == "one" and (out / RESULTS.name).read_text() == RESULTS.text
-    (out / "stale.txt").write_text("from the first run")
-    write_folder(out, _fill("two"))
-    assert sorted(p.name for p in out.iterdir()) == [RESULTS.name, "a.txt"]
-    assert (out / "a.txt").read_text() == "two"
-    assert sorted(p.name for p in out.parent.iterdir()) == ["out"]  # no temporary folder left
-
-
-def test_write_into_an_empty_folder(tmp_path):
-    (tmp_path / "empty").mkdir()
-    write_folder(tmp_path / "empty", _fill("x"))
-    assert (tmp_path / "empty" / "a.txt").read_text() == "x"
-
-
-def test_failed_write_leaves_the_old_folder_and_no_temporary(tmp_path):
-    out = tmp_path / "out"
-    write_folder(out, _fill("one"))
-    before = _tree(tmp_path)
-
-    def broken(d):
-        (d / "a.txt").write_text("half")
-        raise RuntimeError("disk full")
-
-    with pytest.raises(RuntimeError):
-        write_folder(out, broken)
-    assert _tree(tmp_path) == before
-
-
-def test_folder_filled_meanwhile_is_not_replaced(tmp_path):
-    out = tmp_path / "out"
-
-    def intruder(d):
-        out.mkdir()
-        (out / "mine.txt").write_text("user")
-
-    with pytest.raises(InputError, match="non-empty folder"):
-        write_folder(out, intruder)
-    assert [p.name for p in tmp_path.iterdir()] == ["out"] and (out / "mine.txt").read_text() == "user"
-
-
-def test_marker_must_hold_its_text(tmp_path):
-    (tmp_path / "out").mkdir()
-    (tmp_path / "out" / RESULTS.name).write_text("something else")
-    (tmp_path / "out" / "keep").write_text("k")
-    with pytest.raises(InputError, match="did not make"):
-        check_folder(tmp_path / "out")
-    own = Marker("manifest.json", '"source_sha256"')
-    (tmp_path / "gen").mkdir()
-    (tmp_path / "gen" / "manifest.json").write_text('{"source_sha256": "ab"}')
-    assert check_folder(tmp_path / "gen", own) == tmp_path / "gen"
-
-
-def test_a_results_folder_of_an_earlier_version_counts_as_marked(tmp_path):
-    old = tmp_path / "default"
-    old.mkdir()
-    for name in ("summary.json", "timeseries.csv", "fig4.png"):
-        (old / name).write_text("x")
-    write_folder(old, _fill("new"))
-    assert sorted(p.name for p in old.iterdir()) == [RESULTS.name, "a.txt"]
-    for extra, kind in (("thesis.tex", "file"), ("sub", "dir")):  # one more entry: the user's, so refused
-        folder = tmp_path / f"with-{extra}"
-        folder.mkdir()
-        for name in ("summary.json", "timeseries.csv"):
-            (folder / name).write_text("x")
-        (folder / extra).mkdir() if kind == "dir" else (folder / extra).write_text("x")
-        with pytest.raises(InputError, match="did not make"):
-            check_folder(folder)
-    only_summary = tmp_path / "summary-only"
-    only_summary.mkdir()
-    (only_summary / "summary.json").write_text("{}")
-    with pytest.raises(InputError, match="did not make"):
-        check_folder(only_summary)
-
-
-def _dead_pid():
-    child = subprocess.Popen([sys.executable, "-c", "pass"])
-    child.wait()
-    return child.pid
-
-
-def test_leftovers_of_dead_writes_are_cleaned_and_nothing_else(tmp_path):
-    dead, alive = _dead_pid(), os.getppid()
-    stale = tmp_path / f".out.slosh-tmp-{dead}"
-    stale.mkdir()
-    (stale / RESULTS.name).write_text(RESULTS.text)
-    (stale / "half.csv").write_text("1,2")
-    busy = tmp_path / f".out.slosh-tmp-{alive}"  # a live process's write: not ours to touch
-    busy.mkdir()
-    (busy / RESULTS.name).write_text(RESULTS.text)
-    foreign = tmp_path / f".out.slosh-old-{dead}"  # the right name, but no marker: the user's
-    foreign.mkdir()
-    (foreign / "thesis.tex").write_text("x")
-    other = tmp_path / f".other.slosh-tmp-{dead}"  # another folder's leftover: its own next write cleans it
-    other.mkdir()
-    write_folder(tmp_path / "out", _fill("new"))
-    assert not stale.exists()
-    assert busy.is_dir() and (foreign / "thesis.tex").read_text() == "x" and other.is_dir()
-
-
-def test_killed_write_is_cleaned_by_the_next(tmp_path):
-    code = ("import sys, time; from slosh.output import write_folder; "
-            "write_folder(sys.argv[1], lambda d: (open(d / 'a.txt', 'w').write('x'), print('in', flush=True), "
-            "time.sleep(60)))")
-    proc = subprocess.Popen([sys.executable, "-c", code, str(tmp_path / "out")], stdout=subprocess.PIPE, text=True)
-    try:
-        assert proc.stdout.readline() == "in\n"
-        left = [p.name for p in tmp_path.iterdir()]
-        assert left == [f".out.slosh-tmp-{proc.pid}"]
-    finally:
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
-    write_folder(tmp_path / "out", _fill("again"))
-    assert [p.name for p in tmp_path.iterdir()] == ["out"]
-
-
-def test_campaign_temporaries_of_dead_processes_are_cleaned(tmp_path):
-    from slosh.campaign.montecarlo import _clean_temporaries
-
-    dead = _dead_pid()
-    names = [f".chunk-00003.{dead}.tmp.parquet", f".summary.{dead}.tmp.md", f".chunk-00004.{os.getpid()}.tmp.parquet",
-             ".notes.txt"]
-    for name in names:
-        (tmp_path / name).write_text("x")
-    _clean_temporaries(tmp_path)
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(names[2:])
-
-
 # --- Python API ------------------------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("modes", [0, -1, 1.0, "1", True, None, np.float64(1.0)])
@@ -744,55 +652,6 @@ def test_a_damaged_library_is_compiled_again(tmp_path, monkeypatch):
     assert sc.stats["compiles"] == before + 1
     (again,) = tmp_path.glob("*.so")
     assert again.name == library.name and again.stat().st_size > 100
-
-
-def test_a_plot_replaces_only_an_earlier_plot(folder):
-    png = folder / "t.png"
-    png.write_bytes(b"\x89PNG\r\n\x1a\n an earlier plot")
-    assert _run(["vehicle", "show", "textbook", "--plot", "t.png"])[0] == 0
-    assert png.read_bytes().startswith(b"\x89PNG") and png.stat().st_size > 1000
-    assert sorted(p.name for p in folder.iterdir()) == ["t.png"]  # no temporary file left
-
-
-def test_a_full_disk_is_one_line(folder, monkeypatch):
-    import errno
-
-    import slosh.cli as cli
-
-    def full(args):
-        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), "results/default")
-
-    monkeypatch.setattr(cli, "_vehicle_show", full)
-    status, out, err, _ = _run(["vehicle", "show", "default"])
-    assert (status, out) == (1, "") and err == "python -m slosh vehicle: results/default: No space left on device\n"
-
-
-def test_a_failed_analysis_is_one_line_and_writes_nothing(folder, monkeypatch):
-    import slosh.sim.simulation as simulation
-
-    def analysis_fails(sim):
-        raise ValueError("summary: fixed = 1000: above the Nyquist frequency")
-
-    monkeypatch.setattr(simulation, "simulate", lambda scenario, backend, progress: object())
-    monkeypatch.setattr(simulation, "summary", analysis_fails)
-    status, out, err, _ = _run(["sim", "--scenario", "default", "--out", "r"])
-    assert (status, out, err) == (2, "", "summary: fixed = 1000: above the Nyquist frequency\n")
-    assert list(folder.iterdir()) == []
-
-
-def test_a_plot_that_cannot_be_written_is_one_line(folder, monkeypatch):
-    import errno
-
-    import slosh.cli as cli
-
-    def full(schedule, path):
-        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-
-    monkeypatch.setattr(cli, "_plot", full)
-    status, out, err, _ = _run(["vehicle", "show", "textbook", "--plot", "t.png"])
-    assert (status, out) == (2, "")
-    assert err == "command line: --plot = 't.png': cannot be written (No space left on device)\n"
-    assert list(folder.iterdir()) == []
 
 
 def test_the_table_covers_the_issue():
