@@ -8,6 +8,7 @@ workers do): a threaded ``scipy.linalg.expm`` is very slow on a loaded machine.
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -21,6 +22,7 @@ from slosh.campaign.batch import METRICS
 from slosh.campaign.dispersion import load_campaign
 from slosh.campaign.montecarlo import execute, read_rows
 from slosh.cli import main as cli
+from slosh.errors import InputError
 from slosh.sim.scenario import SCENARIO_DIR
 
 SMALL = Path(str(SCENARIO_DIR / "montecarlo_small.toml"))
@@ -45,6 +47,7 @@ def campaigns(tmp_path_factory):
         folder = tmp_path_factory.mktemp(f"mc{workers}")
         execute(campaign, RUNS, folder, seed=11, workers=workers, progress=False)
         out[workers] = read_rows(folder)
+        out[f"folder{workers}"] = folder
     return out
 
 
@@ -67,13 +70,12 @@ def test_run_alone_equals_run_in_campaign(campaigns):
 
 
 def _failing_campaign(tmp_path):
-    """The small campaign in chunks of 2, where some runs diverge and some cannot be flown."""
+    """The small campaign in chunks of 2, where some runs diverge."""
     text = SMALL.read_text().replace("chunk = 4", "chunk = 2")
-    # inertia x 0.02 multiplies the loop gain by 50: that run diverges; a negative mass cannot be flown
-    text = text.replace('inertia = { distribution = "normal", sigma = 0.05, bounds = [0.85, 1.15] }',
-                        "inertia = { choices = [1.0, 1.0, 0.02] }")
-    text = text.replace('mass = { distribution = "normal", sigma = 0.01 }',
-                        "mass = { choices = [1.0, 1.0, 1.0, -1.0] }")
+    # inertia x 0.02 multiplies the loop gain by 50: that run diverges (a draw the file's rules allow)
+    old = 'inertia = { distribution = "normal", sigma = 0.05, bounds = [0.85, 1.15] }'
+    assert old in text
+    text = text.replace(old, "inertia = { choices = [1.0, 1.0, 0.02] }")
     path = tmp_path / "mc_case.toml"
     path.write_text(text)
     return path
@@ -105,11 +107,9 @@ def test_kill_then_resume_with_failed_runs(tmp_path):
     for k in np.flatnonzero(failed):
         assert rows["error"][k]
         assert not rows["passed"][k]
-    negative = rows["mass"] < 0
-    assert all("must be > 0" in e for e in rows["error"][negative])
-    diverged = (rows["inertia"] < 0.5) & ~negative
-    assert all("diverged" in e for e in rows["error"][diverged])
-    fine = ~diverged & ~negative
+    diverged = rows["inertia"] < 0.5
+    assert diverged.any() and all("diverged" in e for e in rows["error"][diverged])
+    fine = ~diverged
     assert not failed[fine].any()
     np.testing.assert_allclose(rows["t_end_s"][fine], 19.99)
     assert "--mc-run" in (out / "summary.md").read_text()
@@ -122,6 +122,25 @@ def test_kill_then_resume_with_failed_runs(tmp_path):
     ('thrust = { distribution = "normal", sigma = -0.1 }', "dispersions.thrust.sigma = -0.1", "must be >= 0"),
     ('cg = { distribution = "uniform", bounds = [0.1, -0.1] }', "dispersions.cg.bounds = [0.1, -0.1]",
      "must have low < high"),
+    # the draws a run could not fly with, refused before the first run
+    ('mass = { distribution = "uniform", bounds = [-1, 0.5] }', "dispersions.mass.bounds = [-1.0, 0.5]",
+     "can draw -1: mass must stay > 0"),
+    ('mass = { distribution = "normal", sigma = 1e6 }', "dispersions.mass.bounds = <missing>",
+     "a normal distribution can draw any value"),
+    ('slosh_frequency = { distribution = "normal", sigma = 0.5 }', "dispersions.slosh_frequency.bounds",
+     "give bounds"),
+    ('slosh_frequency = { distribution = "normal", sigma = 0.5, bounds = [-0.5, 2.0] }',
+     "dispersions.slosh_frequency.bounds = [-0.5, 2.0]", "must stay > 0"),
+    ('slosh_damping = { distribution = "uniform", bounds = [0.5, 1e6] }', "dispersions.slosh_damping.bounds",
+     "gives mode 1 a damping of 5000: must stay < 1"),
+    ('slosh_damping2 = { choices = [1.0, 300.0] }', "dispersions.slosh_damping2.choices = [1.0, 300.0]",
+     "gives mode 2 a damping of 1.5"),
+    ('cg = { distribution = "uniform", bounds = [-40.0, 40.0] }', "dispersions.cg.bounds = [-40.0, 40.0]",
+     "gimbal"),
+    ('wind = { choices = [1.0, 1e5] }', "dispersions.wind.choices", "at most 150 m/s"),
+    ('gust_start = { distribution = "uniform", bounds = [-1000.0, 0.0] }', "dispersions.gust_start.bounds",
+     "must stay in 0 .. 100000 m"),
+    ('C_N_alpha = { distribution = "normal", sigma = 0.05 }', "dispersions.C_N_alpha.bounds", "give bounds"),
 ])
 def test_bad_dispersion_is_one_line_exit_2(tmp_path, capsys, line, field, rule):
     text = SMALL.read_text()
@@ -138,14 +157,88 @@ def test_bad_dispersion_is_one_line_exit_2(tmp_path, capsys, line, field, rule):
     assert not out.exists()
 
 
+@pytest.mark.parametrize("line, field", [("max_slosh_m = 0.5", "max_slosh_m = -0.5"),
+                                         ("max_delta_deg = 3.0", "max_delta_deg = 0.0")])
+def test_a_limit_no_run_can_pass_is_refused(tmp_path, capsys, line, field):
+    path = tmp_path / "bad.toml"
+    path.write_text(SMALL.read_text().replace(line, field))
+    assert cli(["montecarlo", "--scenario", str(path), "--runs", "4", "--out", str(tmp_path / "out")]) == 2
+    assert capsys.readouterr().err == f"{path}: montecarlo.{field}: must be > 0\n"
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_axial_force_rule_needs_the_nominal_flight(default_schedule):
+    """A thrust scale low enough to leave no axial specific force near max q, refused before any run."""
+    from slosh.campaign.dispersion import check_draws, loads_campaign
+
+    text = SMALL.read_text().replace("thrust = { distribution = \"normal\", sigma = 0.01, bounds = [0.97, 1.03] }",
+                                     "thrust = { choices = [1.0, 0.05] }")
+    campaign = loads_campaign(text.replace("t_end = 20.0\n", ""), "mc.toml", "mc")  # the whole flight
+    with pytest.raises(InputError, match=r"^mc.toml: dispersions.thrust.choices = \[1.0, 0.05\]: the lowest thrust "
+                                         r"and highest masses it allows leave an axial specific force of -"):
+        check_draws(campaign, default_schedule)
+    check_draws(load_campaign(SMALL), default_schedule)  # the shipped dispersions pass
+
+
 def test_resume_refuses_another_campaign(tmp_path, capsys):
-    out = tmp_path / "out"
-    out.mkdir()
-    (out / "campaign.json").write_text(json.dumps({"digest": "other", "seed": 1, "chunk": 4}))
+    from slosh.campaign.montecarlo import _begin, campaign_digest
+
+    campaign, out = load_campaign(SMALL), tmp_path / "out"
+    _begin(out, campaign, 5, campaign_digest(campaign, 5))  # seed 5: another campaign
     assert cli(["montecarlo", "--scenario", str(SMALL), "--runs", "4", "--out", str(out), "--resume"]) == 2
-    assert "not the same campaign" in capsys.readouterr().err
+    assert "campaign.json: digest = " in capsys.readouterr().err
     assert cli(["montecarlo", "--scenario", str(SMALL), "--runs", "4", "--out", str(out)]) == 2
     assert "--resume" in capsys.readouterr().err
+
+
+def test_a_foreign_chunk_is_named_ignored_and_never_counted(campaigns, tmp_path, capsys):
+    """Another campaign's chunk copied into an interrupted one: the resumed rows are the uninterrupted run's.
+
+    Campaign C differs only in the thrust sigma. Its chunk 1 is written by the
+    campaign's chunk writer with C's digest; its rows are the uninterrupted
+    campaign's with C's thrust draws (what C would change), so that counting it
+    would show in the rows.
+    """
+    import pyarrow.parquet as pq
+
+    from slosh.campaign.dispersion import draw, loads_campaign
+    from slosh.campaign.montecarlo import MARKER, _write_chunk, campaign_digest
+    from slosh.output import start
+
+    a = tmp_path / "a"
+    shutil.copytree(campaigns["folder1"], a)
+    (ours,) = a.glob("chunk-00001-*.parquet")
+    ours.unlink()  # as a campaign interrupted after its first chunk leaves it
+    text = SMALL.read_text().replace("sigma = 0.01, bounds = [0.97, 1.03]", "sigma = 0.02, bounds = [0.97, 1.03]")
+    other = loads_campaign(text, "c.toml", "c")
+    rows = [{key: values[k].item() if hasattr(values[k], "item") else values[k] for key, values in campaigns[1].items()}
+            | {"thrust": draw(other, 11, k)["thrust"]} for k in range(4, 8)]
+    assert all(r["thrust"] != campaigns[1]["thrust"][r["run"]] for r in rows)
+    c = tmp_path / "c"
+    start(c, MARKER)
+    _write_chunk(c, 1, rows, campaign_digest(other, 11))
+    (theirs,) = c.glob("chunk-00001-*.parquet")
+    assert theirs.name != ours.name
+    assert pq.read_schema(theirs).metadata[b"slosh.campaign_digest"] != pq.read_schema(
+        next(a.glob("chunk-00000-*.parquet"))).metadata[b"slosh.campaign_digest"]
+    shutil.copy(theirs, a)
+    capsys.readouterr()
+    result = execute(load_campaign(SMALL), RUNS, a, seed=11, workers=1, resume=True, progress=False)
+    assert result["flown"] == 4 and result["runs"] == RUNS and result["ignored"] == [theirs.name]
+    assert capsys.readouterr().err == (f"{a}: ignoring 1 chunk file(s) that this campaign did not write (never "
+                                       f"counted): {theirs.name}\n")
+    _same(read_rows(a), campaigns[1])
+    assert (a / theirs.name).read_bytes() == theirs.read_bytes()  # never touched
+
+
+def test_an_unreachable_scheduler_is_one_line_within_ten_seconds(tmp_path, capsys):
+    start = time.monotonic()
+    assert cli(["montecarlo", "--scenario", str(SMALL), "--runs", "4", "--out", str(tmp_path / "out"),
+                "--scheduler", "tcp://127.0.0.1:1"]) == 2
+    assert time.monotonic() - start < 10
+    assert capsys.readouterr().err == ("command line: --scheduler = 'tcp://127.0.0.1:1': no Dask scheduler answered "
+                                       "there within 5 s (OSError)\n")
+    assert not (tmp_path / "out").exists()
 
 
 def test_chunk_arrays_refilled_for_another_nominal():

@@ -321,7 +321,7 @@ def _check_rules(label, dispersions, vehicle):
                              f"required: a normal distribution can draw any value, and {d.name} has a rule "
                              f"({_RULE_TEXT.get(rule, 'it depends on the vehicle')}); give bounds = [low, high]")
         if rule == "gt" and not lo > 0:
-            _fail(label, d, _shown(d), f"can draw {lo:g}: {d.name} must stay > 0 (a {PARAMETERS[base][2]} scale)")
+            _fail(label, d, _shown(d), f"can draw {lo:g}: {d.name} must stay > 0")
         if rule == "ge" and not lo >= 0:
             _fail(label, d, _shown(d), f"can draw {lo:g}: {d.name} must stay >= 0")
     by_name = {d.name: d for d in dispersions}
