@@ -32,8 +32,8 @@ def test_small_scenario_covers_every_parameter():
 
 
 def test_draws_reproducible_per_run_and_independent_of_other_dispersions():
-    one = campaign('x_cp = { distribution = "normal", sigma = 0.01 }\n')
-    two = campaign('wind = { choices = [0.5, 1.5] }\nx_cp = { distribution = "normal", sigma = 0.01 }\n')
+    one = campaign('x_cp = { distribution = "normal", sigma = 0.01, bounds = [-0.1, 0.1] }\n')
+    two = campaign('wind = { choices = [0.5, 1.5] }\nx_cp = { distribution = "normal", sigma = 0.01, bounds = [-0.1, 0.1] }\n')
     assert draw(one, 5, 3) == draw(one, 5, 3)
     assert draw(one, 5, 3)["x_cp"] == draw(two, 5, 3)["x_cp"]
     assert draw(one, 5, 3) != draw(one, 5, 4) and draw(one, 5, 3) != draw(one, 6, 3)
@@ -53,7 +53,7 @@ def test_distributions_respect_their_bounds():
     assert all(-0.1 <= d["cg"] <= 0.1 for d in draws)
     assert {d["wind"] for d in draws} == {0.5, 1.5}
     assert {d["noise_seed"] for d in draws} == {3, 4, 5}
-    plain = campaign('x_s = { distribution = "normal", sigma = 0.02, mean = 1.1 }\n')  # a station: no bounds needed
+    plain = campaign('x_s = { distribution = "normal", sigma = 0.02, mean = 1.1, bounds = [0.9, 1.3] }\n')  # 10 sigma
     masses = np.array([draw(plain, 1, i)["x_s"] for i in range(2000)])
     assert abs(masses.mean() - 1.1) < 0.003 and abs(masses.std() - 0.02) < 0.002
 

@@ -46,10 +46,19 @@ from scipy.special import ndtr, ndtri
 from slosh.errors import MISSING, InputError
 from slosh.sim.closed_loop import CASES
 from slosh.sim.scenario import MAX_SEED, loads_scenario, read_scenario
-from slosh.vehicle.definition import MAX_WIND_ALTITUDE, MAX_WIND_SPEED, parse_toml, read_file, read_number, resolve
+from slosh.vehicle.definition import (
+    MAX_LENGTH_M,
+    MAX_WIND_ALTITUDE,
+    MAX_WIND_SPEED,
+    parse_toml,
+    read_file,
+    read_number,
+    resolve,
+)
 from slosh.vehicle.environment import wind_velocity
 
-__all__ = ["PARAMETERS", "PER_MODE", "LIMITS", "RULES", "MAX_CHUNK", "Distribution", "Campaign", "base_name",
+__all__ = ["PARAMETERS", "PER_MODE", "LIMITS", "RULES", "MAX_SCALE", "MAX_STATION_OFFSET_M", "MAX_SIGMA_OVER_WIDTH",
+           "MAX_CHUNK", "Distribution", "Campaign", "base_name",
            "load_campaign", "loads_campaign", "draw", "noise_rng", "disperse_params", "check_draws"]
 
 #: Dispersible parameters: name -> (kind, unit, what it does to the plant parameters).
@@ -79,30 +88,45 @@ PER_MODE = ("x_s", "slosh_mass", "slosh_frequency", "slosh_damping")
 #: passes when it did not fail and every limit set holds (a NaN metric fails its
 #: limit). A limit on a magnitude, a share of time or an error must be > 0 (no
 #: run could pass one <= 0); the reduction, a difference of dB, may have any sign.
+#: Each has a ceiling past what any run can reach (a gimbal angle of 90 deg, the
+#: gimbal rate bound of the vehicle files, 100 m of slosh, 400 dB, ten times the
+#: frequency, the longest flight): a limit above it holds for every run.
 LIMITS = {
-    "max_delta_deg": ("max_delta_deg", "max", {"gt": 0}),
-    "max_delta_rate_deg_s": ("max_delta_rate_deg_s", "max", {"gt": 0}),
-    "max_slosh_m": ("max_slosh_m", "max", {"gt": 0}),
-    "min_reduction_db": ("delta_band_reduction_db", "min", {}),
-    "max_frequency_error_pct": ("frequency_error_pct", "max", {"gt": 0}),
-    "max_convergence_s": ("convergence_time_s", "max", {"gt": 0}),
+    "max_delta_deg": ("max_delta_deg", "max", {"gt": 0, "le": 90}),
+    "max_delta_rate_deg_s": ("max_delta_rate_deg_s", "max", {"gt": 0, "le": 1000}),
+    "max_slosh_m": ("max_slosh_m", "max", {"gt": 0, "le": 100}),
+    "min_reduction_db": ("delta_band_reduction_db", "min", {"ge": -400, "le": 400}),
+    "max_frequency_error_pct": ("frequency_error_pct", "max", {"gt": 0, "le": 1000}),
+    "max_convergence_s": ("convergence_time_s", "max", {"gt": 0, "le": 2000}),
 }
 
 #: The rule every value a dispersion can draw must keep, by parameter: the
 #: physical floor of a scale (a mass, an inertia, a thrust or a frequency must
-#: stay > 0; a normal-force slope >= 0). Parameters whose rule needs the vehicle
-#: are checked against it too: ``slosh_damping`` times every mode's damping
-#: must stay in [0, 1) (the vehicle file's rule), a ``cg`` or ``x_g`` offset must
-#: keep the gimbal aft of the CG and, for ``cg``, the inertia about the moved CG
-#: positive, ``wind`` times the strongest wind within
-#: :data:`slosh.vehicle.definition.MAX_WIND_SPEED`, ``gust_start`` the gust
-#: within 0 .. :data:`slosh.vehicle.definition.MAX_WIND_ALTITUDE`. ``x_cp`` and
-#: ``x_s`` (stations) and ``noise_seed`` (its own integer range) have none.
+#: stay > 0; a normal-force slope and a damping >= 0), and no scale beyond
+#: :data:`MAX_SCALE`; a station offset within :data:`MAX_STATION_OFFSET_M`.
+#: Rules that need the vehicle are checked against it too: ``slosh_damping``
+#: times every mode's damping must stay in [0, 1) (the vehicle file's rule), a
+#: ``cg`` or ``x_g`` offset must keep the gimbal aft of the CG and, for ``cg``,
+#: the inertia about the moved CG positive, ``wind`` times the strongest wind
+#: within :data:`slosh.vehicle.definition.MAX_WIND_SPEED`, ``gust_start`` the
+#: gust within 0 .. :data:`slosh.vehicle.definition.MAX_WIND_ALTITUDE`.
+#: ``noise_seed`` has its own integer range. Since every parameter has a rule, a
+#: ``normal`` distribution needs ``bounds``.
 RULES = {
     "thrust": "gt", "mass": "gt", "inertia": "gt", "slosh_mass": "gt", "slosh_frequency": "gt",
-    "slosh_damping": "ge", "C_N_alpha": "ge", "cg": "vehicle", "x_g": "vehicle", "wind": "vehicle",
-    "gust_start": "vehicle",
+    "slosh_damping": "ge", "C_N_alpha": "ge", "wind": "wind", "cg": "station", "x_g": "station", "x_cp": "station",
+    "x_s": "station", "gust_start": "gust",
 }
+
+#: Largest scale a dispersion may draw: more than a hundred times the nominal is another vehicle.
+MAX_SCALE = 100.0
+
+#: Largest station offset a dispersion may draw, m (the longest vehicle the vehicle files allow).
+MAX_STATION_OFFSET_M = MAX_LENGTH_M
+
+#: Largest ``sigma`` of a truncated normal over the width of its bounds: beyond it the draw is a
+#: uniform one (and the inverse CDF loses its precision), so the file should say ``uniform``.
+MAX_SIGMA_OVER_WIDTH = 1e6
 
 #: Largest ``[montecarlo] chunk``: the runs of a chunk are flown as one batch, in memory at once.
 MAX_CHUNK = 1024
@@ -319,11 +343,14 @@ def _check_rules(label, dispersions, vehicle):
         if d.kind == "normal" and d.bounds is None and d.sigma > 0:
             raise InputError(label, f"dispersions.{d.name}.bounds", MISSING,
                              f"required: a normal distribution can draw any value, and {d.name} has a rule "
-                             f"({_RULE_TEXT.get(rule, 'it depends on the vehicle')}); give bounds = [low, high]")
-        if rule == "gt" and not lo > 0:
-            _fail(label, d, _shown(d), f"can draw {lo:g}: {d.name} must stay > 0")
-        if rule == "ge" and not lo >= 0:
-            _fail(label, d, _shown(d), f"can draw {lo:g}: {d.name} must stay >= 0")
+                             f"({_RULE_TEXT[rule]}); give bounds = [low, high]")
+        if rule in ("gt", "ge") and not (lo > 0 if rule == "gt" else lo >= 0):
+            _fail(label, d, _shown(d), f"can draw {lo:g}: {d.name} must stay {'>' if rule == 'gt' else '>='} 0")
+        if rule in ("gt", "ge") and not hi <= MAX_SCALE:
+            _fail(label, d, _shown(d), f"can draw {hi:g}: a scale must stay <= {MAX_SCALE:g}")
+        if rule == "station" and not max(-lo, hi) <= MAX_STATION_OFFSET_M:
+            _fail(label, d, _shown(d), f"can draw {max(-lo, hi):g} m: a station offset must stay within "
+                                       f"+-{MAX_STATION_OFFSET_M:g} m")
     by_name = {d.name: d for d in dispersions}
     modes = sum(t.modes for t in vehicle.tanks) if vehicle.form == "physical" else len(vehicle.lumped.modes)
     if vehicle.form == "physical":
@@ -378,7 +405,8 @@ def _check_rules(label, dispersions, vehicle):
                                        f"reaches {left:.6g} kg m^2; it must stay > 0")
 
 
-_RULE_TEXT = {"gt": "it must stay > 0", "ge": "it must stay >= 0"}
+_RULE_TEXT = {"gt": "it must stay in (0, 100]", "ge": "it must stay in [0, 100]", "wind": "the wind it gives is bounded",
+              "station": "a station offset is bounded", "gust": "the gust must stay in the air"}
 
 
 def check_draws(campaign, schedule):
@@ -481,6 +509,10 @@ def _distribution(label, name, spec):
     nominal = 1.0 if PARAMETERS[base_name(name)][0] == "scale" else 0.0
     mean = read_number(label, f"{field}.mean", spec["mean"], {}) if "mean" in spec else nominal
     if bounds is not None:
+        if sigma > MAX_SIGMA_OVER_WIDTH * (bounds[1] - bounds[0]):
+            raise InputError(label, f"{field}.sigma", spec["sigma"], f"is more than {MAX_SIGMA_OVER_WIDTH:g} times the "
+                                                                     "width of the bounds: that is a uniform "
+                                                                     "distribution, say so")
         lo, hi = (ndtr((b - mean) / sigma) if sigma > 0 else float(b >= mean) for b in bounds)
         if not hi - lo > 1e-12 and not (sigma == 0 and bounds[0] <= mean <= bounds[1]):
             raise InputError(label, f"{field}.bounds", list(bounds), f"must overlap the distribution "

@@ -320,6 +320,9 @@ def loads_scenario(text, label, name):
     autopilot = data.get("autopilot", {})
     if not isinstance(autopilot, dict):
         raise InputError(label, "autopilot", autopilot, "must be a table")
+    if "dt" in autopilot:  # the loop step is the gyro's sample period, set once
+        raise InputError(label, "autopilot.dt", autopilot["dt"], "unknown key here: the loop step is "
+                                                                 "[simulation] dt, the vehicle's sensors.sample_period")
     from slosh.gnc.autopilot import LoopConfig  # here: the command line's start-up need not import scipy.signal
 
     LoopConfig.from_mapping(autopilot | {"dt": dt}, label)  # checked now, not in a worker after the work began
