@@ -28,7 +28,7 @@ import numpy as np
 
 from slosh.campaign.montecarlo import MAX_RUNS, main_montecarlo
 from slosh.campaign.montecarlo import add_parser as add_montecarlo_parser
-from slosh.errors import InputError, bounded_integer
+from slosh.errors import InputError, bounded_integer, real_times
 from slosh.output import check_folder, check_plot, json_text, safe_name, write_plot
 from slosh.sim.scenario import MAX_SEED
 
@@ -202,13 +202,16 @@ def _linear_plot(lin, target):
 
 def _linearize(args):
     from slosh.gnc.linear import linearize
+    from slosh.vehicle.definition import load
     from slosh.vehicle.schedule import Schedule
 
     if not np.isfinite(args.t):
         raise InputError("command line", "--t", args.t, "must be a finite flight time, s")
     if args.plot is not None:
         check_plot(args.plot)
-    schedule = Schedule(args.vehicle)
+    vehicle = load(args.vehicle)
+    real_times("linearize", "t", args.t, *vehicle.span)  # before the nominal flight, as linearize will
+    schedule = Schedule(vehicle)
     lin = linearize(schedule, args.t)
     report = _linear_report(lin, schedule)
     if args.plot is not None:
@@ -243,11 +246,18 @@ def _sim(args):
     out = args.out if args.out is not None else f"results/{safe_name(scenario.name)}"
     check_folder(out)  # before the flights: a folder slosh may not write is refused now
 
-    def progress(case, fraction):
-        print(f"\r  {case:>8}: {100 * fraction:5.1f} %", end="" if fraction < 1 else "\n",
-              file=sys.stderr, flush=True)
+    midline = [False]
 
-    sim = simulate(scenario, backend=args.backend, progress=progress)
+    def progress(case, fraction):
+        midline[0] = fraction < 1
+        print(f"\r  {case:>8}: {100 * fraction:5.1f} %", end="" if midline[0] else "\n", file=sys.stderr, flush=True)
+
+    try:
+        sim = simulate(scenario, backend=args.backend, progress=progress)
+    except KeyboardInterrupt:
+        if midline[0]:  # the one line that says so starts a line of its own
+            print(file=sys.stderr)
+        raise
     data = write(sim, out)  # the analysis refusing what was flown leaves the folder as it was
     for case, fl in sim.flights.items():
         if fl.divergence:

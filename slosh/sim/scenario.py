@@ -196,12 +196,6 @@ def resolve_scenario(scenario):
     return Path(text), text
 
 
-def _span(vehicle):
-    if vehicle.form == "physical":
-        return 0.0, vehicle.burn_time
-    return float(vehicle.lumped.time[0]), float(vehicle.lumped.time[-1])
-
-
 def machine_memory():
     """Physical memory of this machine, bytes (8 GB if the system does not say).
 
@@ -226,7 +220,7 @@ def flight_steps(scenario):
     -------
     int
     """
-    t_start, t_stop = _span(scenario.vehicle)
+    t_start, t_stop = scenario.vehicle.span
     return int(round(((scenario.t_end or t_stop) - t_start) / scenario.dt))
 
 
@@ -280,6 +274,8 @@ def loads_scenario(text, label, name):
     top = TableReader(label, "", data, ("vehicle",),
                   ("description", "simulation", "autopilot", "notch", "pitch_program", "wind",
                    "dispersions", "montecarlo"))
+    if top.has("description"):
+        top.string("description")
     vehicle = load(top.string("vehicle"))
     overrides = {}
     if top.has("pitch_program"):
@@ -296,7 +292,7 @@ def loads_scenario(text, label, name):
     if dt != period:  # one loop step per gyro sample
         sim.fail("dt", f"must equal the vehicle's sensors.sample_period = {period:g} s (the loop reads the gyro "
                        "once per step)")
-    t_start, t_stop = _span(vehicle)
+    t_start, t_stop = vehicle.span
     t_end = get(sim, "t_end", None, gt=t_start + 10 * dt, le=t_stop)
     steps = ((t_end or t_stop) - t_start) / dt
     if steps > MAX_STEPS:

@@ -447,6 +447,13 @@ class Vehicle:
         """Time at which the tanks are empty, s (physical form)."""
         return self.propellant / self.engine.mass_flow
 
+    @property
+    def span(self):
+        """Flight span ``(t_start, t_end)``, s: lift-off to burnout, or the lumped table's span."""
+        if self.form == "physical":
+            return 0.0, self.burn_time
+        return float(self.lumped.time[0]), float(self.lumped.time[-1])
+
 
 class TableReader:
     """Typed, range-checked access to one TOML table, naming fields for errors.
