@@ -275,13 +275,13 @@ def _sim(args):
 _INTERRUPTED = {"montecarlo": "the chunk files finished so far are kept; --resume continues the campaign"}
 
 
-def _internal_error(command, error):
+def _internal_error(command, error, argv):
     """One line for a bug, its traceback kept in a log file; the path of that file (None if it cannot be written)."""
     first = (str(error).strip().splitlines() or [""])[0][:200]
     try:
         fd, path = tempfile.mkstemp(prefix="slosh-internal-error-", suffix=".log")
         with os.fdopen(fd, "w", encoding="utf-8") as log:
-            log.write(f"python -m slosh {' '.join(sys.argv[1:])}\n\n")
+            log.write(f"python -m slosh {' '.join(argv)}\n\n")
             traceback.print_exception(error, file=log)
         where = f"traceback in {path}"
     except OSError:
@@ -305,6 +305,7 @@ def main(argv=None):
         Exit status: 0, 2 (bad input: one line), 130 (interrupted), 1 (a write
         the system refused, or an internal error: one line naming its log).
     """
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = _parser().parse_args(argv)
     commands = {"vehicle": _vehicle_show, "linearize": _linearize, "sim": _sim, "montecarlo": main_montecarlo}
     try:
@@ -321,5 +322,5 @@ def main(argv=None):
         print(f"python -m slosh {args.command}: {where}: {error.strerror or error}", file=sys.stderr)
         return 1
     except Exception as error:  # anything else is a bug, never dressed as an input error
-        _internal_error(args.command, error)
+        _internal_error(args.command, error, argv)
         return 1
