@@ -81,21 +81,30 @@ def _failing_campaign(tmp_path):
     return path
 
 
-def test_kill_then_resume_with_failed_runs(tmp_path):
+def test_ctrl_c_then_resume_with_failed_runs(tmp_path):
+    """Ctrl-C (SIGINT to the whole process group, workers included) after the first chunk file: one line, exit 130,
+    no temporary file; --resume then flies every run exactly once."""
     scenario = _failing_campaign(tmp_path)
     runs, out = 30, tmp_path / "out"
     command = [sys.executable, "-c", "import sys; from slosh.cli import main; sys.exit(main())",
                "montecarlo", "--scenario", str(scenario), "--runs", str(runs), "--workers", "1", "--out", str(out), "--seed", "3"]
-    proc = subprocess.Popen(command, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    proc = subprocess.Popen(command, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     try:
         deadline = time.monotonic() + 120
         while not list(out.glob("chunk-*.parquet")):
             assert proc.poll() is None and time.monotonic() < deadline, "no chunk file before the process ended"
             time.sleep(0.02)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
     finally:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130 and "Traceback" not in err, err
+    assert err.splitlines()[-1] == ("python -m slosh montecarlo: interrupted; the chunk files finished so far are "
+                                    "kept; --resume continues the campaign")
+    assert not [p.name for p in out.iterdir() if ".tmp" in p.name]
     before = read_rows(out)["run"]
     assert 0 < before.size < runs
     done = subprocess.run(command + ["--resume"], env=ENV, capture_output=True, text=True)

@@ -32,7 +32,7 @@ from slosh.output import PENDING, Marker, alive, check_folder, digest, json_text
 from slosh.sim.scenario import MAX_SEED
 
 __all__ = ["execute", "read_rows", "report", "replay", "add_parser", "main_montecarlo", "campaign_digest",
-           "code_digest", "replay_command", "MARKER", "MAX_RUNS", "MAX_WORKERS", "SCHEDULER_TIMEOUT_S"]
+           "code_digest", "replay_command", "dask_setup", "MARKER", "MAX_RUNS", "MAX_WORKERS", "SCHEDULER_TIMEOUT_S"]
 
 _META = "campaign.json"
 
@@ -562,10 +562,30 @@ def _connect(scheduler, workers):
             raise InputError("execute", "scheduler", scheduler,
                              f"no Dask scheduler answered there within {SCHEDULER_TIMEOUT_S} s "
                              f"({type(error).__name__})") from None
-    # each worker imports the campaign code as it starts, not on its first task
+    # each worker imports the campaign code as it starts, not on its first task, and leaves Ctrl-C to the client
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR, preload=["slosh.campaign.batch"])
+                           silence_logs=logging.ERROR, preload=["slosh.campaign.batch", "slosh.campaign.montecarlo"])
     return Client(cluster), cluster
+
+
+def dask_setup(worker):
+    """Dask's hook of a preloaded module, run in each worker of the embedded cluster as it starts.
+
+    A terminal's Ctrl-C reaches every process of its group: the workers ignore
+    it, so that the client alone reports the interruption (one line) and shuts
+    them down.
+
+    Parameters
+    ----------
+    worker : distributed.Worker
+
+    Returns
+    -------
+    None
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _close(client, cluster):
