@@ -23,6 +23,7 @@ import os
 import sys
 import tempfile
 import traceback
+from functools import cache
 
 import numpy as np
 
@@ -42,6 +43,7 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"command line: {message} (see {self.prog} --help)\n")
 
 
+@cache  # built once per process: main() may be called many times in one (the tests do)
 def _parser():
     parser = _Parser(prog="python -m slosh", description="Launch-vehicle attitude dynamics with fuel slosh.")
     commands = parser.add_subparsers(dest="command", required=True)

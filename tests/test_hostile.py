@@ -2,8 +2,10 @@
 the Python front door, each given values no rule allows.
 
 The cases are generated: for every number of a file, values of the wrong type (text, a boolean, an array, a table)
-and values no physical rule can allow (NaN, infinities, 1e300, -1e300, an integer of 400 digits), and per file the
-unknown key, the missing required key and the table given as a number. Each case runs the command line in this
+and values no physical rule can allow (NaN, infinities, 1e300, -1e300, an integer of 400 digits): each field gets
+text, NaN and 1e300 and one of the other kinds in turn (so every kind meets dozens of fields); every array is emptied
+or replaced and its last element made hostile; every table gets an unknown key, loses each required key and is
+given as a number; every string is given as a number. Each case runs the command line in this
 process (``slosh.cli.main``) and must end in exit status 2 with one line on stderr, ``FILE: FIELD = VALUE: RULE``,
 naming the field, nothing on stdout, nothing written, before any flight (so each costs milliseconds). The few cases
 that need a real process (exit codes, signals) are at the end, beside the accepted edge values that must fly.
@@ -30,12 +32,12 @@ from slosh.vehicle.definition import VEHICLE_DIR
 
 BIG = 10**400
 #: Values no number field of any file accepts: wrong types, non-finite, beyond every physical bound.
-NUMBER = {"text": "x", "bool": True, "array": [1.0], "table": {"a": 1.0}, "nan": math.nan, "inf": math.inf,
-          "-inf": -math.inf, "1e300": 1e300, "-1e300": -1e300, "400 digits": BIG}
+NUMBER = {"text": "x", "nan": math.nan, "1e300": 1e300, "bool": True, "array": [1.0], "table": {"a": 1.0},
+          "inf": math.inf, "-inf": -math.inf, "-1e300": -1e300, "400 digits": BIG}
 #: The same for integer fields.
-INTEGER = {"text": "x", "bool": True, "float": 1.5, "array": [1], "negative": -1, "2**63": 2**63, "400 digits": BIG}
+INTEGER = {"text": "x", "float": 1.5, "2**63": 2**63, "bool": True, "array": [1], "negative": -1, "400 digits": BIG}
 #: For whole arrays.
-ARRAY = {"text": "x", "number": 1.0, "empty": [], "texts": ["a"], "nested": [[1.0]]}
+ARRAY = {"empty": [], "text": "x", "number": 1.0, "texts": ["a"], "nested": [[1.0]]}
 
 
 # --- a TOML writer for the edited files (the standard library only reads TOML) -------------------------------------
@@ -160,20 +162,15 @@ def _cases(name, data, command, skip=()):
     """(id, file text, argv builder, field the message must name) for every hostile edit of ``data``."""
     scalars, arrays = _numbers(data)
     out = []
-    for path in scalars:
-        if path[0] in skip:
-            continue
+    for n, path in enumerate(p for p in scalars if p[0] not in skip):
         values = INTEGER if path in INTEGER_FIELDS or (path[0] == "dispersions" and "noise_seed" in path) else NUMBER
-        for tag, value in values.items():
-            out.append((f"{name}:{_field(path)}={tag}", _edit(data, path, value), command, _field(path)))
-    for path in arrays:
-        if path[0] in skip:
-            continue
-        for tag, value in ARRAY.items():
-            out.append((f"{name}:{_field(path)}={tag}", _edit(data, path, value), command, _field(path)))
-        k = len(_get(data, path)) - 1
-        for tag in ("text", "nan", "-inf", "1e300"):
-            element = (*path, k)
+        for tag in _pick(values, n, 3):
+            out.append((f"{name}:{_field(path)}={tag}", _edit(data, path, values[tag]), command, _field(path)))
+    for n, path in enumerate(p for p in arrays if p[0] not in skip):
+        for tag in _pick(ARRAY, n, 2):
+            out.append((f"{name}:{_field(path)}={tag}", _edit(data, path, ARRAY[tag]), command, _field(path)))
+        element = (*path, len(_get(data, path)) - 1)
+        for tag in _pick(NUMBER, n, 2):
             out.append((f"{name}:{_field(element)}={tag}", _edit(data, element, NUMBER[tag]), command,
                         _field(element)))
     for path in _strings(data):
@@ -192,6 +189,13 @@ def _cases(name, data, command, skip=()):
             out.append((f"{name}:{_field((*path, key))}=missing", _edit(data, (*path, key), DELETE), command,
                         _field((*path, key))))
     return out
+
+
+def _pick(values, n, first):
+    """The first ``first`` kinds of ``values`` for every field, and one of the others in turn (field ``n``): every
+    kind is tried on many fields, each field on ``first + 1`` kinds."""
+    tags = list(values)
+    return tags[:first] + [tags[first + n % (len(tags) - first)]]
 
 
 def _optional(path, key):

@@ -40,7 +40,8 @@ MAX_SEED = 2**63 - 1
 MAX_STEPS = 1_000_000
 
 #: Largest navigation attitude error, 1 sigma, deg: the noise enters the attitude error of every
-#: step; at 1 deg, 100 times the shipped scenarios', it alone moves the gimbal by about its limit.
+#: step; at 1 deg, 100 times the shipped scenarios', it alone drives the gimbal to its rate limit
+#: (docs/reliability.md).
 MAX_NAV_NOISE_DEG = 1.0
 
 #: Largest estimator decimation of ``[notch]``: beyond it the estimator samples too slowly for any

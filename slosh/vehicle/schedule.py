@@ -18,7 +18,9 @@ once and then evaluates every plant parameter at any time:
 Stations ``x_g``, ``x_cp``, ``x_s<i>`` are relative to O, the rigid-part CG at
 that time (frozen-time treatment, see :mod:`slosh.vehicle.mass_properties`). Modes are
 numbered tanks in file order, then modes within a tank, lowest first (lumped:
-file order). Times outside the span hold the end values.
+file order). :meth:`Schedule.params` refuses times outside the span (as
+:func:`slosh.gnc.linear.linearize` does); the trajectory's own quantities
+(altitude, speed, ...) hold the end values there.
 """
 
 import casadi as ca
