@@ -26,12 +26,13 @@ import os
 import sys
 import tempfile
 import traceback
+from functools import cache
 
 import numpy as np
 
 from slosh.campaign.montecarlo import MAX_RUNS, main_montecarlo
 from slosh.campaign.montecarlo import add_parser as add_montecarlo_parser
-from slosh.errors import InputError, bounded_integer
+from slosh.errors import InputError, bounded_integer, real_times
 from slosh.output import check_folder, check_plot, json_text, safe_name, write_plot
 from slosh.sim.scenario import MAX_SEED
 
@@ -54,6 +55,7 @@ def _version():
         return "unknown (not installed)"
 
 
+@cache  # built once per process: main() may be called many times in one (the tests do)
 def _parser():
     parser = _Parser(prog="slosh", description="Launch-vehicle attitude dynamics with fuel slosh.")
     parser.add_argument("--version", action="version", version=f"slosh {_version()}")
@@ -262,13 +264,16 @@ def _linear_plot(lin, target):
 
 def _linearize(args):
     from slosh.gnc.linear import linearize
+    from slosh.vehicle.definition import load
     from slosh.vehicle.schedule import Schedule
 
     if not np.isfinite(args.t):
         raise InputError("command line", "--t", args.t, "must be a finite flight time, s")
     if args.plot is not None:
         check_plot(args.plot)
-    schedule = Schedule(args.vehicle)
+    vehicle = load(args.vehicle)
+    real_times("linearize", "t", args.t, *vehicle.span)  # before the nominal flight, as linearize will
+    schedule = Schedule(vehicle)
     lin = linearize(schedule, args.t)
     report = _linear_report(lin, schedule)
     if args.plot is not None:
@@ -363,13 +368,13 @@ def _sim(args):
 _INTERRUPTED = {"montecarlo": "the chunk files finished so far are kept; --resume continues the campaign"}
 
 
-def _internal_error(command, error):
+def _internal_error(command, error, argv):
     """One line for a bug, its traceback kept in a log file; the path of that file (None if it cannot be written)."""
     first = (str(error).strip().splitlines() or [""])[0][:200]
     try:
         fd, path = tempfile.mkstemp(prefix="slosh-internal-error-", suffix=".log")
         with os.fdopen(fd, "w", encoding="utf-8") as log:
-            log.write(f"python -m slosh {' '.join(sys.argv[1:])}\n\n")
+            log.write(f"python -m slosh {' '.join(argv)}\n\n")
             traceback.print_exception(error, file=log)
         where = f"traceback in {path}"
     except OSError:
@@ -393,6 +398,7 @@ def main(argv=None):
         Exit status: 0, 2 (bad input: one line), 130 (interrupted), 1 (a write
         the system refused, or an internal error: one line naming its log).
     """
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = _parser().parse_args(argv)
     commands = {"vehicle": _vehicle_show, "linearize": _linearize, "sim": _sim, "montecarlo": main_montecarlo}
     try:
@@ -409,5 +415,5 @@ def main(argv=None):
         print(f"python -m slosh {args.command}: {where}: {error.strerror or error}", file=sys.stderr)
         return 1
     except Exception as error:  # anything else is a bug, never dressed as an input error
-        _internal_error(args.command, error)
+        _internal_error(args.command, error, argv)
         return 1

@@ -40,7 +40,8 @@ MAX_SEED = 2**63 - 1
 MAX_STEPS = 1_000_000
 
 #: Largest navigation attitude error, 1 sigma, deg: the noise enters the attitude error of every
-#: step; at 1 deg, 100 times the shipped scenarios', it alone moves the gimbal by about its limit.
+#: step; at 1 deg, 100 times the shipped scenarios', it alone drives the gimbal to its rate limit
+#: (docs/reliability.md).
 MAX_NAV_NOISE_DEG = 1.0
 
 #: Largest ``[notch] offset`` (applied notch frequency over the estimate), as the notch settings allow.
@@ -195,12 +196,6 @@ def resolve_scenario(scenario):
     return Path(text), text
 
 
-def _span(vehicle):
-    if vehicle.form == "physical":
-        return 0.0, vehicle.burn_time
-    return float(vehicle.lumped.time[0]), float(vehicle.lumped.time[-1])
-
-
 def machine_memory():
     """Physical memory of this machine, bytes (8 GB if the system does not say).
 
@@ -225,7 +220,7 @@ def flight_steps(scenario):
     -------
     int
     """
-    t_start, t_stop = _span(scenario.vehicle)
+    t_start, t_stop = scenario.vehicle.span
     return int(round(((scenario.t_end or t_stop) - t_start) / scenario.dt))
 
 
@@ -290,6 +285,8 @@ def loads_scenario(text, label, name, folder=None):
     top = TableReader(label, "", data, ("vehicle",),
                   ("description", "simulation", "autopilot", "notch", "pitch_program", "wind",
                    "dispersions", "montecarlo", "truth"))
+    if top.has("description"):
+        top.string("description")
     vehicle = load(_beside(top.string("vehicle"), Path(label).parent if folder is None else folder))
     overrides = {}
     if top.has("pitch_program"):
@@ -306,7 +303,7 @@ def loads_scenario(text, label, name, folder=None):
     if dt != period:  # one loop step per gyro sample
         sim.fail("dt", f"must equal the vehicle's sensors.sample_period = {period:g} s (the loop reads the gyro "
                        "once per step)")
-    t_start, t_stop = _span(vehicle)
+    t_start, t_stop = vehicle.span
     t_end = get(sim, "t_end", None, gt=t_start + 10 * dt, le=t_stop)
     steps = ((t_end or t_stop) - t_start) / dt
     if steps > MAX_STEPS:
@@ -330,6 +327,9 @@ def loads_scenario(text, label, name, folder=None):
     autopilot = data.get("autopilot", {})
     if not isinstance(autopilot, dict):
         raise InputError(label, "autopilot", autopilot, "must be a table")
+    if "dt" in autopilot:  # the loop step is the gyro's sample period, set once
+        raise InputError(label, "autopilot.dt", autopilot["dt"], "unknown key here: the loop step is "
+                                                                 "[simulation] dt, the vehicle's sensors.sample_period")
     from slosh.gnc.autopilot import LoopConfig  # here: the command line's start-up need not import scipy.signal
 
     LoopConfig.from_mapping(autopilot | {"dt": dt}, label)  # checked now, not in a worker after the work began
