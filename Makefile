@@ -22,7 +22,7 @@ derive: venv
 	@$(PY) -m slosh.derive --out generated $(MODES)
 
 test: venv
-	$(VENV)/bin/ruff check slosh derive tests benchmarks
+	$(VENV)/bin/ruff check slosh derive tests benchmarks examples
 	$(PY) -m pytest -q
 
 sim: venv

@@ -25,10 +25,10 @@
 import matplotlib.pyplot as plt
 import numpy as np
 import sympy as sp
-
-import slosh
 from slosh.derive.equations_of_motion import derive
 from slosh.derive.pitch_linear import a_x_symbol, linearize_pitch, s_symbol, u0_symbol
+
+import slosh
 
 eom = derive(1)  # about two seconds: the quasi-Lagrange operator (eq. 6) on T - U with dissipation D
 sym = {s.name: s for s in eom.x + eom.u + eom.p}
