@@ -36,9 +36,11 @@ def test_tutorial_runs(path, tmp_path, monkeypatch):
     for number, cell in enumerate(cells, 1):
         try:
             exec(compile(cell.source, f"{path.name}, code cell {number}", "exec"), namespace)
+            continue
         except Exception:
-            pytest.fail(f"{path.name}: code cell {number} of {len(cells)} failed:\n\n{cell.source}\n\n"
-                        f"{traceback.format_exc()}", pytrace=False)
+            failure = traceback.format_exc()
+        pytest.fail(f"{path.name}: code cell {number} of {len(cells)} failed:\n\n{cell.source}\n\n{failure}",
+                    pytrace=False)
     figures = plt.get_fignums()
     plt.close("all")
     assert figures, f"{path.name} draws no figure"
