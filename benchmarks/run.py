@@ -565,15 +565,36 @@ def end_to_end_lines(results):
     return lines
 
 
+def estimator_lines(results):
+    """The section of BENCHMARKS.md on the estimator against the Cramer-Rao bound."""
+    rows = results.get("estimator_crb")
+    if not rows:
+        return []
+    lines = ["", "## The slosh estimator against the Cramer-Rao bound (`benchmarks/estimator_crb.py`)", "",
+             "A line at 1.15 times a 1 Hz pole in white noise, 200 flights; RMS frequency error of the estimate over "
+             "30-40 s against the bound for one sinusoid in white noise on the estimator's 20 s of 0.1 s block means "
+             "(target <= 3 at the strength of the flights, 300).", "",
+             "| line strength | RMS error (Hz) | bound (Hz) | ratio | |", "| ---: | ---: | ---: | ---: | --- |"]
+    for r in rows:
+        verdict = "" if r["strength"] < 50 else ("met" if r["ratio"] <= 3 else "missed")
+        lines.append(f"| {r['strength']:.0f} | {r['rms_hz']:.5f} | {r['bound_hz']:.5f} | {r['ratio']:.2f} | {verdict} |")
+    lines.append("")
+    lines.append("At strength 14, the acquisition threshold's neighbourhood, part of the flights have not acquired the "
+                 "line by 30 s: the error there is detection, not estimation.")
+    return lines
+
+
 def main():
     import endtoend
+    import estimator_crb
     import flights
     import rk4
 
     if sys.argv[1:] == ["--report"]:  # BENCHMARKS.md again from results.json (e.g. after make test-durations)
         results = json.loads((ROOT / "benchmarks" / "results.json").read_text())
         results["derive"] = {int(k): v for k, v in results["derive"].items()}
-        (ROOT / "BENCHMARKS.md").write_text(report(results) + "\n".join(end_to_end_lines(results)) + "\n")
+        (ROOT / "BENCHMARKS.md").write_text(report(results) + "\n".join(end_to_end_lines(results) + estimator_lines(results))
+                                            + "\n")
         return
 
     t_start = time.perf_counter()
@@ -592,6 +613,9 @@ def main():
         print("timing the linear models ...", flush=True)
         results["pitch_queries"] = flights.pitch_queries(REPEATS)
         results["linearize"] = flights.linearize_time(REPEATS)
+    print("the estimator against the Cramer-Rao bound ...", flush=True)
+    results["estimator_crb"] = [dict(zip(("strength", "rms_hz", "bound_hz", "ratio"), row))
+                                for row in estimator_crb.main()]
     print("timing make sim ...", flush=True)
     results["end_to_end"] = {"make_sim": endtoend.make_sim(), "sim_stages": endtoend.sim_stages()}
     print("timing the campaign's chunk sizes ...", flush=True)
@@ -602,7 +626,7 @@ def main():
     results["total_s"] = time.perf_counter() - t_start
     summarize(results)
     (ROOT / "benchmarks" / "results.json").write_text(json.dumps(results, indent=2) + "\n")
-    text = report(results) + "\n".join(end_to_end_lines(results)) + "\n"
+    text = report(results) + "\n".join(end_to_end_lines(results) + estimator_lines(results)) + "\n"
     (ROOT / "BENCHMARKS.md").write_text(text)
     print(text)
 

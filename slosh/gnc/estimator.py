@@ -177,11 +177,11 @@ def line_search(spectra, taper_means, window, allowed=None):
         strength = take(line, peak) / floor
         found = ((peak > 0) & (peak < k - 1) & (top >= left) & (top >= right) & (top >= _F_CRITICAL)
                  & (strength >= LINE_RATIO) & np.isfinite(strength))
-    if allowed is not None:
-        found &= np.take_along_axis(np.broadcast_to(allowed, f_stat.shape), peak[..., None], axis=2)[..., 0]
         # parabola through the log F of the peak and its neighbours
         p0, p1, p2 = np.log(left), np.log(top), np.log(right)
         shift = np.clip(0.5 * (p0 - p2) / (p0 - 2 * p1 + p2), -0.5, 0.5)
+    if allowed is not None:
+        found &= np.take_along_axis(np.broadcast_to(allowed, f_stat.shape), peak[..., None], axis=2)[..., 0]
     step = SCALES[1] - SCALES[0]
     scale = np.where(found, SCALES[peak] + np.nan_to_num(shift) * step, np.nan)
     return found, scale, np.where(found, strength, np.nan)
