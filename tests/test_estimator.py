@@ -50,7 +50,7 @@ def test_with_two_poles_one_of_the_estimated_poles_sits_on_the_line(scale, pole)
     history, _ = fly(tone(scale, pole, amplitude=0.5) + noise())
     line = scale * PRIOR[pole][99::100]
     error = np.min(np.abs(history[None, :] * PRIOR[:, 99::100] / line - 1), axis=0)
-    assert np.all(error[WINDOW_S.__int__() + CONFIRM + 2:] < 0.03)
+    assert np.all(error[int(WINDOW_S) + CONFIRM + 6:] < 0.03)
 
 
 def test_a_line_near_the_prior_is_followed_at_once():

@@ -19,6 +19,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 import tomllib
 from pathlib import Path
 
@@ -155,7 +156,7 @@ def _get(data, path):
 
 
 INTEGER_FIELDS = {("tanks", 0, "modes"), ("simulation", "seed"), ("montecarlo", "chunk"), ("montecarlo", "seed"),
-                  ("notch", "decimate"), ("notch", "prefilter_order"), ("autopilot", "delay_steps")}
+                  ("autopilot", "delay_steps")}
 
 
 def _cases(name, data, command, skip=()):
@@ -201,8 +202,8 @@ def _pick(values, n, first):
 def _optional(path, key):
     """Keys whose absence is valid (defaults): these are not 'missing' cases."""
     return (key in ("description", "pitch_program", "wind", "gust", "modes", "simulation", "autopilot", "notch",
-                    "dispersions", "montecarlo", "mean", "bounds")
-            or (path and path[0] in ("simulation", "autopilot", "notch", "montecarlo", "dispersions")))
+                    "dispersions", "montecarlo", "mean", "bounds", "bending", "point_masses", "truth")
+            or (path and path[0] in ("simulation", "autopilot", "notch", "montecarlo", "dispersions", "truth")))
 
 
 def vehicle_show(d, text):
@@ -224,9 +225,10 @@ SCENARIO_FULL = SCENARIO | {"simulation": SCENARIO["simulation"] | {"t_end": 100
                             "autopilot": {"gyro_omega": 157.0, "gyro_zeta": 0.7, "bending_omega": 10.0,
                                           "bending_zeta": 0.6, "delay_steps": 1, "omega_c": 1.5, "zeta_c": 0.7,
                                           "integral_fraction": 0.2, "gm_min_db": 6.0, "pm_min_deg": 30.0},
-                            "notch": {"rho": 0.98, "lam": 0.995, "f_min": 0.4, "f_max": 1.5, "decimate": 2,
-                                      "prefilter_order": 4, "snr_min": 3.0, "relax_time": 3.0, "offset": 0.7,
-                                      "f_init": 0.7, "fixed": 0.7}}
+                            "notch": {"rho": 0.98, "lam": 0.995, "f_min": 0.4, "f_max": 1.5, "offset": 0.7,
+                                      "f_init": 0.7, "fixed": 0.7},
+                            "truth": {"slosh_frequency": 1.2, "slosh_mass": 0.9, "slosh_damping": 2.0, "x_s": 0.1,
+                                      "slosh_frequency2": 0.9}}
 
 CASES = (_cases("default", DEFAULT, vehicle_show) + _cases("textbook", TEXTBOOK, vehicle_show)
          + _cases("scenario", SCENARIO_FULL, sim) + _cases("campaign", CAMPAIGN, montecarlo,
@@ -470,15 +472,13 @@ def test_a_fresh_process_exits_2_with_one_line(tmp_path):
 
 def test_ctrl_c_is_one_line_exit_130_and_leaves_nothing(tmp_path):
     (tmp_path / "s.toml").write_text('vehicle = "textbook"\n[simulation]\nt_end = 99.0\n')
-    proc = subprocess.Popen([sys.executable, "-m", "slosh", "sim", "--scenario", "s.toml", "--out", "out"],
-                            cwd=tmp_path, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    # the NumPy path flies the seven cases of 99 s for minutes: a signal after the start-up lands in the work
+    proc = subprocess.Popen([sys.executable, "-m", "slosh", "sim", "--scenario", "s.toml", "--out", "out",
+                             "--backend", "numpy"], cwd=tmp_path, stderr=subprocess.PIPE, stdout=subprocess.PIPE,
+                            text=True, start_new_session=True)
     try:
-        progress = ""
-        while "%" not in progress:  # the flights have begun
-            chunk = proc.stderr.read(1)
-            assert chunk, "the process ended before flying"
-            progress += chunk
+        time.sleep(8.0)
+        assert proc.poll() is None, "the process ended before the signal"
         os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C does: the whole foreground group
         out, err = proc.communicate(timeout=60)
     finally:
@@ -527,4 +527,5 @@ def test_the_sweep_is_broad():
     assert len(CASES) + len(ARGS) >= 400
     fields = {c[3].split("[")[0] for c in CASES}
     assert {"sensors.gyro_noise_density", "simulation.nav_noise_deg", "wind.gust.amplitude", "wind.wind_x",
-            "dispersions.thrust.sigma", "montecarlo.max_slosh_m", "notch.decimate", "lumped.modes"} <= fields
+            "dispersions.thrust.sigma", "montecarlo.max_slosh_m", "notch.rho", "truth.slosh_frequency",
+            "lumped.modes"} <= fields

@@ -39,8 +39,9 @@ answer is broad. The estimator therefore looks for a narrow peak:
   gains) are left out; the placement keeps the notch above it anyway.
 * **Which pole.** A line at cell ``c`` of pole ``j`` says ``s = c``; the same
   line seen in another pole's cells says another scale. The estimator takes the
-  strongest line, and among lines within 1 dB of it the one whose scale is
-  nearest the current estimate (at the start, the prior: ``s = 1``).
+  line of largest F (it adds up coherently in the cells of the pole whose
+  schedule it follows), and among lines within 1 dB of it the one whose scale
+  is nearest the current estimate (at the start, the prior: ``s = 1``).
 * **Acquire, follow, hold.** A line at a new scale (more than
   :data:`FOLLOW_RANGE` from the estimate) is taken when it stands
   :data:`ACQUIRE_RATIO` above the floor at that scale in :data:`CONFIRM`
@@ -153,6 +154,8 @@ def line_search(spectra, taper_means, window, allowed=None):
         above the floor.
     scale : ndarray, shape ``(B, J)``
         Its interpolated scale (NaN where none).
+    f_value : ndarray, shape ``(B, J)``
+        Its F statistic (NaN where none): which pole's cells see it best.
     strength : ndarray, shape ``(B, J)``
         The line's power in a Hann periodogram of the window over the floor: the
         median over the pole's cells of the noise spectrum the F-test leaves
@@ -184,7 +187,7 @@ def line_search(spectra, taper_means, window, allowed=None):
         found &= np.take_along_axis(np.broadcast_to(allowed, f_stat.shape), peak[..., None], axis=2)[..., 0]
     step = SCALES[1] - SCALES[0]
     scale = np.where(found, SCALES[peak] + np.nan_to_num(shift) * step, np.nan)
-    return found, scale, np.where(found, strength, np.nan)
+    return found, scale, np.where(found, top, np.nan), np.where(found, strength, np.nan)
 
 
 @dataclass
@@ -271,13 +274,14 @@ class ScaleEstimator:
         if self._crossover_blocks is not None:
             lowest = CROSSOVER_MARGIN * self._crossover_blocks[n_blocks - 1]
             allowed = SCALES[None, :] * self._poles_blocks[:, n_blocks - 1, None] >= lowest
-        found, scale, strength = line_search(spectra, self._taper_means, self.window, allowed)
-        self._decide(found, scale, strength)
+        found, scale, f_value, strength = line_search(spectra, self._taper_means, self.window, allowed)
+        self._decide(found, scale, f_value, strength)
         self.history.append(self.scale.copy())
         return self.scale
 
-    def _decide(self, found, scale, strength):
-        level = np.where(found, 10 * np.log10(np.where(found, strength, 1.0)), -np.inf)
+    def _decide(self, found, scale, f_value, strength):
+        # the poles' cells compete on F: each pole's floor is its own band's, so strengths are not comparable
+        level = np.where(found, 10 * np.log10(np.where(found, f_value, 1.0)), -np.inf)
         best = level.max(axis=1, keepdims=True)
         near = found & (level >= best - _TIE_DB)
         distance = np.where(near, np.abs(np.nan_to_num(scale) - self.scale[:, None]), np.inf)

@@ -1179,7 +1179,8 @@ def _bending(top, vehicle):
 
     points = ()
     if b.has("point_masses"):
-        points = tuple(PointMass(name=p.string("name"), mass=p.number("mass", gt=0), station=on_structure(p, "station"))
+        points = tuple(PointMass(name=p.string("name"), mass=p.number("mass", gt=0, le=MAX_MASS_KG),
+                                 station=on_structure(p, "station"))
                        for p in b.children("point_masses", ("name", "mass", "station")))
     bending = Bending(
         modes=modes,
