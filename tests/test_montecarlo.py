@@ -141,9 +141,7 @@ def test_ctrl_c_then_resume_with_failed_runs(tmp_path):
     ('slosh_frequency = { distribution = "normal", sigma = 0.5, bounds = [-0.5, 2.0] }',
      "dispersions.slosh_frequency.bounds = [-0.5, 2.0]", "must stay > 0"),
     ('slosh_damping = { distribution = "uniform", bounds = [0.5, 1e6] }', "dispersions.slosh_damping.bounds",
-     "gives mode 1 a damping of 5000: must stay < 1"),
-    ('slosh_damping2 = { choices = [1.0, 300.0] }', "dispersions.slosh_damping2.choices = [1.0, 300.0]",
-     "gives mode 2 a damping of 1.5"),
+     "can draw 1e+06: a scale must stay <= 100"),
     ('cg = { distribution = "uniform", bounds = [-40.0, 40.0] }', "dispersions.cg.bounds = [-40.0, 40.0]",
      "gimbal"),
     ('wind = { choices = [1.0, 1e5] }', "dispersions.wind.choices", "at most 150 m/s"),
@@ -164,6 +162,21 @@ def test_bad_dispersion_is_one_line_exit_2(tmp_path, capsys, line, field, rule):
     assert "\n" not in message
     assert message.startswith(f"{path}: {field}") and rule in message
     assert not out.exists()
+
+
+def test_a_damping_the_vehicle_cannot_have_is_refused(tmp_path, capsys):
+    """Tanks damped at 0.05: a slosh_damping2 scale of 30 gives mode 2 a damping of 1.5."""
+    from slosh.vehicle.definition import VEHICLE_DIR
+
+    vehicle = tmp_path / "damped.toml"
+    vehicle.write_text((VEHICLE_DIR / "default.toml").read_text().replace("damping = 0.005", "damping = 0.05"))
+    head = SMALL.read_text().split("[dispersions]\n")[0].replace('vehicle = "default"', f'vehicle = "{vehicle}"')
+    path = tmp_path / "mc.toml"
+    path.write_text(head + "[dispersions]\nslosh_damping2 = { choices = [1.0, 30.0] }\n")
+    assert cli(["montecarlo", "--scenario", str(path), "--runs", "4", "--out", str(tmp_path / "out")]) == 2
+    assert capsys.readouterr().err == (f"{path}: dispersions.slosh_damping2.choices = [1.0, 30.0]: gives mode 2 a "
+                                       "damping of 1.5: must stay < 1 (its damping 0.05 times the dispersion)\n")
+    assert not (tmp_path / "out").exists()
 
 
 @pytest.mark.parametrize("line, field", [("max_slosh_m = 0.5", "max_slosh_m = -0.5"),
