@@ -57,6 +57,16 @@ def test_one_and_two_workers_identical(campaigns):
     _same(campaigns[1], campaigns[2])
 
 
+def test_the_campaign_record_is_strict_json(campaigns):
+    from slosh.campaign.montecarlo import campaign_digest
+
+    def refuse(constant):
+        raise ValueError(f"not strict JSON: {constant}")
+
+    record = json.loads((campaigns["folder1"] / "campaign.json").read_text(), parse_constant=refuse)
+    assert record["digest"] == campaign_digest(load_campaign(SMALL), 11) and record["seed"] == 11
+
+
 def test_run_alone_equals_run_in_campaign(campaigns):
     code = ("import json, sys; from slosh.campaign.montecarlo import replay; from slosh.campaign.batch import metrics, nominal;"
             "from slosh.campaign.dispersion import load_campaign;"
