@@ -236,6 +236,19 @@ def test_file_by_file_every_state_a_kill_can_leave_is_proven(tmp_path):
     assert foreign(out, MARKER) == "late.txt"
 
 
+def test_a_campaign_killed_before_its_record_is_begun_again(tmp_path):
+    from slosh.campaign.dispersion import load_campaign
+    from slosh.campaign.montecarlo import MARKER, _begin, _survey, campaign_digest
+
+    campaign = load_campaign("montecarlo_small")
+    key = campaign_digest(campaign, campaign.seed)
+    start(tmp_path / "mc", MARKER)  # killed here, before campaign.json
+    path, new, done, blocked, ignored = _survey(tmp_path / "mc", campaign, campaign.seed, key, resume=False)
+    assert (new, done, blocked, ignored) == (True, set(), {}, [])
+    _begin(path, campaign, campaign.seed, key)
+    assert foreign(path, MARKER) is None and (path / "campaign.json").is_file()
+
+
 def test_only_listed_temporaries_of_dead_processes_are_removed(tmp_path):
     from slosh.campaign.montecarlo import MARKER, _clean_temporaries
 

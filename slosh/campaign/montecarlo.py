@@ -28,7 +28,19 @@ from functools import cache
 from pathlib import Path
 
 from slosh.errors import InputError, bounded_integer
-from slosh.output import PENDING, Marker, alive, check_folder, digest, json_text, manifest, record, safe_name, start
+from slosh.output import (
+    PENDING,
+    Marker,
+    alive,
+    check_folder,
+    digest,
+    is_marked,
+    json_text,
+    manifest,
+    record,
+    safe_name,
+    start,
+)
 from slosh.sim.scenario import MAX_SEED
 
 __all__ = ["execute", "read_rows", "report", "replay", "add_parser", "main_montecarlo", "campaign_digest",
@@ -403,9 +415,10 @@ def _meta(campaign, seed, key):
 
 
 def _begin(path, campaign, seed, key):
-    """Make the campaign folder: its marker, then its record."""
+    """Make the campaign folder: its marker (unless a run killed before its record made it), then its record."""
     try:
-        start(path, MARKER)
+        if not is_marked(path, MARKER):
+            start(path, MARKER)
     except OSError as error:
         if error.filename is None:
             error.filename = str(path)
