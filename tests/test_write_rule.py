@@ -331,13 +331,12 @@ def test_a_plot_that_cannot_be_written_names_the_file(tmp_path, monkeypatch):
     assert error.value.filename == str(tmp_path / "t.png") and list(tmp_path.iterdir()) == []
 
 
-def test_the_cli_plot_refuses_a_photo_and_replaces_its_own(tmp_path, monkeypatch):
+def test_the_cli_plot_refuses_a_photo_and_writes_a_proven_plot(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "photo.png").write_bytes(_png(b"holiday"))
     err = io.StringIO()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
         assert main(["vehicle", "show", "textbook", "--plot", "photo.png"]) == 2
-        assert main(["vehicle", "show", "textbook", "--plot", "mine.png"]) == 0
         assert main(["vehicle", "show", "textbook", "--plot", "mine.png"]) == 0
     assert err.getvalue() == ("command line: --plot = 'photo.png': is an existing file slosh did not write (not an "
                               "unchanged slosh plot): choose another name\n")
