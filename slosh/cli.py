@@ -283,7 +283,7 @@ def _linearize(args):
 
 
 def _replay(args):
-    from slosh.campaign.batch import metrics, nominal
+    from slosh.campaign.batch import metrics, nominal, run_params
     from slosh.campaign.dispersion import load_campaign
     from slosh.campaign.montecarlo import replay
 
@@ -299,10 +299,11 @@ def _replay(args):
     flight = replay(args.scenario, args.mc_seed, args.mc_run)
     if flight.divergence:
         print(f"run {args.mc_run}: {flight.divergence}", file=sys.stderr)
-    print(json_text(metrics(nominal(campaign), flight)), end="")
+    seed = campaign.seed if args.mc_seed is None else args.mc_seed
+    nom = nominal(campaign)
+    print(json_text(metrics(nom, flight, run_params(nom, seed, args.mc_run))), end="")
     # the run's whole results folder: every case on its flown plant (the scenario's [truth], then the run's
     # dispersions) and its noise
-    seed = campaign.seed if args.mc_seed is None else args.mc_seed
     values = draw(campaign, seed, args.mc_run)
     scenario = dataclasses.replace(campaign.scenario, truth=(campaign.scenario.truth,
                                                              {k: v for k, v in values.items() if k != "noise_seed"}))

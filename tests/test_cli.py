@@ -149,4 +149,4 @@ def test_usage_errors_are_one_line(capsys):
         main(["linearize", "--t", "soon"])
     assert error.value.code == 2
     assert capsys.readouterr().err == ("command line: argument --t: invalid float value: 'soon' "
-                                       "(see python -m slosh linearize --help)\n")
+                                       "(see slosh linearize --help)\n")

@@ -68,10 +68,11 @@ def test_the_campaign_record_is_strict_json(campaigns):
 
 
 def test_run_alone_equals_run_in_campaign(campaigns):
-    code = ("import json, sys; from slosh.campaign.montecarlo import replay; from slosh.campaign.batch import metrics, nominal;"
+    code = ("import json, sys; from slosh.campaign.montecarlo import replay;"
+            "from slosh.campaign.batch import metrics, nominal, run_params;"
             "from slosh.campaign.dispersion import load_campaign;"
             f"f = replay({str(SMALL)!r}, 11, 5); nom = nominal(load_campaign({str(SMALL)!r}));"
-            "print(json.dumps(metrics(nom, f)))")
+            "print(json.dumps(metrics(nom, f, run_params(nom, 11, 5))))")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, check=True)
     alone = json.loads(done.stdout)
     for key in METRICS:

@@ -24,7 +24,7 @@ def test_python_blocks_run_as_written(tmp_path, monkeypatch):
         exec(compile(block, f"README.md, python block {number}", "exec"), namespace)
     plant, schedule, sim = namespace["plant"], namespace["schedule"], namespace["sim"]
     assert plant.modes == schedule.modes == 2 and namespace["x_dot"].shape == (len(plant.state_names),)
-    assert set(sim.flights) == {"rigid", "pid", "fixed", "paper", "adaptive"}
+    assert set(sim.flights) == {"rigid", "pid", "fixed", "paper", "scheduled", "informed", "adaptive"}
 
 
 def test_command_lines_parse():

@@ -42,7 +42,7 @@ from slosh.sim.metrics import db, slosh_band_rms
 from slosh.sim.simulation import first_excitation, flight_metrics, flight_visibility, within_once_visible
 from slosh.vehicle.schedule import Schedule
 
-__all__ = ["Nominal", "METRICS", "nominal", "run_inputs", "true_frequency", "fly", "metrics", "run_chunk",
+__all__ = ["Nominal", "METRICS", "nominal", "run_inputs", "run_params", "true_frequency", "fly", "metrics", "run_chunk",
            "chunk_runs"]
 
 #: Per-run metrics, in row order.
@@ -218,6 +218,23 @@ def run_inputs(nom, seed, i, out=None):
                                                      size=(2, n)) + sensors.gyro_bias).T
     inputs[:, _rows(nom.loop, "nav")] = rng.normal(scale=scenario.nav_noise, size=(2, n)).T
     return values, inputs, grid_params
+
+
+def run_params(nom, seed, i):
+    """The flown plant parameters of run ``i``: what weighs its slosh energy in :func:`metrics`.
+
+    Parameters
+    ----------
+    nom : Nominal
+    seed, i : int
+        Campaign seed and run index.
+
+    Returns
+    -------
+    ndarray, shape ``(n_p, N)``
+    """
+    return disperse_params(nom.params, nom.param_names, draw(nom.campaign, seed, i), nom.campaign.scenario.vehicle.wind,
+                           nom.altitude, nom.accel)
 
 
 def fly(nom, inputs, slosh_frequency, width=None, out=None):

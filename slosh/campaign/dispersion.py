@@ -37,13 +37,14 @@ import hashlib
 import json
 import zlib
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy.special import ndtr, ndtri
 
 from slosh.errors import MISSING, InputError
 from slosh.sim.closed_loop import CASES
-from slosh.sim.scenario import MAX_SEED, loads_scenario, read_scenario
+from slosh.sim.scenario import MAX_SEED, loads_scenario, read_scenario, vehicle_beside
 from slosh.vehicle.definition import (
     MAX_LENGTH_M,
     MAX_WIND_ALTITUDE,
@@ -257,7 +258,7 @@ def loads_campaign(text, label, name):
                          'use "nominal"')
     case, chunk, seed, limits = _montecarlo(label, data.get("montecarlo", {}), scenario.seed)
     _check_rules(label, dispersions, v)
-    path, vehicle_label = resolve(data["vehicle"])
+    path, vehicle_label = resolve(vehicle_beside(data["vehicle"], Path(label).parent))
     vehicle_text = read_file(path, vehicle_label)
     inputs = hashlib.sha256(json.dumps([text, vehicle_text]).encode()).hexdigest()
     return Campaign(scenario=scenario, dispersions=dispersions, case=case, chunk=chunk, seed=seed, limits=limits,

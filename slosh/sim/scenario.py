@@ -28,7 +28,7 @@ from slosh.vehicle.definition import (
 )
 
 __all__ = ["Scenario", "NotchOptions", "load_scenario", "loads_scenario", "read_scenario", "resolve_scenario",
-           "SCENARIO_DIR", "MAX_SEED", "MAX_STEPS", "MAX_NAV_NOISE_DEG", "MAX_OFFSET",
+           "SCENARIO_DIR", "vehicle_beside", "MAX_SEED", "MAX_STEPS", "MAX_NAV_NOISE_DEG", "MAX_OFFSET",
            "flight_bytes", "flight_steps", "machine_memory"]
 
 SCENARIO_DIR = resources.files("slosh") / "data" / "scenarios"
@@ -244,8 +244,20 @@ def flight_bytes(vehicle, steps):
     return 8.0 * steps * (4 * (64 + 30 * modes) + 150)
 
 
-def _beside(vehicle, folder):
-    """A vehicle path written in a scenario file, relative to ``folder`` (the file's); a shipped name as it is."""
+def vehicle_beside(vehicle, folder):
+    """A vehicle path written in a scenario file, read relative to ``folder`` (the file's); a shipped name as it is.
+
+    Parameters
+    ----------
+    vehicle : str
+        The file's ``vehicle`` value.
+    folder : str or os.PathLike
+        The scenario file's folder.
+
+    Returns
+    -------
+    str
+    """
     if re.fullmatch(r"[A-Za-z0-9_-]+", vehicle) or Path(vehicle).is_absolute():
         return vehicle
     return str(Path(folder) / vehicle) if str(folder) != "." else vehicle
@@ -287,7 +299,7 @@ def loads_scenario(text, label, name, folder=None):
                    "dispersions", "montecarlo", "truth"))
     if top.has("description"):
         top.string("description")
-    vehicle = load(_beside(top.string("vehicle"), Path(label).parent if folder is None else folder))
+    vehicle = load(vehicle_beside(top.string("vehicle"), Path(label).parent if folder is None else folder))
     overrides = {}
     if top.has("pitch_program"):
         overrides["pitch_program"] = read_pitch_program(top)
