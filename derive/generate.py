@@ -13,7 +13,7 @@ __all__ = ["EMITTERS", "MARKER", "generate", "write"]
 
 #: A folder is the generator's own when this marker lists every file in it with its digest (:mod:`slosh.output`).
 MARKER = Marker(".slosh-generated", "slosh generated code: written by python -m slosh.derive (make derive), replaced "
-                "whole by its next run\n")
+                "whole by its next run\n", derived=("__pycache__",))  # the interpreter's cache of the modules
 
 EMITTERS = (NumpyEmitter(), CasadiEmitter(), EquationsEmitter())
 

@@ -97,7 +97,7 @@ print(f"worst run {worst}: slosh energy {column['slosh_energy_db'][worst]:.2f} d
 alone = json.loads(run(f"sim --scenario montecarlo_small --mc-run {worst}"))
 for name, value in alone.items():
     inside = column[name][worst]
-    assert value == inside or (np.isnan(value) and np.isnan(inside)), name
+    assert value == inside or (value is None and np.isnan(inside)), name  # strict JSON: NaN is null
 
 # %% [markdown]
 # The same replay from Python returns the flight itself: the slosh displacements of the two

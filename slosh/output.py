@@ -68,10 +68,15 @@ class Marker:
         Its first line, ending in a newline: which tool wrote the folder. The
         lines after it are the manifest, ``<sha256>  <name>`` (or
         ``pending  <name>`` for a temporary file about to be written).
+    derived : tuple of str
+        Folders another program makes inside it from the tool's own files, which
+        are not foreign (Python's ``__pycache__`` beside generated modules once
+        they are imported); replaced with the folder.
     """
 
     name: str
     text: str
+    derived: tuple = ()
 
 
 #: The marker of a results folder of ``python -m slosh sim``.
@@ -215,6 +220,8 @@ def foreign(folder, marker, listed=None, ignore=None):
         for entry in entries:
             rel = prefix + entry.name
             if (rel == marker.name and marked) or (ignore is not None and ignore(rel)):
+                continue
+            if marked and entry.name in marker.derived and entry.is_dir() and not entry.is_symlink():
                 continue
             if entry.is_symlink():
                 return rel, False
