@@ -15,10 +15,9 @@
 # chunk of runs, and writes a report (`docs/montecarlo.md`). This tutorial flies 50 runs of
 # the shipped `montecarlo_small` campaign (the first 20 s of the default flight, adaptive
 # notch, every kind of dispersion), reads the rows with pyarrow, draws their histograms and
-# replays the worst run alone, bit for bit as it flew in the campaign.
+# replays the worst run, bit for bit as it flew in the campaign.
 
 # %%
-import json
 import shlex
 import subprocess
 import sysconfig
@@ -30,18 +29,18 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from slosh.campaign.montecarlo import replay
+from slosh.campaign.batch import fly, metrics, nominal, run_inputs, true_frequency
+from slosh.campaign.dispersion import load_campaign
 from slosh.plant import Plant
 
 SLOSH = Path(sysconfig.get_path("scripts")) / "slosh"  # the console command installed with the package
 
 
 def run(command):
-    """Run ``slosh COMMAND`` as a terminal would, print its output, fail if it fails; returns its stdout."""
+    """Run ``slosh COMMAND`` as a terminal would, print its output, fail if it fails."""
     done = subprocess.run([SLOSH, *shlex.split(command)], capture_output=True, text=True)
     print(done.stdout + done.stderr, end="")
     done.check_returncode()
-    return done.stdout
 
 
 work = Path(tempfile.mkdtemp(prefix="slosh-campaign-"))
@@ -49,12 +48,12 @@ work = Path(tempfile.mkdtemp(prefix="slosh-campaign-"))
 # %% [markdown]
 # ## Fly 50 runs
 #
-# Two worker processes on this machine (`--scheduler tcp://HOST:PORT` would use a cluster of
-# your own instead). The progress bar is drawn only on a terminal.
+# One worker process here, to keep this light (the default is one per CPU; `--scheduler
+# tcp://HOST:PORT` uses a Dask cluster of your own instead, `docs/montecarlo.md`).
 
 # %%
 out = work / "mc"
-run(f"montecarlo --scenario montecarlo_small --runs 50 --workers 2 --out {out}")
+run(f"montecarlo --scenario montecarlo_small --runs 50 --workers 1 --out {out}")
 print((out / "summary.md").read_text()[:600], "...")
 
 # %% [markdown]
@@ -86,43 +85,51 @@ fig.tight_layout()
 # %% [markdown]
 # ## The worst run, replayed
 #
-# The run with the most slosh energy. `slosh sim --scenario FILE --mc-run I` flies that one run
-# alone, from the same seed and the same draws, and prints its measures: they equal its row
-# to the last bit.
+# The run with the most slosh energy. On the command line,
+# `slosh sim --scenario montecarlo_small --mc-run I` flies run `I` alone, from the same seed and
+# the same draws, and prints its measures. From Python, the same functions give the flights
+# themselves: here the worst run and the median one, flown as one batch on the campaign's
+# nominal set-up (designed once, as the campaign did). Their measures equal their rows to the
+# last bit.
 
 # %%
 worst = int(np.argmax(column["slosh_energy_db"]))
-print(f"worst run {worst}: slosh energy {column['slosh_energy_db'][worst]:.2f} dB, "
-      f"median {np.median(column['slosh_energy_db']):.2f} dB")
-alone = json.loads(run(f"sim --scenario montecarlo_small --mc-run {worst}"))
-for name, value in alone.items():
-    inside = column[name][worst]
-    assert value == inside or (np.isnan(value) and np.isnan(inside)), name
+typical = int(np.argsort(column["slosh_energy_db"])[len(column["run"]) // 2])
+print(f"worst run {worst}: slosh energy {column['slosh_energy_db'][worst]:.2f} dB; median run {typical}: "
+      f"{column['slosh_energy_db'][typical]:.2f} dB")
+
+campaign = load_campaign("montecarlo_small")
+nom = nominal(campaign)  # the gains, the notch's placement and the nominal inputs every run shares
+seed = int(column["seed"][0])
+drawn = [run_inputs(nom, seed, i) for i in (worst, typical)]  # (dispersed values, inputs, parameter grid)
+flights = fly(nom, [inputs for _, inputs, _ in drawn], true_frequency(nom, [grid for _, _, grid in drawn]),
+              width=campaign.chunk)  # the campaign's batch width: its compiled library, from the cache
+for i, flight in zip((worst, typical), flights):
+    for name, value in metrics(nom, flight).items():
+        inside = column[name][i]
+        assert value == inside or (np.isnan(value) and np.isnan(inside)), (i, name)
+print("dispersed inputs of the worst run:", {name: round(float(value), 4) for name, value in drawn[0][0].items()})
 
 # %% [markdown]
-# The same replay from Python returns the flight itself: the slosh displacements of the two
-# tanks, the gimbal angle, and the notch's frequency estimate against the run's true
-# (dispersed) slosh poles.
+# The slosh displacements of the two tanks, the gimbal angle and the notch's frequency estimate
+# against the run's true (dispersed) slosh poles; dotted, the median run.
 
 # %%
-flight = replay("montecarlo_small", None, worst)
-plant = Plant(flight.slosh_frequency.shape[0])
-x = flight.part("x")
+plant = Plant(nom.modes)
 fig, axes = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True)
-for k, tank in enumerate(("LOX", "RP-1"), start=1):
-    axes[0].plot(flight.t, x[plant.index(f"e_z{k}")], label=f"{tank}: e_z{k}")
-    axes[2].plot(flight.t, flight.slosh_frequency[k - 1], "k", lw=0.8, alpha=0.6,
-                 label="true slosh poles" if k == 1 else None)
-axes[1].plot(flight.t, np.degrees(flight.part("act")[0]), "k")
-axes[2].plot(flight.t, flight.output("f_est"), label="estimate f_est")
-axes[0].set(ylabel="slosh displacement (m)", title=f"run {worst}, replayed")
+for flight, style, who in ((flights[0], "-", f"run {worst}"), (flights[1], ":", f"run {typical}")):
+    x = flight.part("x")
+    for k, tank in enumerate(("LOX", "RP-1"), start=1):
+        axes[0].plot(flight.t, x[plant.index(f"e_z{k}")], style, color=f"C{k - 1}", label=f"{who}, {tank}")
+    axes[1].plot(flight.t, np.degrees(flight.part("act")[0]), style, color="k", label=who)
+    axes[2].plot(flight.t, flight.output("f_est"), style, color="C2", label=f"{who}: estimate")
+    axes[2].plot(flight.t, flight.slosh_frequency.T, style, color="0.5", lw=0.8)
+axes[0].set(ylabel="slosh displacement e_z (m)", title=f"worst run {worst} (solid), median run {typical} (dotted)")
 axes[1].set(ylabel="gimbal angle δ_p (deg)")
-axes[2].set(xlabel="flight time (s)", ylabel="frequency (Hz)")
-axes[0].legend(fontsize=8)
-axes[2].legend(fontsize=8)
+axes[2].set(xlabel="flight time (s)", ylabel="frequency (Hz)", title="estimate (green), true slosh poles (grey)")
+for ax in axes:
+    ax.legend(fontsize=8, ncol=2)
 fig.tight_layout()
-print("dispersed inputs of the worst run:",
-      {name: round(float(column[name][worst]), 4) for name in ("thrust", "wind", "slosh_damping", "slosh_frequency")})
 
 # %%
 import shutil  # noqa: E402
