@@ -21,10 +21,9 @@ $(STAMP): pyproject.toml
 derive: venv
 	@$(PY) -m slosh.derive --out generated $(MODES)
 
-# two pytest-xdist workers (the machine has two cores), a test file per worker at a time: module fixtures once
 test: venv
 	$(VENV)/bin/ruff check slosh derive tests benchmarks examples
-	$(PY) -m pytest -q -n 2 --dist loadfile
+	$(PY) -m pytest -q
 
 sim: venv
 	$(VENV)/bin/slosh sim --scenario default
