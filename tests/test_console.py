@@ -58,22 +58,29 @@ def _on_a_terminal(argv, cwd):
 
 
 def test_sim_shows_one_bar_per_case_on_a_terminal_and_nothing_in_a_log(tmp_path):
-    status, stdout, terminal = _on_a_terminal([SLOSH, "sim", "--scenario", "textbook", "--out", "tty"], tmp_path)
+    # into a log file (slosh sim ... > log.txt 2>&1), on a scenario whose vehicle is a relative path beside the
+    # scenario file; it runs while the same flight is drawn on a terminal below
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "runs" / "my.toml").write_text((VEHICLE_DIR / "textbook.toml").read_text())
+    (tmp_path / "runs" / "mine.toml").write_text((SCENARIO_DIR / "textbook.toml").read_text()
+                                                 .replace('vehicle = "textbook"', 'vehicle = "my.toml"'))
+    with open(tmp_path / "log.txt", "w") as log:
+        logged = subprocess.Popen([SLOSH, "sim", "--scenario", "runs/mine.toml", "--out", "log"], cwd=tmp_path,
+                                  stdout=log, stderr=subprocess.STDOUT)
+    try:
+        status, stdout, terminal = _on_a_terminal([SLOSH, "sim", "--scenario", "textbook", "--out", "tty"], tmp_path)
+        logged.wait(timeout=300)
+    finally:
+        if logged.poll() is None:
+            logged.kill()
+            logged.wait(timeout=30)
     assert status == 0 and stdout.startswith("wrote tty/")
     assert set(re.findall(r"(\w+):   0%\|", terminal)) == set(re.findall(r"(\w+): 100%\|", terminal)) == set(CASES)
     drawn = re.sub(r"\x1b\[[0-9;]*[A-Za-z]", "", terminal).splitlines()  # without the cursor movements
     assert max(len(line) for line in drawn) <= 100  # each bar drawn to the terminal's width
 
-    # the same command into a log file, on a scenario whose vehicle is a relative path beside the scenario file
-    (tmp_path / "runs").mkdir()
-    (tmp_path / "runs" / "my.toml").write_text((VEHICLE_DIR / "textbook.toml").read_text())
-    (tmp_path / "runs" / "mine.toml").write_text((SCENARIO_DIR / "textbook.toml").read_text()
-                                                 .replace('vehicle = "textbook"', 'vehicle = "my.toml"'))
-    with open(tmp_path / "log.txt", "w") as log:  # slosh sim ... > log.txt 2>&1
-        done = subprocess.run([SLOSH, "sim", "--scenario", "runs/mine.toml", "--out", "log"], cwd=tmp_path,
-                              stdout=log, stderr=subprocess.STDOUT)
     lines = (tmp_path / "log.txt").read_text().splitlines()
-    assert done.returncode == 0, lines
+    assert logged.returncode == 0, lines
     assert len(lines) == 1 and lines[0].startswith("wrote log/") and "\r" not in lines[0]
     assert json.loads((tmp_path / "log" / "summary.json").read_text())["slosh_energy_db"] == \
         json.loads((tmp_path / "tty" / "summary.json").read_text())["slosh_energy_db"]
