@@ -4,7 +4,8 @@ The cluster listens on 127.0.0.1 only, on ports the system picks; every
 program runs in its own process group, is killed at the end whatever happens,
 and every wait is bounded. The campaign is ``slosh montecarlo --scheduler``,
 as a user runs it; one worker is killed (its nanny with it) as soon as the
-first chunk file is written.
+first chunk file is written. The reference is ``slosh montecarlo`` on its
+embedded ``LocalCluster``.
 """
 
 import json
