@@ -19,8 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from slosh.campaign.dispersion import load_campaign
-from slosh.campaign.montecarlo import execute, read_rows
+from slosh.campaign.montecarlo import read_rows
 from slosh.sim.scenario import SCENARIO_DIR
 
 BIN = Path(sysconfig.get_path("scripts"))
@@ -76,19 +75,24 @@ def test_external_cluster_equals_local_cluster_and_survives_a_lost_worker(cluste
     campaign_file = tmp_path / "small.toml"
     campaign_file.write_text(text.replace("chunk = 4", f"chunk = {CHUNK}"))  # eight chunks: a kill lands mid-way
 
-    out = tmp_path / "external"
-    command = [BIN / "slosh", "montecarlo", "--scenario", str(campaign_file), "--runs", str(RUNS), "--seed",
-               str(SEED), "--scheduler", address, "--out", str(out)]
-    campaign = subprocess.Popen(command, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    out, local = tmp_path / "external", tmp_path / "local"
+    command = [BIN / "slosh", "montecarlo", "--scenario", str(campaign_file), "--runs", str(RUNS), "--seed", str(SEED)]
+    campaign = subprocess.Popen(command + ["--scheduler", address, "--out", str(out)], env=ENV, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+    # the reference, on the embedded LocalCluster of one worker, flies meanwhile
+    embedded = subprocess.Popen(command + ["--workers", "1", "--out", str(local)], env=ENV, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.PIPE, text=True)
     try:
         _wait(lambda: any(out.glob("chunk-*.parquet")) or campaign.poll() is not None, 240, "first chunk file")
         done_before = len(list(out.glob("chunk-*.parquet")))
         kill_worker(0)
         stdout, stderr = campaign.communicate(timeout=240)
+        _, embedded_err = embedded.communicate(timeout=240)
     finally:
-        if campaign.poll() is None:
-            campaign.kill()
-            campaign.wait(timeout=30)
+        for program in (campaign, embedded):
+            if program.poll() is None:
+                program.kill()
+                program.wait(timeout=30)
     assert campaign.returncode == 0, stderr
     assert done_before < RUNS // CHUNK  # the worker was lost with chunks still to fly
     assert stdout.startswith(f"wrote {out}/: {RUNS} runs ({RUNS} flown now), 0 failed")
@@ -97,8 +101,7 @@ def test_external_cluster_equals_local_cluster_and_survives_a_lost_worker(cluste
     assert list(external["run"]) == list(range(RUNS))  # every run exactly once
     assert len(list(out.glob("chunk-*.parquet"))) == RUNS // CHUNK
 
-    local = tmp_path / "local"
-    execute(load_campaign(campaign_file), RUNS, local, seed=SEED, workers=1, progress=False)
+    assert embedded.returncode == 0, embedded_err
     reference = read_rows(local)
     assert external.keys() == reference.keys()
     for key, values in reference.items():
