@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from slosh.cli import _parser
+from slosh.sim.closed_loop import CASES
 
 README = (Path(__file__).resolve().parent.parent / "README.md").read_text()
 
@@ -24,7 +25,7 @@ def test_python_blocks_run_as_written(tmp_path, monkeypatch):
         exec(compile(block, f"README.md, python block {number}", "exec"), namespace)
     plant, schedule, sim = namespace["plant"], namespace["schedule"], namespace["sim"]
     assert plant.modes == schedule.modes == 2 and namespace["x_dot"].shape == (len(plant.state_names),)
-    assert set(sim.flights) == {"rigid", "pid", "fixed", "paper", "adaptive"}
+    assert list(sim.flights) == list(CASES)
 
 
 def test_command_lines_parse():
