@@ -76,7 +76,7 @@ print("cases with a frequency estimate:", list(summary["estimate"]))
 # %% [markdown]
 # ## `timeseries.csv`
 #
-# A row per step and case. pyarrow reads the 45 000 rows in a fraction of a second:
+# A row per step and case (9 000 steps of 0.01 s a case here); pyarrow reads it in a fraction of a second:
 
 # %%
 table = csv.read_csv(work / "results" / "timeseries.csv")
