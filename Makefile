@@ -23,7 +23,7 @@ derive: venv
 
 test: venv
 	$(VENV)/bin/ruff check slosh derive tests benchmarks examples
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2
 
 sim: venv
 	$(VENV)/bin/slosh sim --scenario default
@@ -56,4 +56,4 @@ montecarlo-bench: venv $(BENCH_STAMP)
 # the slowest ten tests, listed in BENCHMARKS.md by the next make bench
 test-durations: venv
 	uptime > benchmarks/test_durations.txt
-	$(PY) -m pytest -q --durations=10 -p no:cacheprovider | sed -n '/slowest 10/,$$p' >> benchmarks/test_durations.txt
+	$(PY) -m pytest -q -n 2 --durations=10 -p no:cacheprovider | sed -n '/slowest 10/,$$p' >> benchmarks/test_durations.txt

@@ -55,3 +55,19 @@ def default_schedule():
 @pytest.fixture(scope="session")
 def textbook_schedule():
     return shared_schedule("textbook")
+
+
+class Flew(BaseException):
+    """Raised where a flight would begin: a refusal must come before (it is not an Exception, so the
+    command line's handler of internal errors does not catch it)."""
+
+
+@pytest.fixture
+def no_flight(monkeypatch):
+    """The nominal trajectory cannot be flown: an input refused after that work fails the test with Flew."""
+    import slosh.vehicle.schedule as schedule
+
+    def fly(*args, **kwargs):
+        raise Flew("the nominal trajectory was flown: the input was not refused before the work")
+
+    monkeypatch.setattr(schedule, "fly", fly)

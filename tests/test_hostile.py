@@ -255,21 +255,6 @@ def folder(tmp_path, monkeypatch):
     return tmp_path
 
 
-class Flew(BaseException):
-    """Raised where a flight would begin: a hostile case must be refused before (it is not an Exception, so the
-    command line's handler of internal errors does not catch it)."""
-
-
-@pytest.fixture
-def no_flight(monkeypatch):
-    import slosh.vehicle.schedule as schedule
-
-    def fly(*args, **kwargs):
-        raise Flew("the nominal trajectory was flown: the input was not refused before the work")
-
-    monkeypatch.setattr(schedule, "fly", fly)
-
-
 def _one_line_refusal(status, out, err, label, field):
     assert status == 2, err
     assert out == "", out

@@ -1,4 +1,4 @@
-"""Hostile paths and inputs: every refusal is exit 2, one line, no traceback, nothing touched, in bounded time.
+"""Hostile paths and inputs: every refusal is exit 2, one line, no traceback, nothing touched, before the work.
 
 Each row of :data:`REFUSED` builds its files in a fresh folder, runs the command
 line in this process (``slosh.cli.main``) with that folder as the working
@@ -7,8 +7,10 @@ directory, and checks that
 - the exit status is 2, stdout is empty and stderr is one line without a
   traceback, naming the expected field and rule;
 - every file of the folder is unchanged (SHA-256 of the whole tree, before and
-  after) and nothing was added: the refusal came before any work;
-- it took less than :data:`SECONDS`.
+  after) and nothing was added;
+- the refusal came before the work: the nominal trajectory is never flown
+  (the ``no_flight`` fixture makes flying it fail the test), but for the
+  campaign refusals that need the nominal flight (:data:`AFTER_THE_TRAJECTORY`).
 
 Processes are spawned only where a real one matters: a FIFO as a vehicle file
 and a write killed with ``SIGKILL``. The rest (write rule, Python API, the
@@ -34,7 +36,6 @@ from slosh.output import RESULTS, safe_name
 from slosh.sim.scenario import SCENARIO_DIR
 from slosh.vehicle.definition import MAX_FILE_BYTES, VEHICLE_DIR, load, loads
 
-SECONDS = 5.0
 DEFAULT = (VEHICLE_DIR / "default.toml").read_text()
 TEXTBOOK = (VEHICLE_DIR / "textbook.toml").read_text()
 SMALL = (SCENARIO_DIR / "montecarlo_small.toml").read_text()
@@ -485,22 +486,26 @@ def _derive_main(argv):
     return status, "", err.getvalue(), 0.0
 
 
+#: Refusals that need the nominal flight: a pitch kick of 1e-6 s is refused by what it does to the flight.
+#: Checked before anything is written, after the trajectory.
+AFTER_THE_TRAJECTORY = {"kick-1e-6"}
+
+
 @pytest.mark.parametrize("case, build, names, rule", REFUSED, ids=[row[0] for row in REFUSED])
-def test_refused(folder, case, build, names, rule):
+def test_refused(folder, case, build, names, rule, request):
+    if case not in AFTER_THE_TRAJECTORY:
+        request.getfixturevalue("no_flight")
     argv = build(folder)
     before = _tree(folder)
-    start = time.perf_counter()
     if argv[0] == "derive":
         status, out, err, _ = _derive_main(argv[1:])
     else:
         status, out, err, _ = _run(argv)
-    seconds = time.perf_counter() - start
     assert status == 2, err
     assert out == ""
     assert err.count("\n") == 1 and err.endswith("\n") and "Traceback" not in err, err
     assert names in err and rule in err, err
     assert _tree(folder) == before, "a refusal changed files"
-    assert seconds < SECONDS
 
 
 def test_memory_bound(folder, monkeypatch):
