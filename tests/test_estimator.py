@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from slosh.gnc.estimator import CONFIRM, WINDOW_S, ScaleEstimator
+from slosh.gnc.estimator import CONFIRM, DEADBAND, WINDOW_S, ScaleEstimator
 
 DT = 0.01
 T = np.arange(0, 70, DT)
@@ -46,16 +46,19 @@ def test_a_line_at_a_scale_of_one_pole_is_acquired_and_followed(scale):
 
 @pytest.mark.parametrize("scale, pole", [(1.3, 0), (0.7, 0), (1.25, 1), (0.65, 1)])
 def test_with_two_poles_one_of_the_estimated_poles_sits_on_the_line(scale, pole):
-    """One line cannot say which tank it is: the scale puts one of the scheduled poles on it, and stays."""
+    """One line cannot say which tank it is: the scale puts one of the scheduled poles on it, and stays within the
+    deadband of it (read as the other tank's, the held scale drifts with the two poles' ratio, 5 % over 70 s here)."""
     history, _ = fly(tone(scale, pole, amplitude=0.5) + noise())
     line = scale * PRIOR[pole][99::100]
     error = np.min(np.abs(history[None, :] * PRIOR[:, 99::100] / line - 1), axis=0)
-    assert np.all(error[int(WINDOW_S) + CONFIRM + 6:] < 0.03)
+    assert np.all(error[int(WINDOW_S) + CONFIRM + 6:] < DEADBAND)
 
 
-def test_a_line_near_the_prior_is_followed_at_once():
-    history, _ = fly(tone(1.03, amplitude=0.3) + noise())
-    assert abs(history[25] - 1.03) < 0.005
+def test_a_line_within_the_deadband_leaves_the_prior_and_one_beyond_it_is_taken():
+    """In closed loop a slosh line sits a few per cent off its open-loop pole: that does not move the estimate."""
+    one = ScaleEstimator(PRIOR[:1], DT, 1)
+    assert np.all(fly(tone(1.03, amplitude=0.5) + noise(), one)[0] == 1.0)
+    assert abs(fly(tone(1.06, amplitude=0.5) + noise(), ScaleEstimator(PRIOR[:1], DT, 1))[0][-1] - 1.06) < 0.01
 
 
 @pytest.mark.parametrize("seed", range(3))

@@ -41,14 +41,16 @@ answer is broad. The estimator therefore looks for a narrow peak:
   line seen in another pole's cells says another scale. The estimator takes the
   line of largest F (it adds up coherently in the cells of the pole whose
   schedule it follows), and among lines within 1 dB of it the one whose scale
-  is nearest the current estimate (at the start, the prior: ``s = 1``).
-* **Acquire, follow, hold.** A line at a new scale (more than
-  :data:`FOLLOW_RANGE` from the estimate) is taken when it stands
-  :data:`ACQUIRE_RATIO` above the floor at that scale in :data:`CONFIRM`
-  updates in a row, so one noise peak does not move the notch.
-  Within that range the estimate follows the line's interpolated peak with gain
-  :data:`FOLLOW_GAIN` per update. With no line the scale is held: the schedule
-  carries the drift.
+  is nearest the current estimate (at the start, the prior: ``s = 1``). Where
+  any pole's cells see a line at the current scale, lines elsewhere are not
+  taken: they are that line read as another tank's.
+* **Acquire and hold.** A line at a new scale (more than :data:`DEADBAND`
+  from the estimate) is taken when it stands :data:`ACQUIRE_RATIO` above the
+  floor at that scale (within :data:`DEADBAND`) in :data:`CONFIRM` updates in
+  a row, so one noise peak does not move the notch; the scale is then that of
+  the last of them. A line within :data:`DEADBAND` does not move it: in closed
+  loop the line sits a few per cent off its open-loop pole. With no line the
+  scale is held: the schedule carries the drift.
 
 The estimator runs beside the compiled loop, between chunks of steps
 (:func:`slosh.sim.closed_loop.fly_chunks`), vectorized over the flights of a
@@ -62,8 +64,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal, stats
 
-__all__ = ["SCALES", "BLOCK_S", "WINDOW_S", "UPDATE_S", "LINE_RATIO", "TAPERS_NW", "TAPERS", "F_LEVEL", "FOLLOW_RANGE",
-           "FOLLOW_GAIN", "ACQUIRE_RATIO", "CONFIRM", "CROSSOVER_MARGIN", "ScaleEstimator", "scale_cells",
+__all__ = ["SCALES", "BLOCK_S", "WINDOW_S", "UPDATE_S", "LINE_RATIO", "TAPERS_NW", "TAPERS", "F_LEVEL", "DEADBAND",
+           "ACQUIRE_RATIO", "CONFIRM", "CROSSOVER_MARGIN", "ScaleEstimator", "scale_cells",
            "line_search"]
 
 SCALES = np.round(np.arange(0.6, 1.4 + 1e-9, 0.005), 6)
@@ -92,11 +94,10 @@ F_LEVEL = 0.999
 
 _F_CRITICAL = float(stats.f.ppf(F_LEVEL, 2, 2 * TAPERS - 2))
 
-FOLLOW_RANGE = 0.05
-"""A line within this scale of the estimate is followed; one farther away must be confirmed."""
-
-FOLLOW_GAIN = 0.5
-"""Per-update gain of the estimate toward a followed line's scale."""
+DEADBAND = 0.04
+"""A line within this scale of the estimate does not move it: in closed loop a slosh line sits up to 4 %
+off its open-loop pole (3.7-3.9 % on the slender test vehicle's nominal flight), which is the loop's doing,
+not a model error."""
 
 ACQUIRE_RATIO = 10.0
 """A line at a new scale must stand this many times above the floor to be acquired."""
@@ -282,20 +283,24 @@ class ScaleEstimator:
     def _decide(self, found, scale, f_value, strength):
         # the poles' cells compete on F: each pole's floor is its own band's, so strengths are not comparable
         level = np.where(found, 10 * np.log10(np.where(found, f_value, 1.0)), -np.inf)
+        # a line that some pole's cells place at the current scale explains what the others see elsewhere:
+        # the same line read as another tank's says another scale, so it is followed, not jumped to
+        consistent = found & (np.abs(np.nan_to_num(scale, nan=np.inf) - self.scale[:, None]) <= DEADBAND)
+        level = np.where(consistent.any(axis=1, keepdims=True) & ~consistent, -np.inf, level)
+        found = found & np.isfinite(level)
         best = level.max(axis=1, keepdims=True)
         near = found & (level >= best - _TIE_DB)
         distance = np.where(near, np.abs(np.nan_to_num(scale) - self.scale[:, None]), np.inf)
         pick = np.argmin(distance, axis=1)
         any_line = near.any(axis=1)
         chosen = np.where(any_line, scale[np.arange(self.width), pick], np.nan)
-        close = any_line & (np.abs(chosen - self.scale) <= FOLLOW_RANGE)
+        close = any_line & (np.abs(chosen - self.scale) <= DEADBAND)
         strong = np.where(any_line, strength[np.arange(self.width), pick], 0.0) >= ACQUIRE_RATIO
         far = any_line & ~close & strong
-        same = far & (np.abs(chosen - self._pending) <= FOLLOW_RANGE)
+        same = far & (np.abs(chosen - self._pending) <= DEADBAND)
         self._count = np.where(same, self._count + 1, np.where(far, 1, 0))
         self._pending = np.where(same, self._pending, np.where(far, chosen, np.nan))
         confirmed = self._count >= CONFIRM
-        self.scale = np.where(close, self.scale + FOLLOW_GAIN * (chosen - self.scale), self.scale)
         self.scale = np.where(confirmed, chosen, self.scale)
         self._count = np.where(confirmed, 0, self._count)
         self._pending = np.where(confirmed, np.nan, self._pending)
