@@ -134,8 +134,8 @@ MAX_C_A = 10.0
 MAX_C_N_ALPHA = 50.0
 #: Largest gimbal rate limit, deg/s.
 MAX_GIMBAL_RATE_DEG_S = 1000.0
-#: Largest |s| dt of an actuator pole or a lumped slosh frequency at the loop step: RK4 is stable
-#: for real and imaginary |s| dt up to about 2.8; 2 keeps a margin.
+#: Largest ``abs(s) dt`` of an actuator pole or a lumped slosh frequency at the loop step: RK4 is stable
+#: for real and imaginary ``abs(s) dt`` up to about 2.8; 2 keeps a margin.
 MAX_POLE_STEP = 2.0
 #: Largest rate-gyro noise density, rad/s/sqrt(Hz) (200 times the shipped vehicles').
 MAX_GYRO_NOISE_DENSITY = 0.01
