@@ -19,7 +19,8 @@ answer is broad. The estimator therefore looks for a narrow peak:
   is a pure tone in that phase, so it stays in one cell however fast the tanks
   drain. The power of every cell is the Hann-windowed DFT over the last
   :data:`WINDOW_S` seconds of ``r`` (block means over :data:`BLOCK_S`, the
-  anti-alias filter), recomputed every :data:`UPDATE_S`.
+  anti-alias filter), recomputed before each chunk of the closed loop's steps
+  (:data:`slosh.sim.closed_loop.CHUNK`, 1 s at 0.01 s).
 * **A line, not a hump.** Each cell is tested by Thomson's harmonic F-test
   over :data:`TAPERS` Slepian tapers of time-bandwidth :data:`TAPERS_NW`
   (each cell sees +-NW / T = +-0.15 Hz): the tapers' spectra of a sinusoid are
@@ -64,7 +65,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal, stats
 
-__all__ = ["SCALES", "BLOCK_S", "WINDOW_S", "UPDATE_S", "LINE_RATIO", "TAPERS_NW", "TAPERS", "F_LEVEL", "DEADBAND",
+__all__ = ["SCALES", "BLOCK_S", "WINDOW_S", "LINE_RATIO", "TAPERS_NW", "TAPERS", "F_LEVEL", "DEADBAND",
            "ACQUIRE_RATIO", "CONFIRM", "CROSSOVER_MARGIN", "ScaleEstimator", "scale_cells",
            "line_search"]
 
@@ -76,9 +77,6 @@ BLOCK_S = 0.1
 
 WINDOW_S = 20.0
 """s: the cells' window."""
-
-UPDATE_S = 1.0
-"""s: the cells are recomputed this often."""
 
 LINE_RATIO = 5.0
 """A peak is a line when it stands this many times above the median of its pole's cells."""
@@ -212,8 +210,6 @@ class ScaleEstimator:
     ----------
     scale : ndarray, shape ``(width,)``
         The current scale of each flight.
-    history : list of ndarray
-        The scale after each update, one ``(width,)`` array per update.
     """
 
     poles: np.ndarray
@@ -240,7 +236,6 @@ class ScaleEstimator:
         self.scale = np.ones(self.width)
         self._pending = np.full(self.width, np.nan)
         self._count = np.zeros(self.width, int)
-        self.history = []
 
     def update(self, end, reference_error):
         """Take the reference error of steps up to ``end`` and return the scale for the next steps.
@@ -260,7 +255,6 @@ class ScaleEstimator:
         """
         n_blocks = min(end // self.block, self._n_blocks)
         if n_blocks < self.window:
-            self.history.append(self.scale.copy())
             return self.scale
         r = np.asarray(reference_error, float)
         first = n_blocks - self.window
@@ -277,7 +271,6 @@ class ScaleEstimator:
             allowed = SCALES[None, :] * self._poles_blocks[:, n_blocks - 1, None] >= lowest
         found, scale, f_value, strength = line_search(spectra, self._taper_means, self.window, allowed)
         self._decide(found, scale, f_value, strength)
-        self.history.append(self.scale.copy())
         return self.scale
 
     def _decide(self, found, scale, f_value, strength):
