@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from slosh.gnc.estimator import CONFIRM, DEADBAND, WINDOW_S, ScaleEstimator
+from slosh.gnc.estimator import CONFIRM, DEADBAND, SCALES, WINDOW_S, ScaleEstimator
 
 DT = 0.01
 T = np.arange(0, 70, DT)
@@ -59,6 +59,18 @@ def test_a_line_within_the_deadband_leaves_the_prior_and_one_beyond_it_is_taken(
     one = ScaleEstimator(PRIOR[:1], DT, 1)
     assert np.all(fly(tone(1.03, amplitude=0.5) + noise(), one)[0] == 1.0)
     assert abs(fly(tone(1.06, amplitude=0.5) + noise(), ScaleEstimator(PRIOR[:1], DT, 1))[0][-1] - 1.06) < 0.01
+
+
+def test_a_line_where_the_closed_loop_puts_it_is_read_as_the_model_error():
+    """The loop moves a line off its pole by a ratio that depends on the model error (here 1 + 0.1 (s - 1), so 1.02
+    at s = 1.2): given that ratio, the line at 1.2 x 1.02 times the pole reads s = 1.2, and without it 1.224."""
+    one = PRIOR[:1]
+    ratio = np.broadcast_to((1 + 0.1 * (SCALES - 1))[None, :, None], (1, SCALES.size, T.size))
+    line = tone(1.2 * 1.02, amplitude=0.5) + noise()
+    informed, _ = fly(line, ScaleEstimator(one, DT, 1, line_ratio=ratio))
+    naive, _ = fly(line, ScaleEstimator(one, DT, 1))
+    assert abs(informed[-1] - 1.2) < 0.004
+    assert abs(naive[-1] - 1.224) < 0.004
 
 
 @pytest.mark.parametrize("seed", range(3))

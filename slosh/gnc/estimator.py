@@ -205,6 +205,12 @@ class ScaleEstimator:
     crossover : ndarray, shape ``(N,)``, optional
         The rigid loop's gain crossover at every step, Hz; cells below
         :data:`CROSSOVER_MARGIN` times it are left out.
+    line_ratio : ndarray, shape ``(J, len(SCALES), N)``, optional
+        Where the closed loop puts the line of pole ``j`` when the model's
+        frequencies are off by cell ``k``'s scale, over the pole
+        (:func:`slosh.gnc.stability.line_ratio`); cell ``k`` then demodulates at
+        ``SCALES[k] * line_ratio[j, k] * poles[j]``. Default 1: the line at
+        the pole.
 
     Attributes
     ----------
@@ -216,14 +222,21 @@ class ScaleEstimator:
     dt: float
     width: int
     crossover: np.ndarray | None = None
+    line_ratio: np.ndarray | None = None
 
     def __post_init__(self):
         self.block = max(1, int(round(BLOCK_S / self.dt)))
         self.window = int(round(WINDOW_S / (self.block * self.dt)))
-        phase = scale_cells(np.asarray(self.poles, float), self.dt, self.block)
+        poles = np.asarray(self.poles, float)
+        phase = scale_cells(poles, self.dt, self.block)
+        if self.line_ratio is None:
+            angle = SCALES[None, :, None] * phase[:, None, :]
+        else:
+            lines = SCALES[None, :, None] * np.asarray(self.line_ratio, float) * poles[:, None, :]
+            angle = scale_cells(lines.reshape(-1, poles.shape[1]), self.dt, self.block)
         # every cell's demodulating phasor at every block, once: shared by the flights and the updates; as
         # real cosine and sine tables, blocks along the rows, since real products are the fast ones in BLAS
-        angle = (SCALES[None, :, None] * phase[:, None, :]).reshape(-1, phase.shape[1]).T
+        angle = angle.reshape(-1, phase.shape[1]).T
         self._cos, self._sin = np.ascontiguousarray(np.cos(angle)), np.ascontiguousarray(np.sin(angle))
         self._cells = (len(phase), SCALES.size)
         centre = slice(self.block // 2, None, self.block)

@@ -24,8 +24,8 @@ import numpy as np
 from slosh.errors import InputError, front_door, real_number, real_times
 from slosh.plant import Plant
 
-__all__ = ["pitch_coefficients", "pitch_tf", "slosh_modes", "Linearization", "linearize", "Trim", "TrimError", "trim",
-           "reference_state"]
+__all__ = ["pitch_coefficients", "pitch_tf", "slosh_modes", "slosh_poles", "Linearization", "linearize", "Trim",
+           "TrimError", "trim", "reference_state"]
 
 
 def _pitch_vector(plant, params):
@@ -265,6 +265,31 @@ def slosh_modes(p, u0, modes):
     # E is the pitch model's mass matrix (invertible): one batched eigenvalue call for all columns
     poles = np.linalg.eigvals(np.linalg.solve(np.moveaxis(E, -1, 0), np.moveaxis(A, -1, 0)))
     return _slosh_poles(poles, p[plant.index("omega_z")].T)
+
+
+def slosh_poles(schedule, t):
+    """Frequency of each slosh pole of a schedule's plant along its nominal flight.
+
+    The one place the poles of a flight are computed from: the prior of the
+    design model, the true plant of a ``[truth]`` (a :meth:`Schedule.perturbed
+    <slosh.vehicle.schedule.Schedule.perturbed>` schedule) and the closed-loop
+    lines all start here, at the air-relative axial speed the pitch model is
+    linearized at.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+    t : ndarray, shape ``(N,)``
+        Flight times, s.
+
+    Returns
+    -------
+    ndarray, shape ``(modes, N)``
+        Hz, in the schedule's mode order.
+    """
+    t = np.asarray(t, float)
+    f, _ = slosh_modes(schedule.params(t), schedule.axial_air_speed(t), schedule.modes)
+    return np.asarray(f, float).T
 
 
 @cache

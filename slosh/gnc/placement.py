@@ -13,7 +13,8 @@ default scenario: offset 0.6 flies 23.8 dB of slosh energy, 1.0 flies 7.3 dB).
 
 Which of these is right changes along the flight (the gains, the tanks' fill and
 the rigid loop's crossover all move), so the rule is designed as the gains are:
-offline, from the linear model, at frozen-time points up to 5 s before burnout.
+offline, from the linear model, at frozen-time points up to 5 s before burnout
+(:data:`slosh.gnc.prior.BURNOUT_MARGIN_S`).
 At each point every candidate shape, the applied notch at ``offset * f_est``
 with width ``rho`` (``offset = 0``: no filter), is scored by the damping of the
 lightest closed-loop pole below twice the band's top (slosh modes, the notch's
@@ -41,6 +42,7 @@ import numpy as np
 
 from slosh.gnc import sampled_loop
 from slosh.gnc.linear import linearize
+from slosh.gnc.prior import BURNOUT_MARGIN_S
 from slosh.gnc.stability import tf_arrays
 
 __all__ = ["Placement", "design_placement", "placement_table", "lightest_damping", "lightest_as_flown", "OFFSETS",
@@ -62,7 +64,6 @@ ESTIMATE_ERRORS = (0.9, 1.0, 1.1)
 HYSTERESIS = 5e-4
 """A point keeps the previous point's shape if that is this close to the best damping."""
 
-END_MARGIN_S = 5.0
 _WORKERS = os.cpu_count() or 1
 
 
@@ -295,7 +296,7 @@ def design_placement(schedule, gains, config, prior, offsets=OFFSETS, widths=WID
         higher ones, narrower width last); a higher pole is chosen only where it
         is more than :data:`HYSTERESIS` better than any shape on the lowest.
     """
-    t = np.linspace(schedule.t_start, schedule.t_end - END_MARGIN_S, points)
+    t = np.linspace(schedule.t_start, schedule.t_end - BURNOUT_MARGIN_S, points)
     f_top = 2 * prior.f_max
     pairs = [(r, w) for r in offsets if r > 0 for w in widths]
     candidates = tuple([(0, 0.0, widths[-1])] * (0.0 in offsets)

@@ -8,7 +8,7 @@ estimator starts there, relaxes toward it when the slosh is below the noise
 (:mod:`slosh.gnc.notch`), and its band spans every pole of the flight widened by
 ``spread`` for the dispersions of the slosh frequency (the Monte Carlo default
 draws them within +-15 %) and for what the linear model leaves out. The band
-stops 5 s before burnout: there the draining tanks' poles fall toward the
+stops :data:`BURNOUT_MARGIN_S` (5 s) before burnout: there the draining tanks' poles fall toward the
 rigid loop's frequencies, where no notch belongs.
 """
 
@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slosh.gnc.linear import slosh_modes
+from slosh.gnc.linear import slosh_poles
 
-__all__ = ["SloshPrior", "slosh_prior", "SPREAD", "GRID_S"]
+__all__ = ["SloshPrior", "slosh_prior", "SPREAD", "GRID_S", "BURNOUT_MARGIN_S"]
 
 SPREAD = 0.2
 """Relative widening of the band: the +-15 % frequency dispersion and a margin."""
@@ -27,7 +27,10 @@ GRID_S = 2.0
 """Spacing of the prior's time grid, s."""
 
 _LAST_S = 1.0  # the last second before burnout, with the tanks nearly empty, is not slosh
-_BAND_END_S = 5.0  # the band covers the flight up to 5 s before burnout, where the tanks drain fast
+BURNOUT_MARGIN_S = 5.0
+"""s: the slosh analyses stop this long before burnout. There the tanks drain fast and their poles fall
+toward the rigid loop's frequencies, where no notch belongs: the band, the placement's design points and the
+damping reported as flown all end here."""
 
 
 @dataclass(frozen=True)
@@ -100,8 +103,7 @@ def slosh_prior(schedule, spread=SPREAD):
     """
     end = max(schedule.t_start + GRID_S, schedule.t_end - _LAST_S)
     t = np.linspace(schedule.t_start, end, max(2, int((end - schedule.t_start) / GRID_S) + 1))
-    f, _ = slosh_modes(schedule.params(t), schedule.speed(t), schedule.modes)
-    f = np.asarray(f, float).T
-    inside = f[:, t <= max(t[0], schedule.t_end - _BAND_END_S)]
+    f = slosh_poles(schedule, t)
+    inside = f[:, t <= max(t[0], schedule.t_end - BURNOUT_MARGIN_S)]
     return SloshPrior(t=t, frequency=f, f_min=float(np.nanmin(inside) * (1 - spread)),
                       f_max=float(np.nanmax(inside) * (1 + spread)))

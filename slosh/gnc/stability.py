@@ -27,7 +27,8 @@ from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.linear import linearize
 from slosh.gnc.notch import FixedNotch
 
-__all__ = ["plant_zoh", "open_loop", "tf_arrays", "Margins", "rigid_margins", "SloshDamping", "slosh_damping", "slosh_dampings"]
+__all__ = ["plant_zoh", "open_loop", "tf_arrays", "Margins", "rigid_margins", "SloshDamping", "slosh_damping", "slosh_dampings",
+           "LINE_SCALES", "LineRatio", "line_ratio"]
 
 
 def plant_zoh(pitch_tf, actuator, dt):
@@ -401,3 +402,94 @@ def _worst_near(s, poles, f_ol, dt):
             if -worst.real / np.abs(worst) < zeta[i]:
                 s[i], zeta[i] = worst, -worst.real / np.abs(worst)
     return zeta, np.abs(s) / (2 * np.pi)
+
+
+LINE_SCALES = (0.6, 0.8, 1.0, 1.2, 1.4)
+"""Scales of the model's slosh frequencies at which :func:`line_ratio` tracks the closed-loop lines."""
+
+
+@dataclass(frozen=True)
+class LineRatio:
+    """Where each slosh line of the closed loop sits, over its open-loop pole, for the model's frequencies scaled.
+
+    In closed loop a slosh pole moves off its open-loop value: the PID loop
+    stiffens or softens the tank's coupling with the rigid body, by up to about
+    5 % on the shipped vehicles, and by an amount that changes with the
+    frequency error of the model. An estimator that reads the line must
+    expect it there, or it reads the loop's doing as a model error.
+
+    Attributes
+    ----------
+    t : ndarray, shape ``(G,)``
+        Times, s.
+    scales : ndarray, shape ``(S,)``
+        Scales of the model's slosh frequencies (:data:`LINE_SCALES`).
+    ratio : ndarray, shape ``(modes, S, G)``
+        Closed-loop line frequency (the pole's damped frequency) over the open-loop pole's natural frequency, poles sorted
+        lowest first at each time (as :meth:`slosh.gnc.prior.SloshPrior.poles`).
+    """
+
+    t: np.ndarray
+    scales: np.ndarray
+    ratio: np.ndarray
+
+    def at(self, t, scales):
+        """The ratio at times ``t`` and scales ``scales``, linear in both, held outside.
+
+        Parameters
+        ----------
+        t : array_like, shape ``(N,)``
+        scales : array_like, shape ``(K,)``
+
+        Returns
+        -------
+        ndarray, shape ``(modes, K, N)``
+        """
+        t, scales = np.asarray(t, float), np.asarray(scales, float)
+        by_scale = np.array([[np.interp(scales, self.scales, self.ratio[j, :, g]) for g in range(self.t.size)]
+                             for j in range(self.ratio.shape[0])])  # (modes, G, K)
+        return np.array([[np.interp(t, self.t, row) for row in mode.T] for mode in by_scale])
+
+
+def line_ratio(schedule, gains, config, prior, notch, times, scales=LINE_SCALES):
+    """Track the closed-loop slosh lines of the model with its frequencies scaled.
+
+    At each scale ``s`` the plant is the model with ``slosh_frequency = s``
+    (:meth:`slosh.vehicle.schedule.Schedule.perturbed`) and the notch is placed
+    as it flies once the estimate has found ``s``: at ``offset * s`` times the
+    prior.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+        The design model.
+    gains : slosh.gnc.design.GainSchedule
+    config : slosh.gnc.autopilot.LoopConfig
+    prior : slosh.gnc.prior.SloshPrior
+    notch : (ndarray, ndarray), each shape ``(N,)``
+        The notch's offset over the estimate and its width at ``times``
+        (:meth:`slosh.gnc.placement.Placement.at`).
+    times : ndarray, shape ``(N,)``
+        Frozen-time points, s.
+    scales : sequence of float
+        Increasing.
+
+    Returns
+    -------
+    LineRatio
+        Where a pole's closed-loop line is not tracked the ratio is 1.
+    """
+    times = np.asarray(times, float)
+    offset, width = notch
+    f_prior = prior.at(times)
+    ratio = []
+    for s in scales:
+        d = slosh_dampings(schedule.perturbed({"slosh_frequency": s}), gains,
+                           {"line": {"notch": [(o * s * f,) for o, f in zip(offset, f_prior)], "rho": width}},
+                           config, times)["line"]
+        order = np.argsort(d.open_loop_frequency, axis=1)  # (N, modes), as the prior sorts its poles
+        # a line rings at its pole's damped frequency
+        line = d.frequency * np.sqrt(1 - np.clip(d.damping, -1, 1) ** 2)
+        r = np.take_along_axis(line / d.open_loop_frequency, order, axis=1)
+        ratio.append(np.where(np.isfinite(r), r, 1.0).T)
+    return LineRatio(t=times, scales=np.asarray(scales, float), ratio=np.stack(ratio, axis=1))

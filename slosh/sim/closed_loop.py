@@ -44,13 +44,13 @@ from slosh.gnc.autopilot import (
     pid_update,
     rate_filter_update,
 )
-from slosh.gnc.estimator import ScaleEstimator
+from slosh.gnc.estimator import SCALES, ScaleEstimator
+from slosh.gnc.linear import slosh_poles
 from slosh.gnc.placement import design_placement
 from slosh.gnc.prior import slosh_prior
-from slosh.gnc.stability import rigid_margins
+from slosh.gnc.stability import line_ratio, rigid_margins
 from slosh.plant import Plant
 from slosh.rk4 import rk4_step
-from slosh.vehicle.perturbation import disperse_params
 
 __all__ = ["CASES", "CHUNK", "Loop", "Flight", "FlightInputs", "Divergence", "make_loop", "flight_inputs", "case_inputs",
            "initial_state", "reference_matrices", "reference_inputs", "time_grid", "interpolate_rows", "step",
@@ -130,6 +130,10 @@ class Loop:
     crossover : (ndarray, ndarray) or None
         The ``adaptive`` case's rigid-loop gain crossover, ``(t, Hz)`` at the
         gain schedule's times: its estimator searches above it.
+    lines : slosh.gnc.stability.LineRatio or None
+        The ``adaptive`` case's closed-loop slosh lines over their poles, at the
+        gain schedule's times: where its estimator expects the line of each
+        scale.
     offset : float
         The scenario's ``[notch] offset``, one shape for the whole flight of the
         placed cases when it overrides the placement (``placement`` is then None).
@@ -154,6 +158,25 @@ class Loop:
     prior: object = dataclasses.field(default=None, compare=False)
     offset: float = dataclasses.field(default=1.0, compare=False)
     crossover: tuple = dataclasses.field(default=None, compare=False)
+    lines: object = dataclasses.field(default=None, compare=False)
+
+    def notch_shape(self, t):
+        """The placed notch's frequency over the estimate, and its width, at times ``t``.
+
+        Parameters
+        ----------
+        t : array_like, shape ``(N,)``
+
+        Returns
+        -------
+        offset, rho : ndarray, shape ``(N,)``
+            The placement's (:meth:`slosh.gnc.placement.Placement.at`), or the
+            scenario's ``[notch] offset`` and ``rho`` for the whole flight.
+        """
+        t = np.asarray(t, float)
+        if self.placement is not None:
+            return self.placement.at(t)
+        return np.full(t.shape, self.offset), np.full(t.shape, self.rho)
 
     @property
     def plant(self):
@@ -453,13 +476,17 @@ def make_loop(case, schedule, scenario, config, gains=None, placement=None):
     fixed = opts.fixed if opts.fixed is not None else lift_off_frequency(schedule)
     if not 0 < fixed < 0.5 / scenario.dt:
         raise InputError(src, "notch.fixed", fixed, f"must be in (0, {0.5 / scenario.dt:g}) Hz (Nyquist)")
-    return Loop(case=case, n_x=len(schedule.plant.state_names), n_p=len(schedule.param_names), modes=schedule.modes,
+    loop = Loop(case=case, n_x=len(schedule.plant.state_names), n_p=len(schedule.param_names), modes=schedule.modes,
                 config=config,
                 notch_settings=settings, fixed_k0=-float(np.cos(2 * np.pi * fixed * scenario.dt)), rho=opts.rho,
                 f_init=float(f_init), gimbal_limit=v.actuator.gimbal_limit, rate_limit=v.actuator.rate_limit,
                 omega_a=v.actuator.natural_frequency, zeta_a=v.actuator.damping, dt=scenario.dt,
                 conditions=schedule.flown_conditions() if scenario.flight_conditions == "flown" else None,
                 placement=shape, prior=prior, crossover=crossover, offset=1.0 if opts.offset is None else opts.offset)
+    if case == "adaptive":
+        loop = dataclasses.replace(loop, lines=line_ratio(schedule, gains, config, prior, loop.notch_shape(gains.t),
+                                                          gains.t))
+    return loop
 
 
 def lift_off_frequency(schedule):
@@ -529,18 +556,14 @@ def true_params(schedule, t, truth):
     truth : dict or tuple of dict
         ``{name: value}`` in the vocabulary of :mod:`slosh.vehicle.perturbation`
         (empty: the plant is the model); several are applied in order, as a
-        campaign applies a run's dispersions to its scenario's ``[truth]``.
+        campaign applies a run's dispersions to its scenario's ``[truth]``
+        (:meth:`slosh.vehicle.schedule.Schedule.perturbed`).
 
     Returns
     -------
     ndarray, shape ``(n_p, N)``
     """
-    p = schedule.params(t)
-    for values in (truth,) if isinstance(truth, dict) else truth or ():
-        if values:
-            p = disperse_params(p, schedule.param_names, values, schedule.vehicle.wind, schedule.altitude(t),
-                                schedule.accel(t))
-    return p
+    return schedule.perturbed(*((truth,) if isinstance(truth, dict) else truth or ())).params(t)
 
 
 def slosh_pole_frequency(schedule, t, truth=None):
@@ -557,13 +580,11 @@ def slosh_pole_frequency(schedule, t, truth=None):
     Returns
     -------
     ndarray, shape ``(modes, N)``
-        Computed every :data:`FREQUENCY_GRID_S` and interpolated in between.
+        Computed every :data:`FREQUENCY_GRID_S` (:func:`slosh.gnc.linear.slosh_poles`)
+        and interpolated in between.
     """
-    from slosh.gnc.linear import slosh_modes
-
     grid = time_grid(t, FREQUENCY_GRID_S)
-    f, _ = slosh_modes(true_params(schedule, grid, truth), schedule.axial_air_speed(grid), schedule.modes)
-    return interpolate_rows(t, grid, f.T)
+    return interpolate_rows(t, grid, slosh_poles(schedule.perturbed(truth or {}), grid))
 
 
 REFERENCE_GRID_S = 0.5
@@ -882,7 +903,8 @@ def estimation(loops, t):
     t_c, hz = loop.crossover
     ok = np.isfinite(hz)
     crossover = np.interp(t, t_c[ok], hz[ok]) if ok.any() else None
-    return Estimation(ScaleEstimator(loop.prior.poles(t), loop.dt, len(loops), crossover),
+    ratio = None if loop.lines is None else loop.lines.at(t, SCALES)
+    return Estimation(ScaleEstimator(loop.prior.poles(t), loop.dt, len(loops), crossover, ratio),
                       int(loop.input_rows("f_prior")[0]), adapts)
 
 

@@ -16,7 +16,7 @@ from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
 from slosh.gnc.notch import gate_open
 from slosh.gnc.placement import lightest_as_flown
-from slosh.gnc.prior import slosh_prior
+from slosh.gnc.prior import BURNOUT_MARGIN_S, slosh_prior
 from slosh.gnc.stability import rigid_margins, slosh_dampings
 from slosh.output import json_text, write_folder
 from slosh.plant import Plant
@@ -304,7 +304,7 @@ def summary(sim):
     fixed_hz = float(np.arccos(-loops["fixed"].fixed_k0) / (2 * np.pi * sim.scenario.dt))
     prior = slosh_prior(sim.schedule)
     placement = loops["adaptive"].placement
-    offset, width = placement.at(times) if placement else (np.full(times.size, loops["adaptive"].offset), rho)
+    offset, width = loops["adaptive"].notch_shape(times)
     ideal = {
         "pid": {"notch": None, "rho": rho},
         "fixed": {"notch": fixed_hz, "rho": rho},
@@ -322,7 +322,7 @@ def summary(sim):
                           | {("flown", c): a for c, a in as_flown.items()}, sim.config, times)
     damping = {case: both["ideal", case] for case in ideal}
     flown = {case: both["flown", case] for case in as_flown}
-    before = times <= sim.schedule.t_end - 5.0
+    before = times <= sim.schedule.t_end - BURNOUT_MARGIN_S
     # the lightest pole of any kind as flown, all cases in one batch: a notch's own unstable pole away from
     # the slosh modes does not show in the modes' damping
     cases = tuple(flown)

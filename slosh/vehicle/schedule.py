@@ -23,6 +23,8 @@ file order). :meth:`Schedule.params` refuses times outside the span (as
 (altitude, speed, ...) hold the end values there.
 """
 
+import copy
+
 import casadi as ca
 import numpy as np
 
@@ -31,6 +33,7 @@ from slosh.plant import Plant
 from slosh.vehicle.definition import Vehicle, load
 from slosh.vehicle.environment import G0, R_E, air, density, wind_velocity
 from slosh.vehicle.mass_properties import mass_properties, tank_slosh
+from slosh.vehicle.perturbation import disperse_params
 from slosh.vehicle.trajectory import fly
 
 __all__ = ["Schedule", "SLOSH_MASS_FLOOR", "FLOWN_CONDITION_PARAMS"]
@@ -79,7 +82,12 @@ class Schedule:
     plant : slosh.plant.Plant
         The plant the trajectory was flown with.
     trajectory : slosh.vehicle.trajectory.Trajectory
+    perturbations : tuple of dict
+        What :meth:`params` applies to the vehicle's parameters, in order
+        (:meth:`perturbed`); empty for the vehicle itself.
     """
+
+    perturbations = ()
 
     def __init__(self, vehicle, dt=0.1):
         self.vehicle = vehicle if isinstance(vehicle, Vehicle) else load(vehicle)
@@ -306,7 +314,35 @@ class Schedule:
         h = self.altitude(t)
         values = self._condition(self._structural(t), t, density(h), wind_velocity(self.vehicle.wind, h),
                                  self.mach(t), self.accel(t))
-        return self._vector(values)
+        p = self._vector(values)
+        for change in self.perturbations:
+            p = disperse_params(p.reshape(len(self.param_names), -1), self.param_names, change,
+                                self.vehicle.wind, np.atleast_1d(h), np.atleast_1d(self.accel(t))).reshape(p.shape)
+        return p
+
+    def perturbed(self, *changes):
+        """The same nominal flight with a plant that differs from the vehicle's.
+
+        The trajectory, flight condition and everything but :meth:`params` are
+        the vehicle's: a model error or a dispersion changes the plant the
+        autopilot flies, not the guidance's nominal flight.
+
+        Parameters
+        ----------
+        *changes : dict
+            ``{name: value}`` in the vocabulary of :mod:`slosh.vehicle.perturbation`
+            (a scenario's ``[truth]``, a run's dispersions), applied in order
+            through its physics; empty ones are ignored.
+
+        Returns
+        -------
+        Schedule
+            A shallow copy whose :meth:`params` applies ``changes`` after this
+            schedule's own.
+        """
+        other = copy.copy(self)
+        other.perturbations = self.perturbations + tuple(dict(c) for c in changes if c)
+        return other
 
     def flown_conditions(self):
         """The flight condition read from the flown state instead of the nominal trajectory.
