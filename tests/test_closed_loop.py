@@ -15,7 +15,7 @@ from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
 from slosh.sim import closed_loop as cl
 from slosh.sim.closed_loop import _attitude_error, run, run_cases
-from slosh.sim.metrics import db, energy_db, running_mean, slosh_band_rms, slosh_energy, within
+from slosh.sim.metrics import db, energy_db, energy_parts, running_mean, slosh_band_rms, slosh_energy, within
 from slosh.sim.scenario import load_scenario, loads_scenario
 from slosh.vehicle.schedule import Schedule
 
@@ -208,3 +208,13 @@ def test_slosh_energy_is_kinetic_plus_spring_and_the_quasi_static_part_of_a_held
     static = slosh_energy(running_mean(swing, 400), 0 * swing, m, w, w)
     # a 4 s box over 3.2 periods passes at most 1/(pi 3.2) of the amplitude: 20 dB in energy
     assert energy_db(static[400:-400]) < energy_db(slosh_energy(swing, rate, m, w, w)) - 20
+    # the oscillating part: none of the held offset; of the swing, the box of T = 4 s passes sinc = sin(w T / 2) /
+    # (w T / 2) of it, so the displacement less its mean swings (1 - sinc) A and the mean energy is
+    # 1/2 m w^2 A^2 ((1 - sinc)^2 + 1) / 2; the swing's on top of the offset equals the swing's alone
+    assert np.all(energy_parts(held, 0 * held, m, w, w, 400)[2] < 1e-20)
+    _, _, swing_part = energy_parts(swing, rate, m, w, w, 400)
+    sinc = np.sin(5.0 * 2.0) / (5.0 * 2.0)
+    expected = 0.5 * 200 * 25 * 0.01 * ((1 - sinc) ** 2 + 1) / 2
+    assert abs(energy_db(swing_part[400:-400]) - 10 * np.log10(expected)) < 0.01
+    _, _, both = energy_parts(swing + held, rate, m, w, w, 400)
+    np.testing.assert_allclose(both, swing_part, rtol=1e-9, atol=1e-12)

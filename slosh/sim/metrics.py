@@ -26,8 +26,9 @@ import numpy as np
 from scipy import signal as sps
 from threadpoolctl import ThreadpoolController
 
-__all__ = ["slosh_energy", "running_mean", "energy_db", "QUASI_STATIC_S", "slosh_band_rms", "db", "estimator_accuracy",
-           "within", "WINDOW_S", "HOP_S", "visibility", "VISIBLE_WINDOW_S", "VISIBLE_RATIO", "VISIBLE_TOLERANCE"]
+__all__ = ["slosh_energy", "energy_parts", "running_mean", "energy_db", "QUASI_STATIC_S", "slosh_band_rms", "db",
+           "estimator_accuracy", "within", "WINDOW_S", "HOP_S", "visibility", "VISIBLE_WINDOW_S", "VISIBLE_RATIO",
+           "VISIBLE_TOLERANCE"]
 
 VISIBLE_WINDOW_S = 10.0  # s: the spectrum that says whether a slosh line is visible
 VISIBLE_RATIO = 10.0  # a visible line stands this many times above the band's median power density
@@ -75,6 +76,35 @@ def slosh_energy(displacement, velocity, slosh_mass, omega_y, omega_z):
     kinetic = de[0::2] ** 2 + de[1::2] ** 2
     potential = omega_y**2 * e[0::2] ** 2 + omega_z**2 * e[1::2] ** 2
     return np.sum(0.5 * slosh_mass * (kinetic + potential), axis=0)
+
+
+def energy_parts(displacement, velocity, slosh_mass, omega_y, omega_z, n):
+    """Slosh energy, its quasi-static part and its oscillating part at each sample.
+
+    The quasi-static part is the spring energy of each displacement's running
+    mean over ``n`` samples (the offset under the wind's load, which no
+    rate-path filter moves); the oscillating part is the energy of each
+    displacement less that mean, with the velocity as flown (what a notch can
+    damp).
+
+    Parameters
+    ----------
+    displacement, velocity : ndarray, shape ``(2 * modes, N)``
+    slosh_mass, omega_y, omega_z : ndarray, shape ``(modes, N)``
+        As :func:`slosh_energy`.
+    n : int
+        Samples of the running mean (:data:`QUASI_STATIC_S` over the step).
+
+    Returns
+    -------
+    total, quasi_static, oscillating : ndarray, shape ``(N,)``
+        J.
+    """
+    e = np.asarray(displacement, float)
+    mean = running_mean(e, n)
+    return (slosh_energy(e, velocity, slosh_mass, omega_y, omega_z),
+            slosh_energy(mean, 0 * e, slosh_mass, omega_y, omega_z),
+            slosh_energy(e - mean, velocity, slosh_mass, omega_y, omega_z))
 
 
 def running_mean(signal, n):

@@ -25,8 +25,8 @@ from slosh.sim.metrics import (
     QUASI_STATIC_S,
     db,
     energy_db,
+    energy_parts,
     estimator_accuracy,
-    running_mean,
     slosh_band_rms,
     slosh_energy,
     visibility,
@@ -227,18 +227,15 @@ def first_excitation(flight, modes):
 
 
 def _energy(sim, flight):
-    """Slosh energy history of a flight with the flown plant's masses and frequencies, and its quasi-static
-    part, J."""
+    """Slosh energy history of a flight with the flown plant's masses and frequencies, its quasi-static and its
+    oscillating parts, J (:func:`slosh.sim.metrics.energy_parts`)."""
     ix = sim.schedule.plant.index
     p = true_params(sim.schedule, flight.t, sim.scenario.truth)
     mass = p[ix("m_s")] * (1e-6 if flight.case == "rigid" else 1.0)
     omega_y, omega_z = p[ix("omega_y")], p[ix("omega_z")]
     x = flight.part("x")
     e = x[ix("e")]
-    total = slosh_energy(e, x[ix("de")], mass, omega_y, omega_z)
-    n = max(1, int(round(QUASI_STATIC_S / sim.scenario.dt)))
-    static = slosh_energy(running_mean(e, n), 0 * e, mass, omega_y, omega_z)
-    return total, static
+    return energy_parts(e, x[ix("de")], mass, omega_y, omega_z, max(1, int(round(QUASI_STATIC_S / sim.scenario.dt))))
 
 
 def summary(sim):
@@ -261,17 +258,18 @@ def summary(sim):
     # the same span for every case: up to the earliest end (a diverged case ends early)
     t_end = min(fl.t[-1] for fl in f.values())
     t0 = float(f["rigid"].t[0])
-    band, energy, quasi_static, histories = {}, {}, {}, {}
+    band, energy, quasi_static, oscillating, histories = {}, {}, {}, {}, {}
     for case, fl in f.items():
         keep = fl.t <= t_end
         band[case] = {
             "q": db(slosh_band_rms(fl.t[keep], fl.part("x")[sim.schedule.plant.index("q")][keep], fl.slosh_frequency[:, keep])),
             "delta": db(slosh_band_rms(fl.t[keep], fl.output("delta_cmd_p")[keep], fl.slosh_frequency[:, keep])),
         }
-        total, static = _energy(sim, fl)
+        total, static, swing = _energy(sim, fl)
         histories[case] = (fl.t[keep], total[keep])
         energy[case] = energy_db(histories[case][1])
         quasi_static[case] = energy_db(static[keep])
+        oscillating[case] = energy_db(swing[keep])
     edges = np.linspace(t0, t_end, SEGMENTS + 1)
     segments = []
     for lo, hi in zip(edges[:-1], edges[1:]):
@@ -359,6 +357,7 @@ def summary(sim):
         "span_s": [t0, float(t_end)],
         "slosh_energy_db": energy,
         "slosh_energy_quasi_static_db": quasi_static,
+        "slosh_energy_oscillating_db": oscillating,
         "slosh_band_rms_db": band,
         "reduction_db": {
             "slosh_energy_adaptive_vs_pid": energy["pid"] - energy["adaptive"],
