@@ -76,7 +76,8 @@ t = {}
 t0 = time.perf_counter()
 from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
-from slosh.sim import closed_loop as cl, figures, simulation
+from slosh.sim import closed_loop as cl
+from slosh.sim import loop as loop_mod, figures, simulation
 from slosh.sim.scenario import load_scenario
 from slosh.vehicle.schedule import Schedule
 t["imports"] = time.perf_counter() - t0
@@ -84,7 +85,7 @@ t0 = time.perf_counter(); sc = load_scenario("default"); schedule = Schedule(sc.
 t["scenario and schedule (nominal trajectory)"] = time.perf_counter() - t0
 config = LoopConfig.from_mapping(sc.autopilot | {"dt": sc.dt}, sc.source)
 t0 = time.perf_counter(); gains = design(schedule, config); t["gain design (with its margins)"] = time.perf_counter() - t0
-t0 = time.perf_counter(); flights = cl.run_cases(schedule, sc, cl.CASES, gains, config)
+t0 = time.perf_counter(); flights = cl.run_cases(schedule, sc, loop_mod.CASES, gains, config)
 t["per-step inputs and the flights of every case"] = time.perf_counter() - t0
 sim = simulation.Simulation(sc, schedule, config, gains, flights, "compiled")
 t0 = time.perf_counter(); data, analysis = simulation.summary(sim); t["summary (analysis)"] = time.perf_counter() - t0

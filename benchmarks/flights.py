@@ -1,6 +1,6 @@
 """Closed-loop benchmarks: the adaptive-notch flight of ``scenarios/default.toml``.
 
-The loop is :func:`slosh.sim.closed_loop.step` (6-DOF + 2 slosh modes, TVC actuator,
+The loop is :func:`slosh.sim.loop.step` (6-DOF + 2 slosh modes, TVC actuator,
 rate filters, reference model, adaptive notches, PID, RK4), timed on
 
 * the compiled path: a ``mapaccum`` over the whole flight called once through
@@ -44,7 +44,8 @@ def setup():
     from slosh.gnc.design import design
     from slosh.gnc.placement import design_placement
     from slosh.gnc.prior import slosh_prior
-    from slosh.sim.closed_loop import flight_inputs, initial_state, make_loop
+    from slosh.sim.inputs import flight_inputs, initial_state
+    from slosh.sim.loop import make_loop
     from slosh.sim.scenario import load_scenario
     from slosh.vehicle.schedule import Schedule
 
@@ -111,9 +112,9 @@ def plain_chunk_loop(fn, x0, inputs, chunk):
 
 def numpy_loop(loop, plant, x0, inputs):
     """The NumPy path of ``run``: one ``step`` call per sample."""
-    from slosh.sim.closed_loop import _numpy_ops, step
+    from slosh.sim.loop import numpy_ops, step
 
-    ops = _numpy_ops(plant)
+    ops = numpy_ops(plant)
     state = x0
     for k in range(inputs.shape[1]):
         state, _ = step(loop, state, inputs[:, k], ops)
@@ -151,7 +152,7 @@ def noise_inputs(s, seeds, steps):
     """Per-step inputs of the first ``steps`` steps for each seed: the nominal ones with that seed's noise.
 
     Returns ``(nominal (n_in, steps), noise (B, steps, 4))``; ``noise[b]`` holds the
-    gyro and navigation rows, drawn as :func:`slosh.sim.closed_loop.flight_inputs` draws them.
+    gyro and navigation rows, drawn as :func:`slosh.sim.inputs.flight_inputs` draws them.
     """
     sens, dt = s.sc.vehicle.sensors, s.sc.dt
     noise = np.empty((len(seeds), steps, 4))
@@ -237,7 +238,7 @@ def flight_batch(s, chunk_fn, chunk, repeats, flights=FLIGHT_BATCH, seconds=FLIG
 
 def numpy_batch(s, repeats, flights=FLIGHT_BATCH, seconds=NUMPY_BATCH_S):
     """``step`` on NumPy arrays with a trailing batch axis of ``flights`` flights of ``seconds``."""
-    from slosh.sim.closed_loop import _numpy_ops, step
+    from slosh.sim.loop import numpy_ops, step
 
     steps = int(round(seconds / s.sc.dt))
     seeds = [s.sc.seed + b for b in range(flights)]
@@ -245,7 +246,7 @@ def numpy_batch(s, repeats, flights=FLIGHT_BATCH, seconds=NUMPY_BATCH_S):
     rows = np.r_[s.loop.input_rows("gyro"), s.loop.input_rows("nav")]
     inputs = np.repeat(nominal[:, :, None], flights, axis=2)
     inputs[rows] = noise.transpose(2, 1, 0)
-    ops = _numpy_ops(s.sched.plant)
+    ops = numpy_ops(s.sched.plant)
     X0 = np.repeat(s.x0[:, None], flights, axis=1)
 
     def flight():
@@ -265,7 +266,8 @@ def numpy_batch(s, repeats, flights=FLIGHT_BATCH, seconds=NUMPY_BATCH_S):
 
 def run_all(repeats, plant_limit_2_modes, tmp):
     """Every closed-loop section; ``plant_limit_2_modes`` is the compiled 2-mode plant-only row of this run."""
-    from slosh.sim.closed_loop import CHUNK, casadi_ops, compiled_flight, run, step_function
+    from slosh.sim.closed_loop import CHUNK, compiled_flight, run
+    from slosh.sim.loop import casadi_ops, step_function
 
     print("  closed loop: design and per-step inputs ...", flush=True)
     s = setup()

@@ -185,7 +185,7 @@ def closed_loop_lines(results):
         f"## Closed loop: {setup['flight_s']:.0f} s of `scenarios/default.toml`, case `{setup['case']}`, "
         f"{steps} steps of {setup['dt']} s",
         "",
-        f"The whole loop of `slosh.sim.closed_loop.step`: the 6-DOF plant with {setup['modes']} slosh modes and the "
+        f"The whole loop of `slosh.sim.loop.step`: the 6-DOF plant with {setup['modes']} slosh modes and the "
         "second-order TVC actuator under RK4, gyro and bending rate filters, the online reference model, the "
         f"two adaptive notches, attitude error and PID; {setup['states']} loop states and {setup['inputs_per_step']} "
         "precomputed inputs per step. The per-step inputs (`flight_inputs`) of the 150 s flight are computed once "

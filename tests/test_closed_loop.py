@@ -14,7 +14,10 @@ from scipy.spatial.transform import Rotation
 from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
 from slosh.sim import closed_loop as cl
-from slosh.sim.closed_loop import _attitude_error, run, run_cases
+from slosh.sim import inputs as inputs_mod
+from slosh.sim import loop as loop_mod
+from slosh.sim.closed_loop import run, run_cases
+from slosh.sim.loop import attitude_error
 from slosh.sim.metrics import db, energy_db, energy_parts, running_mean, slosh_band_rms, slosh_energy, within
 from slosh.sim.scenario import load_scenario, loads_scenario
 from slosh.vehicle.schedule import Schedule
@@ -47,19 +50,19 @@ def test_compiled_and_numpy_paths_agree_through_a_scheduled_switch_of_the_notch_
     """A schedule that switches the applied notch off, on with another width and off again within 6 s:
     both paths fly it alike, no notch is reported where none is applied, and switching on leaves no kick."""
     scenario, schedule, config, gains = textbook
-    loop = cl.make_loop("adaptive", schedule, scenario, config, gains)
+    loop = loop_mod.make_loop("adaptive", schedule, scenario, config, gains)
     t = np.array([0.0, 1.5, 3.0, 4.5])
     switching = dataclasses.replace(loop.placement, t=t, mode=np.zeros(4, int), offset=np.array([0.0, 0.8, 0.0, 1.0]),
                                     rho=np.array([0.98, 0.95, 0.98, 0.97]))
     loop = dataclasses.replace(loop, placement=switching)
-    fi = cl.case_inputs(cl.flight_inputs(schedule, scenario, loop, gains, 6.0), loop)
-    x0 = cl.initial_state(loop, schedule, scenario)
-    states, outputs = cl._numpy_flight(loop, schedule.plant, x0, fi.inputs, None)
+    fi = inputs_mod.case_inputs(inputs_mod.flight_inputs(schedule, scenario, loop, gains, 6.0), loop)
+    x0 = inputs_mod.initial_state(loop, schedule, scenario)
+    states, outputs = cl.numpy_flight(loop, schedule.plant, x0, fi.inputs, None)
     c_states, c_outputs = cl.fly_chunks(cl.compiled_flight(loop, schedule.plant), x0[None], fi.inputs.T[None])
     scale = np.abs(states).max(axis=1, keepdims=True) + 1e-300
     assert np.max(np.abs(c_states[0].T - states) / scale) <= 1e-9
     np.testing.assert_allclose(c_outputs[0].T, outputs, rtol=1e-9, atol=1e-12)
-    out = dict(zip(cl.Loop.OUTPUTS, outputs))
+    out = dict(zip(loop_mod.Loop.OUTPUTS, outputs))
     offset, _ = switching.at(fi.t)
     assert np.all(out["f_notch"][offset == 0] == 0) and np.all(out["f_notch"][offset > 0] > 0)
     assert np.all(np.isfinite(out["y"]))
@@ -91,7 +94,7 @@ def test_attitude_error_matches_an_independent_rotation():
         body = Rotation.from_rotvec([0, theta_cmd, 0]) * Rotation.from_rotvec(small)
         x, y, z, w = body.as_quat()
         ops = SimpleNamespace(cos=np.cos, sin=np.sin, where=np.where)
-        e_pitch, e_yaw = _attitude_error(np.array([w, x, y, z]), theta_cmd, ops)
+        e_pitch, e_yaw = attitude_error(np.array([w, x, y, z]), theta_cmd, ops)
         assert e_pitch == pytest.approx(-small[1], abs=1e-6)
         assert e_yaw == pytest.approx(-small[2], abs=1e-6)
 

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from slosh.cli import main
-from slosh.sim.closed_loop import CASES
+from slosh.sim.loop import CASES
 from slosh.sim.scenario import SCENARIO_DIR
 from slosh.vehicle.definition import VEHICLE_DIR
 

@@ -5,7 +5,8 @@ import pytest
 
 from slosh.errors import InputError
 from slosh.gnc.linear import reference_state
-from slosh.sim import closed_loop as cl
+from slosh.sim import inputs as inputs_mod
+from slosh.sim import loop as loop_mod
 from slosh.sim.scenario import load_scenario
 from slosh.vehicle.environment import air, wind_velocity
 from slosh.vehicle.schedule import FLOWN_CONDITION_PARAMS, Schedule
@@ -70,14 +71,14 @@ def test_one_loop_step_is_the_same_on_numpy_and_casadi_with_flown_conditions(tmp
     from slosh.gnc.design import design
 
     config = LoopConfig.from_mapping(scenario.autopilot | {"dt": scenario.dt}, scenario.source)
-    loop = cl.make_loop("pid", schedule, scenario, config)
+    loop = loop_mod.make_loop("pid", schedule, scenario, config)
     assert loop.conditions is not None
-    fi = cl.flight_inputs(schedule, scenario, loop, design(schedule, config), schedule.t_start + 0.05)
-    state = cl.initial_state(loop, schedule, scenario)
+    fi = inputs_mod.flight_inputs(schedule, scenario, loop, design(schedule, config), schedule.t_start + 0.05)
+    state = inputs_mod.initial_state(loop, schedule, scenario)
     state[:loop.n_x] = reference_state(schedule, 30.0, schedule.modes)[:, 0]
-    sx = cl.step_function(loop, cl.casadi_ops(schedule.plant), "one")
+    sx = loop_mod.step_function(loop, loop_mod.casadi_ops(schedule.plant), "one")
     new_sx, out_sx = (np.asarray(a).ravel() for a in sx(state, fi.inputs[:, 0]))
-    new_np, out_np = cl.step(loop, state, fi.inputs[:, 0], cl._numpy_ops(schedule.plant))
+    new_np, out_np = loop_mod.step(loop, state, fi.inputs[:, 0], loop_mod.numpy_ops(schedule.plant))
     np.testing.assert_allclose(new_np, new_sx, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(out_np, out_sx, rtol=1e-12, atol=1e-12)
 

@@ -12,7 +12,7 @@ from slosh.gnc.design import design
 from slosh.gnc.linear import linearize, slosh_poles
 from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import line_ratio, open_loop
-from slosh.sim.closed_loop import true_params
+from slosh.sim.inputs import true_params
 
 CONFIG = LoopConfig()
 TIMES = np.array([30.0, 90.0, 120.0])

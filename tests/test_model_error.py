@@ -7,7 +7,8 @@ from conftest import shared_schedule
 from slosh.errors import InputError
 from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
-from slosh.sim.closed_loop import run_cases, true_params
+from slosh.sim.closed_loop import run_cases
+from slosh.sim.inputs import true_params
 from slosh.sim.metrics import within
 from slosh.sim.scenario import load_scenario, loads_scenario, read_scenario
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from slosh.cli import _parser
-from slosh.sim.closed_loop import CASES
+from slosh.sim.loop import CASES
 
 README = (Path(__file__).resolve().parent.parent / "README.md").read_text()
 

@@ -24,7 +24,7 @@ from slosh.gnc.placement import (
 )
 from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import open_loop, rigid_margins, slosh_damping, slosh_dampings, tf_arrays
-from slosh.sim.closed_loop import lift_off_frequency
+from slosh.sim.loop import lift_off_frequency
 from slosh.vehicle.schedule import Schedule
 
 CONFIG = LoopConfig()

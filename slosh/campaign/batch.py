@@ -11,7 +11,7 @@ the dispersed specific force, the inertia a moved CG) and its own gyro and
 navigation noise; the gains, the command and the reference model stay nominal
 (the autopilot does not know the dispersion). Its true slosh frequency, for the
 metrics, is the slosh pole of the dispersed pitch model, on the same 2 s grid as
-:func:`slosh.sim.closed_loop.slosh_pole_frequency` (:func:`true_frequency`, one
+:func:`slosh.sim.inputs.slosh_pole_frequency` (:func:`true_frequency`, one
 batched eigenvalue call for the runs of a chunk).
 
 :func:`fly` advances ``B`` runs at once through
@@ -38,6 +38,8 @@ from slosh.gnc.design import design
 from slosh.gnc.linear import slosh_modes
 from slosh.plant import Plant
 from slosh.sim import closed_loop as cl
+from slosh.sim import inputs as inputs_mod
+from slosh.sim import loop as loop_mod
 from slosh.sim.metrics import db, slosh_band_rms
 from slosh.sim.simulation import first_excitation, flight_metrics, flight_visibility, within_once_visible
 from slosh.vehicle.schedule import Schedule
@@ -59,7 +61,7 @@ class Nominal:
     Attributes
     ----------
     campaign : slosh.campaign.dispersion.Campaign
-    loop : slosh.sim.closed_loop.Loop
+    loop : slosh.sim.loop.Loop
         The loop of the campaign's case.
     param_names : tuple of str
     modes : int
@@ -128,17 +130,17 @@ def nominal(campaign):
     check_draws(campaign, schedule)  # before anything is flown: the one dispersion rule that needs the flight
     gains = design(schedule, config)
     t_end = scenario.t_end or schedule.t_end
-    loop = cl.make_loop(campaign.case, schedule, scenario, config, gains)
+    loop = loop_mod.make_loop(campaign.case, schedule, scenario, config, gains)
     pid = cl.run_cases(schedule, scenario, ["pid"], gains, config, t_end=t_end)["pid"]
-    fi = cl.flight_inputs(schedule, scenario, loop, gains, t_end)
+    fi = inputs_mod.flight_inputs(schedule, scenario, loop, gains, t_end)
     band = db(slosh_band_rms(pid.t, pid.output("delta_cmd_p"), pid.slosh_frequency))
     first = first_excitation(pid, schedule.modes)
-    grid = cl.time_grid(fi.t, cl.FREQUENCY_GRID_S)
+    grid = inputs_mod.time_grid(fi.t, inputs_mod.FREQUENCY_GRID_S)
     return Nominal(campaign=campaign, loop=loop, param_names=tuple(schedule.param_names), modes=schedule.modes,
                    t=fi.t, inputs=np.ascontiguousarray(fi.inputs.T), params=fi.inputs[_rows(loop, "p")].copy(),
-                   x0=cl.initial_state(loop, schedule, scenario),
+                   x0=inputs_mod.initial_state(loop, schedule, scenario),
                    altitude=schedule.altitude(fi.t), accel=schedule.accel(fi.t), grid=grid,
-                   grid_params=cl.true_params(schedule, grid, scenario.truth), grid_altitude=schedule.altitude(grid),
+                   grid_params=inputs_mod.true_params(schedule, grid, scenario.truth), grid_altitude=schedule.altitude(grid),
                    grid_speed=schedule.axial_air_speed(grid), grid_accel=schedule.accel(grid), reference_db=band,
                    first_excitation_s=first)
 
@@ -173,7 +175,7 @@ def true_frequency(nom, grid_params):
     """
     count, points = len(grid_params), nom.grid.size
     freq, _ = slosh_modes(np.concatenate(grid_params, axis=1), np.tile(nom.grid_speed, count), nom.modes)
-    return cl.interpolate_rows(nom.t, nom.grid, freq.reshape(count, points, nom.modes).transpose(0, 2, 1))
+    return inputs_mod.interpolate_rows(nom.t, nom.grid, freq.reshape(count, points, nom.modes).transpose(0, 2, 1))
 
 
 def run_inputs(nom, seed, i, out=None):
@@ -273,11 +275,11 @@ def fly(nom, inputs, slosh_frequency, width=None, out=None):
         row = int(nom.loop.input_rows("f_prior")[0])
         for b, f in enumerate(slosh_frequency):
             stacked[b, :, row] = f.min(axis=0)
-    fn = cl.compiled_flight(cl.step_code(nom.loop), _plant(nom.modes), width)
+    fn = cl.compiled_flight(loop_mod.step_code(nom.loop), _plant(nom.modes), width)
     states, outputs = cl.fly_chunks(fn, np.repeat(nom.x0[None, :], width, axis=0), stacked, out=out,
                                     estimator=cl.estimation([nom.loop] * width, nom.t))
     plant = _plant(nom.modes)
-    fi = [cl.FlightInputs(t=nom.t, inputs=None, slosh_frequency=f) for f in slosh_frequency]
+    fi = [inputs_mod.FlightInputs(t=nom.t, inputs=None, slosh_frequency=f) for f in slosh_frequency]
     return [cl.finish(nom.loop, plant, fi[b], states[b].T, outputs[b].T) for b in range(count)]
 
 
@@ -359,7 +361,7 @@ def _chunk_arrays(nom, width):
     if _held.get("shape") != shape:
         _held.clear()
         _held.update(shape=shape, arrays=(np.empty(shape[:3]), np.empty(shape[:2] + shape[3:]),
-                                          np.empty(shape[:2] + (len(cl.Loop.OUTPUTS),))))
+                                          np.empty(shape[:2] + (len(loop_mod.Loop.OUTPUTS),))))
     if _held.get("nominal") is not nom:
         _held["arrays"][0][:] = nom.inputs
         _held["nominal"] = nom

@@ -43,7 +43,7 @@ import numpy as np
 from scipy.special import ndtr, ndtri
 
 from slosh.errors import MISSING, InputError
-from slosh.sim.closed_loop import CASES
+from slosh.sim.loop import CASES
 from slosh.sim.scenario import MAX_SEED, loads_scenario, read_scenario, vehicle_beside
 from slosh.vehicle.definition import (
     MAX_LENGTH_M,

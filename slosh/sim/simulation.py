@@ -1,6 +1,6 @@
 """``make sim``: fly the five cases of a scenario and measure them.
 
-The cases (:data:`slosh.sim.closed_loop.CASES`) share the schedule, the gains and
+The cases (:data:`slosh.sim.loop.CASES`) share the schedule, the gains and
 the noise seed, so their differences are the slosh and the notch alone.
 :func:`summary` computes the ``summary.json`` contract; :func:`write` writes a
 results folder by the write rule of :mod:`slosh.output`.
@@ -20,7 +20,9 @@ from slosh.gnc.prior import BURNOUT_MARGIN_S, slosh_prior
 from slosh.gnc.stability import rigid_margins, slosh_dampings
 from slosh.output import json_text, write_folder
 from slosh.plant import Plant
-from slosh.sim.closed_loop import CASES, PLACED, Loop, run_cases, true_params
+from slosh.sim.closed_loop import run_cases
+from slosh.sim.inputs import true_params
+from slosh.sim.loop import CASES, PLACED, Loop
 from slosh.sim.metrics import (
     QUASI_STATIC_S,
     db,
@@ -56,7 +58,7 @@ class Simulation:
     config : slosh.gnc.autopilot.LoopConfig
     gains : slosh.gnc.design.GainSchedule
     flights : dict of str to slosh.sim.closed_loop.Flight
-        One per case of :data:`slosh.sim.closed_loop.CASES`.
+        One per case of :data:`slosh.sim.loop.CASES`.
     backend : str
         ``"compiled"`` or ``"numpy"``.
     """
@@ -88,7 +90,7 @@ def simulate(scenario, backend="compiled", progress=None, rng=None):
     Simulation
         The schedule, loop settings and gains (designed once), and ``flights``:
         ``{case: slosh.sim.closed_loop.Flight}`` for every case of
-        :data:`slosh.sim.closed_loop.CASES`, flown on the shared per-step inputs.
+        :data:`slosh.sim.loop.CASES`, flown on the shared per-step inputs.
 
     Raises
     ------
