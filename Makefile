@@ -3,6 +3,8 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 MODES ?= 1 2 3
+# flexible models, SLOSH:BENDING (docs/bending.md): the default vehicle's two slosh modes with one and two bending modes
+BENDING ?= 2:1 2:2
 # setuptools reports every editable install of a package mapped from several folders (derive/ and generated/
 # are slosh.derive and slosh.generated) with an "Editable installation" information-only warning; nothing is
 # wrong, so that one message is not shown
@@ -19,7 +21,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 derive: venv
-	@$(PY) -m slosh.derive --out generated $(MODES)
+	@$(PY) -m slosh.derive --out generated $(MODES) --bending $(BENDING)
 
 test: venv
 	$(VENV)/bin/ruff check slosh derive tests benchmarks examples

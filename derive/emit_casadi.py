@@ -15,16 +15,17 @@ def _body(block, eom):
 class CasadiEmitter(Emitter):
     """Emit ``casadi_plant_<n>.py`` whose ``functions()`` returns rhs, mass matrix, forcing and attitude."""
 
-    def filename(self, modes):
-        return f"casadi_plant_{modes}.py"
+    def filename(self, name):
+        return f"casadi_plant_{name}.py"
 
     def render(self, model, digest):
         eom = model.eom
-        n = eom.modes
+        n, k, model_id = eom.modes, eom.bending, model.name
         n_x, n_u, n_p = len(eom.x), len(eom.u), len(eom.p)
         out = [f"# {line}" for line in header_lines(digest, {k: model.ops[k] for k in _PLANT})]
         out += [
-            f'"""Launch vehicle with {n} slosh mode(s): CasADi backend (SX graph)."""',
+            f'"""Launch vehicle with {n} slosh mode(s){f" and {k} bending mode(s)" if k else ""}: CasADi backend '
+            '(SX graph)."""',
             "",
             "import casadi as ca",
             "from casadi import cos, sin, sqrt  # noqa: F401",
@@ -45,12 +46,12 @@ class CasadiEmitter(Emitter):
             f"    p = ca.SX.sym('p', {n_p})",
             "    M, f, kinematics = _dynamics(x, u, p)",
             "    nu_dot = ca.solve(M, f)",
-            f"    xdot = ca.vertcat(kinematics, nu_dot[:6], x[{13 + 2 * n}:], nu_dot[6:])",
+            f"    xdot = ca.vertcat(kinematics, nu_dot[:6], x[{13 + 2 * n + k}:], nu_dot[6:])",
             "    return {",
-            f"        'rhs': ca.Function('rhs_{n}', [x, u, p], [xdot], ['x', 'u', 'p'], ['xdot']),",
-            f"        'mass_matrix': ca.Function('mass_matrix_{n}', [x, p], [_mass_matrix(x, p)], ['x', 'p'], ['M']),",
-            f"        'forcing': ca.Function('forcing_{n}', [x, u, p], [_forcing(x, u, p)], ['x', 'u', 'p'], ['f']),",
-            f"        'attitude': ca.Function('attitude_{n}', [x], [_attitude(x)], ['x'], ['C']),",
+            f"        'rhs': ca.Function('rhs_{model_id}', [x, u, p], [xdot], ['x', 'u', 'p'], ['xdot']),",
+            f"        'mass_matrix': ca.Function('mass_matrix_{model_id}', [x, p], [_mass_matrix(x, p)], ['x', 'p'], ['M']),",
+            f"        'forcing': ca.Function('forcing_{model_id}', [x, u, p], [_forcing(x, u, p)], ['x', 'u', 'p'], ['f']),",
+            f"        'attitude': ca.Function('attitude_{model_id}', [x], [_attitude(x)], ['x'], ['C']),",
             "    }",
             "",
         ]

@@ -19,6 +19,10 @@ _MEANING = {
     "x_cp": "centre of pressure rel. O, + forward (m)", "rho": "air density (kg/m^3)",
     "wind_x": "wind, inertial x (m/s)", "wind_y": "wind, inertial y (m/s)", "wind_z": "wind, inertial z (m/s)",
     "g0": "surface gravity (m/s^2)", "R_e": "Earth radius (m)",
+    "dd_delta_p": "TVC pitch gimbal angular acceleration (rad/s^2)",
+    "dd_delta_y": "TVC yaw gimbal angular acceleration (rad/s^2)",
+    "S_e": "engine static moment about the gimbal, mass times CG distance aft (kg m)",
+    "J_e": "engine inertia about the gimbal (kg m^2)",
 }
 _MODE_MEANING = {
     "e_y": "slosh displacement, body y (m)", "e_z": "slosh displacement, body z (m)",
@@ -26,12 +30,21 @@ _MODE_MEANING = {
     "m_s": "slosh mass (kg)", "x_s": "slosh station rel. O, + forward (m)",
     "omega_y": "slosh natural frequency, y (rad/s)", "omega_z": "slosh natural frequency, z (rad/s)",
     "zeta_y": "slosh damping ratio, y", "zeta_z": "slosh damping ratio, z",
+    "eta": "bending modal coordinate (m)", "deta": "bending modal rate (m/s)",
+    "M_b": "bending modal mass (kg)", "omega_b": "bending natural frequency (rad/s)",
+    "zeta_b": "bending damping ratio", "phi_g": "bending mode shape at the gimbal",
+    "sigma_g": "bending mode slope at the gimbal (1/m)", "sigma_gyro": "bending mode slope at the rate gyro (1/m)",
 }
 
 
 def _meaning(name):
     if name in _MEANING:
         return _MEANING[name]
+    if name.startswith("phi_s"):
+        slosh, bending = name[5:].split("_b")
+        return f"bending mode {bending} shape at slosh mass {slosh}"
+    if name.startswith(("eta", "deta", "M_b", "omega_b", "zeta_b", "phi_g", "sigma_g")):
+        return _MODE_MEANING[name.rstrip("0123456789")] + f", bending mode {name[len(name.rstrip('0123456789')):]}"
     return _MODE_MEANING[name.rstrip("0123456789")] + f", mode {name[len(name.rstrip('0123456789')):]}"
 
 
@@ -40,9 +53,21 @@ def _symbol_names(eom):
     for s in eom.x + eom.u + eom.p:
         if s.name.startswith("de_"):
             names[s] = rf"\dot{{e}}_{{{s.name[3:]}}}"
-    for s, a in zip(eom.x[7:13] + eom.x[13 + 2 * eom.modes:], eom.accelerations):
-        names[a] = rf"\ddot{{e}}_{{{s.name[3:]}}}" if s.name.startswith("de_") else rf"\dot{{{s.name}}}"
-    names.update({q: rf"Q_{{e_{{{q.name[4:]}}}}}" for q in eom.Q_sym})
+        elif s.name.startswith("deta"):
+            names[s] = rf"\dot{{\eta}}_{{{s.name[4:]}}}"
+        elif s.name.startswith("dd_delta_"):
+            names[s] = rf"\ddot{{\delta}}_{{{s.name[9:]}}}"
+        elif s.name.startswith("phi_s"):
+            names[s] = rf"\phi_{{s{s.name[5:].replace('_b', ',')}}}"
+    for s, a in zip(eom.x[7:13] + eom.x[13 + 2 * eom.modes + eom.bending:], eom.accelerations):
+        if s.name.startswith("de_"):
+            names[a] = rf"\ddot{{e}}_{{{s.name[3:]}}}"
+        elif s.name.startswith("deta"):
+            names[a] = rf"\ddot{{\eta}}_{{{s.name[4:]}}}"
+        else:
+            names[a] = rf"\dot{{{s.name}}}"
+    names.update({q: rf"Q_{{e_{{{q.name[4:]}}}}}" if q.name.startswith("Q_e_") else rf"Q_{{\eta_{{{q.name[5:]}}}}}"
+                  for q in eom.Q_sym})
     names.update({sp.Symbol("C_N_alpha", real=True): r"C_{N\alpha}"})
     return names
 
@@ -50,18 +75,19 @@ def _symbol_names(eom):
 class EquationsEmitter(Emitter):
     """Emit ``equations_<n>.md``."""
 
-    def filename(self, modes):
-        return f"equations_{modes}.md"
+    def filename(self, name):
+        return f"equations_{name}.md"
 
     def render(self, model, digest):
         eom, pitch = model.eom, model.pitch
         names = _symbol_names(eom)
         tex = lambda e: sp.latex(e, symbol_names=names)  # noqa: E731
-        n = eom.modes
-        nu = list(eom.x[7:13]) + list(eom.x[13 + 2 * n:])
+        n, k = eom.modes, eom.bending
+        nu = list(eom.x[7:13]) + list(eom.x[13 + 2 * n + k:])
         out = [f"<!-- {line} -->" for line in header_lines(digest, model.ops)]
         out += [
-            f"# Equations of motion: launch vehicle with {n} slosh mode(s)",
+            f"# Equations of motion: launch vehicle with {n} slosh mode(s)"
+            + (f" and {k} bending mode(s)" if k else ""),
             "",
             "Derived by SymPy from the energies with the quasi-coordinate Lagrange equations",
             "(Jafari, Khoshnood & Roshanian, eqs. 2-9). Frames, signs and names follow",
@@ -101,11 +127,13 @@ class EquationsEmitter(Emitter):
             f"$$\\mathcal{{D}} = {tex(eom.D)}$$",
             "",
         ]
+        if k:
+            out += _bending_section()
         groups = (
             ("Translation (paper eq. 8)", eom.translation, eom.F_sym),
             ("Rotation (paper eq. 9)", eom.rotation, eom.M_sym),
-            ("Slosh (paper eq. 7)", eom.slosh, eom.Q_sym),
-        )
+            ("Slosh (paper eq. 7)", eom.slosh, eom.Q_sym[:2 * n, :]),
+        ) + ((("Bending", eom.elastic, eom.Q_sym[2 * n:, :]),) if k else ())
         for title, residual, loads in groups:
             out += [f"## {title}", ""]
             for k in range(residual.rows):
@@ -142,6 +170,23 @@ class EquationsEmitter(Emitter):
         return "\n".join(out)
 
 
+def _bending_section():
+    return [
+        "## Bending (`docs/bending.md`)",
+        "",
+        "The structure deflects along body z by $w(x) = \\sum_j \\phi_j(x)\\,\\eta_j$ (pitch plane only). Its",
+        "free-free modes carry no momentum, so the body axes are mean axes: $T$, $U$ and",
+        "$\\mathcal{D}$ gain $\\frac{1}{2} M_{bj} \\dot\\eta_j^2$, $\\frac{1}{2} M_{bj} \\omega_{bj}^2 \\eta_j^2$ and",
+        "$\\zeta_{bj} \\omega_{bj} M_{bj} \\dot\\eta_j^2$. Slosh mass *i* rides on its deflected tank station,",
+        "$\\rho_i = [x_{si}, e_{yi}, e_{zi} + \\sum_j \\phi_{si,j} \\eta_j]$. The thrust acts at the deflected",
+        "gimbal $[x_g, 0, \\sum_j \\phi_{gj} \\eta_j]$ with the pitch angle measured from the local axis,",
+        "$\\delta_p + \\sum_j \\sigma_{gj} \\eta_j$; the engine's inertia reacts there with the force",
+        "$S_e [0, -\\ddot\\delta_y, \\ddot\\delta_p]$ and the couple $J_e [0, \\ddot\\delta_p, \\ddot\\delta_y]$, on a",
+        "section turned by $[0, -\\sum_j \\sigma_{gj} \\eta_j, 0]$. No aerodynamic load acts on the modes.",
+        "",
+    ]
+
+
 def _pitch_section(pitch, tex):
     n = (len(pitch.states) - 2) // 2
     out = [
@@ -159,6 +204,22 @@ def _pitch_section(pitch, tex):
     ]
     for label, mat in (("E", pitch.E), ("A", pitch.A), ("B", pitch.B)):
         out += [f"$${label} = {tex(mat)}$$", ""]
+    if pitch.B_dd is not None:
+        out += [
+            "The flexible model adds the gimbal's angular acceleration,",
+            "$E\\,\\dot x = A x + B \\delta_p + B_{dd} \\ddot\\delta_p$, and reads the rate gyro, $y = C x$:",
+            "",
+            f"$$B_{{dd}} = {tex(pitch.B_dd)}$$",
+            "",
+            f"$$C = {tex(pitch.C)}$$",
+            "",
+            "$$\\frac{y}{\\delta_p} = \\frac{C\\,\\mathrm{adj}(sE - A)\\,(B + s^2 B_{dd})}{\\det(sE - A)}$$",
+            "",
+            f"a ratio of degree {2 * n + 3} over degree {2 * n + 2} in $s$ when the engine has inertia (improper:",
+            "the actuator's own dynamics make the loop proper), formed numerically (`slosh.gnc.linear`).",
+            "",
+        ]
+        return out
     if pitch.num is None:
         out += [
             "$$\\frac{q}{\\delta_p} = \\frac{C\\,\\mathrm{adj}(sE - A)\\,B}{\\det(sE - A)}$$",

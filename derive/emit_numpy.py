@@ -11,12 +11,18 @@ _DOCS = {
     "dynamics": "``M``, ``f`` and the kinematics ``[r_I_dot, q_dot]`` under one CSE.",
     "attitude": "DCM ``C(q)`` (body to inertial) of the state's quaternion, shape ``(3, 3[, N])``.",
     "pitch_state_space": "Pitch plane ``E x_dot = A x + B delta_p`` about ``u = u0``, ``x = [w, q, e_z.., de_z..]``.",
+    "pitch_state_space_flexible": "Pitch plane ``E x_dot = A x + B delta_p + B_dd delta_p_ddot``, gyro ``y = C x``, "
+                                  "about ``u = u0``, ``x = [w, q, e_z.., eta.., de_z.., deta..]``.",
     "pitch_tf": "Coefficients of ``q/delta_p``, highest power of ``s`` first: ``num``, ``den``.",
 }
 
 
-_CONSTANTS = ("MODES", "STATE_NAMES", "INPUT_NAMES", "PARAM_NAMES", "STATE_INDEX", "INPUT_INDEX", "PARAM_INDEX",
+_CONSTANTS = ("MODES", "BENDING", "STATE_NAMES", "INPUT_NAMES", "PARAM_NAMES", "STATE_INDEX", "INPUT_INDEX", "PARAM_INDEX",
               "STATE_SLICES", "PARAM_SLICES", "PITCH_PARAM_NAMES")
+
+
+def _bending_title(k):
+    return f" and {k} bending mode(s)" if k else ""
 
 
 def _index(symbols):
@@ -40,16 +46,16 @@ def _body(block, eom):
 class NumpyEmitter(Emitter):
     """Emit ``plant_<n>.py``: the plant functions, ``rhs`` and the pitch linearization."""
 
-    def filename(self, modes):
-        return f"plant_{modes}.py"
+    def filename(self, name):
+        return f"plant_{name}.py"
 
     def render(self, model, digest):
         eom = model.eom
-        n = eom.modes
+        n, k = eom.modes, eom.bending
         pitch_reads = set(model.blocks["pitch_state_space"].free_symbols())
         out = [f"# {line}" for line in header_lines(digest, model.ops)]
         out += [
-            f'"""Launch vehicle with {n} slosh mode(s): NumPy backend.',
+            f'"""Launch vehicle with {n} slosh mode(s){_bending_title(k)}: NumPy backend.',
             "",
             "Every function takes ``x`` of shape ``(n_x,)`` or ``(n_x, N)``, and likewise",
             "``u``, ``p`` and the scalar ``u0``; columns are independent evaluations and",
@@ -62,6 +68,7 @@ class NumpyEmitter(Emitter):
             f"__all__ = {[*_CONSTANTS, *model.blocks, 'rhs']!r}",
             "",
             f"MODES = {n}",
+            f"BENDING = {k}",
             f"STATE_NAMES = {tuple(s.name for s in eom.x)!r}",
             f"INPUT_NAMES = {tuple(s.name for s in eom.u)!r}",
             f"PARAM_NAMES = {tuple(s.name for s in eom.p)!r}",
@@ -70,15 +77,16 @@ class NumpyEmitter(Emitter):
             f"INPUT_INDEX = {_index(eom.u)}",
             f"PARAM_INDEX = {_index(eom.p)}",
             "# named groups: blocks of x, per-axis slosh coordinates, per-mode parameters (mode 1 first)",
-            f"STATE_SLICES = {_slices(state_slices(n))}",
-            f"PARAM_SLICES = {_slices(param_slices(n))}",
+            f"STATE_SLICES = {_slices(state_slices(n, k))}",
+            f"PARAM_SLICES = {_slices(param_slices(n, k))}",
             "# the parameters the pitch linearization reads",
             f"PITCH_PARAM_NAMES = {tuple(s.name for s in eom.p if s in pitch_reads)!r}",
         ]
         for block in model.blocks.values():
-            out += ["", "", f"def {block.name}({', '.join(block.args)}):", f'    """{_DOCS[block.name]}"""']
+            doc = _DOCS[block.name + ("_flexible" if k and block.name == "pitch_state_space" else "")]
+            out += ["", "", f"def {block.name}({', '.join(block.args)}):", f'    """{doc}"""']
             out += _body(block, eom)
-        n_e = 2 * n
+        n_q = 2 * n + k  # generalized coordinates: slosh, then bending
         out += [
             "",
             "",
@@ -90,7 +98,7 @@ class NumpyEmitter(Emitter):
             "    nu_dot = np.linalg.solve(np.moveaxis(M, (0, 1), (-2, -1)), np.moveaxis(f, 0, -1)[..., None])",
             "    nu_dot = np.moveaxis(nu_dot[..., 0], -1, 0)",
             "    # transposes make broadcasting align the batch axes, not the state axis",
-            f"    de = np.broadcast_to(x[{13 + n_e}:].T, f.shape[:0:-1] + ({n_e},)).T",
+            f"    de = np.broadcast_to(x[{13 + n_q}:].T, f.shape[:0:-1] + ({n_q},)).T",
             "    return np.concatenate([kinematics, nu_dot[:6], de, nu_dot[6:]])",
             "",
         ]

@@ -13,6 +13,7 @@ import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
 from .equations_of_motion import derive
+from .names import model_name
 from .pitch_linear import a_x_symbol, linearize_pitch, u0_symbol
 from .rotation import dcm
 
@@ -153,7 +154,7 @@ def cse_block(name, args, outputs):
 
 @dataclass(frozen=True)
 class Model:
-    """What the emitters render for one mode count.
+    """What the emitters render for one model: a slosh mode count and a bending mode count.
 
     Attributes
     ----------
@@ -164,7 +165,8 @@ class Model:
     blocks : dict of str to CseBlock
         ``mass_matrix``, ``forcing``, ``dynamics`` (M, f and the kinematics under
         one CSE, as the rhs uses them), ``attitude`` (the DCM ``C(q)`` of the
-        state's quaternion), ``pitch_state_space`` and, for one mode, ``pitch_tf``.
+        state's quaternion), ``pitch_state_space`` and, for one mode of a rigid
+        vehicle, ``pitch_tf``.
     """
 
     eom: object
@@ -172,34 +174,43 @@ class Model:
     blocks: dict
 
     @property
+    def name(self):
+        """The suffix of the model's files, ``"2"`` or ``"2_b1"`` (:func:`~.names.model_name`)."""
+        return model_name(self.eom.modes, self.eom.bending)
+
+    @property
     def ops(self):
         """Operation count of each block."""
         return {name: b.ops for name, b in self.blocks.items()}
 
 
-def build_model(modes):
-    """Derive, linearize and CSE everything for ``modes`` slosh modes.
+def build_model(modes, bending=0):
+    """Derive, linearize and CSE everything for ``modes`` slosh modes and ``bending`` bending modes.
 
     Parameters
     ----------
     modes : int
         Number of slosh modes, ``>= 1``.
+    bending : int
+        Number of bending modes, ``>= 0``.
 
     Returns
     -------
     Model
     """
-    eom = derive(modes)
+    eom = derive(modes, bending)
     pitch = linearize_pitch(eom)
     f = eom.f
     a_x = {a_x_symbol: pitch.a_x_definition}
+    pitch_outputs = {"E": pitch.E, "A": pitch.A.xreplace(a_x), "B": pitch.B}
+    if pitch.B_dd is not None:
+        pitch_outputs.update(B_dd=pitch.B_dd, C=pitch.C)
     blocks = [
         cse_block("mass_matrix", ("x", "p"), {"M": eom.M}),
         cse_block("forcing", ("x", "u", "p"), {"f": f}),
         cse_block("dynamics", ("x", "u", "p"), {"M": eom.M, "f": f, "kinematics": eom.kinematics}),
         cse_block("attitude", ("x",), {"C": dcm(*(s for s in eom.x if s.name in ("q_w", "q_x", "q_y", "q_z")))}),
-        cse_block("pitch_state_space", ("p", "u0"),
-                  {"E": pitch.E, "A": pitch.A.xreplace(a_x), "B": pitch.B}),
+        cse_block("pitch_state_space", ("p", "u0"), pitch_outputs),
     ]
     if pitch.num is not None:
         blocks.append(cse_block("pitch_tf", ("p", "u0"), {
@@ -247,15 +258,15 @@ def header_lines(digest, ops):
 
 
 class Emitter:
-    """One backend: file name and text for one mode count."""
+    """One backend: file name and text for one model."""
 
-    def filename(self, modes):
-        """Name of the file written for ``modes`` slosh modes.
+    def filename(self, name):
+        """Name of the file written for a model.
 
         Parameters
         ----------
-        modes : int
-            Number of slosh modes.
+        name : str
+            The model's suffix, :attr:`Model.name` (``"2"``, ``"2_b1"``).
 
         Returns
         -------

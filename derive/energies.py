@@ -28,6 +28,10 @@ class SloshMode:
     e, de : sympy.Matrix, shape (2, 1)
         Displacement ``[e_y, e_z]`` (m) from the neutral point and its rate
         ``[de_y, de_z]`` (m/s).
+    deflection, deflection_rate : sympy.Expr
+        Body-z deflection of the tank station the mass rides on (m) and its
+        rate (m/s): zero on a rigid vehicle, ``sum phi_j(x_s) eta_j`` on a
+        flexible one (:mod:`.flexible`); the spring stretches by ``e`` only.
     """
 
     m_s: sp.Symbol
@@ -38,16 +42,18 @@ class SloshMode:
     zeta_z: sp.Symbol
     e: sp.Matrix  # [e_y, e_z]
     de: sp.Matrix  # [de_y, de_z]
+    deflection: sp.Expr = sp.S.Zero
+    deflection_rate: sp.Expr = sp.S.Zero
 
     @property
     def position(self):
         """``rho_i``: body-frame position of the slosh mass relative to O."""
-        return sp.Matrix([self.x_s, self.e[0], self.e[1]])
+        return sp.Matrix([self.x_s, self.e[0], self.e[1] + self.deflection])
 
     @property
     def velocity(self):
         """Body-frame rate of ``rho_i`` seen in the body frame."""
-        return sp.Matrix([0, self.de[0], self.de[1]])
+        return sp.Matrix([0, self.de[0], self.de[1] + self.deflection_rate])
 
     @property
     def stiffness(self):

@@ -1,4 +1,4 @@
-"""Write every backend for a set of mode counts, atomically, with a manifest."""
+"""Write every backend for a set of rigid and flexible models, atomically, with a manifest."""
 
 import json
 
@@ -18,13 +18,15 @@ MARKER = Marker(".slosh-generated", "slosh generated code: written by python -m 
 EMITTERS = (NumpyEmitter(), CasadiEmitter(), EquationsEmitter())
 
 
-def generate(modes):
-    """Render every file for ``modes``.
+def generate(modes, bending=()):
+    """Render every file for ``modes``, and for the flexible models ``bending``.
 
     Parameters
     ----------
     modes : sequence of int
-        Slosh mode counts, each ``>= 1``, in the order they are written.
+        Slosh mode counts of the rigid models, each ``>= 1``, in the order they are written.
+    bending : sequence of (int, int)
+        ``(slosh modes, bending modes)`` of each flexible model, bending modes ``>= 1``.
 
     Returns
     -------
@@ -32,13 +34,15 @@ def generate(modes):
         File name to text, the manifest included.
     """
     digest = source_hash()
+    bending = [tuple(pair) for pair in bending]
     files, manifest = {}, {"source_sha256": digest, "options": {"modes": list(modes)}, "models": {}}
-    for n in modes:
-        model = build_model(n)
+    if bending:
+        manifest["options"]["bending"] = [list(pair) for pair in bending]
+    for n, k in [(n, 0) for n in modes] + bending:
+        model = build_model(n, k)
         for emitter in EMITTERS:
-            name = emitter.filename(n)
-            files[name] = emitter.render(model, digest)
-        manifest["models"][str(n)] = {"ops": model.ops}
+            files[emitter.filename(model.name)] = emitter.render(model, digest)
+        manifest["models"][model.name] = {"ops": model.ops}
     files["__init__.py"] = "\n".join(f"# {line}" for line in header_lines(digest, {})) + (
         '\n"""Code generated from ``derive/``; see ``manifest.json``."""\n')
     files["manifest.json"] = json.dumps(manifest, indent=2, sort_keys=True) + "\n"

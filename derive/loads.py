@@ -2,7 +2,10 @@
 
 A force ``f`` (body components) applied at body point ``r`` does virtual work
 ``f . (dR + dtheta x r)``, so it adds ``f`` to F and ``r x f`` to M; applied to
-slosh mass *i* it also adds ``f . de_i`` to that mass's coordinates.
+slosh mass *i* it also adds ``f . de_i`` to that mass's coordinates.  On a
+flexible vehicle ``r`` may depend on the bending coordinates ``eta``: the force
+then adds ``f . dr/deta_j`` to each, and a couple ``tau`` on a structural
+section turned by ``theta(eta)`` adds ``tau`` to M and ``tau . dtheta/deta_j``.
 """
 
 from dataclasses import dataclass, field
@@ -17,21 +20,24 @@ SPEED_FLOOR = sp.Rational(1, 10**6)
 
 @dataclass
 class GeneralizedForces:
-    """Accumulated F (3), M (3) and Q (2 per slosh mode).
+    """Accumulated F (3), M (3) and Q (2 per slosh mode, then one per bending mode).
 
     Attributes
     ----------
     modes : int
         Number of slosh modes ``n``.
+    elastic : tuple of sympy.Symbol
+        Bending coordinates ``eta_1 .. eta_k`` (empty: a rigid vehicle).
     F : sympy.Matrix, shape (3, 1)
         Force, body components, N.
     M : sympy.Matrix, shape (3, 1)
         Moment about O, body components, N m.
-    Q : sympy.Matrix, shape (2 n, 1)
-        Generalized forces on ``[e_y1, e_z1, ..., e_yn, e_zn]``, N.
+    Q : sympy.Matrix, shape (2 n + k, 1)
+        Generalized forces on ``[e_y1, e_z1, ..., e_yn, e_zn, eta_1, ..., eta_k]``, N.
     """
 
     modes: int
+    elastic: tuple = ()
     F: sp.Matrix = field(init=False)
     M: sp.Matrix = field(init=False)
     Q: sp.Matrix = field(init=False)
@@ -39,7 +45,7 @@ class GeneralizedForces:
     def __post_init__(self):
         self.F = sp.zeros(3, 1)
         self.M = sp.zeros(3, 1)
-        self.Q = sp.zeros(2 * self.modes, 1)
+        self.Q = sp.zeros(2 * self.modes + len(self.elastic), 1)
 
     def apply(self, f, r, mode=None):
         """Add force ``f`` at body point ``r``; ``mode`` is the slosh index it acts on (0-based).
@@ -61,6 +67,23 @@ class GeneralizedForces:
         if mode is not None:
             self.Q[2 * mode] += f[1]
             self.Q[2 * mode + 1] += f[2]
+        for j, eta in enumerate(self.elastic):
+            self.Q[2 * self.modes + j] += f.dot(r.diff(eta))
+
+    def apply_couple(self, tau, rotation):
+        """Add couple ``tau`` acting on a structural section whose small rotation is ``rotation(eta)``.
+
+        Parameters
+        ----------
+        tau : sequence of 3 sympy.Expr
+            Couple, body components, N m.
+        rotation : sequence of 3 sympy.Expr
+            The section's rotation relative to the body axes, rad, linear in the bending coordinates.
+        """
+        tau, rotation = sp.Matrix(tau), sp.Matrix(rotation)
+        self.M += tau
+        for j, eta in enumerate(self.elastic):
+            self.Q[2 * self.modes + j] += tau.dot(rotation.diff(eta))
 
 
 def thrust(T, x_g, delta_p, delta_y):

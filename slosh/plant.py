@@ -21,41 +21,59 @@ from slosh.errors import InputError, bounded_integer, front_door
 __all__ = ["Plant"]
 
 
-def _derive_command(modes):
-    """How to add a model of ``modes`` modes to the installed ``slosh.generated``: a command every install has."""
+def _derive_command(modes, bending):
+    """How to add a model to the installed ``slosh.generated``: a command every install has."""
     import slosh.generated
 
     folder = Path(slosh.generated.__file__).parent
-    have = {int(m[1]) for f in folder.glob("plant_*.py") if (m := re.fullmatch(r"plant_(\d+)\.py", f.name))}
-    counts = " ".join(map(str, sorted(have | {modes})))
-    return (f"no generated model: `python -m slosh.derive --out {folder} {counts}` regenerates this installation's "
-            f'models with it (in a source checkout: make derive MODES="{counts}")')
+    found = [m for f in folder.glob("plant_*.py") if (m := re.fullmatch(r"plant_(\d+)(?:_b(\d+))?\.py", f.name))]
+    rigid = {int(m[1]) for m in found if m[2] is None}
+    flexible = {(int(m[1]), int(m[2])) for m in found if m[2] is not None}
+    if bending:
+        flexible.add((modes, bending))
+    else:
+        rigid.add(modes)
+    counts = " ".join(map(str, sorted(rigid)))
+    pairs = " ".join(f"{n}:{k}" for n, k in sorted(flexible))
+    option = f" --bending {pairs}" if pairs else ""
+    return (f"no generated model: `python -m slosh.derive --out {folder} {counts}{option}` regenerates this "
+            "installation's models with it"
+            f' (in a source checkout: make derive MODES="{counts}" BENDING="{pairs}")')
 
 
 class Plant:
-    """Launch vehicle with ``modes`` spring-mass slosh modes.
+    """Launch vehicle with ``modes`` spring-mass slosh modes and ``bending`` elastic bending modes.
 
     Parameters
     ----------
     modes : int
         Number of slosh modes; a model for it must have been generated
         (``python -m slosh.derive``; the error message gives the command).
+    bending : int
+        Number of bending modes (``docs/bending.md``); 0, the default, is the
+        rigid vehicle. A flexible plant adds the states ``eta1, deta1, ...``,
+        the inputs ``dd_delta_p, dd_delta_y`` and the engine and modal
+        parameters.
 
     Raises
     ------
     slosh.errors.InputError
-        If ``modes`` is not a positive integer (NumPy integers are accepted) or
-        was not generated.
+        If ``modes`` is not a positive integer or ``bending`` a non-negative one
+        (NumPy integers are accepted), or that model was not generated.
     """
 
-    def __init__(self, modes=1):
+    def __init__(self, modes=1, bending=0):
         modes = bounded_integer("Plant", "modes", modes, 1)
+        bending = bounded_integer("Plant", "bending", bending, 0)
+        name = f"{modes}_b{bending}" if bending else f"{modes}"
         try:
-            self._numpy = importlib.import_module(f"slosh.generated.plant_{modes}")
-            self._casadi_module = importlib.import_module(f"slosh.generated.casadi_plant_{modes}")
+            self._numpy = importlib.import_module(f"slosh.generated.plant_{name}")
+            self._casadi_module = importlib.import_module(f"slosh.generated.casadi_plant_{name}")
         except ModuleNotFoundError:
-            raise InputError("Plant", "modes", modes, _derive_command(modes)) from None
+            raise InputError("Plant", "bending" if bending else "modes", bending or modes,
+                             _derive_command(modes, bending)) from None
         self.modes = modes
+        self.bending = bending
 
     @property
     def state_names(self):
@@ -85,8 +103,11 @@ class Plant:
             (``p``); or a group: ``position``, ``quaternion``, ``velocity``,
             ``rates``, ``e``, ``de``, ``e_y``, ``e_z``, ``de_y``, ``de_z`` (of
             ``x``), or a per-mode parameter ``m_s``, ``x_s``, ``omega_y``,
-            ``omega_z``, ``zeta_y``, ``zeta_z`` (of ``p``, mode 1 first). The
-            names of ``x``, ``u`` and ``p`` are disjoint.
+            ``omega_z``, ``zeta_y``, ``zeta_z`` (of ``p``, mode 1 first); a
+            flexible plant adds ``eta``, ``deta`` (of ``x``) and ``M_b``,
+            ``omega_b``, ``zeta_b``, ``phi_g``, ``sigma_g``, ``sigma_gyro`` (of
+            ``p``, bending mode 1 first). The names of ``x``, ``u`` and ``p`` are
+            disjoint.
 
         Returns
         -------
@@ -102,7 +123,7 @@ class Plant:
         for table in (g.STATE_INDEX, g.INPUT_INDEX, g.PARAM_INDEX, g.STATE_SLICES, g.PARAM_SLICES):
             if name in table:
                 return table[name]
-        raise ValueError(f"Plant(modes={self.modes}).index: name = {name!r}: not a state, input, parameter "
+        raise ValueError(f"{self!r}.index: name = {name!r}: not a state, input, parameter "
                          "or group name (docs/conventions.md)")
 
     def params(self, **values):
@@ -131,8 +152,11 @@ class Plant:
                 parts.append("missing " + ", ".join(missing))
             if unknown:
                 parts.append("unknown " + ", ".join(unknown))
-            raise ValueError(f"Plant(modes={self.modes}).params: " + "; ".join(parts))
+            raise ValueError(f"{self!r}.params: " + "; ".join(parts))
         return np.array([values[n] for n in self.param_names], dtype=float)
+
+    def __repr__(self):
+        return f"Plant(modes={self.modes}, bending={self.bending})" if self.bending else f"Plant(modes={self.modes})"
 
     @cached_property
     def _sizes(self):
@@ -172,7 +196,8 @@ class Plant:
         Parameters
         ----------
         x : array_like, shape ``(n_x,)`` or ``(n_x, N)``
-        u : array_like, shape ``(2,)`` or ``(2, N)``
+        u : array_like, shape ``(n_u,)`` or ``(n_u, N)``
+            ``n_u = 2`` (gimbal angles), 4 for a flexible plant (and their accelerations).
         p : array_like, shape ``(n_p,)`` or ``(n_p, N)``
             In ``state_names``, ``input_names`` and ``param_names`` order; a
             trailing batch axis ``N`` is shared.
@@ -199,7 +224,7 @@ class Plant:
 
         Returns
         -------
-        numpy.ndarray, shape ``(k, k)`` or ``(k, k, N)``, ``k = 6 + 2 modes``
+        numpy.ndarray, shape ``(k, k)`` or ``(k, k, N)``, ``k = 6 + 2 modes + bending``
 
         Raises
         ------
@@ -254,6 +279,9 @@ class Plant:
     def pitch_state_space(self, p, u0):
         """Pitch plane ``E x_dot = A x + B delta_p`` about ``u = u0``; see ``slosh.gnc.linear``.
 
+        A flexible plant adds the gimbal's angular acceleration and the rate gyro:
+        ``E x_dot = A x + B delta_p + B_dd delta_p_ddot``, ``y = C x``.
+
         Parameters
         ----------
         p : array_like, shape ``(n_p,)`` or ``(n_p, N)``
@@ -266,6 +294,11 @@ class Plant:
         E, A : ndarray, shape ``(k, k[, N])``
         B : ndarray, shape ``(k[, N])``
             With ``x = [w, q, e_z1.., de_z1..]``, ``k = 2 + 2 modes``.
+        B_dd : ndarray, shape ``(k[, N])``
+            Flexible plant only: ``x = [w, q, e_z1.., eta1.., de_z1.., deta1..]``,
+            ``k = 2 + 2 (modes + bending)``.
+        C : ndarray, shape ``(1, k[, N])``
+            Flexible plant only: the rate gyro, ``q + sum sigma_gyro_j deta_j``.
 
         Raises
         ------
@@ -277,7 +310,7 @@ class Plant:
 
     @property
     def pitch_tf_closed_form(self):
-        """Generated ``(p, u0) -> (num, den)`` of ``q/delta_p``, or ``None`` past one mode."""
+        """Generated ``(p, u0) -> (num, den)`` of ``q/delta_p``, or ``None`` past one mode or with bending."""
         return getattr(self._numpy, "pitch_tf", None)
 
     @cached_property

@@ -18,9 +18,9 @@ GENERATED = Path(__file__).resolve().parent.parent / "generated"
 
 
 def test_regeneration_is_byte_identical(tmp_path):
-    modes = json.loads((GENERATED / "manifest.json").read_text())["options"]["modes"]
+    options = json.loads((GENERATED / "manifest.json").read_text())["options"]
     out = tmp_path / "generated"
-    write(generate(modes), out)
+    write(generate(options["modes"], options.get("bending", [])), out)
     fresh = sorted(p.name for p in out.iterdir())
     committed = sorted(p.name for p in GENERATED.iterdir() if p.is_file())
     assert fresh == committed

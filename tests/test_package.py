@@ -53,9 +53,9 @@ def test_wheel_installed_outside_the_checkout_runs(tmp_path):
 
     # a model not installed: the message gives a command every installation has, and it adds the model
     generated = site / "slosh" / "generated"
-    assert _derive_command(python, away, 4) == ["--out", str(generated), "1", "2", "3", "4"]
-    for name in ("plant_1.py", "casadi_plant_1.py", "plant_2.py", "casadi_plant_2.py", "plant_3.py", "casadi_plant_3.py"):
-        (generated / name).unlink()  # an installation without any model: deriving one mode is the cheapest check
+    assert _derive_command(python, away, 4) == ["--out", str(generated), "1", "2", "3", "4", "--bending", "2:1", "2:2"]
+    for path in [*generated.glob("plant_*.py"), *generated.glob("casadi_plant_*.py")]:
+        path.unlink()  # an installation without any model: deriving one mode is the cheapest check
     told = _derive_command(python, away, 1)
     assert told == ["--out", str(generated), "1"]
     subprocess.run([python, "-m", "slosh.derive", *told], cwd=away, check=True, capture_output=True)

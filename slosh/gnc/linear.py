@@ -10,6 +10,11 @@ coefficients are the generated closed forms (the paper's ``a_n1..a_n4``,
 generated nonlinear plant about the nominal flight, attitude and gravity
 included.  Results are python-control ``TransferFunction`` and ``StateSpace``
 objects.
+
+A flexible plant (``bending > 0``, ``docs/bending.md``) adds the bending
+coordinates to both models; its pitch transfer function is the rate gyro's,
+``(q + sum sigma_j(x_gyro) deta_j) / delta_p``, with the engine's inertia
+entering through ``delta_p_ddot = s^2 delta_p`` (tail-wags-dog).
 """
 
 from collections.abc import Mapping
@@ -21,7 +26,7 @@ import casadi as ca
 import control
 import numpy as np
 
-from slosh.errors import InputError, front_door, real_number, real_times
+from slosh.errors import InputError, bounded_integer, front_door, real_number, real_times
 from slosh.plant import Plant
 
 __all__ = ["pitch_coefficients", "pitch_tf", "slosh_modes", "Linearization", "linearize", "Trim", "TrimError", "trim",
@@ -69,24 +74,51 @@ def _numeric_coefficients(E, A, B):
     return np.moveaxis(num, -1, 0), np.moveaxis(den, -1, 0)
 
 
-def pitch_coefficients(p, u0, modes):
-    """Coefficients of ``q/delta_p`` for parameter vector(s) ``p`` and speed(s) ``u0``.
+def _flexible_coefficients(E, A, B, B_dd, C):
+    """``num, den`` of the gyro's ``y/delta_p`` from ``E x_dot = A x + B delta + B_dd delta_ddot``, ``y = C x``.
+
+    With ``A~ = E^-1 A`` and ``C`` a general row, ``C adj(sI - A~) b = det(sI - A~ + b C) - det(sI - A~)``
+    for each input column ``b``; the acceleration's numerator is multiplied by ``s^2``.
+    """
+    E, A = (np.moveaxis(a, (0, 1), (-2, -1)) for a in (E, A))
+    C = np.moveaxis(C, (0, 1), (-2, -1))  # (..., 1, k)
+    At = np.linalg.solve(E, A)
+    detE = np.linalg.det(E)[..., None]
+    open_loop = _poly_from_roots(np.linalg.eigvals(At))
+
+    def numerator(b):
+        bt = np.linalg.solve(E, np.moveaxis(b, 0, -1)[..., None])
+        return (_poly_from_roots(np.linalg.eigvals(At - bt @ C)) - open_loop)[..., 1:] * detE
+
+    angle, acceleration = numerator(B), numerator(B_dd)
+    pad = np.zeros(angle.shape[:-1] + (2,))
+    num = np.concatenate([pad, angle], axis=-1) + np.concatenate([acceleration, pad], axis=-1)
+    return np.moveaxis(num, -1, 0), np.moveaxis(open_loop * detE, -1, 0)
+
+
+def pitch_coefficients(p, u0, modes, bending=0):
+    """Coefficients of ``q/delta_p`` (with bending: the rate gyro's) for parameter vector(s) ``p`` and speed(s) ``u0``.
 
     Parameters
     ----------
     p : array_like, shape ``(n_p,)`` or ``(n_p, N)``
-        In ``Plant(modes).param_names`` order.
+        In ``Plant(modes, bending).param_names`` order.
     u0 : float or array_like, shape ``(N,)``
         Reference speed: the air-relative axial speed, m/s.
     modes : int
+    bending : int
 
     Returns
     -------
-    num : ndarray, shape ``(2 modes + 2[, N])``
-    den : ndarray, shape ``(2 modes + 3[, N])``
-        Highest power of ``s`` first; ``den[0] = det(E)``.
+    num : ndarray, shape ``(2 modes + 2[, N])``, with bending ``(2 (modes + bending) + 4[, N])``
+    den : ndarray, shape ``(2 (modes + bending) + 3[, N])``
+        Highest power of ``s`` first; ``den[0] = det(E)``. With bending the
+        numerator is one degree above the denominator (``s^2`` of the
+        engine's inertia); its leading coefficients vanish when ``S_e = J_e = 0``.
     """
-    plant = Plant(modes)
+    plant = Plant(modes, bending)
+    if bending:
+        return _flexible_coefficients(*plant.pitch_state_space(p, u0))
     if plant.pitch_tf_closed_form is not None:
         return plant.pitch_tf_closed_form(p, u0)
     return _numeric_coefficients(*plant.pitch_state_space(p, u0))
@@ -103,7 +135,7 @@ def _tf(num, den):
 
 
 @front_door
-def pitch_tf(params, u0, modes=1):
+def pitch_tf(params, u0, modes=1, bending=0):
     """The pitch transfer function ``q/delta_p`` as a ``control.TransferFunction``.
 
     Parameters
@@ -114,13 +146,19 @@ def pitch_tf(params, u0, modes=1):
         Reference speed: the air-relative axial speed, m/s.
     modes : int
         Number of slosh modes of the model.
+    bending : int
+        Number of bending modes: the output is then the rate gyro,
+        ``q + sum sigma_gyro_j deta_j``, and the engine's inertia acts through
+        ``s^2 delta_p``.
 
     Returns
     -------
     control.TransferFunction
         SISO ``q/delta_p`` (rad/s per rad), numerator of order ``2 modes + 1``
         and denominator of order ``2 modes + 2`` (less any exact factors of
-        ``s`` shared without aerodynamics).
+        ``s`` shared without aerodynamics); with bending, denominator order
+        ``2 (modes + bending) + 2`` and a numerator one order above it if the
+        engine has inertia (improper: series it with the actuator).
 
     Raises
     ------
@@ -130,10 +168,10 @@ def pitch_tf(params, u0, modes=1):
     """
     if not isinstance(params, Mapping):
         raise InputError("pitch_tf", "params", params, "must be a mapping of parameter names to numbers")
-    plant = Plant(modes)
+    plant = Plant(modes, bending)
     p = _pitch_vector(plant, params)
     u0 = real_number("pitch_tf", "u0", u0)
-    num, den = pitch_coefficients(p, u0, modes)
+    num, den = pitch_coefficients(p, u0, modes, bending)
     return _tf(num, den)
 
 
@@ -144,8 +182,8 @@ def _rigid(p, plant):
     return p
 
 
-def reference_state(schedule, t, modes):
-    """Nominal state at time(s) ``t``: trajectory position, attitude and velocity, slosh at rest.
+def reference_state(schedule, t, modes, bending=0):
+    """Nominal state at time(s) ``t``: trajectory position, attitude and velocity, slosh and bending at rest.
 
     Parameters
     ----------
@@ -154,13 +192,16 @@ def reference_state(schedule, t, modes):
         Flight time(s), s.
     modes : int
         Slosh modes of the state.
+    bending : int
+        Bending modes of the state.
 
     Returns
     -------
     numpy.ndarray
-        Shape ``(13 + 4 modes, N)`` (``N = 1`` for a scalar ``t``), rows in ``Plant(modes).state_names`` order.
+        Shape ``(13 + 4 modes + 2 bending, N)`` (``N = 1`` for a scalar ``t``), rows in
+        ``Plant(modes, bending).state_names`` order.
     """
-    plant = Plant(modes)
+    plant = Plant(modes, bending)
     t = np.atleast_1d(np.asarray(t, dtype=float))
     theta = schedule.theta(t)
     u, w = schedule.body_velocity(t)
@@ -199,6 +240,12 @@ class Linearization:
         Natural frequency of each slosh pole pair, Hz.
     slosh_damping : ndarray, shape ``([len(t),] modes)``
         Its damping ratio.
+    bending_frequency, bending_damping : ndarray, shape ``([len(t),] bending)``
+        The same for each bending pole pair (empty for a rigid linearization).
+
+    With bending, ``pitch_tf`` is the rate gyro's ``y/delta_p`` with slosh and
+    bending, and ``pitch_tf_rigid`` stays the rigid body's ``q/delta_p``
+    (neither slosh nor bending).
     """
 
     t: object
@@ -211,6 +258,8 @@ class Linearization:
     coefficients: dict
     slosh_frequency: np.ndarray
     slosh_damping: np.ndarray
+    bending_frequency: np.ndarray = None
+    bending_damping: np.ndarray = None
 
 
 def _as_schedule(vehicle, source):
@@ -268,16 +317,17 @@ def slosh_modes(p, u0, modes):
 
 
 @cache
-def _jacobian(modes):
+def _jacobian(modes, bending=0):
     """``(x, u, p) -> (df/dx, df/du)`` of the plant, built once per process and mode count."""
-    plant = Plant(modes)
-    x, u, pp = ca.SX.sym("x", len(plant.state_names)), ca.SX.sym("u", 2), ca.SX.sym("p", len(plant.param_names))
+    plant = Plant(modes, bending)
+    x, pp = ca.SX.sym("x", len(plant.state_names)), ca.SX.sym("p", len(plant.param_names))
+    u = ca.SX.sym("u", len(plant.input_names))
     xdot = plant.casadi_rhs(x, u, pp)
     return ca.Function("plant_jacobian", [x, u, pp], [ca.jacobian(xdot, x), ca.jacobian(xdot, u)])
 
 
 @front_door
-def linearize(vehicle, t):
+def linearize(vehicle, t, bending=0):
     """Linearize a vehicle about its nominal flight at time(s) ``t``.
 
     Parameters
@@ -286,6 +336,9 @@ def linearize(vehicle, t):
         A schedule, or anything ``Schedule`` accepts.
     t : float or array_like
         Flight time(s), s, inside the schedule span.
+    bending : int
+        Bending modes of the plant, ``0 .. vehicle.elastic_modes``; their data
+        come from :meth:`slosh.vehicle.schedule.Schedule.flexible_params`.
 
     Returns
     -------
@@ -294,33 +347,39 @@ def linearize(vehicle, t):
     Raises
     ------
     slosh.errors.InputError
-        If ``vehicle`` is not one of those, or a time is not a finite real
-        number inside the schedule span.
+        If ``vehicle`` is not one of those, a time is not a finite real
+        number inside the schedule span, or ``bending`` is not an integer in
+        that range.
     """
     schedule = _as_schedule(vehicle, "linearize")
     t = real_times("linearize", "t", t, schedule.t_start, schedule.t_end)
+    bending = bounded_integer("linearize", "bending", bending, 0)
     scalar = t.ndim == 0
     tt = np.atleast_1d(t)
     modes = schedule.modes
-    p = schedule.params(tt).reshape(len(schedule.param_names), tt.size)
+    p_rigid = schedule.params(tt).reshape(len(schedule.param_names), tt.size)
+    plant = Plant(modes, bending)
+    p = schedule.flexible_params(tt, bending) if bending else p_rigid
     u0 = schedule.axial_air_speed(tt)
-    num, den = pitch_coefficients(p, u0, modes)
+    num, den = pitch_coefficients(p, u0, modes, bending)
     num_r, den_r = _numeric_coefficients(*(a[:2, :2] if a.ndim == 3 else a[:2]
-                                           for a in Plant(modes).pitch_state_space(_rigid(p, Plant(modes)), u0)))
+                                           for a in Plant(modes).pitch_state_space(_rigid(p_rigid, Plant(modes)), u0)))
     tfs = [_tf(num[:, k], den[:, k]) for k in range(tt.size)]
     rigid = [_tf(num_r[:, k], den_r[:, k]) for k in range(tt.size)]
     poles = np.array([np.sort_complex(tf.poles()) for tf in tfs])
     zeros = np.array([np.sort_complex(tf.zeros()) for tf in tfs])
-    freq, damp = _slosh_poles(poles, p[schedule.plant.index("omega_z")].T)
+    omegas = p[plant.index("omega_z")].T
+    if bending:
+        omegas = np.concatenate([omegas, p[plant.index("omega_b")].T], axis=1)
+    freq, damp = _slosh_poles(poles, omegas)
 
-    plant = schedule.plant
-    jac = _jacobian(modes)
-    xref = reference_state(schedule, tt, modes)
+    jac = _jacobian(modes, bending)
+    xref = reference_state(schedule, tt, modes, bending)
     n_x = len(plant.state_names)
     ss = []
     for k in range(tt.size):
-        A, B = (np.asarray(m) for m in jac(xref[:, k], np.zeros(2), p[:, k]))
-        ss.append(control.ss(A, B, np.eye(n_x), np.zeros((n_x, 2)),
+        A, B = (np.asarray(m) for m in jac(xref[:, k], np.zeros(len(plant.input_names)), p[:, k]))
+        ss.append(control.ss(A, B, np.eye(n_x), np.zeros((n_x, len(plant.input_names))),
                              states=list(plant.state_names), inputs=list(plant.input_names),
                              outputs=list(plant.state_names)))
 
@@ -330,7 +389,8 @@ def linearize(vehicle, t):
     return Linearization(
         t=float(t) if scalar else tt, u0=pick(u0), pitch_tf=pick(tfs), pitch_tf_rigid=pick(rigid), ss=pick(ss),
         poles=pick(poles), zeros=pick(zeros), coefficients={k: pick(v) for k, v in coeffs.items()},
-        slosh_frequency=pick(freq), slosh_damping=pick(damp))
+        slosh_frequency=pick(freq[:, :modes]), slosh_damping=pick(damp[:, :modes]),
+        bending_frequency=pick(freq[:, modes:]), bending_damping=pick(damp[:, modes:]))
 
 
 class TrimError(ValueError):

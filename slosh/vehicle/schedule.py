@@ -26,8 +26,9 @@ file order). :meth:`Schedule.params` refuses times outside the span (as
 import casadi as ca
 import numpy as np
 
-from slosh.errors import InputError, front_door, real_times
+from slosh.errors import InputError, bounded_integer, front_door, real_times
 from slosh.plant import Plant
+from slosh.vehicle.bending import bending_modes
 from slosh.vehicle.definition import Vehicle, load
 from slosh.vehicle.environment import G0, R_E, air, density, wind_velocity
 from slosh.vehicle.mass_properties import mass_properties, tank_slosh
@@ -307,6 +308,51 @@ class Schedule:
         values = self._condition(self._structural(t), t, density(h), wind_velocity(self.vehicle.wind, h),
                                  self.mach(t), self.accel(t))
         return self._vector(values)
+
+    @front_door
+    def flexible_params(self, t, bending):
+        """Parameter vector(s) of the flexible plant ``Plant(modes, bending)`` at time ``t``.
+
+        The rigid parameters of :meth:`params`, then the bending modes of
+        :func:`slosh.vehicle.bending.bending_modes` at ``t`` (the beam solved at
+        each time, or the lumped tables). The engine's static moment and inertia
+        about the gimbal, ``S_e`` and ``J_e``, are zero: no vehicle file gives
+        them yet, so its engine has no tail-wags-dog reaction.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Flight time, s, as for :meth:`params`.
+        bending : int
+            Bending modes, ``1 .. vehicle.elastic_modes``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(n_p,)`` for a scalar ``t``, ``(n_p, len(t))`` otherwise, rows in
+            ``Plant(modes, bending).param_names`` order.
+
+        Raises
+        ------
+        slosh.errors.InputError
+            If ``t`` is not as :meth:`params` wants, or ``bending`` is not an integer in that range
+            (a rigid vehicle has none).
+        """
+        v = self.vehicle
+        if not v.elastic_modes:
+            raise InputError(v.source, "bending", bending, "the vehicle has no bending data: it flies rigid")
+        bending = bounded_integer(v.source, "bending", bending, 1, v.elastic_modes)
+        p = self.params(t)
+        modes = bending_modes(v, t)
+        at = (lambda a: a[0]) if p.ndim == 1 else (lambda a: a)  # one time, or a row per time
+        values = dict(zip(self.param_names, p), S_e=np.zeros_like(p[0]), J_e=np.zeros_like(p[0]))
+        for j in range(1, bending + 1):
+            b = j - 1
+            values.update({f"M_b{j}": at(modes.modal_mass[b]), f"omega_b{j}": at(modes.omega[b]),
+                           f"zeta_b{j}": at(modes.zeta[b]), f"phi_g{j}": at(modes.shape_gimbal[b]),
+                           f"sigma_g{j}": at(modes.slope_gimbal[b]), f"sigma_gyro{j}": at(modes.slope_gyro[b])})
+            values.update({f"phi_s{i}_b{j}": at(modes.shape_slosh[b, i - 1]) for i in range(1, self.modes + 1)})
+        return Plant(self.modes, bending).params(**values)
 
     def flown_conditions(self):
         """The flight condition read from the flown state instead of the nominal trajectory.
