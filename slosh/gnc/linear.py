@@ -358,8 +358,8 @@ def linearize(vehicle, t, bending=0):
     tt = np.atleast_1d(t)
     modes = schedule.modes
     p_rigid = schedule.params(tt).reshape(len(schedule.param_names), tt.size)
-    plant = Plant(modes, bending)
     p = schedule.flexible_params(tt, bending) if bending else p_rigid
+    plant = Plant(modes, bending)
     u0 = schedule.axial_air_speed(tt)
     num, den = pitch_coefficients(p, u0, modes, bending)
     num_r, den_r = _numeric_coefficients(*(a[:2, :2] if a.ndim == 3 else a[:2]
