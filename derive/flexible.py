@@ -108,19 +108,46 @@ def ride_on_structure(slosh, bending):
 
 
 def kinetic(bending):
-    """``1/2 sum M_j eta_dot_j^2``: the structure's elastic kinetic energy in mean axes, J."""
+    """``1/2 sum M_j eta_dot_j^2``: the structure's elastic kinetic energy in mean axes.
+
+    Parameters
+    ----------
+    bending : sequence of BendingMode
+
+    Returns
+    -------
+    sympy.Expr
+        J; zero for no modes.
+    """
     return sum((sp.Rational(1, 2) * b.M_b * b.deta**2 for b in bending), sp.S.Zero)
 
 
 def potential(bending):
-    """``1/2 sum M_j omega_j^2 eta_j^2``: the strain energy, J."""
+    """``1/2 sum M_j omega_j^2 eta_j^2``: the strain energy.
+
+    Parameters
+    ----------
+    bending : sequence of BendingMode
+
+    Returns
+    -------
+    sympy.Expr
+        J; zero for no modes.
+    """
     return sum((sp.Rational(1, 2) * b.M_b * b.omega_b**2 * b.eta**2 for b in bending), sp.S.Zero)
 
 
 def dissipation(bending):
-    """``sum zeta_j omega_j M_j eta_dot_j^2``: structural damping as a Rayleigh function, W.
+    """``sum zeta_j omega_j M_j eta_dot_j^2``: structural damping as a Rayleigh function.
 
-    ``dD/d(eta_dot_j) = 2 zeta_j omega_j M_j eta_dot_j``.
+    Parameters
+    ----------
+    bending : sequence of BendingMode
+
+    Returns
+    -------
+    sympy.Expr
+        W (``dD/d(eta_dot_j) = 2 zeta_j omega_j M_j eta_dot_j``); zero for no modes.
     """
     return sum((b.zeta_b * b.omega_b * b.M_b * b.deta**2 for b in bending), sp.S.Zero)
 
