@@ -172,7 +172,7 @@ class EquationsEmitter(Emitter):
 
 def _bending_section():
     return [
-        "## Bending (`docs/bending.md`)",
+        "## The flexible structure (`docs/bending.md`)",
         "",
         "The structure deflects along body z by $w(x) = \\sum_j \\phi_j(x)\\,\\eta_j$ (pitch plane only). Its",
         "free-free modes carry no momentum, so the body axes are mean axes: $T$, $U$ and",
@@ -183,6 +183,7 @@ def _bending_section():
         "$\\delta_p + \\sum_j \\sigma_{gj} \\eta_j$; the engine's inertia reacts there with the force",
         "$S_e [0, -\\ddot\\delta_y, \\ddot\\delta_p]$ and the couple $J_e [0, \\ddot\\delta_p, \\ddot\\delta_y]$, on a",
         "section turned by $[0, -\\sum_j \\sigma_{gj} \\eta_j, 0]$. No aerodynamic load acts on the modes.",
+        "$Q_{\\eta_j}$ is the generalized force on $\\eta_j$.",
         "",
     ]
 
