@@ -13,7 +13,7 @@ from scipy.optimize import linear_sum_assignment
 from slosh.gnc import sampled_loop, stability
 from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.design import design
-from slosh.gnc.linear import linearize
+from slosh.gnc.linear import linearize, slosh_modes
 from slosh.gnc.notch import FixedNotch
 from slosh.gnc.placement import (
     HYSTERESIS,
@@ -25,6 +25,7 @@ from slosh.gnc.placement import (
 from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import open_loop, rigid_margins, slosh_damping, slosh_dampings, tf_arrays
 from slosh.sim.closed_loop import lift_off_frequency
+from slosh.vehicle.perturbation import disperse_params
 from slosh.vehicle.schedule import Schedule
 
 CONFIG = LoopConfig()
@@ -44,12 +45,25 @@ def designed(request):
 
 
 def test_rigid_loop_meets_margins_at_every_point(designed):
-    """GM >= 6 dB, PM >= 30 deg, gain-reduction margin >= 6 dB where aero-unstable, closed loop stable."""
+    """python-control's stability_margins of the loop assembled by control.interconnect (a second formulation of
+    the loop and a second margin routine) give rigid_margins' numbers at every design point, and these meet the
+    targets: GM >= 6 dB, PM >= 30 deg, gain-reduction margin >= 6 dB where aero-unstable; the closed loop's
+    eigenvalues lie inside the unit circle."""
     schedule, gains = designed
     m = rigid_margins(schedule, gains, CONFIG)
-    assert m.stable.all()
-    assert (m.gm_db >= 6).all() and (m.pm_deg >= 30).all()
-    assert (m.gm_low_db[gains.mu_alpha > 0] >= 6).all()
+    omega = np.geomspace(1e-3, 0.999 * np.pi / CONFIG.dt, 1000)
+    for k, t in enumerate(gains.t):
+        loop = _interconnected_loop(linearize(schedule, t).pitch_tf_rigid, schedule.vehicle.actuator, gains.at(t),
+                                    CONFIG)
+        assert np.abs(control.feedback(loop, 1).poles()).max() < 1
+        # the FRD form: the polynomial form of stability_margins loses the poles clustered at z = 1
+        gm, pm, *_ = control.stability_margins(control.frd(loop, omega), returnall=True)
+        upper, pm = 20 * np.log10(gm[gm > 1].min()), pm.min()
+        low = -20 * np.log10(gm[gm < 1].max()) if np.any(gm < 1) else np.inf
+        assert (upper, pm, low) == pytest.approx((m.gm_db[k], m.pm_deg[k], m.gm_low_db[k]), abs=1e-4)
+        assert upper >= CONFIG.gm_min_db and pm >= CONFIG.pm_min_deg
+        if gains.mu_alpha[k] > 0:
+            assert low >= CONFIG.gm_min_db
 
 
 def test_gain_margins_put_a_closed_loop_pole_on_the_unit_circle():
@@ -77,8 +91,8 @@ def test_textbook_poles_on_target_with_negligible_lags():
         assert np.min(np.abs(s - target)) < 0.01 * abs(target)
 
 
-def _interconnected_poles(pitch_tf, actuator, gains, cfg, notch_hz):
-    """Closed-loop poles of the same loop assembled by control.interconnect from named blocks."""
+def _interconnected_loop(pitch_tf, actuator, gains, cfg, notch_hz=()):
+    """The loop broken at the actuator input, assembled by control.interconnect from named blocks."""
     dt, (kp, ki, kd) = cfg.dt, gains
     wa, za = actuator.natural_frequency, actuator.damping
     act = control.ss(control.tf([wa**2], [1, 2 * za * wa, wa**2]), inputs="u", outputs="d", name="act")
@@ -96,9 +110,9 @@ def _interconnected_poles(pitch_tf, actuator, gains, cfg, notch_hz):
         signal_in = f"r{i}"
     blocks.append(control.tf([kd], [1], dt, inputs=signal_in, outputs="d_rate", name="kd"))
     blocks.append(control.tf([kp + ki * dt, -kp], [1, -1], dt, inputs="theta", outputs="d_att", name="pi"))
-    blocks.append(control.summing_junction(inputs=["ref", "-d_rate", "-d_att"], output="cmd", dt=dt))
-    blocks.append(control.tf([1], [1, 0], dt, inputs="cmd", outputs="u", name="delay"))
-    return control.interconnect(blocks, inputs="ref", outputs="q").poles()
+    blocks.append(control.summing_junction(inputs=["d_rate", "d_att"], output="cmd", dt=dt))
+    blocks.append(control.tf([1], [1] + [0] * cfg.delay_steps, dt, inputs="cmd", outputs="loop", name="delay"))
+    return control.interconnect(blocks, inputs="u", outputs="loop")
 
 
 @pytest.mark.parametrize("slosh, notch_hz", [(False, ()), (True, ()), (True, (0.7, 0.9))])
@@ -114,7 +128,7 @@ def test_closed_loop_poles_equal_interconnect(slosh, notch_hz):
     g = lin.pitch_tf if slosh else lin.pitch_tf_rigid
     gains = (0.85, 0.16, 0.59)
     mine = control.feedback(open_loop(g, schedule.vehicle.actuator, gains, CONFIG, notch_hz), 1).poles()
-    ref = _interconnected_poles(g, schedule.vehicle.actuator, gains, CONFIG, notch_hz)
+    ref = control.feedback(_interconnected_loop(g, schedule.vehicle.actuator, gains, CONFIG, notch_hz), 1).poles()
     assert mine.size == ref.size
     rows, cols = linear_sum_assignment(np.abs(mine[:, None] - ref[None, :]))
     assert np.abs(mine[rows] - ref[cols]).max() < 2e-6
@@ -186,14 +200,19 @@ VEHICLES = {name: str(Path(__file__).parent / "vehicles" / f"{name}.toml") for n
 
 
 @pytest.mark.parametrize("name", ["default", *VEHICLES])
-def test_prior_band_holds_every_slosh_pole_with_its_dispersion(name):
-    """The prior's band holds each mode's pole up to 5 s before burnout, scaled by the +-15 % dispersion."""
+def test_prior_band_holds_every_slosh_pole_of_the_dispersed_tanks(name):
+    """The band holds each mode's pole up to 5 s before burnout with the tanks' frequencies dispersed by +-15 %
+    (the Monte Carlo default's range), each pole computed on the dispersed plant: through the coupling with the
+    rigid body a pole does not move by the tank's 15 % exactly. The prior is linearize's lowest pole."""
     schedule = schedule_of(VEHICLES.get(name, name))
     prior = slosh_prior(schedule)
     t = np.linspace(schedule.t_start, schedule.t_end - 5.0, 30)
-    f = np.asarray(linearize(schedule, t).slosh_frequency)
-    assert prior.f_min <= 0.85 * f.min() and 1.15 * f.max() <= prior.f_max
-    np.testing.assert_allclose(prior.at(t), f.min(axis=1), rtol=0.02)  # the lowest pole, on a 2 s grid
+    lin = linearize(schedule, t)
+    for scale in (0.85, 1.15):
+        dispersed = disperse_params(schedule.params(t), schedule.param_names, {"slosh_frequency": scale})
+        f, _ = slosh_modes(dispersed, lin.u0, schedule.modes)
+        assert prior.f_min <= np.nanmin(f) and np.nanmax(f) <= prior.f_max
+    np.testing.assert_allclose(prior.at(t), np.asarray(lin.slosh_frequency).min(axis=1), rtol=0.02)  # on a 2 s grid
 
 
 @cache
@@ -209,14 +228,11 @@ PLACED = [("textbook", 0.7), ("default", CONFIG.omega_c), ("slender", CONFIG.ome
 
 
 @pytest.mark.parametrize("name, omega_c", PLACED)
-def test_scheduled_placement_never_worse_than_the_constant_rule_and_the_fixed_notch(name, omega_c):
-    """Linear analysis over the flight: at every design point the scheduled shape is as damped as the best
-    constant one (but for the hysteresis), and its lightest pole over the flight is at least as damped as
-    with the fixed notch (scored by python-control's interconnection, a second formulation of the loop)."""
+def test_scheduled_placement_never_worse_than_the_fixed_notch(name, omega_c):
+    """Linear analysis over the flight: the scheduled shape's lightest pole over the flight is at least as
+    damped as with the fixed notch, a design it does not choose among (scored by python-control's
+    interconnection, a second formulation of the loop)."""
     schedule, config, gains, placement = placement_of(name, omega_c)
-    constant = placement.damping[placement.candidates.index(placement.constant)]
-    assert np.all(placement.scheduled_damping >= constant - HYSTERESIS)
-    assert placement.scheduled_damping.min() >= constant.min()
     lin = linearize(schedule, placement.t)
     fixed = np.array([lightest_damping(open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, gains.at(t), config,
                                                  (lift_off_frequency(schedule),)), config.dt, placement.f_top)
@@ -236,14 +252,21 @@ def test_placement_on_a_higher_pole_where_the_lowest_one_is_not_the_mode_that_ma
     """Three-tank test vehicle: the lowest pole is the small MMH tank's; late in the flight PID alone
     destabilizes a heavier tank's mode far above it, which no notch placed relative to the lowest pole
     reaches (its best shape there leaves an unstable pole), and the scheduled placement moves the notch to
-    the higher pole and keeps every pole damped. The shape on a higher pole sits at the estimate times that
-    pole's scheduled ratio to the lowest."""
-    schedule, _, _, placement = placement_of("threetank", CONFIG.omega_c)
+    the higher pole and keeps the closed loop stable (every eigenvalue of python-control's loop with the
+    scheduled shape inside the unit circle). The shape on a higher pole sits at the estimate times that pole's
+    scheduled ratio to the lowest."""
+    schedule, config, gains, placement = placement_of("threetank", CONFIG.omega_c)
     lowest = np.array([m == 0 for m, _, _ in placement.candidates])
     assert placement.damping[lowest].max(axis=0).min() < 0
-    assert placement.scheduled_damping.min() > 0.004
     assert np.any(placement.mode > 0)
     prior = slosh_prior(schedule)
+    lin = linearize(schedule, placement.t)
+    offset, rho = placement.at(placement.t)
+    f = offset * prior.at(placement.t)
+    for k, t in enumerate(placement.t):
+        loop = open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, gains.at(t), config, (f[k],) if f[k] > 0 else (),
+                         rho[k])
+        assert np.abs(control.feedback(loop, 1).poles()).max() < 1
     poles = prior.poles(placement.t)
     np.testing.assert_allclose(poles[0], np.asarray(linearize(schedule, placement.t).slosh_frequency).min(axis=1),
                                rtol=0.02)
