@@ -184,15 +184,54 @@ def test_vectorized_linearize_equals_scalar_calls(default):
     assert many.slosh_frequency.shape == (3, default.modes)
 
 
-def test_default_slosh_modes_stay_lightly_damped_near_the_tank_frequencies(default):
+def spring_mass_poles(v, u0, modes):
+    """Slosh poles of a rigid body carrying ``modes`` spring masses, with normal force and drag, written by hand.
+
+    The equations of :func:`coupled_slosh_frequency` with one slosh row per tank
+    and the rigid body's aerodynamic terms of :func:`rigid_closed_form`: with
+    ``a = w' - u0 q``, ``M [a, q', e''] = [Z_w w, M_w w - sum m_s a_x e, -m_s (2 zeta omega e' + omega^2 e)]``,
+    ``M`` the symmetric mass matrix of the translation, rotation and slosh
+    coordinates, and ``a_x = (T - qbar S C_A) / (m + sum m_s)``.
+    """
+    m_s, x_s, omega, zeta = (np.array([v[f"{k}{i}"] for i in range(1, modes + 1)])
+                             for k in ("m_s", "x_s", "omega_z", "zeta_z"))
+    qbar_s = 0.5 * v["rho"] * u0**2 * v["S_ref"]
+    Z_w = -0.5 * v["rho"] * u0 * v["S_ref"] * v["C_N_alpha"]
+    a_x = (v["T"] - qbar_s * v["C_A"]) / (v["m"] + m_s.sum())
+    n = modes
+    M = np.zeros((n + 2, n + 2))
+    M[0, 0], M[1, 1] = v["m"] + m_s.sum(), v["I_yy"] + (m_s * x_s**2).sum()
+    M[0, 1] = M[1, 0] = -(m_s * x_s).sum()
+    M[0, 2:] = M[2:, 0] = m_s
+    M[1, 2:] = M[2:, 1] = -m_s * x_s
+    M[2:, 2:] = np.diag(m_s)
+    force = np.zeros((n + 2, 2 * n + 2))  # on the states [w, q, e, e']
+    force[0, 0], force[1, 0] = Z_w, -Z_w * v["x_cp"]
+    force[1, 2:n + 2] = -m_s * a_x
+    force[2:, 2:n + 2], force[2:, n + 2:] = -np.diag(m_s * omega**2), -np.diag(2 * m_s * zeta * omega)
+    acc = np.linalg.solve(M, force)
+    A = np.zeros((2 * n + 2, 2 * n + 2))
+    A[:2], A[2:n + 2, n + 2:], A[n + 2:] = acc[:2], np.eye(n), acc[2:]
+    A[0, 1] += u0  # w' = a + u0 q
+    lam = np.linalg.eigvals(A)
+    return lam[lam.imag > 0.1]
+
+
+def test_default_slosh_poles_equal_the_hand_written_spring_mass_model(default):
+    """Along the default flight linearize's slosh poles are those of the two-tank spring-mass model written out by
+    hand (spring_mass_poles); with the slosh masses vanishing (the case without the coupling) they are the bare
+    tanks' own frequency and damping."""
     times = np.linspace(5, 140, 10)
     lin = linearize(default, times)
-    p = default.params(times)
-    tank = np.array([p[default.param_names.index(f"omega_z{i}")] for i in (1, 2)]).T / (2 * np.pi)
-    # the coupled slosh pole lies above the tank frequency (by 1.6 % to 16 % on this flight)
-    assert np.all((lin.slosh_frequency / tank - 1 > 0.01) & (lin.slosh_frequency / tank - 1 < 0.2))
-    # and the tanks' damping 0.005 rises a little by the coupling (0.0051 to 0.0061)
-    assert np.all((lin.slosh_damping > 0.005) & (lin.slosh_damping < 0.0065))
+    for k, t in enumerate(times):
+        values = dict(zip(default.param_names, default.params(t)))
+        poles = lin.poles[k][lin.poles[k].imag > 0.1]
+        assert mismatch(poles, spring_mass_poles(values, lin.u0[k], default.modes)) <= 1e-10 * np.abs(poles).max()  # 4e-15
+        light = values | {f"m_s{i}": 1e-9 * values[f"m_s{i}"] for i in (1, 2)}
+        omega, zeta = (np.array([values[f"{key}{i}"] for i in (1, 2)]) for key in ("omega_z", "zeta_z"))
+        bare = omega * (-zeta + 1j * np.sqrt(1 - zeta**2))
+        poles = pitch_tf(light, lin.u0[k], default.modes).poles()
+        assert mismatch(poles[poles.imag > 0.1], bare) <= 1e-6 * omega.max()  # measured: 1.4e-10
 
 
 def test_full_state_space_is_the_plant_jacobian_at_the_nominal_flight(default):
