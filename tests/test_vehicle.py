@@ -1,6 +1,7 @@
 """Vehicle loader: shipped vehicles, malformed files and a fuzz of the validation."""
 
-import math
+import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,31 +14,43 @@ from slosh.vehicle.definition import VEHICLE_DIR, Vehicle, load, loads
 DEFAULT = (VEHICLE_DIR / "default.toml").read_text()
 TEXTBOOK = (VEHICLE_DIR / "textbook.toml").read_text()
 SOURCE = "vehicles/x.toml"
+TEST_VEHICLES = Path(__file__).parent / "vehicles"
 
 
-def test_default_vehicle_matches_its_specification():
-    v = load("default")
-    assert v.form == "physical" and v.diameter == 3.0
-    assert [(i.mass, i.x_cg) for i in v.structure] == [(22000.0, 33.0), (8000.0, 10.0)]
-    lox, rp1 = v.tanks
-    assert (lox.bottom, lox.length, lox.mass, lox.density) == (15.0, 8.5, 63000.0, 1141.0)
-    assert (rp1.bottom, rp1.length, rp1.mass, rp1.density) == (4.0, 5.0, 27000.0, 820.0)
-    assert lox.mass / rp1.mass == pytest.approx(2.33, abs=0.005)  # mixture ratio
-    assert v.burn_time == pytest.approx(150.0)
-    assert v.engine.thrust == 1.8e6 and v.engine.gimbal_station == 0.5
-    assert v.actuator.gimbal_limit == pytest.approx(math.radians(6))
-    assert v.actuator.rate_limit == pytest.approx(math.radians(20))
-    assert all(t.damping == 0.005 and t.modes == 1 for t in v.tanks)
+def _si(key, value):
+    """A file's key and value as the loaded vehicle holds them: ``_deg`` and ``_deg_s`` keys lose the suffix, in rad."""
+    for suffix in ("_deg_s", "_deg"):
+        if key.endswith(suffix):
+            return key.removesuffix(suffix), np.radians(value)
+    return key, value
 
 
-def test_textbook_vehicle_matches_its_specification():
-    v = load("textbook")
-    tab = v.lumped
-    assert v.form == "lumped" and v.aero is None
-    for key, value in dict(m=15000, I_xx=1e4, I_yy=9e5, I_zz=9e5, T=9e5, x_g=-6).items():
-        assert np.all(getattr(tab, key) == value)
-    (mode,) = tab.modes
-    assert (mode.m_s[0], mode.x_s[0], mode.omega[0], mode.zeta[0]) == (1000, 3, 2, 0.005)
+def _assert_loaded(table, loaded, where):
+    """Every key of a TOML table is the loaded object's attribute of that name, tables and arrays of them too."""
+    for key, value in table.items():
+        name, value = _si(key, value)
+        got = getattr(loaded, name)
+        if isinstance(value, dict):
+            _assert_loaded(value, got, f"{where}.{key}")
+        elif isinstance(value, list) and value and isinstance(value[0], dict):
+            assert len(got) == len(value), f"{where}.{key}"
+            for i, (item, one) in enumerate(zip(value, got)):
+                _assert_loaded(item, one, f"{where}.{key}[{i}]")
+        elif isinstance(value, str):
+            assert got == value, f"{where}.{key}"
+        else:
+            np.testing.assert_array_equal(got, value, err_msg=f"{where}.{key}")
+
+
+@pytest.mark.parametrize("path", sorted(VEHICLE_DIR.glob("*.toml")) + sorted(TEST_VEHICLES.glob("*.toml")),
+                         ids=lambda path: path.stem)
+def test_every_value_of_a_vehicle_file_is_loaded_in_si_units(path):
+    """Against the standard library's parse of the file: each key, under its own name (the [vehicle] table's on
+    the vehicle itself), degrees in radians; nothing dropped, renamed or rescaled on the way."""
+    raw = tomllib.loads(path.read_text())
+    v = load(path)
+    _assert_loaded(raw.pop("vehicle", {}), v, "vehicle")
+    _assert_loaded(raw, v, path.name)
 
 
 def test_name_and_path_give_the_same_vehicle():
