@@ -15,7 +15,6 @@ from slosh.gnc.notch import (
     NotchBank,
     gate_open,
     initial_state,
-    notch_frequencies,
     notch_function,
     notch_settings,
     notch_update,
@@ -151,88 +150,21 @@ def test_zero_input_does_not_move_estimate(decimate):
     assert np.all(np.isfinite(f.state)) and f.rejected == 0
 
 
-def test_without_excitation_the_estimate_relaxes_to_the_prior():
-    """Tone for 20 s, then noise alone: tracked within 3 %, then back at the prior, not drifting.
-
-    The gate closes once the band holds no tone above the noise, and the
-    estimate relaxes toward the prior (here ``f_init``) with ``relax_time``.
-    """
-    t, u = noisy_tone(0.8, 80.0, seed=5)
-    rng = np.random.default_rng(6)
-    u[t >= 20] = 0.2236 * rng.standard_normal(np.count_nonzero(t >= 20))
-    f = AdaptiveNotch(DT, 0.7, f_min=0.3, f_max=2.0, prefilter_order=4, snr_min=3.0, relax_time=5.0)
-    freq = track(f, u)[1]
-    assert np.abs(freq[(t >= 10) & (t < 20)] / 0.8 - 1).max() < 0.03
-    assert np.abs(freq[t >= 60] / 0.7 - 1).max() < 0.03
-
-
-@pytest.mark.parametrize("decimate", [1, 2])
-def test_a_held_estimate_moves_with_a_moving_prior(decimate):
-    """No input (the gate closed): a prior falling from 1.0 to 0.4 Hz over 30 s, as a draining tank's
-    mode does before burnout. The held estimate stays on it; a first-order lag of ``relax_time`` alone
-    would trail it by rate x relax_time (closed form r tau (1 - exp(-t / tau)): 0.06 Hz here)."""
-    settings = notch_settings(DT, f_min=0.3, f_max=2.0, snr_min=3.0, relax_time=3.0, decimate=decimate)
-    t = np.arange(0, 40, DT)
-    prior = np.clip(1.0 - 0.02 * t, 0.4, None)
-    state = initial_state(settings, 1.0)
-    est = np.empty(t.size)
-    for k, f_p in enumerate(prior):
-        state, _ = notch_update(state, 0.0, 0.0, settings, f_prior=f_p)
-        est[k] = notch_frequencies(state, settings)[0]
-    lag = 0.02 * 3.0 * (1 - np.exp(-t[t < 30] / 3.0))
-    assert np.abs(est - prior).max() < 0.01 * lag.max()
-    # relaxation still pulls an estimate off the prior back to it
-    state = initial_state(settings, 1.5, f_prior=1.0)
-    for _ in range(int(15 / DT)):
-        state, _ = notch_update(state, 0.0, 0.0, settings, f_prior=1.0)
-    assert notch_frequencies(state, settings)[0] == pytest.approx(1.0, rel=0.01)
-
-
-def test_prior_range_keeps_the_estimate_near_the_prior():
-    """A tone 15 % above a 0.8 Hz prior: without a range the estimate goes to the tone; with
-    prior_range 0.1 it stops at 1.1 times the prior (the range the closed loop's placement is verified
-    for), and a tone inside the range is still tracked."""
-    t, far = noisy_tone(0.92, 40.0, seed=8)
-    _, near = noisy_tone(0.84, 40.0, seed=9)
-    common = dict(f_min=0.3, f_max=2.0, snr_min=3.0, relax_time=3.0, prefilter_order=4)
-    free = AdaptiveNotch(DT, 0.8, **common)
-    held = AdaptiveNotch(DT, 0.8, prior_range=0.1, **common)
-    inside = AdaptiveNotch(DT, 0.8, prior_range=0.1, **common)
-    late = t >= 20
-    assert np.abs(track(free, far)[1][late] / 0.92 - 1).max() < 0.03
-    assert np.abs(track(held, far)[1][late] / 0.88 - 1).max() < 1e-9
-    assert np.abs(track(inside, near)[1][late] / 0.84 - 1).max() < 0.03
-    with pytest.raises(InputError, match="notch.prior_range = 0.1: needs relax_time"):
-        notch_settings(DT, prior_range=0.1)
-
-
-def test_gate_open_share_moves_with_the_tone():
-    """gate_open reads the update's own test from the state: on white noise alone the gate is open almost
-    never (its threshold is set above noise), with a 0.8 Hz tone 10 dB above the noise almost always once
-    the powers have filled."""
-    rng = np.random.default_rng(3)
-    t, tone = noisy_tone(0.8, 40.0, seed=4)
-    shares = []
-    for u in (rng.standard_normal(t.size), tone):
-        f = AdaptiveNotch(DT, 0.7, f_min=0.3, f_max=2.0, prefilter_order=4, snr_min=3.0, relax_time=5.0)
-        states = np.empty((f.state.size, t.size))
-        for i, ui in enumerate(u):
-            f.step(ui, 0.0)
-            states[:, i] = f.state
-        shares.append(np.mean(gate_open(states[:, t >= 10], f.settings)))
-    assert shares[0] < 0.01 and shares[1] > 0.9
-    assert gate_open(initial_state(f.settings, 0.7), f.settings) == np.False_  # nothing measured yet
-
-
-def test_noise_alone_keeps_the_gate_closed():
-    """White noise alone from the start: with the gate the estimate stays within 3 % of the prior;
-    without it (the paper's) it wanders across the band."""
-    rng = np.random.default_rng(11)
-    u = rng.standard_normal(6000)
-    gated = track(AdaptiveNotch(DT, 0.7, f_min=0.3, f_max=2.0, prefilter_order=4, snr_min=3.0, relax_time=5.0), u)[1]
-    plain = track(AdaptiveNotch(DT, 0.7, f_min=0.3, f_max=2.0, prefilter_order=4), u)[1]
-    assert np.abs(gated / 0.7 - 1).max() < 0.03
-    assert np.abs(plain / 0.7 - 1).max() > 0.1
+@pytest.mark.parametrize("decimate", ESTIMATORS)
+def test_the_estimate_holds_until_the_notch_sees_a_signal(decimate):
+    """Zeros for 2 s, then a 0.8 Hz tone: gate_open (d > 0) is False and the estimate exactly f_init while the
+    input is zero, and the estimator adapts from the tone's first samples on."""
+    t = np.arange(0, 6, DT)
+    u = np.where(t >= 2, np.sin(2 * np.pi * 0.8 * (t - 2)), 0.0)
+    f = AdaptiveNotch(DT, 0.6, decimate=decimate)
+    states, freq = np.empty((f.state.size, t.size)), np.empty(t.size)
+    for i, ui in enumerate(u):
+        f.step(ui, 0.0)
+        states[:, i], freq[i] = f.state, f.frequency
+    quiet = t < 2
+    assert not gate_open(states[:, quiet], f.settings).any() and np.all(freq[quiet] == freq[0])
+    assert freq[0] == pytest.approx(0.6, rel=1e-12)
+    assert gate_open(states[:, t >= 2.1], f.settings).all() and abs(freq[-1] / 0.8 - 1) < 0.05
 
 
 @pytest.mark.parametrize("decimate", ESTIMATORS)
@@ -275,7 +207,8 @@ def test_nan_burst_is_rejected(decimate):
     for i in np.flatnonzero(burst):
         assert f.step(u[i], y_m[i]) == y_before
         assert f.last_rejected
-    np.testing.assert_array_equal(np.delete(f.state, [8, 9]), np.delete(before, [8, 9]))
+    counters = [state_names(f.settings).index(k) for k in ("rejected", "last_rejected")]
+    np.testing.assert_array_equal(np.delete(f.state, counters), np.delete(before, counters))
     assert f.rejected == np.count_nonzero(burst)
     rest = track(f, u[~burst & (t >= 16)], y_m[~burst & (t >= 16)])
     assert f.rejected == np.count_nonzero(burst) + 1
@@ -286,8 +219,7 @@ def test_nan_burst_is_rejected(decimate):
 @pytest.mark.parametrize("decimate", [1, 2, 10])
 def test_casadi_update_equals_numpy(decimate):
     """casadi.SX and numpy give the same states and outputs to 1e-12, NaN included."""
-    s = notch_settings(DT, decimate=decimate, snr_min=1.0 if decimate > 1 else 0.0,
-                       relax_time=3.0 if decimate > 1 else None, offset=0.8 if decimate > 1 else 1.0)
+    s = notch_settings(DT, decimate=decimate)
     fun = notch_function(s)
     rng = np.random.default_rng(8)
     u = np.sin(2 * np.pi * 0.9 * DT * np.arange(1500)) + 0.5 * rng.standard_normal(1500)
@@ -297,32 +229,12 @@ def test_casadi_update_equals_numpy(decimate):
     x_np = x_ca = initial_state(s, 0.5)
     for ui, mi in zip(u, y_m):
         with np.errstate(invalid="ignore"):
-            x_np, y_np = notch_update(x_np, ui, mi, s, f_prior=0.6)
-        x_ca, y_ca = fun(x_ca, ui, mi, 0.6)
+            x_np, y_np = notch_update(x_np, ui, mi, s)
+        x_ca, y_ca = fun(x_ca, ui, mi)
         x_ca = np.asarray(x_ca).ravel()
         np.testing.assert_allclose(x_ca, x_np, rtol=1e-12, atol=1e-12)
         assert float(y_ca) == pytest.approx(float(y_np), rel=1e-12, abs=1e-12)
     assert x_np[state_names(s).index("rejected")] == 21
-
-
-def test_a_scheduled_shape_is_the_constant_one_and_offset_0_passes_the_input():
-    """A per-sample ``shape`` equal to the settings' offset and width gives the same states; offset 0
-    passes the input through while the notch keeps running on the estimate (as with offset 1)."""
-    common = dict(decimate=2, snr_min=1.0, relax_time=3.0)
-    constant = notch_settings(DT, offset=0.8, notch_rho=0.95, **common)
-    base = notch_settings(DT, **common)
-    rng = np.random.default_rng(3)
-    u = np.sin(2 * np.pi * 0.9 * DT * np.arange(1000)) + 0.3 * rng.standard_normal(1000)
-    x_c, x_s, x_0, x_1 = (initial_state(s, 0.8) for s in (constant, constant, base, base))
-    for ui in u:
-        x_c, y_c = notch_update(x_c, ui, 0.0, constant, f_prior=0.8)
-        x_s, y_s = notch_update(x_s, ui, 0.0, base, f_prior=0.8, shape=(0.8, 0.95))
-        x_0, y_0 = notch_update(x_0, ui, 0.0, base, f_prior=0.8, shape=(0.0, 0.98))
-        x_1, _ = notch_update(x_1, ui, 0.0, base, f_prior=0.8, shape=(1.0, 0.98))
-        np.testing.assert_array_equal(x_s, x_c)
-        assert y_s == y_c and y_0 == ui
-        np.testing.assert_array_equal(x_0[:3], x_1[:3])
-    assert abs(x_0[2]) < 1 and y_c != u[-1]
 
 
 def test_bank_notches_two_modes():
@@ -345,11 +257,9 @@ def test_bank_notches_two_modes():
 @pytest.mark.parametrize("bad, field", [
     (dict(rho=1.0), "notch.rho"), (dict(lam=0.0), "notch.lam"), (dict(f_min=0.0), "notch.f_min"),
     (dict(f_max=25.0), "notch.f_max"),  # above 0.4 x 50 Hz, the decimated rate
-    (dict(decimate=1, f_max=50.0), "notch.f_max"), (dict(prefilter_order=0), "notch.prefilter_order"),
-    (dict(decimate=0), "notch.decimate"), (dict(decimate=2.5), "notch.decimate"),
-    (dict(snr_min=-1.0), "notch.snr_min"), (dict(relax_time=0.0), "notch.relax_time"),
-    (dict(offset=2.0), "notch.offset"), (dict(decimate=1, offset=0.8), "notch.offset"),
-    (dict(input_limit=float("inf")), "notch.input_limit"), (dict(rho=True), "notch.rho")])
+    (dict(decimate=1, f_max=50.0), "notch.f_max"), (dict(decimate=0), "notch.decimate"),
+    (dict(decimate=2.5), "notch.decimate"), (dict(rho=0.5, decimate=10), "notch.rho"),
+    (dict(f_min=float("nan")), "notch.f_min"), (dict(rho=True), "notch.rho")])
 def test_settings_are_validated_with_one_line_naming_the_field(bad, field):
     """Unstable, aliasing or mistyped choices raise InputError ``SOURCE: FIELD = VALUE: RULE``."""
     with pytest.raises(InputError) as err:
@@ -360,8 +270,8 @@ def test_settings_are_validated_with_one_line_naming_the_field(bad, field):
 
 
 def test_numpy_integers_are_accepted_where_ints_are():
-    s = notch_settings(DT, decimate=np.int64(2), prefilter_order=np.int32(3))
-    assert s.decimate == 2 and len(s.sos) == 3
+    s = notch_settings(DT, decimate=np.int64(2))
+    assert s.decimate == 2 and s.lam_est == pytest.approx(s.lam**2, rel=1e-15)
 
 
 def test_f_init_outside_the_band_and_fixed_above_nyquist_are_refused():
