@@ -21,6 +21,7 @@ from scipy.optimize import brentq
 from threadpoolctl import ThreadpoolController
 
 from slosh.gnc.autopilot import second_order_lowpass
+from slosh.gnc.notch import RHO
 
 __all__ = ["plant_matrices", "loop_matrices", "closed_loop_matrix", "frequency_response", "margins", "OMEGA_POINTS"]
 
@@ -101,7 +102,7 @@ def plant_matrices(num, den, actuator, dt):
     return Z[:, :n + 1, :n + 1], Z[:, :n + 1, n + 1:], Cd, np.zeros((T, 2, 1))
 
 
-def loop_matrices(num, den, actuator, gains, config, notch_hz=None, rho=0.98, plant=None):
+def loop_matrices(num, den, actuator, gains, config, notch_hz=None, rho=RHO, plant=None):
     """``L(z)`` broken at the actuator input, for many flight times at once.
 
     Parameters

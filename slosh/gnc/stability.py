@@ -25,7 +25,7 @@ from scipy.optimize import linear_sum_assignment
 from slosh.gnc import sampled_loop
 from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.linear import linearize
-from slosh.gnc.notch import FixedNotch
+from slosh.gnc.notch import RHO, FixedNotch
 
 __all__ = ["plant_zoh", "open_loop", "tf_arrays", "Margins", "rigid_margins", "SloshDamping", "slosh_damping", "slosh_dampings"]
 
@@ -71,7 +71,7 @@ def _notch_frequencies(notch, slosh_hz, k):
     return tuple(np.atleast_1d(np.asarray(notch, float)))
 
 
-def open_loop(pitch_tf, actuator, gains, config=LoopConfig(), notch_hz=(), rho=0.98):
+def open_loop(pitch_tf, actuator, gains, config=LoopConfig(), notch_hz=(), rho=RHO):
     """The sampled loop broken at the actuator input, ``L(z)``, as a state space.
 
     Parameters
@@ -278,7 +278,7 @@ def _used_notches(notch, band, f_all):
             for k in range(f_all.shape[0])]
 
 
-def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, rho=0.98, band=None):
+def slosh_damping(schedule, gains, config=LoopConfig(), times=None, notch=None, rho=RHO, band=None):
     """Closed-loop damping and frequency of each slosh mode under the PID (and notch).
 
     Parameters
@@ -342,7 +342,7 @@ def slosh_dampings(schedule, gains, analyses, config=LoopConfig(), times=None):
     f_all, z_all = np.asarray(lin.slosh_frequency), np.asarray(lin.slosh_damping)
     lam = 2 * np.pi * f_all * (-z_all + 1j * np.sqrt(1 - z_all**2))
     used = {name: _used_notches(a.get("notch"), a.get("band"), f_all) for name, a in analyses.items()}
-    widths = {name: np.broadcast_to(np.asarray(a.get("rho", 0.98), float), times.shape)
+    widths = {name: np.broadcast_to(np.asarray(a.get("rho", RHO), float), times.shape)
               for name, a in analyses.items()}
     # each analysis's loop at each point: (point, notches, width); without a notch the width does not matter,
     # so an analysis with no notch at a point (PID alone, a notch not yet switched on) shares PID alone's poles
@@ -363,7 +363,7 @@ def slosh_dampings(schedule, gains, analyses, config=LoopConfig(), times=None):
             sel = np.array([row[key[0]] for key in keys])
             ks = ks_tf[sel]
             notch_hz = np.array([key[1] for key in keys], float).reshape(ks.size, count) if count else None
-            rho = np.array([key[2] for key in keys]) if count else 0.98
+            rho = np.array([key[2] for key in keys]) if count else RHO
             loop = sampled_loop.loop_matrices(num_tf[sel], den_tf[sel], actuator, gains.at(times[ks]), config,
                                               notch_hz, rho, plant=tuple(m[sel] for m in plant))
             shapes.setdefault(loop[0].shape[1:], []).append((keys, ks, loop))

@@ -44,7 +44,7 @@ MAX_STEPS = 1_000_000
 #: (docs/reliability.md).
 MAX_NAV_NOISE_DEG = 1.0
 
-#: Largest ``[notch] offset`` (applied notch frequency over the estimate), as the notch settings allow.
+#: Largest ``[notch] offset`` (applied notch frequency over the estimate), the placement's largest candidate.
 MAX_OFFSET = 1.5
 
 
@@ -61,9 +61,10 @@ class NotchOptions:
     ----------
     rho : float
         Notch width parameter (every notch; the placed cases' where no placement
-        is designed).
+        is designed); ``None`` gives the notch's default :data:`slosh.gnc.notch.RHO`.
     lam : float
-        Forgetting factor of the ``paper`` estimator.
+        Forgetting factor of the ``paper`` estimator; ``None`` gives
+        :data:`slosh.gnc.notch.LAM`.
     f_min, f_max, f_init : float or None
         Band and initial estimate of the ``paper`` estimator, Hz.
     offset : float or None
@@ -73,13 +74,20 @@ class NotchOptions:
         The fixed notch's frequency, Hz.
     """
 
-    rho: float = 0.98
-    lam: float = 0.995
+    rho: float | None = None
+    lam: float | None = None
     f_min: float | None = None
     f_max: float | None = None
     offset: float | None = None
     f_init: float | None = None
     fixed: float | None = None
+
+    def __post_init__(self):
+        # the defaults live with the notch; imported here, not at the command line's start-up
+        from slosh.gnc.notch import LAM, RHO
+
+        object.__setattr__(self, "rho", RHO if self.rho is None else self.rho)
+        object.__setattr__(self, "lam", LAM if self.lam is None else self.lam)
 
 
 #: ``[truth]`` keys: name -> (low, high, why). Each also exists per mode (``slosh_frequency2``).
