@@ -16,6 +16,8 @@ The linear loop is the one :mod:`slosh.gnc.autopilot` implements (``docs/autopil
 broken at the actuator input; the closed loop is ``L / (1 + L)``.
 """
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import control
@@ -482,8 +484,8 @@ def line_ratio(schedule, gains, config, prior, notch, times, scales=LINE_SCALES)
     times = np.asarray(times, float)
     offset, width = notch
     f_prior = prior.at(times)
-    ratio = []
-    for s in scales:
+
+    def at_scale(s):
         d = slosh_dampings(schedule.perturbed({"slosh_frequency": s}), gains,
                            {"line": {"notch": [(o * s * f,) for o, f in zip(offset, f_prior)], "rho": width}},
                            config, times)["line"]
@@ -491,5 +493,9 @@ def line_ratio(schedule, gains, config, prior, notch, times, scales=LINE_SCALES)
         # a line rings at its pole's damped frequency
         line = d.frequency * np.sqrt(1 - np.clip(d.damping, -1, 1) ** 2)
         r = np.take_along_axis(line / d.open_loop_frequency, order, axis=1)
-        ratio.append(np.where(np.isfinite(r), r, 1.0).T)
+        return np.where(np.isfinite(r), r, 1.0).T
+
+    # the scales are independent, and the eigenvalue calls release the GIL
+    with ThreadPoolExecutor(max_workers=min(len(scales), os.cpu_count() or 1)) as pool:
+        ratio = list(pool.map(at_scale, scales))
     return LineRatio(t=times, scales=np.asarray(scales, float), ratio=np.stack(ratio, axis=1))

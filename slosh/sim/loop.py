@@ -453,8 +453,9 @@ def make_loop(case, schedule, scenario, config, gains=None, placement=None):
                 conditions=schedule.flown_conditions() if scenario.flight_conditions == "flown" else None,
                 placement=shape, prior=prior, crossover=crossover, offset=1.0 if opts.offset is None else opts.offset)
     if case == "adaptive":
-        loop = dataclasses.replace(loop, lines=line_ratio(schedule, gains, config, prior, loop.notch_shape(gains.t),
-                                                          gains.t))
+        # every other design point, about 10 s apart: the ratio changes by at most 1-2 % over 30 s
+        t = np.append(gains.t[:-1:2], gains.t[-1])
+        loop = dataclasses.replace(loop, lines=line_ratio(schedule, gains, config, prior, loop.notch_shape(t), t))
     return loop
 
 
