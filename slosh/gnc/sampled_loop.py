@@ -54,6 +54,15 @@ def _biquad(b, a):
     return A, B, C, b[:, 0].reshape(T, 1, 1)
 
 
+def _sections(sections):
+    """State spaces of ``(T, k, 5)`` sections ``(b0, b1, b2, a1, a2)``, one per ``k``; none for None."""
+    if sections is None:
+        return []
+    sections = np.asarray(sections, float)
+    one = np.ones(sections.shape[:1] + (1,))
+    return [_biquad(s[:, :3], np.concatenate([one, s[:, 3:]], axis=1)) for s in np.moveaxis(sections, 1, 0)]
+
+
 def _canonical(num, den):
     """Controllable canonical form of strictly proper ``num/den``, monic ``den``, highest power first, ``(T, k)``."""
     T, n = den.shape[0], den.shape[1] - 1
@@ -102,7 +111,7 @@ def plant_matrices(num, den, actuator, dt):
     return Z[:, :n + 1, :n + 1], Z[:, :n + 1, n + 1:], Cd, np.zeros((T, 2, 1))
 
 
-def loop_matrices(num, den, actuator, gains, config, notch_hz=None, rho=RHO, plant=None):
+def loop_matrices(num, den, actuator, gains, config, notch_hz=None, rho=RHO, plant=None, rate=None, imu=None):
     """``L(z)`` broken at the actuator input, for many flight times at once.
 
     Parameters
@@ -120,6 +129,15 @@ def loop_matrices(num, den, actuator, gains, config, notch_hz=None, rho=RHO, pla
     plant : tuple of ndarray, optional
         :func:`plant_matrices` of ``num, den`` when already computed (they do not
         depend on the gains or the notches).
+    rate : ndarray, shape ``(T, k, 5)``, optional
+        A rate-path filter in place of ``config``'s bending low-pass: ``k``
+        second-order sections ``(b0, b1, b2, a1, a2)`` in series at each time
+        (empty ``k = 0``: no bending filter on the rate).
+    imu : ndarray, shape ``(T, k, 5)``, optional
+        Sections on both sensed signals, rate and attitude, as a filter on the
+        inertial unit's output (the bending filter of
+        :class:`slosh.gnc.bending_filter.BendingFilter`). In a loop of one input
+        that is the same as the sections in series with the command.
 
     Returns
     -------
@@ -130,19 +148,22 @@ def loop_matrices(num, den, actuator, gains, config, notch_hz=None, rho=RHO, pla
     kp, ki, kd = (np.broadcast_to(np.asarray(g, float), (num.shape[0],)) for g in gains)
     T = num.shape[0]
     plant = plant_matrices(num, den, actuator, dt) if plant is None else plant
-    sections = [second_order_lowpass(config.gyro_omega, config.gyro_zeta, dt),
-                second_order_lowpass(config.bending_omega, config.bending_zeta, dt)]
-    rate = None
+    sections = [second_order_lowpass(config.gyro_omega, config.gyro_zeta, dt)]
+    if rate is None:
+        sections.append(second_order_lowpass(config.bending_omega, config.bending_zeta, dt))
+    path = None
     for b, a in sections:
         part = _biquad(np.tile(np.asarray(b, float), (T, 1)), np.tile(np.asarray(a, float), (T, 1)))
-        rate = part if rate is None else _series(rate, part)
+        path = part if path is None else _series(path, part)
+    for part in _sections(rate):
+        path = _series(path, part)
     if notch_hz is not None:
         for f in np.asarray(notch_hz, float).reshape(T, -1).T:
             k0 = -np.cos(2 * np.pi * f * dt)
             one = np.ones(T)
             part = _biquad(np.stack([one, 2 * k0, one], axis=1), np.stack([one, k0 * (1 + rho), rho * one], axis=1))
-            rate = _series(rate, part)
-    Ar, Br, Cr, Dr = rate
+            path = _series(path, part)
+    Ar, Br, Cr, Dr = path
     Cr, Dr = Cr * kd[:, None, None], Dr * kd[:, None, None]
     # Kp + Ki dt z / (z - 1) = (Kp + Ki dt) + Ki dt / (z - 1)
     na = Ar.shape[1]
@@ -164,6 +185,8 @@ def loop_matrices(num, den, actuator, gains, config, notch_hz=None, rho=RHO, pla
         Cd = np.zeros((T, 1, d))
         Cd[:, 0, d - 1] = 1.0
         loop = _series(loop, (Ad, Bd, Cd, np.zeros((T, 1, 1))))
+    for part in _sections(imu):
+        loop = _series(loop, part)
     return loop
 
 

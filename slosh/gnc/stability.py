@@ -1,4 +1,4 @@
-"""Frozen-time stability of the sampled autopilot loop: rigid margins and slosh damping.
+"""Frozen-time stability of the sampled autopilot loop: rigid margins, slosh damping and bending margins.
 
 The linear loop is the one :mod:`slosh.gnc.autopilot` implements (``docs/autopilot.md``):
 
@@ -20,15 +20,17 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
-from scipy.optimize import linear_sum_assignment
+from scipy.optimize import brentq, linear_sum_assignment, minimize_scalar
 
+from slosh.errors import InputError
 from slosh.gnc import sampled_loop
 from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.linear import linearize
 from slosh.gnc.notch import RHO, FixedNotch
 
 __all__ = ["plant_zoh", "open_loop", "tf_arrays", "Margins", "rigid_margins", "SloshDamping", "slosh_damping", "slosh_dampings",
-           "LINE_SCALES", "LineRatio", "line_ratio"]
+           "LINE_SCALES", "LineRatio", "line_ratio", "BENDING_BAND", "BendingMargins", "bending_margins",
+           "flexible_margins"]
 
 
 def plant_zoh(pitch_tf, actuator, dt):
@@ -171,7 +173,7 @@ def tf_arrays(tfs):
     return out
 
 
-def rigid_margins(schedule, gains, config=LoopConfig(), times=None):
+def rigid_margins(schedule, gains, config=LoopConfig(), times=None, rate=None, imu=None):
     """Margins of the sampled rigid loop (``pitch_tf_rigid``) with every lag.
 
     Parameters
@@ -179,8 +181,11 @@ def rigid_margins(schedule, gains, config=LoopConfig(), times=None):
     schedule : slosh.vehicle.schedule.Schedule
     gains : slosh.gnc.design.GainSchedule
     config : slosh.gnc.autopilot.LoopConfig
-    times : array_like, optional
+    times : array_like, shape ``(N,)``, optional
         Default: the design times ``gains.t``.
+    rate, imu : array_like, shape ``(N, k, 5)``, optional
+        A rate-path filter in place of ``config``'s bending low-pass, and a
+        filter on both sensed signals, as for :func:`bending_margins`.
 
     Returns
     -------
@@ -190,11 +195,14 @@ def rigid_margins(schedule, gains, config=LoopConfig(), times=None):
         (:mod:`slosh.gnc.sampled_loop`).
     """
     times = _times(gains, times)
+    rate = _sections_input("rigid_margins", "rate", rate, times.size)
+    imu = _sections_input("rigid_margins", "imu", imu, times.size)
     lin = linearize(schedule, times)
     result = [np.empty(times.size) for _ in range(5)]
     for ks, num, den in tf_arrays(lin.pitch_tf_rigid):
         loop = sampled_loop.loop_matrices(num, den, schedule.vehicle.actuator,
-                                          tuple(g[ks] for g in gains.at(times)), config)
+                                          tuple(g[ks] for g in gains.at(times)), config,
+                                          rate=None if rate is None else rate[ks], imu=None if imu is None else imu[ks])
         for out, value in zip(result, sampled_loop.margins(loop, config.dt)):
             out[ks] = value
     gm, pm, low, w, stable = result
@@ -493,3 +501,200 @@ def line_ratio(schedule, gains, config, prior, notch, times, scales=LINE_SCALES)
         r = np.take_along_axis(line / d.open_loop_frequency, order, axis=1)
         ratio.append(np.where(np.isfinite(r), r, 1.0).T)
     return LineRatio(t=times, scales=np.asarray(scales, float), ratio=np.stack(ratio, axis=1))
+
+
+BENDING_BAND = 1.2
+"""A bending mode's loop gain is the peak of ``|L|`` from its frequency over this factor to its frequency times it."""
+
+_BAND_POINTS = 241
+
+
+@dataclass(frozen=True)
+class BendingMargins:
+    """The sampled loop with the flexible plant, per time point and bending mode.
+
+    Attributes
+    ----------
+    t : ndarray, shape ``(N,)``
+    frequency : ndarray, shape ``(N, k)``
+        Open-loop bending poles (``linearize(..., bending=k).bending_frequency``), Hz.
+    gain_db : ndarray, shape ``(N, k)``
+        The mode's loop gain: peak of ``|L(exp(j w dt))|`` over the band
+        ``frequency / BENDING_BAND .. frequency * BENDING_BAND``, dB. Below 0 dB
+        the mode is gain-stabilized with the margin ``-gain_db``.
+    w_peak : ndarray, shape ``(N, k)``
+        Where that peak is, rad/s.
+    pm_deg : ndarray, shape ``(N, k)``
+        Where the loop gain is above 0 dB (phase stabilization): the smallest
+        distance of the phase from -180 deg at the gain crossings in the band;
+        ``inf`` where there is none.
+    damping : ndarray, shape ``(N, k)``
+        Closed-loop damping ratio of each bending pole, followed along the root
+        locus from its open-loop pole, or of any less damped closed-loop pole
+        within 25 % of its frequency (as :func:`slosh_damping`).
+    slosh_damping : ndarray, shape ``(N, modes)``
+        The same for the slosh poles (``linearize(..., bending=k).slosh_frequency``).
+    stable : ndarray of bool, shape ``(N,)``
+        Every closed-loop pole inside the unit circle.
+    """
+
+    t: np.ndarray
+    frequency: np.ndarray
+    gain_db: np.ndarray
+    w_peak: np.ndarray
+    pm_deg: np.ndarray
+    damping: np.ndarray
+    slosh_damping: np.ndarray
+    stable: np.ndarray
+
+    @property
+    def margin_db(self):
+        """Gain-stabilization margin ``-gain_db`` of each mode, dB (negative: above 0 dB), shape ``(N, k)``."""
+        return -self.gain_db
+
+    def met(self, gm_db=6.0, pm_deg=30.0, damping=0.005, mode=0):
+        """Where one mode meets the bending targets, shape ``(N,)``.
+
+        Stable closed loop, damping at least ``damping``, and either a
+        gain-stabilization margin of ``gm_db`` or, above 0 dB, a phase margin of
+        ``pm_deg``.
+        """
+        j = mode
+        stabilized = (self.margin_db[:, j] >= gm_db) | ((self.gain_db[:, j] > 0) & (self.pm_deg[:, j] >= pm_deg))
+        return self.stable & stabilized & (self.damping[:, j] >= damping)
+
+
+def _sections_input(source, name, value, n):
+    """``(N, k, 5)`` stable biquad sections for ``n`` points, or None; one-line InputError otherwise."""
+    if value is None:
+        return None
+    a = np.asarray(value, float) if np.ndim(value) else np.full(0, np.nan)
+    if a.ndim != 3 or a.shape[0] != n or a.shape[2] != 5:
+        raise InputError(source, name, np.shape(value),
+                         f"must be an array of shape ({n}, k, 5): sections (b0, b1, b2, a1, a2) per time")
+    if not np.all(np.isfinite(a)):
+        raise InputError(source, name, "non-finite", "sections must be finite")
+    a1, a2 = a[..., 3], a[..., 4]
+    if not np.all((np.abs(a2) < 1) & (np.abs(a1) < 1 + a2)):  # the stability triangle of a second-order section
+        raise InputError(source, name, "unstable section", "every |a2| < 1 and |a1| < 1 + a2")
+    return a
+
+
+def _band_margins(loop, dt, f_modes, index):
+    """Peak gain (dB), its frequency and the phase margin of each mode's band at point ``index``."""
+    nyquist = 0.999 * np.pi / dt
+    out = []
+    for f in f_modes:
+        w = np.geomspace(2 * np.pi * f / BENDING_BAND, min(2 * np.pi * f * BENDING_BAND, nyquist), _BAND_POINTS)
+
+        def at(x):
+            return sampled_loop.frequency_response(loop, np.atleast_1d(x), dt, index=index)[0]
+
+        L = sampled_loop.frequency_response(loop, w, dt, index=index)
+        i = int(np.argmax(np.abs(L)))
+        lo, hi = w[max(i - 1, 0)], w[min(i + 1, w.size - 1)]
+        peak = minimize_scalar(lambda x: -abs(at(x)), bounds=(lo, hi), method="bounded",
+                               options={"xatol": 1e-10 * hi})
+        w_peak = peak.x if -peak.fun > abs(L[i]) else w[i]
+        gain = max(-peak.fun, abs(L[i]))
+        mag = np.abs(L) - 1
+        crossings = [brentq(lambda x: abs(at(x)) - 1, w[c], w[c + 1]) for c in np.flatnonzero(np.diff(np.sign(mag)))]
+        pm = min((180 - abs(np.angle(at(x), deg=True)) for x in crossings), default=np.inf)
+        out.append((20 * np.log10(gain), w_peak, pm))
+    return out
+
+
+def bending_margins(schedule, gains, bending=1, config=LoopConfig(), times=None, notch=None, rho=RHO, rate=None,
+                    imu=None):
+    """Bending loop gain, phase margin and closed-loop damping of the sampled loop with the flexible plant.
+
+    The loop is :func:`open_loop`'s with ``linearize(schedule, t, bending=bending).pitch_tf``
+    (the gyro's ``(q + sum sigma_j deta_j) / delta_p``; ``theta`` is its integral,
+    the attitude of an inertial unit at the gyro, so it sees the modes too).
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+        A vehicle with bending data.
+    gains : slosh.gnc.design.GainSchedule
+    bending : int
+        Bending modes of the plant, ``1 .. vehicle.elastic_modes``.
+    config : slosh.gnc.autopilot.LoopConfig
+    times : array_like, shape ``(N,)``, optional
+        Default: the design times ``gains.t``.
+    notch : None or float or sequence of float or "tracking" or list of tuple
+        The slosh notches, as for :func:`slosh_damping` (``"tracking"``: at the
+        slosh poles of the flexible plant).
+    rho : float or array_like, shape ``(N,)``
+        Their width parameter.
+    rate : array_like, shape ``(N, k, 5)``, optional
+        Rate-path sections ``(b0, b1, b2, a1, a2)`` in place of ``config``'s
+        bending low-pass (``k = 0``: none).
+    imu : array_like, shape ``(N, k, 5)``, optional
+        Sections on both sensed signals (:meth:`slosh.gnc.bending_filter.BendingFilter.sections`).
+
+    Returns
+    -------
+    BendingMargins
+
+    Raises
+    ------
+    slosh.errors.InputError
+        One line for a ``bending`` the vehicle does not have, or sections of the
+        wrong shape, not finite or unstable.
+    """
+    times = _times(gains, times)
+    lin = linearize(schedule, times, bending=bending)
+    rate = _sections_input("bending_margins", "rate", rate, times.size)
+    imu = _sections_input("bending_margins", "imu", imu, times.size)
+    return flexible_margins(lin, schedule.vehicle.actuator, gains, config, notch, rho, rate, imu)
+
+
+def flexible_margins(lin, actuator, gains, config=LoopConfig(), notch=None, rho=RHO, rate=None, imu=None):
+    """:func:`bending_margins` on a linearization already made (``linearize(..., bending=k)`` at ``lin.t``).
+
+    Parameters
+    ----------
+    lin : slosh.gnc.linear.Linearization
+        With bending, at times ``(N,)``.
+    actuator : slosh.vehicle.definition.Actuator
+    gains : slosh.gnc.design.GainSchedule
+    config : slosh.gnc.autopilot.LoopConfig
+    notch, rho, rate, imu
+        As for :func:`bending_margins` (``rate`` and ``imu`` arrays, unchecked).
+
+    Returns
+    -------
+    BendingMargins
+    """
+    times = np.atleast_1d(np.asarray(lin.t, float))
+    dt = config.dt
+    f_s, z_s = np.atleast_2d(lin.slosh_frequency), np.atleast_2d(lin.slosh_damping)
+    f_b, z_b = np.atleast_2d(lin.bending_frequency), np.atleast_2d(lin.bending_damping)
+    f_ol, z_ol = np.concatenate([f_s, f_b], axis=1), np.concatenate([z_s, z_b], axis=1)
+    lam = 2 * np.pi * f_ol * (-z_ol + 1j * np.sqrt(1 - z_ol**2))
+    used = _used_notches(notch, None, f_s)
+    widths = np.broadcast_to(np.asarray(rho, float), times.shape)
+    n = times.size
+    gain, w_peak, pm = (np.empty(f_b.shape) for _ in range(3))
+    damping, stable = np.empty(f_ol.shape), np.empty(n, bool)
+    g = gains.at(times)
+    for ks_tf, num, den in tf_arrays(lin.pitch_tf):
+        plant = sampled_loop.plant_matrices(num, den, actuator, dt)
+        for count in sorted({len(used[k]) for k in ks_tf}):
+            sel = np.array([j for j, k in enumerate(ks_tf) if len(used[k]) == count])
+            ks = ks_tf[sel]
+            hz = np.array([used[k] for k in ks], float).reshape(ks.size, count) if count else None
+            loop = sampled_loop.loop_matrices(num[sel], den[sel], actuator, tuple(x[ks] for x in g), config, hz,
+                                              widths[ks], plant=tuple(m[sel] for m in plant),
+                                              rate=None if rate is None else rate[ks],
+                                              imu=None if imu is None else imu[ks])
+            tracked, closed = _track(loop, np.exp(lam[ks] * dt))
+            stable[ks] = np.all(np.abs(closed) < 1, axis=1)
+            for j, (k, s, z) in enumerate(zip(ks, np.log(tracked) / dt, closed)):
+                damping[k] = _worst_near(s, z, f_ol[k], dt)[0]
+                for m, (gdb, wp, p) in enumerate(_band_margins(loop, dt, f_b[k], j)):
+                    gain[k, m], w_peak[k, m], pm[k, m] = gdb, wp, p
+    modes = f_s.shape[1]
+    return BendingMargins(t=times, frequency=f_b, gain_db=gain, w_peak=w_peak, pm_deg=pm, damping=damping[:, modes:],
+                          slosh_damping=damping[:, :modes], stable=stable)

@@ -1,0 +1,264 @@
+"""The bending filter: a notch on the first bending mode, scheduled with its frequency along the flight.
+
+The gyro of a flexible vehicle reads ``q + sigma_gyro eta'``, and the inertial
+attitude at the same station turns with the local slope as well, so the first
+bending mode reaches the PID through both the rate and the attitude path. On
+the ``default`` vehicle its loop gain is +17 dB at lift-off behind the fixed
+10 rad/s rate low-pass, and with the slosh notch in place no stable loop is
+left before about 90 s (``docs/bending.md``): the low-pass is too close to the
+slosh and crossover frequencies to attenuate the mode, and the attitude path
+bypasses it.
+
+The filter here acts on both sensed signals (in a loop of one input, the same
+as on the gimbal command) and is a notch of unit gain at 0 and at Nyquist,
+
+    H(z) = (1 + rho)/2 (1 + 2 K0 z^-1 + z^-2) / (1 + K0 (1 + rho) z^-1 + rho z^-2),
+    K0 = -cos(2 pi f dt),
+
+the notch (11) of :mod:`slosh.gnc.notch` scaled to unit gain away from ``f``;
+``f`` follows the flexible pitch model's first bending pole
+(``linearize(..., bending=k).bending_frequency``) at every design point. Its
+zero cancels the mode, and the notch's own poles (damping set by ``rho``) take
+the mode's place in the loop, so the peak loop gain falls by about the ratio of
+the structural to the notch damping.
+
+:func:`design_bending_filter` chooses, jointly with the slosh placement, whether
+the rate path keeps the 10 rad/s low-pass (one choice for the flight, so the
+loop's structure does not switch in flight) and the notch width at each point:
+each candidate is scored on the flexible loop with the placed slosh notch, for
+the bending targets (gain margin, phase margin where above 0 dB, closed-loop
+damping), the rigid margins of :func:`slosh.gnc.stability.rigid_margins` with
+the design targets of :mod:`slosh.gnc.design`, and the lightest closed-loop
+slosh-band damping (:mod:`slosh.gnc.placement`'s score).
+"""
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from slosh.errors import InputError
+from slosh.gnc import sampled_loop
+from slosh.gnc.linear import linearize
+from slosh.gnc.stability import BENDING_BAND, rigid_margins, tf_arrays
+
+__all__ = ["WIDTHS", "TARGET_GM_DB", "TARGET_PM_DEG", "TARGET_DAMPING", "notch_sections", "BendingFilter",
+           "design_bending_filter"]
+
+WIDTHS = (0.7, 0.75, 0.8, 0.85, 0.9)
+"""Candidate width parameters ``rho`` of the bending notch (the notch's own pole damping is about
+``-ln(rho) / (2 omega dt)``: 0.6 to 0.18 at 3 Hz and 100 Hz)."""
+
+TARGET_GM_DB = 6.0
+"""Bending gain margin the design requires of the first mode, dB."""
+
+TARGET_PM_DEG = 30.0
+"""Phase margin that counts instead where the mode's loop gain is above 0 dB, deg."""
+
+TARGET_DAMPING = 0.005
+"""Closed-loop damping ratio the design requires of the first mode."""
+
+
+_GRID = 61  # points over the band in the design's score: the notched mode's peak is broad (notch damping)
+
+
+def notch_sections(frequency, rho, dt):
+    """Unit-gain notch sections ``(b0, b1, b2, a1, a2)`` at each frequency.
+
+    Parameters
+    ----------
+    frequency : array_like, shape ``(N,)``
+        Notch frequency, Hz, in ``(0, 0.5 / dt)``.
+    rho : array_like, shape ``(N,)``
+        Width parameter in ``(0, 1)``.
+    dt : float
+        Sample time, s.
+
+    Returns
+    -------
+    ndarray, shape ``(N, 5)``
+        ``(1 + rho)/2 * (1, 2 K0, 1)`` and ``(K0 (1 + rho), rho)`` with ``K0 = -cos(2 pi f dt)``.
+    """
+    f, r = np.broadcast_arrays(np.asarray(frequency, float), np.asarray(rho, float))
+    k0 = -np.cos(2 * np.pi * f * dt)
+    c = 0.5 * (1 + r)
+    return np.stack([c, 2 * k0 * c, c, k0 * (1 + r), r], axis=-1)
+
+
+@dataclass(frozen=True)
+class BendingFilter:
+    """A designed bending filter: a notch scheduled in time, on the sensed rate and attitude.
+
+    Attributes
+    ----------
+    t : ndarray, shape ``(P,)``
+        Design points, s.
+    frequency : ndarray, shape ``(P,)``
+        Notch frequency at each point (the first bending pole of the flexible pitch model), Hz.
+    rho : ndarray, shape ``(P,)``
+        Notch width parameter at each point.
+    lowpass : bool
+        The rate path keeps ``LoopConfig``'s bending low-pass.
+    dt : float
+        Sample time the coefficients are for, s.
+    rigid : slosh.gnc.stability.Margins
+        The rigid loop's margins with this filter at ``t``, as the design checked them.
+    """
+
+    t: np.ndarray
+    frequency: np.ndarray
+    rho: np.ndarray
+    lowpass: bool
+    dt: float
+    rigid: object = None
+
+    def at(self, t):
+        """Notch frequency and width at times ``t``, linear between the points, held outside.
+
+        Parameters
+        ----------
+        t : array_like, shape ``(N,)``
+
+        Returns
+        -------
+        frequency, rho : ndarray, shape ``(N,)``
+            Hz and the width parameter.
+        """
+        t = np.atleast_1d(np.asarray(t, float))
+        return np.interp(t, self.t, self.frequency), np.interp(t, self.t, self.rho)
+
+    def sections(self, t):
+        """The filter's sections at times ``t`` (the ``imu`` of :func:`slosh.gnc.stability.bending_margins`).
+
+        Parameters
+        ----------
+        t : array_like, shape ``(N,)``
+
+        Returns
+        -------
+        ndarray, shape ``(N, 1, 5)``
+        """
+        return notch_sections(*self.at(t), self.dt)[:, None, :]
+
+
+def _placed_notches(placement, prior, t):
+    """The slosh notch as the placement flies it on the prior, one tuple per point (empty: none)."""
+    offset, rho = placement.at(t)
+    return [(o * f,) if o > 0 else () for o, f in zip(offset, prior.at(t))], rho
+
+
+def _score(lin, actuator, gains, config, notches, widths, lowpass, imu, f_top):
+    """Bending gain margin (grid peak), lightest damping near the first mode and in the slosh band, and
+    stability of the flexible loop, per candidate row of ``imu`` (``(R, P, 1, 5)``); each ``(R, P)``."""
+    f_b = np.atleast_2d(lin.bending_frequency)[:, 0]
+    R, P = imu.shape[:2]
+    dt = config.dt
+    g = gains.at(lin.t)
+    gm, zeta_b, zeta_s, stable = (np.empty((R, P)) for _ in range(4))
+    for ks_tf, num, den in tf_arrays(lin.pitch_tf):
+        plant = sampled_loop.plant_matrices(num, den, actuator, dt)
+        for count in sorted({len(notches[k]) for k in ks_tf}):
+            sel = np.array([j for j, k in enumerate(ks_tf) if len(notches[k]) == count])
+            ks = ks_tf[sel]
+            hz = np.array([notches[k] for k in ks], float).reshape(ks.size, count) if count else None
+            loop = sampled_loop.loop_matrices(
+                np.tile(num[sel], (R, 1)), np.tile(den[sel], (R, 1)), actuator, tuple(np.tile(x[ks], R) for x in g),
+                config, None if hz is None else np.tile(hz, (R, 1)), np.tile(widths[ks], R),
+                plant=tuple(np.tile(m[sel], (R, 1, 1)) for m in plant),
+                rate=None if lowpass else np.zeros((R * ks.size, 0, 5)),
+                imu=imu[:, ks].reshape(R * ks.size, 1, 5))
+            with np.errstate(divide="ignore"):  # the delay's poles sit at z = 0
+                s = np.log(np.linalg.eigvals(sampled_loop.closed_loop_matrix(loop)).astype(complex)) / dt
+            w_b = np.tile(2 * np.pi * f_b[ks], R)[:, None]
+            upper = s.imag > 1e-9
+            zeta = np.where(upper, -s.real / np.where(upper, np.abs(s), 1.0), np.inf)
+            near = np.abs(np.abs(s) / w_b - 1) <= 0.25
+            low = np.abs(s) < np.minimum(2 * np.pi * f_top, w_b / 1.25)
+            zeta_b[:, ks] = np.where(near, zeta, np.inf).min(axis=1).reshape(R, ks.size)
+            zeta_s[:, ks] = np.where(low, zeta, np.inf).min(axis=1).reshape(R, ks.size)
+            stable[:, ks] = (np.abs(np.exp(s * dt)) < 1).all(axis=1).reshape(R, ks.size)
+            band = np.geomspace(1 / BENDING_BAND, BENDING_BAND, _GRID)
+            for i in range(R * ks.size):
+                w = np.minimum(w_b[i, 0] * band, 0.999 * np.pi / dt)
+                peak = np.abs(sampled_loop.frequency_response(loop, w, dt, index=i)).max()
+                gm[i // ks.size, ks[i % ks.size]] = -20 * np.log10(peak)
+    return gm, zeta_b, zeta_s, stable.astype(bool)
+
+
+def design_bending_filter(schedule, gains, config, placement, prior, bending=None, widths=WIDTHS):
+    """Design the bending notch along the flight, jointly with the slosh placement.
+
+    At every design point of ``gains`` and for each candidate (the rate path with
+    or without ``config``'s bending low-pass, the notch at the first bending
+    pole with each width of ``widths``), the flexible loop with the placed slosh
+    notch is scored. A candidate is *feasible* at a point where the closed loop
+    is stable, the first mode's gain margin is at least :data:`TARGET_GM_DB`
+    (on a grid over its band) and its closed-loop damping at least
+    :data:`TARGET_DAMPING`. Each point takes, among the feasible widths, the one
+    with the best lightest slosh-band damping (ties: the narrower notch); where
+    none is feasible, the one with the largest gain margin. The low-pass choice
+    is the one with more feasible points, then the better worst slosh damping;
+    its rigid margins (:func:`slosh.gnc.stability.rigid_margins`) must then meet
+    ``config``'s design targets, else the other is taken. Analyse the result with
+    :func:`slosh.gnc.stability.bending_margins` (tracked poles, refined peak) and
+    ``imu=filter.sections(t)``.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+        A vehicle with bending data.
+    gains : slosh.gnc.design.GainSchedule
+    config : slosh.gnc.autopilot.LoopConfig
+    placement : slosh.gnc.placement.Placement
+        The slosh notch's scheduled shape (:func:`slosh.gnc.placement.design_placement`).
+    prior : slosh.gnc.prior.SloshPrior
+        The estimate the placement is applied to.
+    bending : int, optional
+        Bending modes of the plant the design is scored on; default every mode of the vehicle.
+    widths : sequence of float
+        Candidate width parameters, each in ``(0, 1)``.
+
+    Returns
+    -------
+    BendingFilter
+
+    Raises
+    ------
+    slosh.errors.InputError
+        One line if the vehicle has no bending data or a width is not in ``(0, 1)``.
+    """
+    modes = schedule.vehicle.elastic_modes
+    if not modes:
+        raise InputError(schedule.vehicle.source, "bending", 0, "the vehicle has no bending data: nothing to filter")
+    bending = modes if bending is None else bending
+    widths = tuple(widths)
+    bad = [w for w in widths if not (isinstance(w, (int, float)) and 0 < w < 1)]
+    if not widths or bad:
+        raise InputError("design_bending_filter", "widths", bad[0] if bad else widths,
+                         "must be a non-empty sequence of numbers in (0, 1)")
+    t = gains.t
+    notches, rho_s = _placed_notches(placement, prior, t)
+    lin = linearize(schedule, t, bending=bending)
+    f_b = np.atleast_2d(lin.bending_frequency)[:, 0]
+    imu = np.stack([notch_sections(f_b, w, config.dt)[:, None, :] for w in widths])
+    choices = []
+    for lowpass in (True, False):
+        gm, zeta_b, zeta_s, stable = _score(lin, schedule.vehicle.actuator, gains, config, notches, rho_s, lowpass, imu,
+                                            2 * prior.f_max)
+        feasible = stable & (gm >= TARGET_GM_DB) & (zeta_b >= TARGET_DAMPING)
+        # each point: the best slosh damping among the feasible widths, else the largest gain margin
+        key = np.where(feasible, zeta_s, -np.inf)
+        pick = np.where(feasible.any(axis=0), np.argmax(key, axis=0), np.argmax(gm, axis=0))
+        cols = np.arange(t.size)
+        choices.append((int(feasible[pick, cols].sum()), float(zeta_s[pick, cols].min()), lowpass, pick))
+    choices.sort(key=lambda c: (c[0], c[1]), reverse=True)
+    low_needed = gains.mu_alpha > 0
+    for _, _, lowpass, pick in choices:
+        flt = BendingFilter(t=t, frequency=f_b, rho=np.array([widths[i] for i in pick]), lowpass=lowpass,
+                            dt=config.dt)
+        rigid = rigid_margins(schedule, gains, config, t, rate=None if lowpass else np.zeros((t.size, 0, 5)),
+                              imu=flt.sections(t))
+        if np.all(rigid.stable & (rigid.gm_db >= config.gm_min_db) & (rigid.pm_deg >= config.pm_min_deg)
+                  & (~low_needed | (rigid.gm_low_db >= config.gm_min_db))):
+            break
+    return dataclasses.replace(flt, rigid=rigid)
