@@ -22,7 +22,7 @@ import control
 import numpy as np
 from scipy.optimize import brentq, linear_sum_assignment, minimize_scalar
 
-from slosh.errors import InputError
+from slosh.errors import InputError, bounded_integer
 from slosh.gnc import sampled_loop
 from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.linear import linearize
@@ -640,13 +640,16 @@ def bending_margins(schedule, gains, bending=1, config=LoopConfig(), times=None,
     Raises
     ------
     slosh.errors.InputError
-        One line for a ``bending`` the vehicle does not have, or sections of the
-        wrong shape, not finite or unstable.
+        One line for a ``bending`` outside ``1 .. vehicle.elastic_modes`` (none on a
+        rigid vehicle), or sections of the wrong shape, not finite or unstable.
     """
     times = _times(gains, times)
-    lin = linearize(schedule, times, bending=bending)
+    if not schedule.vehicle.elastic_modes:
+        raise InputError(schedule.vehicle.source, "bending", bending, "the vehicle has no bending data: it flies rigid")
+    bending = bounded_integer("bending_margins", "bending", bending, 1, schedule.vehicle.elastic_modes)
     rate = _sections_input("bending_margins", "rate", rate, times.size)
     imu = _sections_input("bending_margins", "imu", imu, times.size)
+    lin = linearize(schedule, times, bending=bending)
     return flexible_margins(lin, schedule.vehicle.actuator, gains, config, notch, rho, rate, imu)
 
 
