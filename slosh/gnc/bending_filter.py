@@ -4,10 +4,10 @@ The gyro of a flexible vehicle reads ``q + sigma_gyro eta'``, and the inertial
 attitude at the same station turns with the local slope as well, so the first
 bending mode reaches the PID through both the rate and the attitude path. On
 the ``default`` vehicle its loop gain is +17 dB at lift-off behind the fixed
-10 rad/s rate low-pass, and with the slosh notch in place no stable loop is
-left before about 90 s (``docs/bending.md``): the low-pass is too close to the
-slosh and crossover frequencies to attenuate the mode, and the attitude path
-bypasses it.
+10 rad/s rate low-pass, and with the slosh notch in place the loop is unstable
+at every design point up to 94 s (``docs/bending.md``): the low-pass is too
+close to the slosh and crossover frequencies to attenuate the mode, and the
+attitude path bypasses it.
 
 The filter here acts on both sensed signals (in a loop of one input, the same
 as on the gimbal command) and is a notch of unit gain at 0 and at Nyquist,
@@ -46,8 +46,9 @@ __all__ = ["WIDTHS", "TARGET_GM_DB", "TARGET_PM_DEG", "TARGET_DAMPING", "notch_s
            "design_bending_filter"]
 
 WIDTHS = (0.7, 0.75, 0.8, 0.85, 0.9)
-"""Candidate width parameters ``rho`` of the bending notch (the notch's own pole damping is about
-``-ln(rho) / (2 omega dt)``: 0.6 to 0.18 at 3 Hz and 100 Hz)."""
+"""Candidate width parameters ``rho`` of the bending notch. The notch's own poles have the radius
+``sqrt(rho)``, a damping ratio of about ``-ln(rho) / (2 omega dt)``: at 100 Hz, 0.94 (0.7) to 0.28 (0.9) at
+3 Hz and half that at 6 Hz."""
 
 TARGET_GM_DB = 6.0
 """Bending gain margin the design requires of the first mode, dB."""

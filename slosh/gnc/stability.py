@@ -524,6 +524,9 @@ class BendingMargins:
         the mode is gain-stabilized with the margin ``-gain_db``.
     w_peak : ndarray, shape ``(N, k)``
         Where that peak is, rad/s.
+    phase_deg : ndarray, shape ``(N, k)``
+        The loop's phase there, deg in (-180, 180]: near 0 the resonance circle
+        points away from -1 (phase stabilization possible), near 180 at it.
     pm_deg : ndarray, shape ``(N, k)``
         Where the loop gain is above 0 dB (phase stabilization): the smallest
         distance of the phase from -180 deg at the gain crossings in the band;
@@ -542,6 +545,7 @@ class BendingMargins:
     frequency: np.ndarray
     gain_db: np.ndarray
     w_peak: np.ndarray
+    phase_deg: np.ndarray
     pm_deg: np.ndarray
     damping: np.ndarray
     slosh_damping: np.ndarray
@@ -600,7 +604,7 @@ def _band_margins(loop, dt, f_modes, index):
         mag = np.abs(L) - 1
         crossings = [brentq(lambda x: abs(at(x)) - 1, w[c], w[c + 1]) for c in np.flatnonzero(np.diff(np.sign(mag)))]
         pm = min((180 - abs(np.angle(at(x), deg=True)) for x in crossings), default=np.inf)
-        out.append((20 * np.log10(gain), w_peak, pm))
+        out.append((20 * np.log10(gain), w_peak, pm, np.angle(at(w_peak), deg=True)))
     return out
 
 
@@ -679,7 +683,7 @@ def flexible_margins(lin, actuator, gains, config=LoopConfig(), notch=None, rho=
     used = _used_notches(notch, None, f_s)
     widths = np.broadcast_to(np.asarray(rho, float), times.shape)
     n = times.size
-    gain, w_peak, pm = (np.empty(f_b.shape) for _ in range(3))
+    gain, w_peak, pm, phase = (np.empty(f_b.shape) for _ in range(4))
     damping, stable = np.empty(f_ol.shape), np.empty(n, bool)
     g = gains.at(times)
     for ks_tf, num, den in tf_arrays(lin.pitch_tf):
@@ -696,8 +700,8 @@ def flexible_margins(lin, actuator, gains, config=LoopConfig(), notch=None, rho=
             stable[ks] = np.all(np.abs(closed) < 1, axis=1)
             for j, (k, s, z) in enumerate(zip(ks, np.log(tracked) / dt, closed)):
                 damping[k] = _worst_near(s, z, f_ol[k], dt)[0]
-                for m, (gdb, wp, p) in enumerate(_band_margins(loop, dt, f_b[k], j)):
-                    gain[k, m], w_peak[k, m], pm[k, m] = gdb, wp, p
+                for m, (gdb, wp, p, ph) in enumerate(_band_margins(loop, dt, f_b[k], j)):
+                    gain[k, m], w_peak[k, m], pm[k, m], phase[k, m] = gdb, wp, p, ph
     modes = f_s.shape[1]
-    return BendingMargins(t=times, frequency=f_b, gain_db=gain, w_peak=w_peak, pm_deg=pm, damping=damping[:, modes:],
+    return BendingMargins(t=times, frequency=f_b, gain_db=gain, w_peak=w_peak, phase_deg=phase, pm_deg=pm, damping=damping[:, modes:],
                           slosh_damping=damping[:, :modes], stable=stable)
