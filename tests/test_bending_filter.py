@@ -62,8 +62,10 @@ def test_bending_gain_is_the_loop_peak_of_python_control():
             loop = _loop(lin.pitch_tf[k], gains, t[k], imu=None if imu is None else imu[k])
             f = m.frequency[k, 0]
             assert abs(f - lin.bending_frequency[k, 0]) == 0
-            peak = abs(_response(loop, [m.w_peak[k, 0]])[0])
+            at_peak = _response(loop, [m.w_peak[k, 0]])[0]
+            peak = abs(at_peak)
             assert 20 * np.log10(peak) == pytest.approx(m.gain_db[k, 0], abs=1e-8)
+            assert np.angle(at_peak, deg=True) == pytest.approx(m.phase_deg[k, 0], abs=1e-6)
             # nothing in the band is higher: a dense independent grid
             grid = 2 * np.pi * f * np.geomspace(1 / BENDING_BAND, BENDING_BAND, 4001)
             assert np.abs(_response(loop, grid)).max() <= peak * (1 + 1e-6)

@@ -703,5 +703,5 @@ def flexible_margins(lin, actuator, gains, config=LoopConfig(), notch=None, rho=
                 for m, (gdb, wp, p, ph) in enumerate(_band_margins(loop, dt, f_b[k], j)):
                     gain[k, m], w_peak[k, m], pm[k, m], phase[k, m] = gdb, wp, p, ph
     modes = f_s.shape[1]
-    return BendingMargins(t=times, frequency=f_b, gain_db=gain, w_peak=w_peak, phase_deg=phase, pm_deg=pm, damping=damping[:, modes:],
-                          slosh_damping=damping[:, :modes], stable=stable)
+    return BendingMargins(t=times, frequency=f_b, gain_db=gain, w_peak=w_peak, phase_deg=phase, pm_deg=pm,
+                          damping=damping[:, modes:], slosh_damping=damping[:, :modes], stable=stable)
