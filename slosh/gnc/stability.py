@@ -562,6 +562,17 @@ class BendingMargins:
         Stable closed loop, damping at least ``damping``, and either a
         gain-stabilization margin of ``gm_db`` or, above 0 dB, a phase margin of
         ``pm_deg``.
+
+        Parameters
+        ----------
+        gm_db, pm_deg, damping : float
+            Targets: dB, deg and the damping ratio.
+        mode : int
+            Bending mode, 0 the first.
+
+        Returns
+        -------
+        ndarray of bool, shape ``(N,)``
         """
         j = mode
         stabilized = (self.margin_db[:, j] >= gm_db) | ((self.gain_db[:, j] > 0) & (self.pm_deg[:, j] >= pm_deg))
