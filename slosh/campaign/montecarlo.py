@@ -653,11 +653,16 @@ def _estimate_lines(rows, ok):
     conv = np.isfinite(rows["convergence_time_s"]) & ok
     if not np.isfinite(rows["frequency_error_pct"]).any():
         return []
+    visible = np.isfinite(rows["first_visible_s"]) & ok
+    # the gate is the paper case's recursive estimator's; the other cases have none
+    gate = (f"the estimator's gate open {stat('gate_open_share', np.median, 100)} % of the flight in the median run "
+            f"({stat('gate_open_share', np.max, 100)} % at most); " if np.isfinite(rows["gate_open_share"][ok]).any()
+            else "")
     return [f"Frequency estimate converged (within 3 % for 5 s after the first excitation) in {int(conv.sum())} of "
             f"{ok.size} runs; median error after convergence {stat('frequency_error_pct', np.median, digits=2)} %; "
-            f"median share within 10 % of a mode after 20 s {stat('within_10pct_after_20s', np.median, 100)} %; "
-            f"the estimator's gate open {stat('gate_open_share', np.median, 100)} % of the flight in the median run "
-            f"({stat('gate_open_share', np.max, 100)} % at most). "
+            f"median share within 10 % of a mode after 20 s {stat('within_10pct_after_20s', np.median, 100)} %; {gate}"
+            f"a slosh line visible in {int(visible.sum())} runs, and in those the estimate within 5 % of a true "
+            f"pole from then on {stat('within_5pct_once_visible', np.median, 100)} % of the time in the median run. "
             f"Slosh energy: median {stat('slosh_energy_db', np.median, digits=2)} dB re 1 J.", ""]
 
 
