@@ -232,7 +232,8 @@ def _check_call(label, signature, args, kwargs):
         for key, value in kwargs.items():
             if key not in parameters:
                 raise InputError(label, key, value, "unknown keyword; known: " + ", ".join(shown)) from None
-    bound = signature.bind_partial(*args[:len(parameters)], **kwargs) if len(args) <= len(parameters) else None
+    positional = [p for p in parameters.values() if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    bound = signature.bind_partial(*args, **kwargs) if len(args) <= len(positional) else None
     if bound is not None:
         for name, p in parameters.items():
             if name not in bound.arguments and p.default is p.empty and p.kind not in (p.VAR_POSITIONAL,

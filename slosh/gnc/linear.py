@@ -352,7 +352,7 @@ def _jacobian(modes, bending=0):
 
 
 @front_door
-def linearize(vehicle, t, bending=0):
+def linearize(vehicle, t, *, bending=0):
     """Linearize a vehicle about its nominal flight at time(s) ``t``.
 
     Parameters
