@@ -71,3 +71,26 @@ def no_flight(monkeypatch):
         raise Flew("the nominal trajectory was flown: the input was not refused before the work")
 
     monkeypatch.setattr(schedule, "fly", fly)
+
+
+_nominals = {}
+
+
+@pytest.fixture(scope="module")
+def nominal_once():
+    """Within a module, :func:`slosh.campaign.batch.nominal` of a campaign is computed once in this process (its
+    schedule, design and PID-alone flight are the slow part of a small campaign): the same campaign file text and
+    label get the object the first call made, as a campaign's client ships its one nominal to every worker."""
+    import slosh.campaign.batch as batch
+
+    compute = batch.nominal
+
+    def nominal(campaign):
+        key = (campaign.digest, campaign.label)
+        if key not in _nominals:
+            _nominals[key] = compute(campaign)
+        return _nominals[key]
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(batch, "nominal", nominal)
+        yield

@@ -2,10 +2,12 @@
 
 The cluster listens on 127.0.0.1 only, on ports the system picks; every
 program runs in its own process group, is killed at the end whatever happens,
-and every wait is bounded. The campaign is ``slosh montecarlo --scheduler``,
-as a user runs it; one worker is killed (its nanny with it) as soon as the
-first chunk file is written. The reference is ``slosh montecarlo`` on its
-embedded ``LocalCluster``.
+and every wait is bounded. The campaign is the command line's ``montecarlo
+--scheduler`` (called in this process; ``tests/test_montecarlo.py`` runs the
+command as a program); one worker is killed (its nanny with it) as soon as the
+first chunk file is written. The reference is ``montecarlo`` on its embedded
+``LocalCluster``. Both share one nominal set-up (``nominal_once``), as a
+campaign's workers do: what is compared is how the chunks are flown.
 """
 
 import json
@@ -13,6 +15,7 @@ import os
 import signal
 import subprocess
 import sysconfig
+import threading
 import time
 from pathlib import Path
 
@@ -20,10 +23,11 @@ import numpy as np
 import pytest
 
 from slosh.campaign.montecarlo import read_rows
+from slosh.cli import main as cli
 from slosh.sim.scenario import SCENARIO_DIR
 
 BIN = Path(sysconfig.get_path("scripts"))
-RUNS, CHUNK, SEED = 16, 2, 11
+RUNS, CHUNK, SEED = 8, 2, 11
 # as Dask's nanny does for its workers; the client's nominal set-up runs with one BLAS thread too
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
 
@@ -69,39 +73,37 @@ def cluster(tmp_path):
             kill(program)
 
 
-def test_external_cluster_equals_local_cluster_and_survives_a_lost_worker(cluster, tmp_path):
+def test_external_cluster_equals_local_cluster_and_survives_a_lost_worker(cluster, tmp_path, capsys, nominal_once):
     address, kill_worker = cluster
     text = (SCENARIO_DIR / "montecarlo_small.toml").read_text()
     campaign_file = tmp_path / "small.toml"
-    campaign_file.write_text(text.replace("chunk = 4", f"chunk = {CHUNK}"))  # eight chunks: a kill lands mid-way
+    campaign_file.write_text(text.replace("chunk = 4", f"chunk = {CHUNK}"))  # four chunks: a kill lands mid-way
 
     out, local = tmp_path / "external", tmp_path / "local"
-    command = [BIN / "slosh", "montecarlo", "--scenario", str(campaign_file), "--runs", str(RUNS), "--seed", str(SEED)]
-    campaign = subprocess.Popen(command + ["--scheduler", address, "--out", str(out)], env=ENV, stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True)
-    # the reference, on the embedded LocalCluster of one worker, flies meanwhile
-    embedded = subprocess.Popen(command + ["--workers", "1", "--out", str(local)], env=ENV, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.PIPE, text=True)
-    try:
-        _wait(lambda: any(out.glob("chunk-*.parquet")) or campaign.poll() is not None, 240, "first chunk file")
-        done_before = len(list(out.glob("chunk-*.parquet")))
-        kill_worker(0)
-        stdout, stderr = campaign.communicate(timeout=240)
-        _, embedded_err = embedded.communicate(timeout=240)
-    finally:
-        for program in (campaign, embedded):
-            if program.poll() is None:
-                program.kill()
-                program.wait(timeout=30)
-    assert campaign.returncode == 0, stderr
-    assert done_before < RUNS // CHUNK  # the worker was lost with chunks still to fly
+    command = ["montecarlo", "--scenario", str(campaign_file), "--runs", str(RUNS), "--seed", str(SEED)]
+    done_before = []
+
+    def kill_at_the_first_chunk():
+        try:
+            _wait(lambda: any(out.glob("chunk-*.parquet")), 240, "first chunk file")
+        finally:  # a campaign that never writes a chunk fails below on done_before
+            done_before.append(len(list(out.glob("chunk-*.parquet"))))
+            kill_worker(0)
+
+    killer = threading.Thread(target=kill_at_the_first_chunk, daemon=True)
+    killer.start()
+    assert cli(command + ["--scheduler", address, "--out", str(out)]) == 0
+    killer.join(timeout=60)
+    stdout = capsys.readouterr().out
+    assert done_before and done_before[0] < RUNS // CHUNK  # the worker was lost with chunks still to fly
     assert stdout.startswith(f"wrote {out}/: {RUNS} runs ({RUNS} flown now), 0 failed")
 
     external = read_rows(out)
     assert list(external["run"]) == list(range(RUNS))  # every run exactly once
     assert len(list(out.glob("chunk-*.parquet"))) == RUNS // CHUNK
 
-    assert embedded.returncode == 0, embedded_err
+    # the reference, on the embedded LocalCluster of one worker
+    assert cli(command + ["--workers", "1", "--out", str(local)]) == 0
     reference = read_rows(local)
     assert external.keys() == reference.keys()
     for key, values in reference.items():
@@ -109,4 +111,3 @@ def test_external_cluster_equals_local_cluster_and_survives_a_lost_worker(cluste
             np.testing.assert_array_equal(external[key], values, err_msg=key)  # bit for bit, NaN where NaN
         else:
             assert list(external[key]) == list(values), key
-

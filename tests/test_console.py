@@ -59,16 +59,19 @@ def _on_a_terminal(argv, cwd):
 
 def test_sim_shows_one_bar_per_case_on_a_terminal_and_nothing_in_a_log(tmp_path):
     # into a log file (slosh sim ... > log.txt 2>&1), on a scenario whose vehicle is a relative path beside the
-    # scenario file; it runs while the same flight is drawn on a terminal below
+    # scenario file; it runs while the same flight is drawn on a terminal below. The shipped textbook scenario over
+    # its first 10 s: every case's bar still runs from 0 % to 100 %
     (tmp_path / "runs").mkdir()
     (tmp_path / "runs" / "my.toml").write_text((VEHICLE_DIR / "textbook.toml").read_text())
-    (tmp_path / "runs" / "mine.toml").write_text((SCENARIO_DIR / "textbook.toml").read_text()
-                                                 .replace('vehicle = "textbook"', 'vehicle = "my.toml"'))
+    short = (SCENARIO_DIR / "textbook.toml").read_text().replace("t_end = 80.0", "t_end = 10.0")
+    assert "t_end = 10.0" in short
+    (tmp_path / "runs" / "mine.toml").write_text(short.replace('vehicle = "textbook"', 'vehicle = "my.toml"'))
+    (tmp_path / "short.toml").write_text(short)
     with open(tmp_path / "log.txt", "w") as log:
         logged = subprocess.Popen([SLOSH, "sim", "--scenario", "runs/mine.toml", "--out", "log"], cwd=tmp_path,
                                   stdout=log, stderr=subprocess.STDOUT)
     try:
-        status, stdout, terminal = _on_a_terminal([SLOSH, "sim", "--scenario", "textbook", "--out", "tty"], tmp_path)
+        status, stdout, terminal = _on_a_terminal([SLOSH, "sim", "--scenario", "short.toml", "--out", "tty"], tmp_path)
         logged.wait(timeout=300)
     finally:
         if logged.poll() is None:

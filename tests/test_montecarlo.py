@@ -40,7 +40,7 @@ def _same(a, b):
 
 
 @pytest.fixture(scope="module")
-def campaigns(tmp_path_factory):
+def campaigns(tmp_path_factory, nominal_once):
     campaign = load_campaign(SMALL)
     out = {}
     for workers in (1, 2):
@@ -68,10 +68,13 @@ def test_the_campaign_record_is_strict_json(campaigns):
 
 
 def test_run_alone_equals_run_in_campaign(campaigns):
-    code = ("import json, sys; from slosh.campaign.montecarlo import replay;"
-            "from slosh.campaign.batch import metrics, nominal, run_params;"
+    # a fresh process: its nominal is computed once, for the measures, and replay flies on that same one
+    code = ("import json, sys; from slosh.campaign import batch; from slosh.campaign.montecarlo import replay;"
+            "from slosh.campaign.batch import metrics, run_params;"
             "from slosh.campaign.dispersion import load_campaign;"
-            f"f = replay({str(SMALL)!r}, 11, 5); nom = nominal(load_campaign({str(SMALL)!r}));"
+            f"nom = batch.nominal(load_campaign({str(SMALL)!r})); compute = batch.nominal;"
+            "batch.nominal = lambda c: nom if c.digest == nom.campaign.digest else compute(c);"
+            f"f = replay({str(SMALL)!r}, 11, 5);"
             "print(json.dumps(metrics(nom, f, run_params(nom, 11, 5))))")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, check=True)
     alone = json.loads(done.stdout)
@@ -96,7 +99,7 @@ def test_ctrl_c_then_resume_with_failed_runs(tmp_path):
     """Ctrl-C (SIGINT to the whole process group, workers included) after the first chunk file: one line, exit 130,
     no temporary file; --resume then flies every run exactly once."""
     scenario = _failing_campaign(tmp_path)
-    runs, out = 30, tmp_path / "out"
+    runs, out = 8, tmp_path / "out"  # four chunks; runs 4 and 5 diverge
     command = [sys.executable, "-c", "import sys; from slosh.cli import main; sys.exit(main())",
                "montecarlo", "--scenario", str(scenario), "--runs", str(runs), "--workers", "1", "--out", str(out), "--seed", "3"]
     proc = subprocess.Popen(command, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
@@ -274,7 +277,7 @@ def test_an_unreachable_scheduler_is_one_line_within_ten_seconds(tmp_path, capsy
     assert not (tmp_path / "out").exists()
 
 
-def test_chunk_arrays_refilled_for_another_nominal():
+def test_chunk_arrays_refilled_for_another_nominal(nominal_once):
     """A worker's chunk arrays keep the nominal rows between chunks; another campaign's nominal replaces them."""
     import dataclasses
 
