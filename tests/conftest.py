@@ -36,6 +36,12 @@ def random_case(rng, plant):
     return x, u, plant.params(**values)
 
 
+def pytest_collection_modifyitems(items):
+    """The tests marked ``long`` first: pytest-xdist hands out the others as workers free up, so the short tests fill
+    in around the long ones and no worker is left running one long test after the other has finished."""
+    items.sort(key=lambda item: item.get_closest_marker("long") is None)
+
+
 @pytest.fixture(scope="session", params=[1, 2], ids=["1mode", "2modes"])
 def plant(request):
     return Plant(modes=request.param)

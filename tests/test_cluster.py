@@ -73,6 +73,7 @@ def cluster(tmp_path):
             kill(program)
 
 
+@pytest.mark.long
 def test_external_cluster_equals_local_cluster_and_survives_a_lost_worker(cluster, tmp_path, capsys, nominal_once):
     address, kill_worker = cluster
     text = (SCENARIO_DIR / "montecarlo_small.toml").read_text()

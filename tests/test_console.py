@@ -57,6 +57,7 @@ def _on_a_terminal(argv, cwd):
     return proc.wait(timeout=120), stdout, b"".join(seen).decode()
 
 
+@pytest.mark.long
 def test_sim_shows_one_bar_per_case_on_a_terminal_and_nothing_in_a_log(tmp_path):
     # into a log file (slosh sim ... > log.txt 2>&1), on a scenario whose vehicle is a relative path beside the
     # scenario file; it runs while the same flight is drawn on a terminal below. The shipped textbook scenario over

@@ -17,6 +17,7 @@ from slosh.plant import Plant
 GENERATED = Path(__file__).resolve().parent.parent / "generated"
 
 
+@pytest.mark.long
 def test_regeneration_is_byte_identical(tmp_path):
     modes = json.loads((GENERATED / "manifest.json").read_text())["options"]["modes"]
     out = tmp_path / "generated"

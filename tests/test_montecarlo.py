@@ -95,6 +95,7 @@ def _failing_campaign(tmp_path):
     return path
 
 
+@pytest.mark.long
 def test_ctrl_c_then_resume_with_failed_runs(tmp_path):
     """Ctrl-C (SIGINT to the whole process group, workers included) after the first chunk file: one line, exit 130,
     no temporary file; --resume then flies every run exactly once."""

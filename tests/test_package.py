@@ -10,9 +10,12 @@ import tomllib
 import zipfile
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
+@pytest.mark.long
 def test_wheel_installed_outside_the_checkout_runs(tmp_path):
     src = tmp_path / "src"  # a copy, so that the build writes nothing into the checkout
     src.mkdir()

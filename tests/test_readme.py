@@ -16,6 +16,7 @@ def _blocks(language):
     return re.findall(rf"^```{language}\n(.*?)^```$", README, flags=re.S | re.M)
 
 
+@pytest.mark.long
 def test_python_blocks_run_as_written(tmp_path, monkeypatch):
     blocks = _blocks("python")
     assert blocks

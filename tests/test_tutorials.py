@@ -26,6 +26,7 @@ def test_there_are_the_four_tutorials():
                                                  "04_campaign"]
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("path", TUTORIALS, ids=lambda path: path.stem)
 def test_tutorial_runs(path, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
