@@ -122,8 +122,8 @@ def test_ctrl_c_then_resume_with_failed_runs(tmp_path):
     assert not [p.name for p in out.iterdir() if ".tmp" in p.name]
     before = read_rows(out)["run"]
     assert 0 < before.size < runs
-    done = subprocess.run(command + ["--resume"], env=ENV, capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
+    # the resumed campaign in this process (the interrupted one above is the program and its exit status)
+    assert cli(command[3:] + ["--resume"]) == 0
     rows = read_rows(out)
     assert sorted(rows["run"]) == list(range(runs))
     failed = rows["failed"]
