@@ -13,7 +13,7 @@ def _setup(name, schedule):
     scenario = load_scenario(name)
     config = LoopConfig.from_mapping(scenario.autopilot | {"dt": scenario.dt}, scenario.source)
     gains = design(schedule, config)
-    return scenario, schedule, config, gains, cl.make_loop("adaptive", schedule, scenario, config)
+    return scenario, schedule, config, gains, cl.make_loop("adaptive", schedule, scenario, config, gains)
 
 
 @pytest.fixture(scope="module")
@@ -61,8 +61,10 @@ def test_reference_output_with_the_grid_follows_the_exact_model(default):
 
 def test_batch_columns_equal_single_flights_and_cases_share_inputs(setup):
     scenario, schedule, config, gains, loop = setup
-    flights = cl.run_cases(schedule, scenario, ["rigid", "adaptive"], gains, config, t_end=3.05)
-    alone = cl.run(schedule, scenario, "adaptive", gains, config, t_end=3.05)
+    # the notch's placement designed once (the fixture's), as a campaign shares it
+    flights = cl.run_cases(schedule, scenario, ["rigid", "adaptive"], gains, config, t_end=3.05,
+                           placement=loop.placement)
+    alone = cl.run(schedule, scenario, "adaptive", gains, config, t_end=3.05, placement=loop.placement)
     np.testing.assert_array_equal(flights["adaptive"].states, alone.states)
     assert flights["rigid"].t.size == alone.t.size == 305
     fi = cl.flight_inputs(schedule, scenario, loop, gains, 3.05)
