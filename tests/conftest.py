@@ -37,8 +37,9 @@ def random_case(rng, plant):
 
 
 def pytest_collection_modifyitems(items):
-    """The tests marked ``long`` first: pytest-xdist hands out the others as workers free up, so the short tests fill
-    in around the long ones and no worker is left running one long test after the other has finished."""
+    """The tests marked ``long`` first. pytest-xdist's worksteal (pyproject.toml) splits the list in two and lets a
+    worker that runs out take the tail of the other's share: the short tests fill in around the long ones and no
+    worker is left running a long test alone at the end."""
     items.sort(key=lambda item: item.get_closest_marker("long") is None)
 
 
