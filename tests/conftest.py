@@ -36,6 +36,13 @@ def random_case(rng, plant):
     return x, u, plant.params(**values)
 
 
+def pytest_collection_modifyitems(items):
+    """The tests marked ``long`` first. pytest-xdist's worksteal (pyproject.toml) splits the list in two and lets a
+    worker that runs out take the tail of the other's share: the short tests fill in around the long ones and no
+    worker is left running a long test alone at the end."""
+    items.sort(key=lambda item: item.get_closest_marker("long") is None)
+
+
 @pytest.fixture(scope="session", params=[1, 2], ids=["1mode", "2modes"])
 def plant(request):
     return Plant(modes=request.param)
@@ -71,3 +78,26 @@ def no_flight(monkeypatch):
         raise Flew("the nominal trajectory was flown: the input was not refused before the work")
 
     monkeypatch.setattr(schedule, "fly", fly)
+
+
+_nominals = {}
+
+
+@pytest.fixture(scope="module")
+def nominal_once():
+    """Within a module, :func:`slosh.campaign.batch.nominal` of a campaign is computed once in this process (its
+    schedule, design and PID-alone flight are the slow part of a small campaign): the same campaign file text and
+    label get the object the first call made, as a campaign's client ships its one nominal to every worker."""
+    import slosh.campaign.batch as batch
+
+    compute = batch.nominal
+
+    def nominal(campaign):
+        key = (campaign.digest, campaign.label)
+        if key not in _nominals:
+            _nominals[key] = compute(campaign)
+        return _nominals[key]
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(batch, "nominal", nominal)
+        yield
