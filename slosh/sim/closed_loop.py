@@ -19,7 +19,18 @@ import numpy as np
 from slosh.gnc.estimator import SCALES, ScaleEstimator
 from slosh.plant import Plant
 from slosh.sim.inputs import case_inputs, flight_inputs, initial_state
-from slosh.sim.loop import CASES, Loop, casadi_ops, make_loop, numpy_ops, step, step_code, step_function
+from slosh.sim.loop import (
+    CASES,
+    PLACED,
+    Loop,
+    casadi_ops,
+    make_loop,
+    numpy_ops,
+    scenario_placement,
+    step,
+    step_code,
+    step_function,
+)
 
 __all__ = ["numpy_flight", "Divergence", "Flight", "CHUNK", "compiled_flight", "Estimation", "estimation", "fly_chunks",
            "envelope", "finish", "run_cases", "run"]
@@ -407,6 +418,8 @@ def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_en
     """
     if backend not in ("compiled", "numpy"):
         raise ValueError(f"backend = {backend!r}: must be 'compiled' or 'numpy'")
+    if placement is None and any(case in PLACED for case in cases):  # one design for every placed case
+        placement = scenario_placement(schedule, scenario, config, gains)
     loops = [make_loop(case, schedule, scenario, config, gains, placement) for case in cases]
     t_end = t_end or scenario.t_end or schedule.t_end
     shared = flight_inputs(schedule, scenario, loops[0], gains, t_end, rng) if loops else None

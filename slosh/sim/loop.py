@@ -46,7 +46,7 @@ from slosh.plant import Plant
 from slosh.rk4 import rk4_step
 
 __all__ = ["CASES", "ADAPTIVE", "PLACED", "numpy_ops", "casadi_ops", "Loop", "attitude_error", "step", "make_loop",
-           "lift_off_frequency", "step_function", "step_code"]
+           "scenario_placement", "lift_off_frequency", "step_function", "step_code"]
 
 
 CASES = ("rigid", "pid", "fixed", "paper", "scheduled", "informed", "adaptive")
@@ -384,6 +384,26 @@ def step(loop, state, inputs, ops):
     return new, outputs
 
 
+def scenario_placement(schedule, scenario, config, gains):
+    """The placed cases' notch shape for a scenario, designed once for all of them.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+    scenario : slosh.sim.scenario.Scenario
+    config : slosh.gnc.autopilot.LoopConfig
+    gains : slosh.gnc.design.GainSchedule
+
+    Returns
+    -------
+    slosh.gnc.placement.Placement or None
+        None when the scenario's ``[notch] offset`` fixes one shape for the whole flight.
+    """
+    if scenario.notch.offset is not None:
+        return None
+    return design_placement(schedule, gains, config, slosh_prior(schedule))
+
+
 def make_loop(case, schedule, scenario, config, gains=None, placement=None):
     """The loop of one case for a scenario.
 
@@ -423,20 +443,14 @@ def make_loop(case, schedule, scenario, config, gains=None, placement=None):
         settings = notch_mod.notch_settings(scenario.dt, rho=opts.rho, lam=opts.lam, f_min=f_min, f_max=f_max,
                                             decimate=1, source=src)
     elif case in PLACED:
-        if opts.offset is None:  # else the scenario's override: one shape for the whole flight
-            if placement is None:
-                if gains is None:
-                    from slosh.gnc.design import design
-
-                    gains = design(schedule, config)
-                placement = design_placement(schedule, gains, config, prior)
-            shape = placement
-    crossover = None
-    if case == "adaptive":
         if gains is None:
             from slosh.gnc.design import design
 
             gains = design(schedule, config)
+        shape = scenario_placement(schedule, scenario, config, gains) if placement is None else placement
+        shape = None if opts.offset is not None else shape
+    crossover = None
+    if case == "adaptive":
         m = gains.margins or rigid_margins(schedule, gains, config, gains.t)
         crossover = (np.asarray(m.t, float), np.asarray(m.w_pm, float) / (2 * np.pi))
     f_init = opts.f_init if opts.f_init is not None else min(max(prior.f_init, f_min), f_max)
