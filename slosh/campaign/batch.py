@@ -146,8 +146,8 @@ def nominal(campaign):
 
 
 @cache
-def _plant(modes):
-    return Plant(modes)
+def _plant(modes, bending):
+    return Plant(modes, bending)
 
 
 def _rows(loop, name):
@@ -275,10 +275,10 @@ def fly(nom, inputs, slosh_frequency, width=None, out=None):
         row = int(nom.loop.input_rows("f_prior")[0])
         for b, f in enumerate(slosh_frequency):
             stacked[b, :, row] = f.min(axis=0)
-    fn = cl.compiled_flight(loop_mod.step_code(nom.loop), _plant(nom.modes), width)
+    plant = _plant(nom.modes, nom.loop.bending)
+    fn = cl.compiled_flight(loop_mod.step_code(nom.loop), plant, width)
     states, outputs = cl.fly_chunks(fn, np.repeat(nom.x0[None, :], width, axis=0), stacked, out=out,
                                     estimator=cl.estimation([nom.loop] * width, nom.t))
-    plant = _plant(nom.modes)
     fi = [inputs_mod.FlightInputs(t=nom.t, inputs=None, slosh_frequency=f) for f in slosh_frequency]
     return [cl.finish(nom.loop, plant, fi[b], states[b].T, outputs[b].T) for b in range(count)]
 

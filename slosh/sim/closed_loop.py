@@ -110,24 +110,26 @@ CHUNK = 100  # steps per compiled call: the C does not depend on the flight's le
 
 
 @cache
-def _compiled_flight(loop, modes, width):
+def _compiled_flight(loop, modes, bending, width):
     from slosh.compiled import compiled
 
-    one = step_function(loop, casadi_ops(Plant(modes)), f"closed_loop_{loop.case}")
-    chunk = one.mapaccum(f"closed_loop_{loop.case}_chunk", CHUNK)
+    name = f"closed_loop_{loop.case}" + (f"_b{bending}" if bending else "")
+    one = step_function(loop, casadi_ops(Plant(modes, bending)), name)
+    chunk = one.mapaccum(f"{name}_chunk", CHUNK)
     return compiled(chunk if width == 1 else chunk.map(width, "serial"))
 
 
 def compiled_flight(loop, plant, width=1):
     """``casadi.Function`` running :data:`CHUNK` steps of ``width`` flights, compiled to C.
 
-    Built once per process and ``(loop, modes, width)``; the C library is cached on
+    Built once per process and ``(loop, modes, bending, width)``; the C library is cached on
     disk by :func:`slosh.compiled.compiled` (CasADi's VM without a C compiler).
 
     Parameters
     ----------
     loop : Loop
     plant : slosh.plant.Plant
+        The loop's (``loop.plant``: rigid or flexible).
     width : int
         Flights per call (``map`` over them, serial); each flight's column is
         computed by the same step code, so a flight does not depend on its batch.
@@ -139,7 +141,7 @@ def compiled_flight(loop, plant, width=1):
         step (n_s, CHUNK * width), outputs (n_out, CHUNK * width))``; the columns
         of flight ``b`` are ``b * CHUNK .. (b + 1) * CHUNK - 1``.
     """
-    return _compiled_flight(loop, plant.modes, int(width))
+    return _compiled_flight(loop, plant.modes, plant.bending, int(width))
 
 
 @dataclass
@@ -415,9 +417,9 @@ def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_en
         for loop in loops:
             fi = case_inputs(shared, loop)
             report = (lambda f, c=loop.case: progress(c, f)) if progress else None
-            states, outputs = numpy_flight(loop, schedule.plant, initial_state(loop, schedule, scenario),
+            states, outputs = numpy_flight(loop, loop.plant, initial_state(loop, schedule, scenario),
                                             fi.inputs, report, estimation([loop], fi.t))
-            flights[loop.case] = finish(loop, schedule.plant, fi, states, outputs)
+            flights[loop.case] = finish(loop, loop.plant, fi, states, outputs)
         return flights
     groups = {}  # cases that run the same step code fly as one batch
     for loop in loops:
@@ -425,12 +427,12 @@ def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_en
     for code, members in groups.items():
         fis = [case_inputs(shared, loop) for loop in members]
         report = (lambda f, m=members: [progress(loop.case, f) for loop in m]) if progress else None
-        states, outputs = fly_chunks(compiled_flight(code, schedule.plant, len(members)),
+        states, outputs = fly_chunks(compiled_flight(code, code.plant, len(members)),
                                      np.stack([initial_state(loop, schedule, scenario) for loop in members]),
                                      np.stack([fi.inputs.T for fi in fis]), report,
                                      estimator=estimation(members, shared.t))
         for b, (loop, fi) in enumerate(zip(members, fis)):
-            flights[loop.case] = finish(loop, schedule.plant, fi, states[b].T, outputs[b].T)
+            flights[loop.case] = finish(loop, loop.plant, fi, states[b].T, outputs[b].T)
     return {case: flights[case] for case in cases}
 
 

@@ -76,7 +76,7 @@ def _rate_figure(sim, cases, title, path):
     fig, ax = _figure(figsize=(10, 4.5))
     for case in cases:
         fl = sim.flights[case]
-        _history(ax, fl.t, np.degrees(fl.part("x")[sim.schedule.plant.index("q")]), color=_COLOURS[case], lw=0.8,
+        _history(ax, fl.t, np.degrees(fl.part("x")[fl.loop.plant.index("q")]), color=_COLOURS[case], lw=0.8,
                  label=_LABELS[case])
     ax.set(xlabel="flight time (s)", ylabel="pitch rate q (deg/s)", title=title)
     ax.grid(alpha=0.3)
@@ -165,7 +165,7 @@ def _fig7(sim, path):
         ax = axes[i, 0]
         for case in ("pid", "adaptive"):
             fl = sim.flights[case]
-            e_z = fl.part("x")[sim.schedule.plant.index(f"e_z{i + 1}")]
+            e_z = fl.part("x")[fl.loop.plant.index(f"e_z{i + 1}")]
             _history(ax, fl.t, 100 * e_z, color=_COLOURS[case], lw=0.8, label=_LABELS[case])
         ax.set(ylabel=f"e_z{i + 1} (cm)", title=f"slosh displacement, {label}")
         ax.grid(alpha=0.3)

@@ -22,9 +22,9 @@ from slosh.gnc.autopilot import (
 from slosh.gnc.linear import slosh_poles
 from slosh.sim.loop import PLACED
 
-__all__ = ["FlightInputs", "reference_matrices", "FREQUENCY_GRID_S", "time_grid", "interpolate_rows", "true_params",
-           "slosh_pole_frequency", "REFERENCE_GRID_S", "reference_inputs", "flight_inputs", "case_inputs",
-           "initial_state"]
+__all__ = ["FlightInputs", "reference_matrices", "FREQUENCY_GRID_S", "time_grid", "interpolate_rows",
+           "BENDING_GRID_S", "true_params", "slosh_pole_frequency", "REFERENCE_GRID_S", "reference_inputs",
+           "flight_inputs", "case_inputs", "initial_state"]
 
 
 @dataclass(frozen=True)
@@ -129,7 +129,15 @@ def interpolate_rows(t, grid, values):
     return values[..., i] * (1 - w) + values[..., i + 1] * w
 
 
-def true_params(schedule, t, truth):
+BENDING_GRID_S = 1.0
+"""s: the bending modes (a beam eigenproblem per time) are solved this far apart
+and interpolated linearly per step. On the default vehicle, at the grid's
+midpoints (the worst place for linear interpolation) the largest error of a
+bending row is 1.7e-4 of that row's range with one mode, 6.7e-4 with two (a
+slosh mass's mode shape near burnout; the frequencies 5e-5 and 7e-5)."""
+
+
+def true_params(schedule, t, truth, bending=0):
     """The flown plant's parameters at times ``t``: the schedule's, with the scenario's ``[truth]`` applied.
 
     Parameters
@@ -141,12 +149,28 @@ def true_params(schedule, t, truth):
         (empty: the plant is the model); several are applied in order, as a
         campaign applies a run's dispersions to its scenario's ``[truth]``
         (:meth:`slosh.vehicle.schedule.Schedule.perturbed`).
+    bending : int
+        Bending modes of the flown plant (0: rigid). Its rigid rows are those of
+        the rigid plant at every ``t``; the bending rows
+        (:meth:`slosh.vehicle.schedule.Schedule.flexible_params`) are solved
+        :data:`BENDING_GRID_S` apart and interpolated linearly. ``[truth]`` does
+        not change the structure.
 
     Returns
     -------
     ndarray, shape ``(n_p, N)``
+        In ``Plant(modes, bending).param_names`` order.
     """
-    return schedule.perturbed(*((truth,) if isinstance(truth, dict) else truth or ())).params(t)
+    flown = schedule.perturbed(*((truth,) if isinstance(truth, dict) else truth or ()))
+    p = flown.params(t)
+    if not bending:
+        return p
+    grid = time_grid(t, BENDING_GRID_S) if t.size > 1 else np.array([t[0], t[0]])
+    grid = np.clip(grid, schedule.t_start, schedule.t_end)  # a flight's last step may pass burnout by a rounding
+    flexible = flown.flexible_params(grid, bending)[len(schedule.param_names):]
+    if t.size == 1:
+        return np.vstack([p, flexible[:, :1]])
+    return np.vstack([p, interpolate_rows(t, grid, flexible)])
 
 
 def slosh_pole_frequency(schedule, t, truth=None):
@@ -229,7 +253,7 @@ def flight_inputs(schedule, scenario, loop, gains, t_end, rng=None):
     """
     dt = scenario.dt
     t = np.arange(0, int(round((t_end - schedule.t_start) / dt))) * dt + schedule.t_start
-    p = true_params(schedule, t, scenario.truth)
+    p = true_params(schedule, t, scenario.truth, loop.bending)
     theta = schedule.theta(t)
     kp, ki_dt, kd = gains.pid_gains(t)
     rng = np.random.default_rng(scenario.seed) if rng is None else rng

@@ -10,8 +10,10 @@ fed per step (:mod:`slosh.sim.inputs`).
 
 In signal order at step ``k`` (``docs/simulation.md``):
 
-1. gyro input: true body rates ``q, r`` plus noise and bias; rate filters
-   (gyro and bending low-passes, :mod:`slosh.gnc.autopilot`);
+1. gyro input: true body rates ``q, r`` plus noise and bias (with bending modes,
+   the pitch gyro also turns with the local slope of the deflected axis:
+   ``q + sum_j sigma_gyro_j deta_j``); rate filters (gyro and bending
+   low-passes, :mod:`slosh.gnc.autopilot`);
 2. reference model (the rigid vehicle flown by the same autopilot on the same
    command, online): its filtered pitch rate is ``y_m``;
 3. notch on each filtered rate: none, fixed, the paper's or the project's adaptive
@@ -20,7 +22,9 @@ In signal order at step ``k`` (``docs/simulation.md``):
 4. attitude error from the quaternion against the commanded attitude (no Euler
    singularity at the vertical lift-off), plus navigation noise; PID;
 5. one sample of computation delay, then RK4 over the step of the plant and the
-   second-order TVC actuator with its rate and position limits.
+   second-order TVC actuator with its rate and position limits; a flexible plant
+   is also fed the actuator's angular accelerations (tail-wags-dog inputs
+   ``dd_delta_p, dd_delta_y``).
 
 :func:`make_loop` builds a case's :class:`Loop` from a scenario: its constant
 structure, and for the placed cases the notch's placement and prior.
@@ -110,6 +114,8 @@ class Loop:
         Plant state and parameter sizes.
     modes : int
         Slosh modes of the plant.
+    bending : int
+        Bending modes of the plant (0: rigid), ``Plant(modes, bending)``.
     config : slosh.gnc.autopilot.LoopConfig
     notch_settings : slosh.gnc.notch.NotchSettings or None
         The ``paper`` case's adaptive notch settings.
@@ -156,6 +162,7 @@ class Loop:
     zeta_a: float
     dt: float
     conditions: object = None
+    bending: int = 0
     placement: object = dataclasses.field(default=None, compare=False)
     prior: object = dataclasses.field(default=None, compare=False)
     offset: float = dataclasses.field(default=1.0, compare=False)
@@ -183,7 +190,7 @@ class Loop:
     @property
     def plant(self):
         """The :class:`slosh.plant.Plant` this loop flies, whose ``index`` names every position."""
-        return Plant(self.modes)
+        return Plant(self.modes, self.bending)
 
     @property
     def n_notch(self):
@@ -348,7 +355,10 @@ def step(loop, state, inputs, ops):
     theta_cmd = i["theta_cmd"][0]
 
     ix = loop.plant.index
-    rf_p, q_f = rate_filter_update(s["rf_p"], x[ix("q")] + i["gyro"][0], loop.config, ops)
+    q_gyro = x[ix("q")]
+    for j in range(1, loop.bending + 1):  # the gyro turns with the deflected axis at its station
+        q_gyro = q_gyro + p[ix(f"sigma_gyro{j}")] * x[ix(f"deta{j}")]
+    rf_p, q_f = rate_filter_update(s["rf_p"], q_gyro + i["gyro"][0], loop.config, ops)
     rf_y, r_f = rate_filter_update(s["rf_y"], x[ix("r")] + i["gyro"][1], loop.config, ops)
     rf_r, y_m = rate_filter_update(s["rf_r"], s["ref"][1], loop.config, ops)
     f_prior = i["f_prior"][0]
@@ -367,7 +377,12 @@ def step(loop, state, inputs, ops):
         return ops.concat([ops.rhs(z[:loop.n_x], ops.stack([z[loop.n_x], z[loop.n_x + 2]]), p),
                            _actuator_rates(loop, z[loop.n_x:], cmd, ops)])
 
-    xa = rk4_step(f, xa, dt)
+    def f_flexible(z, _tau):  # the modes are also forced by the gimbal's angular acceleration
+        rates = _actuator_rates(loop, z[loop.n_x:], cmd, ops)
+        u = ops.stack([z[loop.n_x], z[loop.n_x + 2], rates[1], rates[3]])
+        return ops.concat([ops.rhs(z[:loop.n_x], u, p), rates])
+
+    xa = rk4_step(f_flexible if loop.bending else f, xa, dt)
     act = _clip_actuator(loop, xa[loop.n_x:], ops)
 
     # reference model: the rigid vehicle in pitch under the same PID, no noise, no notch
@@ -445,17 +460,35 @@ def make_loop(case, schedule, scenario, config, gains=None, placement=None):
     fixed = opts.fixed if opts.fixed is not None else lift_off_frequency(schedule)
     if not 0 < fixed < 0.5 / scenario.dt:
         raise InputError(src, "notch.fixed", fixed, f"must be in (0, {0.5 / scenario.dt:g}) Hz (Nyquist)")
-    loop = Loop(case=case, n_x=len(schedule.plant.state_names), n_p=len(schedule.param_names), modes=schedule.modes,
-                config=config,
+    plant = Plant(schedule.modes, scenario.bending)
+    conditions = schedule.flown_conditions() if scenario.flight_conditions == "flown" else None
+    if conditions is not None and scenario.bending:
+        conditions = _flexible_conditions(conditions, schedule.plant, plant)
+    loop = Loop(case=case, n_x=len(plant.state_names), n_p=len(plant.param_names), modes=schedule.modes,
+                bending=scenario.bending, config=config,
                 notch_settings=settings, fixed_k0=-float(np.cos(2 * np.pi * fixed * scenario.dt)), rho=opts.rho,
                 f_init=float(f_init), gimbal_limit=v.actuator.gimbal_limit, rate_limit=v.actuator.rate_limit,
                 omega_a=v.actuator.natural_frequency, zeta_a=v.actuator.damping, dt=scenario.dt,
-                conditions=schedule.flown_conditions() if scenario.flight_conditions == "flown" else None,
+                conditions=conditions,
                 placement=shape, prior=prior, crossover=crossover, offset=1.0 if opts.offset is None else opts.offset)
     if case == "adaptive":
         loop = dataclasses.replace(loop, lines=line_ratio(schedule, gains, config, prior, loop.notch_shape(gains.t),
                                                           gains.t))
     return loop
+
+
+def _flexible_conditions(conditions, rigid, flexible):
+    """``conditions(x, p)`` of the rigid plant as a function of the flexible plant's ``x`` and ``p``.
+
+    The flexible plant's parameters start with the rigid plant's, in the same
+    order, and the flight condition does not touch the bending ones; its states
+    are the rigid plant's with the bending ones among them, read by name.
+    """
+    n_p = len(rigid.param_names)
+    x, p = ca.SX.sym("x", len(flexible.state_names)), ca.SX.sym("p", len(flexible.param_names))
+    x_rigid = ca.vertcat(*(x[flexible.index(name)] for name in rigid.state_names))
+    out = ca.vertcat(conditions(x_rigid, p[:n_p]), p[n_p:])
+    return ca.Function("flown_conditions", [x, p], [out], ["x", "p"], ["p_flown"])
 
 
 def lift_off_frequency(schedule):

@@ -4,8 +4,8 @@ A scenario file (``scenarios/*.toml``) names a vehicle (a shipped name, or a
 path: a relative one is looked up in the scenario file's folder) and may override its
 ``[pitch_program]`` and ``[wind]`` tables (same keys as in a vehicle file).
 ``[simulation]`` sets the step (the vehicle's gyro sample period, which it
-must equal if given), the end time (inside the vehicle's span) and the noise
-seed; ``[autopilot]``
+must equal if given), the end time (inside the vehicle's span), the noise
+seed and the bending modes the plant flies (``bending``, 0: rigid, the default); ``[autopilot]``
 the loop of :mod:`slosh.gnc.autopilot`; ``[notch]`` the adaptive and fixed notches
 of :mod:`slosh.gnc.notch`.  Errors read ``file: field = value: rule``.
 """
@@ -122,6 +122,10 @@ class Scenario:
     flight_conditions : {"nominal", "flown"}
         Where density, wind and aerodynamic coefficients come from: the nominal
         trajectory, or the flown state (``Schedule.flown_conditions``).
+    bending : int
+        ``[simulation] bending``: elastic bending modes of the flown plant
+        ``Plant(modes, bending)`` (``docs/bending.md``); 0, the default, flies
+        the rigid plant. At most the vehicle's ``elastic_modes``.
     truth : dict
         ``[truth]``: how the flown plant differs from the vehicle file the
         autopilot, the notch's prior and its placement are designed from,
@@ -140,6 +144,7 @@ class Scenario:
     notch: NotchOptions
     flight_conditions: str = "nominal"
     truth: dict = dataclasses.field(default_factory=dict)
+    bending: int = 0
 
 
 def load_scenario(scenario):
@@ -315,7 +320,8 @@ def loads_scenario(text, label, name, folder=None):
         overrides["wind"] = read_wind(top)
     vehicle = dataclasses.replace(vehicle, **overrides)
 
-    sim = (top.child("simulation", (), ("dt", "t_end", "seed", "nav_noise_deg", "flight_conditions"))
+    sim = (top.child("simulation", (), ("dt", "t_end", "seed", "nav_noise_deg", "flight_conditions",
+                                                "bending"))
            if top.has("simulation") else None)
     get = lambda reader, key, default, **rule: reader.number(key, **rule) if reader and reader.has(key) else default  # noqa: E731
     period = vehicle.sensors.sample_period
@@ -343,6 +349,7 @@ def loads_scenario(text, label, name, folder=None):
     conditions = sim.string("flight_conditions") if sim and sim.has("flight_conditions") else "nominal"
     if conditions not in ("nominal", "flown"):
         sim.fail("flight_conditions", 'must be "nominal" or "flown"')
+    bending = _bending(sim, vehicle) if sim and sim.has("bending") else 0
 
     autopilot = data.get("autopilot", {})
     if not isinstance(autopilot, dict):
@@ -383,7 +390,27 @@ def loads_scenario(text, label, name, folder=None):
                                  f"{hi if hi is not None else 'prior'}] Hz")
     truth = _truth(top, vehicle) if top.has("truth") else {}
     return Scenario(name=name, source=label, vehicle=vehicle, dt=dt, t_end=t_end, seed=seed,
-                    nav_noise=nav_noise, autopilot=autopilot, notch=notch, flight_conditions=conditions, truth=truth)
+                    nav_noise=nav_noise, autopilot=autopilot, notch=notch, flight_conditions=conditions, truth=truth,
+                    bending=bending)
+
+
+def _bending(sim, vehicle):
+    """``[simulation] bending``: an integer up to the vehicle's elastic modes, with a generated plant."""
+    if not vehicle.elastic_modes:
+        value = sim.integer("bending", 0)
+        if value:
+            sim.fail("bending", f"must be 0: vehicle {vehicle.name} has no bending structure, it flies rigid")
+        return 0
+    value = sim.integer("bending", 0, vehicle.elastic_modes)
+    if value:
+        from slosh.plant import Plant
+
+        modes = sum(t.modes for t in vehicle.tanks) if vehicle.form == "physical" else len(vehicle.lumped.modes)
+        try:
+            Plant(modes, value)
+        except InputError as error:  # no flexible model generated for this pair
+            sim.fail("bending", error.rule)
+    return value
 
 
 def _truth(top, vehicle):

@@ -144,7 +144,7 @@ def flight_metrics(flight, modes, first_excitation_s=None, params=None):
     t = flight.t
     act = flight.part("act")
     x = flight.part("x")
-    plant = Plant(modes)
+    plant = Plant(modes, flight.loop.bending)
     e, de = x[plant.index("e")], x[plant.index("de")]
     with np.errstate(divide="ignore", invalid="ignore"):
         band = db(slosh_band_rms(t, flight.output("delta_cmd_p"), flight.slosh_frequency)) if t.size > 1 else np.nan
@@ -224,20 +224,20 @@ def first_excitation(flight, modes):
     float
         s; the flight's start if the slosh never reaches it.
     """
-    hit = np.abs(flight.part("x")[Plant(modes).index("e")]).max(axis=0) > EXCITATION_M
+    hit = np.abs(flight.part("x")[Plant(modes, flight.loop.bending).index("e")]).max(axis=0) > EXCITATION_M
     return float(flight.t[np.argmax(hit)]) if hit.any() else float(flight.t[0])
 
 
 def _energy(sim, flight):
     """Slosh energy history of a flight with the flown plant's masses and frequencies, its quasi-static and its
     oscillating parts, J (:func:`slosh.sim.metrics.energy_parts`)."""
-    ix = sim.schedule.plant.index
+    ix, ixx = sim.schedule.plant.index, flight.loop.plant.index  # rigid parameters, the flown plant's states
     p = true_params(sim.schedule, flight.t, sim.scenario.truth)
     mass = p[ix("m_s")] * (1e-6 if flight.case == "rigid" else 1.0)
     omega_y, omega_z = p[ix("omega_y")], p[ix("omega_z")]
     x = flight.part("x")
-    e = x[ix("e")]
-    return energy_parts(e, x[ix("de")], mass, omega_y, omega_z, max(1, int(round(QUASI_STATIC_S / sim.scenario.dt))))
+    e = x[ixx("e")]
+    return energy_parts(e, x[ixx("de")], mass, omega_y, omega_z, max(1, int(round(QUASI_STATIC_S / sim.scenario.dt))))
 
 
 def summary(sim):
@@ -264,7 +264,7 @@ def summary(sim):
     for case, fl in f.items():
         keep = fl.t <= t_end
         band[case] = {
-            "q": db(slosh_band_rms(fl.t[keep], fl.part("x")[sim.schedule.plant.index("q")][keep], fl.slosh_frequency[:, keep])),
+            "q": db(slosh_band_rms(fl.t[keep], fl.part("x")[fl.loop.plant.index("q")][keep], fl.slosh_frequency[:, keep])),
             "delta": db(slosh_band_rms(fl.t[keep], fl.output("delta_cmd_p")[keep], fl.slosh_frequency[:, keep])),
         }
         total, static, swing = _energy(sim, fl)
@@ -408,7 +408,7 @@ def timeseries(sim):
     blocks : list of (str, numpy.ndarray)
         Per case, its name and its rows, shape ``(steps, len(header) - 1)``.
     """
-    names = sim.schedule.plant.state_names
+    names = next(iter(sim.flights.values())).loop.plant.state_names
     modes = sim.schedule.modes
     header = (["case", "t"] + list(names) + ["delta_p", "delta_p_rate", "delta_y", "delta_y_rate"]
               + list(Loop.OUTPUTS) + [f"f_true{i}" for i in range(1, modes + 1)])

@@ -1,0 +1,161 @@
+"""The closed loop with bending modes: both paths, the gyro's reading, the stiff and the uncoupled limits, bad keys."""
+
+import dataclasses
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from slosh.errors import InputError
+from slosh.gnc.autopilot import LoopConfig
+from slosh.gnc.design import design
+from slosh.sim import closed_loop as cl
+from slosh.sim import inputs as inputs_mod
+from slosh.sim import loop as loop_mod
+from slosh.sim.scenario import load_scenario, loads_scenario
+
+T_END = 2.0  # s: 200 steps, enough for several periods of a 3 Hz mode
+
+
+@pytest.fixture(scope="module")
+def default(default_schedule):
+    scenario = load_scenario("default")
+    config = LoopConfig.from_mapping(scenario.autopilot | {"dt": scenario.dt}, scenario.source)
+    return scenario, default_schedule, config, design(default_schedule, config, times=[0.0, 5.0, 10.0])
+
+
+def _setup(default, bending, case="pid"):
+    scenario, schedule, config, gains = default
+    scenario = dataclasses.replace(scenario, bending=bending)
+    loop = loop_mod.make_loop(case, schedule, scenario, config, gains)
+    fi = inputs_mod.case_inputs(inputs_mod.flight_inputs(schedule, scenario, loop, gains, T_END), loop)
+    return loop, fi.inputs.copy(), inputs_mod.initial_state(loop, schedule, scenario)
+
+
+def _set(loop, inputs, name, value):
+    inputs[loop.input_rows("p")[loop.plant.index(name)]] = value
+
+
+def _numpy(loop, inputs, x0):
+    return cl.numpy_flight(loop, loop.plant, x0, inputs)
+
+
+def _rigid_part(loop_b, states_b, loop_r):
+    """The rigid plant's states, read by name from a flexible flight's plant state."""
+    x = loop_b.state_parts(states_b)["x"]
+    return np.array([x[loop_b.plant.index(n)] for n in loop_r.plant.state_names])
+
+
+def test_compiled_and_numpy_paths_agree_with_bending_and_engine_inertia(default):
+    """Two modes and an engine with inertia, so the actuator's acceleration (tail-wags-dog) is flown too."""
+    loop, inputs, x0 = _setup(default, 2)
+    _set(loop, inputs, "S_e", 2500.0 * 0.8)  # a 2.5 t engine with its centre of mass 0.8 m aft of the gimbal
+    _set(loop, inputs, "J_e", 2500.0 * 0.8**2 + 800.0)
+    states, outputs = _numpy(loop, inputs, x0)
+    c_states, c_outputs = cl.fly_chunks(cl.compiled_flight(loop, loop.plant), x0[None], inputs.T[None])
+    scale = np.abs(states).max(axis=1, keepdims=True) + 1e-300
+    assert np.max(np.abs(c_states[0].T - states) / scale) <= 1e-9
+    np.testing.assert_allclose(c_outputs[0].T, outputs, rtol=1e-9, atol=1e-12)
+    eta = loop.state_parts(states)["x"][loop.plant.index("eta")]
+    assert np.abs(eta).max() > 1e-6  # the modes were excited, so the comparison covers them
+
+
+def _free_mode(default, sigma_gyro):
+    """One mode cut from everything but (optionally) the gyro, at a constant 20 rad/s and 2 % damping, started
+    at 1 cm; and the rigid loop with the same inputs."""
+    loop, inputs, x0 = _setup(default, 1)
+    for name in ("phi_g1", "sigma_g1", "phi_s1_b1", "phi_s2_b1"):
+        _set(loop, inputs, name, 0.0)
+    _set(loop, inputs, "omega_b1", 20.0)
+    _set(loop, inputs, "zeta_b1", 0.02)
+    _set(loop, inputs, "sigma_gyro1", sigma_gyro)
+    x0[loop.plant.index("eta1")] = 0.01
+    rigid, r_inputs, r_x0 = _setup(default, 0)
+    return loop, inputs, x0, rigid, r_inputs, r_x0
+
+
+def test_an_uncoupled_mode_rings_as_a_damped_oscillator_and_leaves_the_rigid_flight_alone(default):
+    loop, inputs, x0, rigid, r_inputs, r_x0 = _free_mode(default, 0.0)
+    states, _ = _numpy(loop, inputs, x0)
+    r_states, _ = _numpy(rigid, r_inputs, r_x0)
+    t = np.arange(states.shape[1]) * loop.dt
+    w, z = 20.0, 0.02
+    wd = w * np.sqrt(1 - z**2)
+    exact = 0.01 * np.exp(-z * w * t) * (np.cos(wd * t) + z * w / wd * np.sin(wd * t))
+    eta = loop.state_parts(states)["x"][loop.plant.index("eta1")]
+    # RK4's phase error is (w dt)^5 / 120 per step: 2.7e-6 rad, 5.3e-4 rad over the 200 steps
+    assert np.abs(eta - exact).max() <= 1e-3 * 0.01
+    x_r = rigid.state_parts(r_states)["x"]
+    scale = np.abs(x_r).max(axis=1, keepdims=True) + 1e-300
+    assert np.max(np.abs(_rigid_part(loop, states, rigid) - x_r) / scale) <= 1e-9
+
+
+def test_the_gyro_reads_the_body_rate_plus_the_slope_times_the_modal_rate(default):
+    """A mode that only the gyro sees is an extra gyro signal sigma eta_dot: the rigid loop fed that signal on its
+    gyro-noise row flies the same flight."""
+    sigma = 0.05
+    loop, inputs, x0, rigid, r_inputs, r_x0 = _free_mode(default, sigma)
+    states, _ = _numpy(loop, inputs, x0)
+    deta = loop.state_parts(states)["x"][loop.plant.index("deta1")]
+    r_inputs[rigid.input_rows("gyro")[0]] += sigma * deta
+    r_states, _ = _numpy(rigid, r_inputs, r_x0)
+    x_r = rigid.state_parts(r_states)["x"]
+    scale = np.abs(x_r).max(axis=1, keepdims=True) + 1e-300
+    assert np.max(np.abs(_rigid_part(loop, states, rigid) - x_r) / scale) <= 1e-9
+    # and the pickup mattered: the pitch rate differs from the flight without it by far more than that
+    q_free = _rigid_part(loop, _numpy(*_free_mode(default, 0.0)[:3])[0], rigid)[rigid.plant.index("q")]
+    assert np.abs(x_r[rigid.plant.index("q")] - q_free).max() > 1e-3 * np.abs(q_free).max()
+
+
+def test_a_stiff_structure_flies_the_rigid_pitch_rate_with_the_inverse_square_of_its_frequency(default):
+    """A mode's quasi-static deflection under a load F is F / (M omega^2): every coupling of the flight (the gyro's
+    pickup, the thrust turned by the gimbal's slope, the slosh riding on the tanks) falls as 1 / omega^2. So scaling
+    the structure's frequencies by k takes the flexible pitch rate to the rigid one as 1 / k^2."""
+    rigid, r_inputs, r_x0 = _setup(default, 0)
+    q_rigid = rigid.state_parts(_numpy(rigid, r_inputs, r_x0)[0])["x"][rigid.plant.index("q")]
+    gaps = []
+    for k in (2.0, 4.0):
+        loop, inputs, x0 = _setup(default, 1)
+        inputs[loop.input_rows("p")[loop.plant.index("omega_b1")]] *= k
+        states, _ = _numpy(loop, inputs, x0)
+        gaps.append(np.abs(_rigid_part(loop, states, rigid)[rigid.plant.index("q")] - q_rigid).max())
+    assert 3.0 <= gaps[0] / gaps[1] <= 5.0  # 4 for 1 / k^2
+    assert gaps[1] <= 0.05 * np.abs(q_rigid).max()
+
+
+def test_bending_rows_follow_the_schedule_between_their_grid_points(default_schedule):
+    """The per-step bending rows are the beam's modes solved on a 1 s grid and interpolated: at the grid's
+    midpoints, the worst place for linear interpolation, they stay within 1e-3 of the modes solved there."""
+    t = np.arange(0.0, 20.0, 0.01)
+    flown = inputs_mod.true_params(default_schedule, t, {}, 1)
+    mid = np.arange(0.5, 19.5, 1.0)
+    exact = default_schedule.flexible_params(mid, 1)
+    at = np.searchsorted(t, mid - 1e-9)
+    n_p = len(default_schedule.param_names)
+    np.testing.assert_array_equal(flown[:n_p], default_schedule.params(t))
+    scale = np.abs(exact[n_p:]).max(axis=1, keepdims=True) + 1e-300
+    assert np.max(np.abs(flown[n_p:, at] - exact[n_p:]) / scale) <= 1e-3
+
+
+@pytest.mark.parametrize("vehicle, value, rule", [
+    ("default", "3", "must be <= 2"),
+    ("default", "-1", "must be >= 0"),
+    ("default", "1.5", "must be an integer"),
+    ("textbook", "1", "must be 0: vehicle textbook has no bending structure, it flies rigid"),
+])
+def test_a_bad_bending_key_is_one_line(vehicle, value, rule):
+    with pytest.raises(InputError) as err:
+        loads_scenario(f'vehicle = "{vehicle}"\n[simulation]\nbending = {value}\n', "s.toml", "s")
+    assert str(err.value) == f"s.toml: simulation.bending = {value}: {rule}"
+
+
+def test_sim_cli_refuses_a_bad_bending_key_with_exit_2_and_writes_nothing(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('vehicle = "default"\n[simulation]\nbending = 3\n')
+    out = tmp_path / "out"
+    run_ = subprocess.run([sys.executable, "-m", "slosh", "sim", "--scenario", str(bad), "--out", str(out)],
+                          capture_output=True, text=True)
+    assert run_.returncode == 2
+    assert run_.stderr.strip() == f"{bad}: simulation.bending = 3: must be <= 2"
+    assert not out.exists()
