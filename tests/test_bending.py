@@ -63,6 +63,26 @@ def test_uniform_free_free_beam_matches_the_closed_form():
         assert modes.modal_mass[j] == pytest.approx(MU * L / 4, rel=1e-6)
 
 
+def test_curvature_matches_the_closed_form_and_gives_the_moment_that_balances_the_inertia():
+    """EI phi'' against the closed form; and at mid-span the bending moment of a freely vibrating mode is the
+    moment of its inertia forces m omega^2 phi on the half beam aft of the cut (a second, integral route)."""
+    beam = uniform()
+    modes = beam.modes(beam.mass, 2)
+    x = np.array([0.37, 2.2, 5.0, 6.91, 9.5])
+    for j, bl in enumerate(FREE_FREE[:2]):
+        b = bl / L
+        s = (np.cosh(bl) - np.cos(bl)) / (np.sinh(bl) - np.sin(bl))
+        exact = b**2 * (np.cosh(b * x) - np.cos(b * x) - s * (np.sinh(b * x) - np.sin(b * x))) / 2
+        kappa = beam.curvature(modes.vectors[:, j : j + 1], x)[0]
+        # cubic elements: the curvature is linear in each element, second order in h (h = L / 80)
+        assert np.abs(kappa - exact).max() <= 1e-3 * np.abs(exact).max()
+        xs = np.linspace(0.0, L / 2, 2001)
+        phi, _ = beam.deflection(modes.vectors[:, j : j + 1], xs)
+        inertia = np.trapezoid(MU * modes.omega[j] ** 2 * phi[0] * (L / 2 - xs), xs)
+        moment = EI * beam.curvature(modes.vectors[:, j : j + 1], [L / 2])[0, 0]
+        assert moment == pytest.approx(inertia, rel=2e-3, abs=2e-3 * abs(EI * exact).max())
+
+
 def test_modes_are_mass_orthogonal_and_carry_no_momentum():
     beam = uniform()
     modes = beam.modes(beam.mass, 3)

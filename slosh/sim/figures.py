@@ -10,7 +10,9 @@
 - fig9: pitch rate of every case;
 - stability.png: rigid margins, and the closed-loop slosh damping along the
   flight with the ideal filters beside the filters as flown;
-- bode.png: the loop transfer function at three flight times.
+- bode.png: the loop transfer function at three flight times;
+- bending.png (a flight with bending modes): each mode's coordinate, its
+  largest deflection along the vehicle, in every case.
 """
 
 import numpy as np
@@ -253,3 +255,21 @@ def write_all(sim, analysis, out):
     _rate_figure(sim, ("rigid", "pid", "fixed", "paper", "adaptive"), "pitch rate in every case", out / "fig9.png")
     _stability(sim, analysis, out / "stability.png")
     _bode(sim, lin, times, out / "bode.png")
+    if sim.flights["rigid"].loop.bending:
+        _bending(sim, out / "bending.png")
+
+
+def _bending(sim, path):
+    k = sim.flights["rigid"].loop.bending
+    fig, axes = _figure(k, 1, figsize=(10, 2.6 * k + 1), sharex=True, squeeze=False)
+    for j in range(k):
+        ax = axes[j, 0]
+        for case in ("pid", "fixed", "paper", "adaptive"):
+            fl = sim.flights[case]
+            eta = fl.part("x")[fl.loop.plant.index(f"eta{j + 1}")]
+            _history(ax, fl.t, 100 * eta, color=_COLOURS[case], lw=0.8, label=_LABELS[case])
+        ax.set(ylabel=f"eta{j + 1} (cm)", title=f"bending mode {j + 1}: its largest deflection along the vehicle")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend()
+    axes[-1, 0].set_xlabel("flight time (s)")
+    _save(fig, path)

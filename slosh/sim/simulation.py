@@ -20,6 +20,7 @@ from slosh.gnc.prior import BURNOUT_MARGIN_S, slosh_prior
 from slosh.gnc.stability import rigid_margins, slosh_dampings
 from slosh.output import json_text, write_folder
 from slosh.plant import Plant
+from slosh.sim.bending_response import closed_loop_bending_damping, deflection_measures, moment_at_max_q
 from slosh.sim.closed_loop import run_cases
 from slosh.sim.inputs import true_params
 from slosh.sim.loop import CASES, PLACED, Loop
@@ -352,8 +353,9 @@ def summary(sim):
             "t_end": m["t_end_s"],
             "diverged": str(fl.divergence) if fl.divergence else None,
         }
+    bending = _bending_report(sim, per_case, times, before, as_flown)
     limits = sim.scenario.vehicle.actuator
-    return {
+    return bending | {
         "scenario": sim.scenario.name,
         "backend": sim.backend,
         "span_s": [t0, float(t_end)],
@@ -392,6 +394,26 @@ def summary(sim):
                           "aero_gain_margin_db_min": float(np.nanmin(margins.gm_low_db))},
         "cases": per_case,
     }, {"margins": margins, "damping": damping, "damping_flown": flown}
+
+
+def _bending_report(sim, per_case, times, before, as_flown):
+    """With bending modes flown: each case's deflection and load (added to ``per_case``), and the top-level
+    ``bending`` entry with the closed-loop bending damping as flown; nothing for a rigid flight."""
+    k = sim.flights["rigid"].loop.bending
+    if not k:
+        return {}
+    for case, fl in sim.flights.items():
+        per_case[case]["bending"] = deflection_measures(sim.scenario.vehicle, fl) | {
+            "moment_at_max_q": moment_at_max_q(sim.schedule, fl)}
+    flown = sim.schedule.perturbed(sim.scenario.truth)
+    damping = {case: closed_loop_bending_damping(flown, sim.gains, sim.config, times, k, a["notch"], a["rho"])
+               for case, a in as_flown.items()}
+    lowest = {case: (float(np.nanmin(d[before])) if np.isfinite(d[before]).any() else None)
+              for case, d in damping.items()}
+    return {"bending": {"modes": k, "t_s": [float(t) for t in times],
+                        "closed_loop_damping": {case: [[float(v) for v in row] for row in d]
+                                                for case, d in damping.items()},
+                        "closed_loop_damping_min_to_5s_before_burnout": lowest}}
 
 
 def timeseries(sim):

@@ -222,6 +222,27 @@ class Beam:
         local = vectors[2 * e[:, None] + np.arange(4)]  # (k, 4, n_b)
         return np.einsum("ik,kib->bk", n, local), np.einsum("ik,kib->bk", dn, local)
 
+    def curvature(self, vectors, station):
+        """Curvature ``d2 phi / dx2`` of mode ``vectors`` at stations on the beam: ``EI`` times it is the
+        bending moment per unit modal coordinate.
+
+        Parameters
+        ----------
+        vectors : numpy.ndarray, shape (2 n_nodes, n_b)
+            As :attr:`BeamModes.vectors`.
+        station : array_like, shape (k,)
+            Stations, m.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_b, k)
+            Per metre squared; linear along each element (cubic elements).
+        """
+        station = np.atleast_1d(np.asarray(station, float))
+        e = np.clip(np.searchsorted(self.nodes, station, side="right") - 1, 0, len(self._length) - 1)
+        _, _, ddn = _hermite((station - self._start[e]) / self._length[e], self._length[e])
+        return np.einsum("ik,kib->bk", ddn, vectors[2 * e[:, None] + np.arange(4)])
+
 
 @dataclass(frozen=True)
 class BendingModes:

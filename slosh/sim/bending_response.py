@@ -1,0 +1,143 @@
+"""What the bending modes did in a flight: deflection, the gyro's pickup, the load at max q, the damping as flown.
+
+With the normalization of :mod:`slosh.vehicle.bending` (each mode's largest
+deflection along the vehicle is 1), ``|eta_j|`` is mode j's largest deflection
+anywhere along the vehicle, m. The gyro station deflects by
+``sum_j phi_j(x_gyro) eta_j`` and the gyro turns at ``sum_j sigma_j(x_gyro) deta_j``.
+The bending moment is the mode-displacement one, ``EI(x) sum_j phi_j''(x) eta_j``
+(the flown modes' share of the elastic load; the quasi-static share of the
+higher modes is left out). The damping as flown is the frozen-time closed
+loop's bending pole at the gain schedule's times, with the notch each case
+flew there (:func:`slosh.gnc.stability.open_loop` on the rate gyro's transfer
+function).
+"""
+
+import control
+import numpy as np
+
+from slosh.gnc.linear import linearize
+from slosh.gnc.stability import open_loop
+from slosh.sim.inputs import BENDING_GRID_S, interpolate_rows, time_grid
+from slosh.vehicle.bending import Beam, beam_mass, bending_modes
+
+__all__ = ["MOMENT_WINDOW_S", "deflection_measures", "moment_at_max_q", "closed_loop_bending_damping"]
+
+MOMENT_WINDOW_S = 2.0
+"""s: the bending moment is taken at its largest within this far either side of the time of maximum dynamic
+pressure (the mode's period is a fraction of a second, so the window holds several swings)."""
+
+
+def deflection_measures(vehicle, flight):
+    """Largest and RMS modal deflection, gyro-station deflection and gyro pickup of one flight.
+
+    Parameters
+    ----------
+    vehicle : slosh.vehicle.definition.Vehicle
+        With bending data.
+    flight : slosh.sim.closed_loop.Flight
+        Flown with ``flight.loop.bending > 0`` modes.
+
+    Returns
+    -------
+    dict
+        ``eta_max_m``, ``eta_rms_m`` (lists, one per mode), ``gyro_deflection_max_m``,
+        ``gyro_deflection_rms_m``, ``gyro_pickup_max_deg_s`` (largest ``|sum sigma_gyro deta|``)
+        and ``rate_limited_share`` (share of the steps with the pitch actuator at its rate limit).
+    """
+    loop, t = flight.loop, flight.t
+    ix, x = loop.plant.index, flight.part("x")
+    eta, deta = x[ix("eta")], x[ix("deta")]
+    grid = time_grid(t, BENDING_GRID_S) if t.size > 1 else np.array([t[0], t[0] + 1.0])
+    modes = bending_modes(vehicle, grid)
+    shape = interpolate_rows(t, grid, modes.shape_gyro[:loop.bending])
+    slope = interpolate_rows(t, grid, modes.slope_gyro[:loop.bending])
+    gyro = np.sum(shape * eta, axis=0)
+    pickup = np.sum(slope * deta, axis=0)
+    rate = flight.part("act")[1]
+    return {"eta_max_m": [float(v) for v in np.abs(eta).max(axis=1)],
+            "eta_rms_m": [float(v) for v in np.sqrt(np.mean(eta**2, axis=1))],
+            "gyro_deflection_max_m": float(np.abs(gyro).max()),
+            "gyro_deflection_rms_m": float(np.sqrt(np.mean(gyro**2))),
+            "gyro_pickup_max_deg_s": float(np.degrees(np.abs(pickup).max())),
+            "rate_limited_share": float(np.mean(np.abs(rate) >= loop.rate_limit * (1 - 1e-9)))}
+
+
+def moment_at_max_q(schedule, flight):
+    """The largest mode-displacement bending moment along the beam near maximum dynamic pressure.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+        Of a physical vehicle with a ``[bending]`` beam.
+    flight : slosh.sim.closed_loop.Flight
+        Flown with bending modes.
+
+    Returns
+    -------
+    dict or None
+        ``max_q_s`` (time of maximum dynamic pressure), ``moment_Nm`` (largest ``|M|``
+        within :data:`MOMENT_WINDOW_S` of it) and ``station_m`` (where); None for a
+        lumped vehicle (no beam) or a flight that ended before.
+    """
+    v = schedule.vehicle
+    if v.form != "physical":
+        return None
+    tr = schedule.trajectory
+    t_q = float(tr.t[np.argmax(tr.qbar)])
+    near = np.abs(flight.t - t_q) <= MOMENT_WINDOW_S
+    if not near.any():
+        return None
+    b = v.bending
+    beam = Beam(b.station, b.EI, b.mass_per_length)
+    vectors = beam.modes(beam_mass(v, beam, t_q), flight.loop.bending).vectors
+    stations = beam.nodes
+    per_mode = np.interp(stations, b.station, b.EI) * beam.curvature(vectors, stations)  # (n_b, nodes), N m per m
+    eta = flight.part("x")[flight.loop.plant.index("eta")][:, near]
+    moment = per_mode.T @ eta  # (nodes, steps)
+    k = np.unravel_index(np.argmax(np.abs(moment)), moment.shape)
+    return {"max_q_s": t_q, "moment_Nm": float(np.abs(moment[k])), "station_m": float(stations[k[0]])}
+
+
+def closed_loop_bending_damping(schedule, gains, config, times, bending, notch_hz, rho):
+    """Damping ratio of each bending pole of the frozen-time sampled loop at ``times``.
+
+    The rate path reads the rate gyro (``pitch_tf`` of :func:`slosh.gnc.linear.linearize` with
+    bending); :func:`slosh.gnc.stability.open_loop` also integrates it for the attitude path, where
+    the loop flies the rigid attitude: at the bending frequency that path carries ``Kp / (Kd omega)``
+    of the rate path's weight.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+        The flown plant's (``perturbed`` by the scenario's ``[truth]``).
+    gains : slosh.gnc.design.GainSchedule
+    config : slosh.gnc.autopilot.LoopConfig
+    times : ndarray, shape ``(N,)``
+    bending : int
+    notch_hz : sequence of tuple of float, length ``N``
+        The notch frequencies flown at each time (empty: none).
+    rho : float or ndarray, shape ``(N,)``
+        Notch width.
+
+    Returns
+    -------
+    ndarray, shape ``(N, bending)``
+        ``-Re(s) / |s|`` of the closed-loop pole nearest each open-loop bending pole
+        (negative: the loop drives the mode unstable); NaN where no notch was flown.
+    """
+    lin = linearize(schedule, times, bending=bending)
+    rho = np.broadcast_to(rho, times.shape)
+    out = np.full((times.size, bending), np.nan)
+    kp, ki, kd = gains.at(times)
+    for k in range(times.size):
+        if any(not np.isfinite(f) for f in notch_hz[k]):
+            continue
+        loop = open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, (kp[k], ki[k], kd[k]), config,
+                         notch_hz[k], float(rho[k]))
+        s = np.log(control.poles(control.feedback(loop, 1)).astype(complex)) / config.dt
+        for j in range(bending):
+            w, z = 2 * np.pi * lin.bending_frequency[k, j], lin.bending_damping[k, j]
+            open_pole = complex(-z * w, w * np.sqrt(max(0.0, 1 - z * z)))
+            pole = s[np.argmin(np.abs(s - open_pole))]
+            out[k, j] = -pole.real / abs(pole)
+    return out
