@@ -115,7 +115,7 @@ def closed_loop_bending_damping(schedule, gains, config, times, bending, notch_h
     times : ndarray, shape ``(N,)``
     bending : int
     notch_hz : sequence of tuple of float, length ``N``
-        The notch frequencies flown at each time (empty: none).
+        The notch frequencies flown at each time, Hz (empty or 0: none; NaN: not flown there).
     rho : float or ndarray, shape ``(N,)``
         Notch width.
 
@@ -132,8 +132,9 @@ def closed_loop_bending_damping(schedule, gains, config, times, bending, notch_h
     for k in range(times.size):
         if any(not np.isfinite(f) for f in notch_hz[k]):
             continue
-        loop = open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, (kp[k], ki[k], kd[k]), config,
-                         notch_hz[k], float(rho[k]))
+        notches = tuple(f for f in notch_hz[k] if f > 0)  # 0: no notch applied there
+        loop = open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, (kp[k], ki[k], kd[k]), config, notches,
+                         float(rho[k]))
         s = np.log(control.poles(control.feedback(loop, 1)).astype(complex)) / config.dt
         for j in range(bending):
             w, z = 2 * np.pi * lin.bending_frequency[k, j], lin.bending_damping[k, j]
