@@ -25,9 +25,9 @@ def default(default_schedule):
     return scenario, default_schedule, config, design(default_schedule, config, times=[0.0, 5.0, 10.0])
 
 
-def _setup(default, bending, case="pid"):
+def _setup(default, bending, case="pid", conditions="nominal"):
     scenario, schedule, config, gains = default
-    scenario = dataclasses.replace(scenario, bending=bending)
+    scenario = dataclasses.replace(scenario, bending=bending, flight_conditions=conditions)
     loop = loop_mod.make_loop(case, schedule, scenario, config, gains)
     fi = inputs_mod.case_inputs(inputs_mod.flight_inputs(schedule, scenario, loop, gains, T_END), loop)
     return loop, fi.inputs.copy(), inputs_mod.initial_state(loop, schedule, scenario)
@@ -61,22 +61,25 @@ def test_compiled_and_numpy_paths_agree_with_bending_and_engine_inertia(default)
     assert np.abs(eta).max() > 1e-6  # the modes were excited, so the comparison covers them
 
 
-def _free_mode(default, sigma_gyro):
+def _free_mode(default, sigma_gyro, conditions="nominal"):
     """One mode cut from everything but (optionally) the gyro, at a constant 20 rad/s and 2 % damping, started
     at 1 cm; and the rigid loop with the same inputs."""
-    loop, inputs, x0 = _setup(default, 1)
+    loop, inputs, x0 = _setup(default, 1, conditions=conditions)
     for name in ("phi_g1", "sigma_g1", "phi_s1_b1", "phi_s2_b1"):
         _set(loop, inputs, name, 0.0)
     _set(loop, inputs, "omega_b1", 20.0)
     _set(loop, inputs, "zeta_b1", 0.02)
     _set(loop, inputs, "sigma_gyro1", sigma_gyro)
     x0[loop.plant.index("eta1")] = 0.01
-    rigid, r_inputs, r_x0 = _setup(default, 0)
+    rigid, r_inputs, r_x0 = _setup(default, 0, conditions=conditions)
     return loop, inputs, x0, rigid, r_inputs, r_x0
 
 
-def test_an_uncoupled_mode_rings_as_a_damped_oscillator_and_leaves_the_rigid_flight_alone(default):
-    loop, inputs, x0, rigid, r_inputs, r_x0 = _free_mode(default, 0.0)
+@pytest.mark.parametrize("conditions", ["nominal", "flown"])
+def test_an_uncoupled_mode_rings_as_a_damped_oscillator_and_leaves_the_rigid_flight_alone(default, conditions):
+    """Also with the flight condition read from the flown state: the rigid part of the flexible plant's state and
+    parameters is what ``Schedule.flown_conditions`` reads."""
+    loop, inputs, x0, rigid, r_inputs, r_x0 = _free_mode(default, 0.0, conditions)
     states, _ = _numpy(loop, inputs, x0)
     r_states, _ = _numpy(rigid, r_inputs, r_x0)
     t = np.arange(states.shape[1]) * loop.dt
