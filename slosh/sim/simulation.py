@@ -20,6 +20,7 @@ from slosh.gnc.prior import BURNOUT_MARGIN_S, slosh_prior
 from slosh.gnc.stability import rigid_margins, slosh_dampings
 from slosh.output import json_text, write_folder
 from slosh.plant import Plant
+from slosh.sim.bending_response import closed_loop_bending_damping, deflection_measures, moment_at_max_q
 from slosh.sim.closed_loop import run_cases
 from slosh.sim.inputs import true_params
 from slosh.sim.loop import CASES, PLACED, Loop
@@ -144,7 +145,7 @@ def flight_metrics(flight, modes, first_excitation_s=None, params=None):
     t = flight.t
     act = flight.part("act")
     x = flight.part("x")
-    plant = Plant(modes)
+    plant = Plant(modes, flight.loop.bending)
     e, de = x[plant.index("e")], x[plant.index("de")]
     with np.errstate(divide="ignore", invalid="ignore"):
         band = db(slosh_band_rms(t, flight.output("delta_cmd_p"), flight.slosh_frequency)) if t.size > 1 else np.nan
@@ -224,20 +225,20 @@ def first_excitation(flight, modes):
     float
         s; the flight's start if the slosh never reaches it.
     """
-    hit = np.abs(flight.part("x")[Plant(modes).index("e")]).max(axis=0) > EXCITATION_M
+    hit = np.abs(flight.part("x")[Plant(modes, flight.loop.bending).index("e")]).max(axis=0) > EXCITATION_M
     return float(flight.t[np.argmax(hit)]) if hit.any() else float(flight.t[0])
 
 
 def _energy(sim, flight):
     """Slosh energy history of a flight with the flown plant's masses and frequencies, its quasi-static and its
     oscillating parts, J (:func:`slosh.sim.metrics.energy_parts`)."""
-    ix = sim.schedule.plant.index
+    ix, ixx = sim.schedule.plant.index, flight.loop.plant.index  # rigid parameters, the flown plant's states
     p = true_params(sim.schedule, flight.t, sim.scenario.truth)
     mass = p[ix("m_s")] * (1e-6 if flight.case == "rigid" else 1.0)
     omega_y, omega_z = p[ix("omega_y")], p[ix("omega_z")]
     x = flight.part("x")
-    e = x[ix("e")]
-    return energy_parts(e, x[ix("de")], mass, omega_y, omega_z, max(1, int(round(QUASI_STATIC_S / sim.scenario.dt))))
+    e = x[ixx("e")]
+    return energy_parts(e, x[ixx("de")], mass, omega_y, omega_z, max(1, int(round(QUASI_STATIC_S / sim.scenario.dt))))
 
 
 def summary(sim):
@@ -264,7 +265,7 @@ def summary(sim):
     for case, fl in f.items():
         keep = fl.t <= t_end
         band[case] = {
-            "q": db(slosh_band_rms(fl.t[keep], fl.part("x")[sim.schedule.plant.index("q")][keep], fl.slosh_frequency[:, keep])),
+            "q": db(slosh_band_rms(fl.t[keep], fl.part("x")[fl.loop.plant.index("q")][keep], fl.slosh_frequency[:, keep])),
             "delta": db(slosh_band_rms(fl.t[keep], fl.output("delta_cmd_p")[keep], fl.slosh_frequency[:, keep])),
         }
         total, static, swing = _energy(sim, fl)
@@ -352,8 +353,9 @@ def summary(sim):
             "t_end": m["t_end_s"],
             "diverged": str(fl.divergence) if fl.divergence else None,
         }
+    bending = _bending_report(sim, per_case, times, before, as_flown)
     limits = sim.scenario.vehicle.actuator
-    return {
+    return bending | {
         "scenario": sim.scenario.name,
         "backend": sim.backend,
         "span_s": [t0, float(t_end)],
@@ -394,6 +396,26 @@ def summary(sim):
     }, {"margins": margins, "damping": damping, "damping_flown": flown}
 
 
+def _bending_report(sim, per_case, times, before, as_flown):
+    """With bending modes flown: each case's deflection and load (added to ``per_case``), and the top-level
+    ``bending`` entry with the closed-loop bending damping as flown; nothing for a rigid flight."""
+    k = sim.flights["rigid"].loop.bending
+    if not k:
+        return {}
+    for case, fl in sim.flights.items():
+        per_case[case]["bending"] = deflection_measures(sim.scenario.vehicle, fl) | {
+            "moment_at_max_q": moment_at_max_q(sim.schedule, fl)}
+    flown = sim.schedule.perturbed(sim.scenario.truth)
+    damping = {case: closed_loop_bending_damping(flown, sim.gains, sim.config, times, k, a["notch"], a["rho"])
+               for case, a in as_flown.items()}
+    lowest = {case: (float(np.nanmin(d[before])) if np.isfinite(d[before]).any() else None)
+              for case, d in damping.items()}
+    return {"bending": {"modes": k, "t_s": [float(t) for t in times],
+                        "closed_loop_damping": {case: [[float(v) for v in row] for row in d]
+                                                for case, d in damping.items()},
+                        "closed_loop_damping_min_to_5s_before_burnout": lowest}}
+
+
 def timeseries(sim):
     """Header and rows of ``timeseries.csv``: one row per step and case.
 
@@ -408,7 +430,7 @@ def timeseries(sim):
     blocks : list of (str, numpy.ndarray)
         Per case, its name and its rows, shape ``(steps, len(header) - 1)``.
     """
-    names = sim.schedule.plant.state_names
+    names = next(iter(sim.flights.values())).loop.plant.state_names
     modes = sim.schedule.modes
     header = (["case", "t"] + list(names) + ["delta_p", "delta_p_rate", "delta_y", "delta_y_rate"]
               + list(Loop.OUTPUTS) + [f"f_true{i}" for i in range(1, modes + 1)])
