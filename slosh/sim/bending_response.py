@@ -8,19 +8,15 @@ The bending moment is the mode-displacement one, ``EI(x) sum_j phi_j''(x) eta_j`
 (the flown modes' share of the elastic load; the quasi-static share of the
 higher modes is left out). The damping as flown is the frozen-time closed
 loop's bending pole at the gain schedule's times, with the notch each case
-flew there (:func:`slosh.gnc.stability.open_loop` on the rate gyro's transfer
-function).
+flew there and the autopilot's bending notch (:func:`slosh.gnc.stability.bending_margins`).
 """
 
-import control
 import numpy as np
 
-from slosh.gnc.linear import linearize
-from slosh.gnc.stability import open_loop
 from slosh.sim.inputs import BENDING_GRID_S, interpolate_rows, time_grid
 from slosh.vehicle.bending import Beam, beam_mass, bending_modes
 
-__all__ = ["MOMENT_WINDOW_S", "deflection_measures", "moment_at_max_q", "closed_loop_bending_damping"]
+__all__ = ["MOMENT_WINDOW_S", "deflection_measures", "moment_at_max_q"]
 
 MOMENT_WINDOW_S = 2.0
 """s: the bending moment is taken at its largest within this far either side of the time of maximum dynamic
@@ -96,49 +92,3 @@ def moment_at_max_q(schedule, flight):
     moment = per_mode.T @ eta  # (nodes, steps)
     k = np.unravel_index(np.argmax(np.abs(moment)), moment.shape)
     return {"max_q_s": t_q, "moment_Nm": float(np.abs(moment[k])), "station_m": float(stations[k[0]])}
-
-
-def closed_loop_bending_damping(schedule, gains, config, times, bending, notch_hz, rho):
-    """Damping ratio of each bending pole of the frozen-time sampled loop at ``times``.
-
-    The rate path reads the rate gyro (``pitch_tf`` of :func:`slosh.gnc.linear.linearize` with
-    bending); :func:`slosh.gnc.stability.open_loop` also integrates it for the attitude path, where
-    the loop flies the rigid attitude: at the bending frequency that path carries ``Kp / (Kd omega)``
-    of the rate path's weight.
-
-    Parameters
-    ----------
-    schedule : slosh.vehicle.schedule.Schedule
-        The flown plant's (``perturbed`` by the scenario's ``[truth]``).
-    gains : slosh.gnc.design.GainSchedule
-    config : slosh.gnc.autopilot.LoopConfig
-    times : ndarray, shape ``(N,)``
-    bending : int
-    notch_hz : sequence of tuple of float, length ``N``
-        The notch frequencies flown at each time, Hz (empty or 0: none; NaN: not flown there).
-    rho : float or ndarray, shape ``(N,)``
-        Notch width.
-
-    Returns
-    -------
-    ndarray, shape ``(N, bending)``
-        ``-Re(s) / |s|`` of the closed-loop pole nearest each open-loop bending pole
-        (negative: the loop drives the mode unstable); NaN where no notch was flown.
-    """
-    lin = linearize(schedule, times, bending=bending)
-    rho = np.broadcast_to(rho, times.shape)
-    out = np.full((times.size, bending), np.nan)
-    kp, ki, kd = gains.at(times)
-    for k in range(times.size):
-        if any(not np.isfinite(f) for f in notch_hz[k]):
-            continue
-        notches = tuple(f for f in notch_hz[k] if f > 0)  # 0: no notch applied there
-        loop = open_loop(lin.pitch_tf[k], schedule.vehicle.actuator, (kp[k], ki[k], kd[k]), config, notches,
-                         float(rho[k]))
-        s = np.log(control.poles(control.feedback(loop, 1)).astype(complex)) / config.dt
-        for j in range(bending):
-            w, z = 2 * np.pi * lin.bending_frequency[k, j], lin.bending_damping[k, j]
-            open_pole = complex(-z * w, w * np.sqrt(max(0.0, 1 - z * z)))
-            pole = s[np.argmin(np.abs(s - open_pole))]
-            out[k, j] = -pole.real / abs(pole)
-    return out

@@ -26,6 +26,7 @@ from slosh.sim.loop import (
     casadi_ops,
     make_loop,
     numpy_ops,
+    scenario_bending_filter,
     scenario_placement,
     step,
     step_code,
@@ -422,7 +423,8 @@ def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_en
         raise ValueError(f"backend = {backend!r}: must be 'compiled' or 'numpy'")
     if placement is None and any(case in PLACED for case in cases):  # one design for every placed case
         placement = scenario_placement(schedule, scenario, config, gains)
-    loops = [make_loop(case, schedule, scenario, config, gains, placement) for case in cases]
+    bending_filter = scenario_bending_filter(schedule, scenario, config, gains, placement)
+    loops = [make_loop(case, schedule, scenario, config, gains, placement, bending_filter) for case in cases]
     t_end = t_end or scenario.t_end or schedule.t_end
     shared = flight_inputs(schedule, scenario, loops[0], gains, t_end, rng) if loops else None
     flights = {}

@@ -263,7 +263,7 @@ def flight_inputs(schedule, scenario, loop, gains, t_end, rng=None):
     q_nom = schedule.pitch_rate(t)
     f_prior = loop.prior.at(t)
     inputs = np.vstack([p, theta, kp, ki_dt, kd, gyro, nav, reference_inputs(schedule, t, loop), q_nom, f_prior,
-                        _shape_rows(loop, t)])
+                        _shape_rows(loop, t), _bending_filter_rows(loop, t)])
     return FlightInputs(t=t, inputs=inputs, slosh_frequency=slosh_pole_frequency(schedule, t, scenario.truth))
 
 
@@ -293,6 +293,15 @@ def case_inputs(fi, loop):
     if loop.case == "informed":  # the prior of the true plant: its lowest slosh pole
         inputs[loop.input_rows("f_prior")] = fi.slosh_frequency.min(axis=0)
     return FlightInputs(t=fi.t, inputs=inputs, slosh_frequency=fi.slosh_frequency)
+
+
+def _bending_filter_rows(loop, t):
+    """The bending notch's section per step, ``(5, N)`` (none without bending; a pass-through without a design)."""
+    if not loop.bending:
+        return np.zeros((0, t.size))
+    if loop.bending_filter is None:
+        return np.vstack([np.ones((1, t.size)), np.zeros((4, t.size))])
+    return loop.bending_filter.sections(t)[:, 0, :].T
 
 
 def _shape_rows(loop, t):
@@ -328,5 +337,5 @@ def initial_state(loop, schedule, scenario):
     parts = [x, np.zeros(4), initial_rate_filter_state(loop.config), initial_rate_filter_state(loop.config),
              notch0, notch0, initial_pid_state(), initial_pid_state(), np.zeros(2),
              np.array([0.0, 0.0, theta0, 0.0, 0.0]), initial_rate_filter_state(loop.config),
-             initial_pid_state(), np.zeros(1)]
+             initial_pid_state(), np.zeros(1), np.zeros(2 if loop.bending else 0)]
     return np.concatenate(parts)

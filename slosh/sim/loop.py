@@ -43,6 +43,7 @@ from slosh.gnc.autopilot import (
     pid_update,
     rate_filter_update,
 )
+from slosh.gnc.bending_filter import design_bending_filter
 from slosh.gnc.placement import design_placement
 from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import line_ratio, rigid_margins
@@ -50,7 +51,7 @@ from slosh.plant import Plant
 from slosh.rk4 import rk4_step
 
 __all__ = ["CASES", "ADAPTIVE", "PLACED", "numpy_ops", "casadi_ops", "Loop", "attitude_error", "step", "make_loop",
-           "scenario_placement", "lift_off_frequency", "step_function", "step_code"]
+           "scenario_placement", "scenario_bending_filter", "lift_off_frequency", "step_function", "step_code"]
 
 
 CASES = ("rigid", "pid", "fixed", "paper", "scheduled", "informed", "adaptive")
@@ -163,6 +164,7 @@ class Loop:
     dt: float
     conditions: object = None
     bending: int = 0
+    bending_filter: object = dataclasses.field(default=None, compare=False)
     placement: object = dataclasses.field(default=None, compare=False)
     prior: object = dataclasses.field(default=None, compare=False)
     offset: float = dataclasses.field(default=1.0, compare=False)
@@ -204,13 +206,14 @@ class Loop:
         """Name and size of each part of the loop state, in order."""
         return (("x", self.n_x), ("act", 4), ("rf_p", 4), ("rf_y", 4), ("notch_p", self.n_notch),
                 ("notch_y", self.n_notch), ("pid_p", 1), ("pid_y", 1), ("cmd", 2),
-                ("ref", 5), ("rf_r", 4), ("pid_r", 1), ("cmd_r", 1))
+                ("ref", 5), ("rf_r", 4), ("pid_r", 1), ("cmd_r", 1), ("bend_f", 2 if self.bending else 0))
 
     @property
     def input_layout(self):
         """Name and size of each part of one step's inputs."""
         return (("p", self.n_p), ("theta_cmd", 1), ("gains", 3), ("gyro", 2), ("nav", 2),
-                ("phi", 25), ("gamma", 10), ("q_nom", 1), ("f_prior", 1), ("shape", 2))
+                ("phi", 25), ("gamma", 10), ("q_nom", 1), ("f_prior", 1), ("shape", 2),
+                ("bend_f", 5 if self.bending else 0))
 
     OUTPUTS = ("delta_cmd_p", "delta_cmd_y", "y", "y_m", "e", "r", "k0", "f_est", "f_notch")
     """``y``: the pitch notch's output; ``e = y - y_m``; ``r = u - y_m``, the reference error before the
@@ -369,6 +372,10 @@ def step(loop, state, inputs, ops):
     limit = loop.gimbal_limit
     pid_p, d_p = pid_update(s["pid_p"], e_pitch + i["nav"][0], 0 * theta_cmd, y, gains, limit, ops)
     pid_y, d_y = pid_update(s["pid_y"], e_yaw + i["nav"][1], 0 * theta_cmd, r_n, gains, limit, ops)
+    bend_f = []
+    if loop.bending:  # the bending notch on the pitch command: the sensed rate and attitude both pass it
+        b = i["bend_f"]
+        d_p, bend_f = notch_mod.biquads([(b[0], b[1], b[2], b[3], b[4])], d_p, [s["bend_f"][0], s["bend_f"][1]])
     cmd = s["cmd"]  # computed last step: one sample of delay
 
     xa = ops.concat([x, s["act"]])
@@ -394,7 +401,7 @@ def step(loop, state, inputs, ops):
                          + sum(gamma[2 * r + c] * u_r[c] for c in range(2)) for r in range(5)])
 
     new = ops.concat([xa[:loop.n_x], act, rf_p, rf_y, notch_p, notch_y, pid_p, pid_y,
-                      ops.stack([d_p, d_y]), ref_new, rf_r, pid_r, ops.stack([d_r])])
+                      ops.stack([d_p, d_y]), ref_new, rf_r, pid_r, ops.stack([d_r])] + ([ops.stack(bend_f)] if bend_f else []))
     outputs = ops.stack([cmd[0], cmd[1], y, y_m, y - y_m, q_f - y_m, k0, f_est, f_notch])
     return new, outputs
 
@@ -419,7 +426,31 @@ def scenario_placement(schedule, scenario, config, gains):
     return design_placement(schedule, gains, config, slosh_prior(schedule))
 
 
-def make_loop(case, schedule, scenario, config, gains=None, placement=None):
+def scenario_bending_filter(schedule, scenario, config, gains, placement=None):
+    """The autopilot's bending notch for a scenario that flies bending, designed once for every case.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+    scenario : slosh.sim.scenario.Scenario
+        Its ``[simulation] bending`` modes are in the design's plant.
+    config : slosh.gnc.autopilot.LoopConfig
+    gains : slosh.gnc.design.GainSchedule
+    placement : slosh.gnc.placement.Placement, optional
+        The slosh notch's shape it is designed with (:func:`scenario_placement` when omitted).
+
+    Returns
+    -------
+    slosh.gnc.bending_filter.BendingFilter or None
+        None for a rigid flight.
+    """
+    if not scenario.bending:
+        return None
+    placement = placement if placement is not None else scenario_placement(schedule, scenario, config, gains)
+    return design_bending_filter(schedule, gains, config, placement, slosh_prior(schedule), bending=scenario.bending)
+
+
+def make_loop(case, schedule, scenario, config, gains=None, placement=None, bending_filter=None):
     """The loop of one case for a scenario.
 
     Parameters
@@ -436,6 +467,9 @@ def make_loop(case, schedule, scenario, config, gains=None, placement=None):
         The ``adaptive`` notch's scheduled shape, designed once per scenario like
         the gains (:func:`design_placement`); designed here when omitted. Unused
         when the scenario's ``[notch] offset`` fixes one shape.
+    bending_filter : slosh.gnc.bending_filter.BendingFilter, optional
+        The bending notch of a scenario that flies bending
+        (:func:`scenario_bending_filter`); designed here when omitted.
 
     Returns
     -------
@@ -457,11 +491,13 @@ def make_loop(case, schedule, scenario, config, gains=None, placement=None):
     if case == "paper":
         settings = notch_mod.notch_settings(scenario.dt, rho=opts.rho, lam=opts.lam, f_min=f_min, f_max=f_max,
                                             decimate=1, source=src)
-    elif case in PLACED:
-        if gains is None:
-            from slosh.gnc.design import design
+    if gains is None and (case in PLACED or scenario.bending):
+        from slosh.gnc.design import design
 
-            gains = design(schedule, config)
+        gains = design(schedule, config)
+    if scenario.bending and bending_filter is None:
+        bending_filter = scenario_bending_filter(schedule, scenario, config, gains, placement)
+    if case in PLACED:
         shape = scenario_placement(schedule, scenario, config, gains) if placement is None else placement
         shape = None if opts.offset is not None else shape
     crossover = None
@@ -484,7 +520,8 @@ def make_loop(case, schedule, scenario, config, gains=None, placement=None):
                 f_init=float(f_init), gimbal_limit=v.actuator.gimbal_limit, rate_limit=v.actuator.rate_limit,
                 omega_a=v.actuator.natural_frequency, zeta_a=v.actuator.damping, dt=scenario.dt,
                 conditions=conditions,
-                placement=shape, prior=prior, crossover=crossover, offset=1.0 if opts.offset is None else opts.offset)
+                placement=shape, prior=prior, crossover=crossover, offset=1.0 if opts.offset is None else opts.offset,
+                bending_filter=bending_filter)
     if case == "adaptive":
         # every other design point, about 10 s apart: the ratio changes by at most 1-2 % over 30 s
         t = np.append(gains.t[:-1:2], gains.t[-1])

@@ -17,10 +17,10 @@ from slosh.gnc.design import design
 from slosh.gnc.notch import gate_open
 from slosh.gnc.placement import lightest_as_flown
 from slosh.gnc.prior import BURNOUT_MARGIN_S, slosh_prior
-from slosh.gnc.stability import rigid_margins, slosh_dampings
+from slosh.gnc.stability import bending_margins, rigid_margins, slosh_dampings
 from slosh.output import json_text, write_folder
 from slosh.plant import Plant
-from slosh.sim.bending_response import closed_loop_bending_damping, deflection_measures, moment_at_max_q
+from slosh.sim.bending_response import deflection_measures, moment_at_max_q
 from slosh.sim.closed_loop import run_cases
 from slosh.sim.inputs import true_params
 from slosh.sim.loop import CASES, PLACED, Loop
@@ -406,14 +406,25 @@ def _bending_report(sim, per_case, times, before, as_flown):
         per_case[case]["bending"] = deflection_measures(sim.scenario.vehicle, fl) | {
             "moment_at_max_q": moment_at_max_q(sim.schedule, fl)}
     flown = sim.schedule.perturbed(sim.scenario.truth)
-    damping = {case: closed_loop_bending_damping(flown, sim.gains, sim.config, times, k, a["notch"], a["rho"])
+    # the loop as flown: the slosh notch of each case and the autopilot's bending notch, on the flown plant
+    bending_filter = sim.flights["rigid"].loop.bending_filter
+    imu = None if bending_filter is None else bending_filter.sections(times)
+    margins = {case: bending_margins(flown, sim.gains, k, sim.config, times, notch=a["notch"], rho=a["rho"], imu=imu)
                for case, a in as_flown.items()}
-    lowest = {case: (float(np.nanmin(d[before])) if np.isfinite(d[before]).any() else None)
-              for case, d in damping.items()}
+
+    def lowest(values):
+        v = values[before]
+        return float(np.nanmin(v)) if np.isfinite(v).any() else None
+
     return {"bending": {"modes": k, "t_s": [float(t) for t in times],
-                        "closed_loop_damping": {case: [[float(v) for v in row] for row in d]
-                                                for case, d in damping.items()},
-                        "closed_loop_damping_min_to_5s_before_burnout": lowest}}
+                        "notch_hz": None if bending_filter is None else [float(f) for f in bending_filter.at(times)[0]],
+                        "closed_loop_damping": {case: [[float(v) for v in row] for row in m.damping]
+                                                for case, m in margins.items()},
+                        "closed_loop_damping_min_to_5s_before_burnout": {c: lowest(m.damping) for c, m in margins.items()},
+                        "gain_margin_db": {case: [[float(-v) for v in row] for row in m.gain_db]
+                                           for case, m in margins.items()},
+                        "gain_margin_db_min_to_5s_before_burnout": {c: lowest(-m.gain_db) for c, m in margins.items()},
+                        "stable": {case: [bool(v) for v in m.stable] for case, m in margins.items()}}}
 
 
 def timeseries(sim):
