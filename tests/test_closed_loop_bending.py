@@ -25,9 +25,10 @@ def default(default_schedule):
     return scenario, default_schedule, config, design(default_schedule, config, times=[0.0, 5.0, 10.0])
 
 
-def _setup(default, bending, case="pid", conditions="nominal"):
+def _setup(default, bending, case="pid", conditions="nominal", bending_filter="lowpass"):
+    """The mechanics tests fly the rate path's low-pass alone: what they compare does not pass a bending notch."""
     scenario, schedule, config, gains = default
-    scenario = dataclasses.replace(scenario, bending=bending, flight_conditions=conditions)
+    scenario = dataclasses.replace(scenario, bending=bending, flight_conditions=conditions, bending_filter=bending_filter)
     loop = loop_mod.make_loop(case, schedule, scenario, config, gains)
     fi = inputs_mod.case_inputs(inputs_mod.flight_inputs(schedule, scenario, loop, gains, T_END), loop)
     return loop, fi.inputs.copy(), inputs_mod.initial_state(loop, schedule, scenario)
@@ -153,6 +154,14 @@ def test_a_bad_bending_key_is_one_line(vehicle, value, rule):
     assert str(err.value) == f"s.toml: simulation.bending = {value}: {rule}"
 
 
+@pytest.mark.parametrize("value, shown, rule", [('"notch"', "'notch'", 'must be "designed" or "lowpass"'),
+                                                ("1", "1", "must be a string")])
+def test_a_bad_bending_filter_key_is_one_line(value, shown, rule):
+    with pytest.raises(InputError) as err:
+        loads_scenario(f'vehicle = "default"\n[simulation]\nbending = 1\nbending_filter = {value}\n', "s.toml", "s")
+    assert str(err.value) == f"s.toml: simulation.bending_filter = {shown}: {rule}"
+
+
 def test_sim_cli_refuses_a_bad_bending_key_with_exit_2_and_writes_nothing(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('vehicle = "default"\n[simulation]\nbending = 3\n')
@@ -162,3 +171,30 @@ def test_sim_cli_refuses_a_bad_bending_key_with_exit_2_and_writes_nothing(tmp_pa
     assert run_.returncode == 2
     assert run_.stderr.strip() == f"{bad}: simulation.bending = 3: must be <= 2"
     assert not out.exists()
+
+
+def test_the_designed_bending_notch_holds_the_mode_the_low_pass_alone_lets_grow(default):
+    """A case without the effect: at lift-off the first mode is unstable under the rate path's low-pass alone
+    (closed-loop damping about -0.027, `docs/bending.md`), so over 20 s its amplitude grows many times; with the
+    autopilot's designed notch on the pitch command the same flight holds it. The compiled and NumPy paths fly the
+    notch alike."""
+    scenario, schedule, config, gains = default
+    t_end = 20.0
+    etas = {}
+    for kind in ("lowpass", "designed"):
+        loop, inputs, x0 = _setup(default, 1, bending_filter=kind)
+        flexible = dataclasses.replace(scenario, bending=1, bending_filter=kind)
+        fi = inputs_mod.flight_inputs(schedule, flexible, loop, gains, t_end)
+        states, _ = cl.fly_chunks(cl.compiled_flight(loop, loop.plant), x0[None], fi.inputs.T[None])
+        etas[kind] = np.abs(loop.state_parts(states[0].T)["x"][loop.plant.index("eta1")])
+        if kind == "designed":
+            short = inputs_mod.flight_inputs(schedule, flexible, loop, gains, T_END).inputs
+            np_states, _ = _numpy(loop, short, x0)
+            c_states, _ = cl.fly_chunks(cl.compiled_flight(loop, loop.plant), x0[None], short.T[None])
+            scale = np.abs(np_states).max(axis=1, keepdims=True) + 1e-300
+            assert np.max(np.abs(c_states[0].T - np_states) / scale) <= 1e-9
+    t = np.arange(etas["lowpass"].size) * scenario.dt
+    early, late = (t >= 5) & (t < 10), t >= 15
+    assert etas["lowpass"][late].max() > 5 * etas["lowpass"][early].max()
+    assert etas["designed"][late].max() < 2 * etas["designed"][early].max()
+    assert etas["designed"][late].max() < 0.1 * etas["lowpass"][late].max()

@@ -442,9 +442,9 @@ def scenario_bending_filter(schedule, scenario, config, gains, placement=None):
     Returns
     -------
     slosh.gnc.bending_filter.BendingFilter or None
-        None for a rigid flight.
+        None for a rigid flight and for ``[simulation] bending_filter = "lowpass"``.
     """
-    if not scenario.bending:
+    if not scenario.bending or scenario.bending_filter == "lowpass":
         return None
     placement = placement if placement is not None else scenario_placement(schedule, scenario, config, gains)
     return design_bending_filter(schedule, gains, config, placement, slosh_prior(schedule), bending=scenario.bending)
@@ -495,7 +495,7 @@ def make_loop(case, schedule, scenario, config, gains=None, placement=None, bend
         from slosh.gnc.design import design
 
         gains = design(schedule, config)
-    if scenario.bending and bending_filter is None:
+    if bending_filter is None:
         bending_filter = scenario_bending_filter(schedule, scenario, config, gains, placement)
     if case in PLACED:
         shape = scenario_placement(schedule, scenario, config, gains) if placement is None else placement

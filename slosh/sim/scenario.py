@@ -126,6 +126,12 @@ class Scenario:
         ``[simulation] bending``: elastic bending modes of the flown plant
         ``Plant(modes, bending)`` (``docs/bending.md``); 0, the default, flies
         the rigid plant. At most the vehicle's ``elastic_modes``.
+    bending_filter : {"designed", "lowpass"}
+        ``[simulation] bending_filter``, with bending flown: the autopilot's
+        bending notch designed from the vehicle's modes along the flight
+        (:mod:`slosh.gnc.bending_filter`; the default), or the fixed rate-path
+        low-pass alone (the autopilot before the flexible plant, to measure
+        what the notch is for).
     truth : dict
         ``[truth]``: how the flown plant differs from the vehicle file the
         autopilot, the notch's prior and its placement are designed from,
@@ -145,6 +151,7 @@ class Scenario:
     flight_conditions: str = "nominal"
     truth: dict = dataclasses.field(default_factory=dict)
     bending: int = 0
+    bending_filter: str = "designed"
 
 
 def load_scenario(scenario):
@@ -321,7 +328,7 @@ def loads_scenario(text, label, name, folder=None):
     vehicle = dataclasses.replace(vehicle, **overrides)
 
     sim = (top.child("simulation", (), ("dt", "t_end", "seed", "nav_noise_deg", "flight_conditions",
-                                                "bending"))
+                                                "bending", "bending_filter"))
            if top.has("simulation") else None)
     get = lambda reader, key, default, **rule: reader.number(key, **rule) if reader and reader.has(key) else default  # noqa: E731
     period = vehicle.sensors.sample_period
@@ -350,6 +357,9 @@ def loads_scenario(text, label, name, folder=None):
     if conditions not in ("nominal", "flown"):
         sim.fail("flight_conditions", 'must be "nominal" or "flown"')
     bending = _bending(sim, vehicle) if sim and sim.has("bending") else 0
+    bending_filter = sim.string("bending_filter") if sim and sim.has("bending_filter") else "designed"
+    if bending_filter not in ("designed", "lowpass"):
+        sim.fail("bending_filter", 'must be "designed" or "lowpass"')
 
     autopilot = data.get("autopilot", {})
     if not isinstance(autopilot, dict):
@@ -391,7 +401,7 @@ def loads_scenario(text, label, name, folder=None):
     truth = _truth(top, vehicle) if top.has("truth") else {}
     return Scenario(name=name, source=label, vehicle=vehicle, dt=dt, t_end=t_end, seed=seed,
                     nav_noise=nav_noise, autopilot=autopilot, notch=notch, flight_conditions=conditions, truth=truth,
-                    bending=bending)
+                    bending=bending, bending_filter=bending_filter)
 
 
 def _bending(sim, vehicle):
