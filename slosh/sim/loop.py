@@ -117,6 +117,10 @@ class Loop:
         Slosh modes of the plant.
     bending : int
         Bending modes of the plant (0: rigid), ``Plant(modes, bending)``.
+    bending_filter : slosh.gnc.bending_filter.BendingFilter or None
+        With bending, the autopilot's bending notch on the pitch command, fed per
+        step (the ``bend_f`` inputs); None flies the rate path's low-pass alone.
+        Not part of the step's code, so not compared.
     config : slosh.gnc.autopilot.LoopConfig
     notch_settings : slosh.gnc.notch.NotchSettings or None
         The ``paper`` case's adaptive notch settings.
