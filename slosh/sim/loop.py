@@ -50,7 +50,7 @@ from slosh.gnc.stability import line_ratio, rigid_margins
 from slosh.plant import Plant
 from slosh.rk4 import rk4_step
 
-__all__ = ["CASES", "ADAPTIVE", "PLACED", "numpy_ops", "casadi_ops", "Loop", "attitude_error", "step", "make_loop",
+__all__ = ["CASES", "PLACED", "numpy_ops", "casadi_ops", "Loop", "attitude_error", "step", "make_loop",
            "scenario_placement", "scenario_bending_filter", "lift_off_frequency", "step_function", "step_code"]
 
 
@@ -62,9 +62,6 @@ scheduled prior, its shape placed for damping (:mod:`slosh.gnc.placement`), esti
 off; informed: the same with the prior taken from the true plant (the limit that
 adaptation can reach); adaptive: the scheduled notch on the prior times the scale that
 :mod:`slosh.gnc.estimator` learns from the reference error."""
-
-ADAPTIVE = ("paper", "adaptive")
-"""The cases that estimate the slosh frequency."""
 
 PLACED = ("scheduled", "informed", "adaptive")
 """The cases whose notch sits at the placement's shape on a per-step frequency (``f_prior``)."""
