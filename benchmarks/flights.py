@@ -42,10 +42,8 @@ def setup():
     """Scenario, schedule, gains, loop, per-step inputs of the 150 s flight and the initial state."""
     from slosh.gnc.autopilot import LoopConfig
     from slosh.gnc.design import design
-    from slosh.gnc.placement import design_placement
-    from slosh.gnc.prior import slosh_prior
     from slosh.sim.inputs import flight_inputs, initial_state
-    from slosh.sim.loop import make_loop
+    from slosh.sim.loop import make_loop, scenario_placement
     from slosh.sim.scenario import load_scenario
     from slosh.vehicle.schedule import Schedule
 
@@ -56,7 +54,7 @@ def setup():
     gains = design(sched, config)
     design_s = time.perf_counter() - t0
     t0 = time.perf_counter()
-    placement = design_placement(sched, gains, config, slosh_prior(sched))
+    placement = scenario_placement(sched, sc, config, gains)
     placement_s = time.perf_counter() - t0
     loop = make_loop(CASE, sched, sc, config, gains, placement)
     t_end = sc.t_end or sched.t_end
@@ -306,13 +304,12 @@ def run_all(repeats, plant_limit_2_modes, tmp):
         check=trajectory_difference(flight.states[:, -1][None], reference[-2:-1]) if flight.divergence is None
         else float("nan"), divergence=None if flight.divergence is None else str(flight.divergence))
 
-    from slosh.gnc.placement import design_placement
-    from slosh.gnc.prior import slosh_prior
+    from slosh.sim.loop import scenario_placement
 
-    stats, _ = timed(lambda: design_placement(s.sched, s.gains, s.config, slosh_prior(s.sched)), repeats)
-    rows["design_placement"] = dict(stats, label="`design_placement` alone, once per scenario like the gains (not in "
-                                    "`run`): the adaptive notch's shape scheduled over the flight for damping",
-                                    no_check=True)
+    stats, _ = timed(lambda: scenario_placement(s.sched, s.sc, s.config, s.gains), repeats)
+    rows["design_placement"] = dict(stats, label="`scenario_placement` alone, once per scenario like the gains (not "
+                                    "in `run`): the adaptive notch's shape scheduled over the flight for damping, and "
+                                    "the closed-loop lines its estimator expects", no_check=True)
 
     print(f"  closed loop: NumPy, first {NUMPY_STEPS} steps ...", flush=True)
     stats, final = timed(lambda: numpy_loop(loop, plant, x0, inputs[:, :NUMPY_STEPS]), repeats)

@@ -190,7 +190,7 @@ def closed_loop_lines(results):
         f"two adaptive notches, attitude error and PID; {setup['states']} loop states and {setup['inputs_per_step']} "
         "precomputed inputs per step. The per-step inputs (`flight_inputs`) of the 150 s flight are computed once "
         f"before the loop timings ({setup['flight_inputs_s']:.1f} s; `design` of the gain schedule "
-        f"{setup['design_s']:.1f} s and `design_placement` of the notch's shape {setup['placement_s']:.1f} s, both "
+        f"{setup['design_s']:.1f} s and `scenario_placement` of the notch's shape and lines {setup['placement_s']:.1f} s, both "
         "once per scenario and passed to `run`). The limit is the compiled plant-only 2-mode RK4 `mapaccum` over the same "
         f"{steps} steps from the section below, measured in this run: {limit:.3f} s "
         f"({setup['plant_limit_2_modes_per_step_us']:.2f} us per step).",

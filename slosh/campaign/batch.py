@@ -86,6 +86,10 @@ class Nominal:
         When the nominal PID-alone slosh first exceeds
         :data:`slosh.sim.simulation.EXCITATION_M`: the start of the estimator's
         convergence clock.
+    estimation : slosh.sim.closed_loop.Estimation or None
+        The adaptive loop's estimation, built once: each batch restarts it
+        (:meth:`slosh.sim.closed_loop.Estimation.batch`). None for a case that
+        does not adapt.
     """
 
     campaign: object
@@ -105,6 +109,7 @@ class Nominal:
     grid_accel: np.ndarray
     reference_db: float
     first_excitation_s: float
+    estimation: object
 
 
 def nominal(campaign):
@@ -142,7 +147,7 @@ def nominal(campaign):
                    altitude=schedule.altitude(fi.t), accel=schedule.accel(fi.t), grid=grid,
                    grid_params=inputs_mod.true_params(schedule, grid, scenario.truth), grid_altitude=schedule.altitude(grid),
                    grid_speed=schedule.axial_air_speed(grid), grid_accel=schedule.accel(grid), reference_db=band,
-                   first_excitation_s=first)
+                   first_excitation_s=first, estimation=cl.estimation([loop], fi.t))
 
 
 @cache
@@ -278,7 +283,7 @@ def fly(nom, inputs, slosh_frequency, width=None, out=None):
     plant = _plant(nom.modes, nom.loop.bending)
     fn = cl.compiled_flight(loop_mod.step_code(nom.loop), plant, width)
     states, outputs = cl.fly_chunks(fn, np.repeat(nom.x0[None, :], width, axis=0), stacked, out=out,
-                                    estimator=cl.estimation([nom.loop] * width, nom.t))
+                                    estimator=None if nom.estimation is None else nom.estimation.batch(width))
     fi = [inputs_mod.FlightInputs(t=nom.t, inputs=None, slosh_frequency=f) for f in slosh_frequency]
     return [cl.finish(nom.loop, plant, fi[b], states[b].T, outputs[b].T) for b in range(count)]
 

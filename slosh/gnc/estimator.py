@@ -60,6 +60,7 @@ It is causal: the scale of a step depends on the reference error of earlier
 steps only.
 """
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -246,9 +247,30 @@ class ScaleEstimator:
         self._n_blocks = phase.shape[1]
         self._tapers = signal.windows.dpss(self.window, TAPERS_NW, TAPERS)  # (TAPERS, W), unit energy
         self._taper_means = self._tapers.sum(axis=1)
+        self._start()
+
+    def _start(self):
         self.scale = np.ones(self.width)
         self._pending = np.full(self.width, np.nan)
         self._count = np.zeros(self.width, int)
+
+    def restarted(self, width):
+        """The estimator of a new batch of ``width`` flights on the same prior, at its start.
+
+        The demodulation tables are shared, not rebuilt: a campaign builds them once.
+
+        Parameters
+        ----------
+        width : int
+
+        Returns
+        -------
+        ScaleEstimator
+        """
+        new = copy.copy(self)
+        new.width = int(width)
+        new._start()
+        return new
 
     def update(self, end, reference_error):
         """Take the reference error of steps up to ``end`` and return the scale for the next steps.

@@ -95,6 +95,10 @@ class Placement:
         Times of the prior's grid, s.
     ratio : ndarray, shape ``(modes, G)``
         Each scheduled slosh pole (sorted, lowest first) over the lowest one.
+    lines : slosh.gnc.stability.LineRatio or None
+        Where the closed loop puts each slosh line with this notch, which the
+        adaptive case's estimator expects: designed with it, once per scenario
+        (:func:`slosh.sim.loop.scenario_placement`); None from :func:`design_placement`.
     """
 
     t: np.ndarray
@@ -107,6 +111,7 @@ class Placement:
     f_top: float
     ratio_t: np.ndarray
     ratio: np.ndarray
+    lines: object = None
 
     @property
     def scheduled_damping(self):

@@ -455,10 +455,10 @@ class LineRatio:
         -------
         ndarray, shape ``(modes, K, N)``
         """
-        t, scales = np.asarray(t, float), np.asarray(scales, float)
-        by_scale = np.array([[np.interp(scales, self.scales, self.ratio[j, :, g]) for g in range(self.t.size)]
-                             for j in range(self.ratio.shape[0])])  # (modes, G, K)
-        return np.array([[np.interp(t, self.t, row) for row in mode.T] for mode in by_scale])
+        # interpolation is linear in the data: one weight matrix per axis, from interpolating the unit vectors
+        w_scale = np.array([np.interp(scales, self.scales, e) for e in np.eye(self.scales.size)]).T  # (K, S)
+        w_t = np.array([np.interp(t, self.t, e) for e in np.eye(self.t.size)])  # (G, N)
+        return np.einsum("ks,jsg,gn->jkn", w_scale, self.ratio, w_t, optimize=True)
 
 
 def line_ratio(schedule, gains, config, prior, notch, times, scales=LINE_SCALES):

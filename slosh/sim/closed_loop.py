@@ -195,6 +195,19 @@ class Estimation:
             scale = self.estimator.update(k, outputs[:, k - span:k, Loop.OUTPUTS.index("r")])
         return np.where(self.adapts, scale, 1.0)
 
+    def batch(self, width):
+        """This estimation for a batch of ``width`` flights of one adaptive loop, at its start.
+
+        Parameters
+        ----------
+        width : int
+
+        Returns
+        -------
+        Estimation
+        """
+        return Estimation(self.estimator.restarted(width), self.row, np.ones(width, bool))
+
 
 def estimation(loops, t):
     """The estimation of a batch of flights, or None if none of them adapts.

@@ -420,11 +420,22 @@ def scenario_placement(schedule, scenario, config, gains):
     Returns
     -------
     slosh.gnc.placement.Placement or None
-        None when the scenario's ``[notch] offset`` fixes one shape for the whole flight.
+        With its ``lines``, where the closed loop puts the slosh lines the
+        ``adaptive`` estimator reads. None when the scenario's ``[notch] offset``
+        fixes one shape for the whole flight.
     """
     if scenario.notch.offset is not None:
         return None
-    return design_placement(schedule, gains, config, slosh_prior(schedule))
+    prior = slosh_prior(schedule)
+    placement = design_placement(schedule, gains, config, prior)
+    return dataclasses.replace(placement, lines=_lines(schedule, gains, config, prior, placement.at))
+
+
+def _lines(schedule, gains, config, prior, shape):
+    """The line ratio of a notch shape ``shape(t) -> (offset, rho)``."""
+    # every other design point, about 10 s apart: the ratio changes by at most 1-2 % over 30 s
+    t = np.append(gains.t[:-1:2], gains.t[-1])
+    return line_ratio(schedule, gains, config, prior, shape(t), t)
 
 
 def scenario_bending_filter(schedule, scenario, config, gains, placement=None):
@@ -466,8 +477,9 @@ def make_loop(case, schedule, scenario, config, gains=None, placement=None, bend
         designed here when omitted and needed.
     placement : slosh.gnc.placement.Placement, optional
         The ``adaptive`` notch's scheduled shape, designed once per scenario like
-        the gains (:func:`design_placement`); designed here when omitted. Unused
-        when the scenario's ``[notch] offset`` fixes one shape.
+        the gains (:func:`scenario_placement`); designed here when omitted, and
+        its ``lines`` computed here when it has none. Unused when the scenario's
+        ``[notch] offset`` fixes one shape.
     bending_filter : slosh.gnc.bending_filter.BendingFilter, optional
         The bending notch of a scenario that flies bending
         (:func:`scenario_bending_filter`); designed here when omitted.
@@ -524,9 +536,10 @@ def make_loop(case, schedule, scenario, config, gains=None, placement=None, bend
                 placement=shape, prior=prior, crossover=crossover, offset=1.0 if opts.offset is None else opts.offset,
                 bending_filter=bending_filter)
     if case == "adaptive":
-        # every other design point, about 10 s apart: the ratio changes by at most 1-2 % over 30 s
-        t = np.append(gains.t[:-1:2], gains.t[-1])
-        loop = dataclasses.replace(loop, lines=line_ratio(schedule, gains, config, prior, loop.notch_shape(t), t))
+        lines = shape.lines if shape is not None else None
+        if lines is None:
+            lines = _lines(schedule, gains, config, prior, loop.notch_shape)
+        loop = dataclasses.replace(loop, lines=lines)
     return loop
 
 
