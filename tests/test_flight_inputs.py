@@ -53,7 +53,7 @@ def test_reference_output_with_the_grid_follows_the_exact_model(default):
     exact = fi.inputs.copy()
     rows = np.r_[loop.input_rows("phi"), loop.input_rows("gamma")]
     exact[rows] = exact_reference_rows(schedule, fi.t, loop)
-    fn = cl.compiled_flight(loop, schedule.plant, width=2)
+    fn = cl.compiled_flight(loop, loop.plant, width=2)
     x0 = np.repeat(inputs_mod.initial_state(loop, schedule, scenario)[None], 2, axis=0)
     _, out = cl.fly_chunks(fn, x0, np.stack([fi.inputs.T, exact.T]))
     y_m = out[:, :, loop_mod.Loop.OUTPUTS.index("y_m")]

@@ -14,7 +14,7 @@ flew there and the autopilot's bending notch (:func:`slosh.gnc.stability.bending
 import numpy as np
 
 from slosh.sim.inputs import BENDING_GRID_S, interpolate_rows, time_grid
-from slosh.vehicle.bending import Beam, beam_mass, bending_modes
+from slosh.vehicle.bending import Beam, beam_mass
 
 __all__ = ["MOMENT_WINDOW_S", "deflection_measures", "moment_at_max_q"]
 
@@ -23,13 +23,13 @@ MOMENT_WINDOW_S = 2.0
 pressure (the mode's period is a fraction of a second, so the window holds several swings)."""
 
 
-def deflection_measures(vehicle, flight):
+def deflection_measures(schedule, flight):
     """Largest and RMS modal deflection, gyro-station deflection and gyro pickup of one flight.
 
     Parameters
     ----------
-    vehicle : slosh.vehicle.definition.Vehicle
-        With bending data.
+    schedule : slosh.vehicle.schedule.Schedule
+        Of a vehicle with bending data (:meth:`~slosh.vehicle.schedule.Schedule.bending_modes`).
     flight : slosh.sim.closed_loop.Flight
         Flown with ``flight.loop.bending > 0`` modes.
 
@@ -44,7 +44,7 @@ def deflection_measures(vehicle, flight):
     ix, x = loop.plant.index, flight.part("x")
     eta, deta = x[ix("eta")], x[ix("deta")]
     grid = time_grid(t, BENDING_GRID_S) if t.size > 1 else np.array([t[0], t[0] + 1.0])
-    modes = bending_modes(vehicle, grid)
+    modes = schedule.bending_modes(grid)
     shape = interpolate_rows(t, grid, modes.shape_gyro[:loop.bending])
     slope = interpolate_rows(t, grid, modes.slope_gyro[:loop.bending])
     gyro = np.sum(shape * eta, axis=0)

@@ -403,7 +403,7 @@ def _bending_report(sim, per_case, times, before, as_flown):
     if not k:
         return {}
     for case, fl in sim.flights.items():
-        per_case[case]["bending"] = deflection_measures(sim.scenario.vehicle, fl) | {
+        per_case[case]["bending"] = deflection_measures(sim.schedule, fl) | {
             "moment_at_max_q": moment_at_max_q(sim.schedule, fl)}
     flown = sim.schedule.perturbed(sim.scenario.truth)
     # the loop as flown: the slosh notch of each case and the autopilot's bending notch, on the flown plant

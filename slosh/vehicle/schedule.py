@@ -93,6 +93,7 @@ class Schedule:
     def __init__(self, vehicle, dt=0.1):
         self.vehicle = vehicle if isinstance(vehicle, Vehicle) else load(vehicle)
         v = self.vehicle
+        self._bending = {}  # the beam's modes per set of times; shared by perturbed copies (the same structure)
         if v.form == "physical":
             self.modes = sum(tank.modes for tank in v.tanks)
             self.t_start, self.t_end = 0.0, v.burn_time
@@ -379,7 +380,7 @@ class Schedule:
             raise InputError(v.source, "bending", bending, "the vehicle has no bending data: it flies rigid")
         bending = bounded_integer(v.source, "bending", bending, 1, v.elastic_modes)
         p = self.params(t)
-        modes = bending_modes(v, t)
+        modes = self.bending_modes(t)
         at = (lambda a: a[0]) if p.ndim == 1 else (lambda a: a)  # one time, or a row per time
         values = dict(zip(self.param_names, p), S_e=np.zeros_like(p[0]), J_e=np.zeros_like(p[0]))
         for j in range(1, bending + 1):
@@ -389,6 +390,34 @@ class Schedule:
                            f"sigma_g{j}": at(modes.slope_gimbal[b]), f"sigma_gyro{j}": at(modes.slope_gyro[b])})
             values.update({f"phi_s{i}_b{j}": at(modes.shape_slosh[b, i - 1]) for i in range(1, self.modes + 1)})
         return Plant(self.modes, bending).params(**values)
+
+    def bending_modes(self, t):
+        """The vehicle's elastic modes at the times ``t``, solved once per set of times.
+
+        :func:`slosh.vehicle.bending.bending_modes` of the vehicle; a perturbed
+        copy (:meth:`perturbed`) shares them, since a perturbation changes the
+        plant's rigid and slosh rows, not the structure. The arrays are shared:
+        never modify them.
+
+        Parameters
+        ----------
+        t : float or array_like, shape ``(n_t,)``
+            Flight time, s.
+
+        Returns
+        -------
+        slosh.vehicle.bending.BendingModes
+
+        Raises
+        ------
+        ValueError
+            If the vehicle flies rigid.
+        """
+        t = np.atleast_1d(np.asarray(t, float))
+        key = t.tobytes()
+        if key not in self._bending:
+            self._bending[key] = bending_modes(self.vehicle, t)
+        return self._bending[key]
 
     def flown_conditions(self):
         """The flight condition read from the flown state instead of the nominal trajectory.
