@@ -14,10 +14,11 @@ import numpy as np
 from slosh.errors import InputError, front_door
 from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
+from slosh.gnc.linear import linearize
 from slosh.gnc.notch import gate_open
 from slosh.gnc.placement import lightest_as_flown
 from slosh.gnc.prior import BURNOUT_MARGIN_S, slosh_prior
-from slosh.gnc.stability import bending_margins, rigid_margins, slosh_dampings
+from slosh.gnc.stability import flexible_margins, rigid_margins, slosh_dampings
 from slosh.output import json_text, write_folder
 from slosh.plant import Plant
 from slosh.sim.bending_response import deflection_measures, moment_at_max_q
@@ -409,7 +410,9 @@ def _bending_report(sim, per_case, times, before, as_flown):
     # the loop as flown: the slosh notch of each case and the autopilot's bending notch, on the flown plant
     bending_filter = sim.flights["rigid"].loop.bending_filter
     imu = None if bending_filter is None else bending_filter.sections(times)
-    margins = {case: bending_margins(flown, sim.gains, k, sim.config, times, notch=a["notch"], rho=a["rho"], imu=imu)
+    lin = linearize(flown, times, bending=k)  # one linearization for every case's loop
+    margins = {case: flexible_margins(lin, flown.vehicle.actuator, sim.gains, sim.config, a["notch"], a["rho"],
+                                      imu=imu)
                for case, a in as_flown.items()}
 
     def lowest(values):
