@@ -3,6 +3,7 @@
 import dataclasses
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,6 +15,7 @@ from slosh.sim import closed_loop as cl
 from slosh.sim import inputs as inputs_mod
 from slosh.sim import loop as loop_mod
 from slosh.sim.scenario import load_scenario, loads_scenario
+from slosh.vehicle.schedule import Schedule
 
 T_END = 2.0  # s: 200 steps, enough for several periods of a 3 Hz mode
 
@@ -173,13 +175,31 @@ def test_sim_cli_refuses_a_bad_bending_key_with_exit_2_and_writes_nothing(tmp_pa
     assert not out.exists()
 
 
-def test_the_designed_bending_notch_holds_the_mode_the_low_pass_alone_lets_grow(default):
+@pytest.fixture(scope="module")
+def slender_flex():
+    """The slender test vehicle with a beam of its own (``tests/vehicles/slender_flex.toml``): a structure the
+    bending filter was not designed on, whose first mode sits at 3.3 Hz at lift-off."""
+    path = Path(__file__).parent / "vehicles" / "slender_flex.toml"
+    scenario = loads_scenario(f'vehicle = "{path}"\n', "s.toml", "s")
+    schedule = Schedule(scenario.vehicle)
+    config = LoopConfig.from_mapping(scenario.autopilot | {"dt": scenario.dt}, scenario.source)
+    return scenario, schedule, config, design(schedule, config, times=[0.0, 5.0, 10.0])
+
+
+# per vehicle: the flight's end, the windows compared (s) and the growth the low-pass alone must show between them
+GROWTH = {"default": (20.0, (5.0, 10.0), 15.0, 5.0), "slender_flex": (40.0, (10.0, 20.0), 30.0, 3.0)}
+
+
+@pytest.mark.parametrize("vehicle", list(GROWTH))
+def test_the_designed_bending_notch_holds_the_mode_the_low_pass_alone_lets_grow(vehicle, request):
     """A case without the effect: at lift-off the first mode is unstable under the rate path's low-pass alone
-    (closed-loop damping about -0.027, `docs/bending.md`), so over 20 s its amplitude grows many times; with the
-    autopilot's designed notch on the pitch command the same flight holds it. The compiled and NumPy paths fly the
-    notch alike."""
+    (closed-loop damping about -0.027 on the default vehicle, `docs/bending.md`, and -0.015 on slender_flex, whose
+    mode the flight shows growing more slowly, about 2x in 7 s after the kick), so its amplitude grows several
+    times; with the autopilot's notch designed from each vehicle's own modes on the pitch command the same flight
+    holds it. The compiled and NumPy paths fly the notch alike."""
+    default = request.getfixturevalue(vehicle)
     scenario, schedule, config, gains = default
-    t_end = 20.0
+    t_end, (start, stop), after, growth = GROWTH[vehicle]
     etas = {}
     for kind in ("lowpass", "designed"):
         loop, inputs, x0 = _setup(default, 1, bending_filter=kind)
@@ -194,7 +214,7 @@ def test_the_designed_bending_notch_holds_the_mode_the_low_pass_alone_lets_grow(
             scale = np.abs(np_states).max(axis=1, keepdims=True) + 1e-300
             assert np.max(np.abs(c_states[0].T - np_states) / scale) <= 1e-9
     t = np.arange(etas["lowpass"].size) * scenario.dt
-    early, late = (t >= 5) & (t < 10), t >= 15
-    assert etas["lowpass"][late].max() > 5 * etas["lowpass"][early].max()
+    early, late = (t >= start) & (t < stop), t >= after
+    assert etas["lowpass"][late].max() > growth * etas["lowpass"][early].max()
     assert etas["designed"][late].max() < 2 * etas["designed"][early].max()
     assert etas["designed"][late].max() < 0.1 * etas["lowpass"][late].max()
