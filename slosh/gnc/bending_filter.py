@@ -141,6 +141,27 @@ class BendingFilter:
         """
         return notch_sections(*self.at(t), self.dt)[:, None, :]
 
+    def held(self, t):
+        """This filter with its design point nearest ``t`` held for the whole flight.
+
+        The notch of that point (frequency and width) at every design point: a
+        constant schedule, e.g. the max-q design flown without scheduling.
+
+        Parameters
+        ----------
+        t : float
+            Time of the design point to hold, s (the nearest of :attr:`t` is taken).
+
+        Returns
+        -------
+        BendingFilter
+            The same points, ``lowpass`` and ``dt``; ``rigid`` None (the held
+            filter's rigid margins were not checked).
+        """
+        k = int(np.argmin(np.abs(self.t - t)))
+        return dataclasses.replace(self, frequency=np.full(self.t.shape, self.frequency[k]),
+                                   rho=np.full(self.t.shape, self.rho[k]), rigid=None)
+
 
 def _placed_notches(placement, prior, t):
     """The slosh notch as the placement flies it on the prior, one tuple per point (empty: none)."""

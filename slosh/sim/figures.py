@@ -12,21 +12,37 @@
   flight with the ideal filters beside the filters as flown;
 - bode.png: the loop transfer function at three flight times;
 - bending.png (a flight with bending modes): each mode's coordinate, its
-  largest deflection along the vehicle, in every case.
+  largest deflection along the vehicle, in every case;
+- bending_spectrogram.png (with bending): the spectrogram of the pitch rate
+  gyro's reading in the ``adaptive`` case, with the true slosh and bending
+  frequencies drawn over it;
+- bending_bode.png (with bending): the pitch loop at maximum dynamic pressure
+  with the flexible plant and the flight's bending filter (python-control),
+  each bending frequency and its gain margin marked.
 """
 
+import control
 import numpy as np
 from matplotlib.figure import Figure
-from scipy.signal import lfilter
+from scipy.signal import lfilter, spectrogram
 
 from slosh.gnc import sampled_loop
 from slosh.gnc.linear import linearize
-from slosh.gnc.stability import tf_arrays
+from slosh.gnc.stability import BENDING_BAND, tf_arrays
+from slosh.sim.inputs import interpolate_rows, time_grid
+from slosh.vehicle.bending import bending_modes
 
 __all__ = ["write_all"]
 
 #: Bins of the min/max decimation of a time history: about two per pixel of the 10-inch, 110-dpi plots.
 ENVELOPE_BINS = 2000
+
+#: s: segment of the gyro's spectrogram. 0.25 Hz bins part the slosh (0.7-1.3 Hz) from the bending mode
+#: (3-6 Hz) and from zero; the modes move by a few per cent in a segment.
+SPECTROGRAM_SEGMENT_S = 4.0
+
+#: s: spacing of the mode slopes at the gyro behind its reading (the slope changes by under 1 % in 5 s).
+_SLOPE_GRID_S = 5.0
 
 _COLOURS = {"rigid": "0.5", "pid": "tab:red", "fixed": "tab:orange", "paper": "tab:green", "adaptive": "tab:blue"}
 _LABELS = {"rigid": "rigid (no slosh)", "pid": "slosh, PID", "fixed": "slosh, PID + fixed notch",
@@ -257,6 +273,11 @@ def write_all(sim, analysis, out):
     _bode(sim, lin, times, out / "bode.png")
     if sim.flights["rigid"].loop.bending:
         _bending(sim, out / "bending.png")
+        _bending_spectrogram(_gyro_spectrogram(sim.scenario.vehicle, sim.flights["adaptive"]),
+                             analysis["bending"]["adaptive"], sim.flights["adaptive"], out / "bending_spectrogram.png")
+        loop = sim.flights["rigid"].loop
+        _bending_bode(_max_q_loop(sim.schedule, sim.schedule.perturbed(sim.scenario.truth), sim.gains, sim.config,
+                                  loop.bending, loop.bending_filter), out / "bending_bode.png")
 
 
 def _bending(sim, path):
@@ -272,4 +293,92 @@ def _bending(sim, path):
         ax.grid(alpha=0.3)
     axes[0, 0].legend()
     axes[-1, 0].set_xlabel("flight time (s)")
+    _save(fig, path)
+
+
+def _gyro_spectrogram(vehicle, flight):
+    """The pitch rate gyro's reading of the body, ``q + sum_j sigma_j(x_gyro) deta_j`` (noise and bias left out),
+    and its spectrogram: ``(t (S,), f (F,), power (F, S))``, (rad/s)^2/Hz, segments of
+    :data:`SPECTROGRAM_SEGMENT_S` overlapping by half, each with its linear trend removed (the pitch program)."""
+    loop, t = flight.loop, flight.t
+    x = flight.part("x")
+    grid = time_grid(t, _SLOPE_GRID_S)
+    slope = interpolate_rows(t, grid, bending_modes(vehicle, grid).slope_gyro[:loop.bending])
+    gyro = x[loop.plant.index("q")] + np.sum(slope * x[loop.plant.index("deta")], axis=0)
+    n = int(round(SPECTROGRAM_SEGMENT_S / loop.dt))
+    f, ts, power = spectrogram(gyro, fs=1 / loop.dt, nperseg=n, noverlap=n // 2, detrend="linear")
+    return t[0] + ts, f, power
+
+
+def _bending_spectrogram(data, margins, flight, path):
+    """The gyro's spectrogram (dB) with the true slosh frequencies of the flight and the bending poles of the
+    flown plant (``margins.frequency`` at ``margins.t``) over it."""
+    ts, f, power = data
+    top = 1.25 * float(np.max(margins.frequency))
+    shown = f <= top
+    level = 10 * np.log10(power[shown] + 1e-300)
+    fig, ax = _figure(figsize=(10, 5))
+    mesh = ax.pcolormesh(ts, f[shown], level, shading="nearest", cmap="viridis", vmin=level.max() - 60,
+                         vmax=level.max())
+    fig.colorbar(mesh, ax=ax, label="gyro PSD (dB re 1 (rad/s)^2/Hz)")
+    every = max(1, flight.t.size // ENVELOPE_BINS)
+    for i, fs in enumerate(flight.slosh_frequency):
+        ax.plot(flight.t[::every], fs[::every], color="w", ls="--", lw=1.0, label=f"true slosh mode {i + 1}")
+    for j in range(margins.frequency.shape[1]):
+        ax.plot(margins.t, margins.frequency[:, j], color="tab:red", ls="--", lw=1.0, label=f"bending mode {j + 1}")
+    ax.set(xlabel="flight time (s)", ylabel="frequency (Hz)", ylim=(0, top),
+           title="pitch rate gyro (q + slope x bending rate), adaptive case")
+    ax.legend(loc="upper left", fontsize="small")
+    _save(fig, path)
+
+
+def _max_q_loop(schedule, flown, gains, config, bending, bending_filter):
+    """The pitch loop broken at the actuator at maximum dynamic pressure (of ``schedule``), PID alone, with the
+    flown plant's (``flown``) slosh and ``bending`` modes and the flight's ``bending_filter`` (None: the rate
+    low-pass alone): ``(t_q, loop, bending Hz (bending,))``, ``loop`` a python-control state space."""
+    tr = schedule.trajectory
+    t_q = float(tr.t[np.argmax(tr.qbar)])
+    lin = linearize(flown, [t_q], bending=bending)
+    (_, num, den), = tf_arrays(lin.pitch_tf)
+    flt = bending_filter
+    A, B, C, D = sampled_loop.loop_matrices(
+        num, den, schedule.vehicle.actuator, gains.at([t_q]), config,
+        rate=None if flt is None or flt.lowpass else np.zeros((1, 0, 5)), imu=None if flt is None else flt.sections(t_q))
+    return t_q, control.ss(A[0], B[0], C[0], D[0], config.dt), np.atleast_2d(lin.bending_frequency)[0]
+
+
+def _bending_gain_margins(loop, f_bending, points=601):
+    """Each bending mode's gain margin: minus the peak of ``|L|`` (dB) over its band ``f / 1.2 .. 1.2 f``, and the
+    peak's frequency, Hz; ``(k,)`` each."""
+    nyquist = 0.999 * np.pi / loop.dt
+    margin, peak = [], []
+    for f in f_bending:
+        w = np.minimum(2 * np.pi * f * np.geomspace(1 / BENDING_BAND, BENDING_BAND, points), nyquist)
+        mag = np.abs(control.frequency_response(loop, w).complex.ravel())
+        margin.append(-20 * np.log10(mag.max()))
+        peak.append(w[np.argmax(mag)] / (2 * np.pi))
+    return np.array(margin), np.array(peak)
+
+
+def _bending_bode(max_q, path):
+    t_q, loop, f_bending = max_q
+    w = np.logspace(-1.5, np.log10(np.pi / loop.dt) - 0.01, 1500)
+    response = control.frequency_response(loop, w).complex.ravel()
+    margin, peak = _bending_gain_margins(loop, f_bending)
+    fig, (a1, a2) = _figure(2, 1, figsize=(10, 7), sharex=True)
+    a1.semilogx(w / (2 * np.pi), 20 * np.log10(np.abs(response)), color="tab:blue")
+    a2.semilogx(w / (2 * np.pi), np.degrees(np.unwrap(np.angle(response))), color="tab:blue")
+    a1.axhline(0, color="k", lw=0.6)
+    a2.axhline(-180, color="k", lw=0.6)
+    for j, (f, m, fp) in enumerate(zip(f_bending, margin, peak)):
+        for ax in (a1, a2):
+            ax.axvline(f, color="tab:red", ls="--", lw=0.8, label=f"bending mode {j + 1}: {f:.3f} Hz" if ax is a1 else None)
+        a1.annotate("", xy=(fp, 0), xytext=(fp, -m), arrowprops={"arrowstyle": "<->", "color": "tab:red"})
+        a1.text(fp * 1.05, -m / 2, f"gain margin {m:.1f} dB", color="tab:red", va="center")
+    a1.set(ylabel="|L| (dB)", title=f"pitch loop broken at the actuator at max q (t = {t_q:g} s): PID, bending "
+           "filter as flown, slosh and bending")
+    a2.set(xlabel="frequency (Hz)", ylabel="phase (deg)")
+    a1.legend(loc="lower left")
+    for ax in (a1, a2):
+        ax.grid(alpha=0.3, which="both")
     _save(fig, path)

@@ -454,12 +454,19 @@ def scenario_bending_filter(schedule, scenario, config, gains, placement=None):
     Returns
     -------
     slosh.gnc.bending_filter.BendingFilter or None
-        None for a rigid flight and for ``[simulation] bending_filter = "lowpass"``.
+        None for a rigid flight and for ``[simulation] bending_filter = "lowpass"``;
+        for ``"fixed"``, the design held at its point nearest maximum dynamic
+        pressure (:meth:`~slosh.gnc.bending_filter.BendingFilter.held`).
     """
     if not scenario.bending or scenario.bending_filter == "lowpass":
         return None
     placement = placement if placement is not None else scenario_placement(schedule, scenario, config, gains)
-    return design_bending_filter(schedule, gains, config, placement, slosh_prior(schedule), bending=scenario.bending)
+    designed = design_bending_filter(schedule, gains, config, placement, slosh_prior(schedule),
+                                     bending=scenario.bending)
+    if scenario.bending_filter == "fixed":
+        trajectory = schedule.trajectory
+        return designed.held(float(trajectory.t[np.argmax(trajectory.qbar)]))
+    return designed
 
 
 def make_loop(case, schedule, scenario, config, gains=None, placement=None, bending_filter=None):

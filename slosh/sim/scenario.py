@@ -126,12 +126,14 @@ class Scenario:
         ``[simulation] bending``: elastic bending modes of the flown plant
         ``Plant(modes, bending)`` (``docs/bending.md``); 0, the default, flies
         the rigid plant. At most the vehicle's ``elastic_modes``.
-    bending_filter : {"designed", "lowpass"}
+    bending_filter : {"designed", "fixed", "lowpass"}
         ``[simulation] bending_filter``, with bending flown: the autopilot's
         bending notch designed from the vehicle's modes along the flight
-        (:mod:`slosh.gnc.bending_filter`; the default), or the fixed rate-path
-        low-pass alone (the autopilot before the flexible plant, to measure
-        what the notch is for).
+        (:mod:`slosh.gnc.bending_filter`; the default), that notch held at its
+        design point nearest maximum dynamic pressure for the whole flight (to
+        measure what the schedule is for), or the fixed rate-path low-pass alone
+        (the autopilot before the flexible plant, to measure what the notch is
+        for).
     truth : dict
         ``[truth]``: how the flown plant differs from the vehicle file the
         autopilot, the notch's prior and its placement are designed from,
@@ -358,8 +360,8 @@ def loads_scenario(text, label, name, folder=None):
         sim.fail("flight_conditions", 'must be "nominal" or "flown"')
     bending = _bending(sim, vehicle) if sim and sim.has("bending") else 0
     bending_filter = sim.string("bending_filter") if sim and sim.has("bending_filter") else "designed"
-    if bending_filter not in ("designed", "lowpass"):
-        sim.fail("bending_filter", 'must be "designed" or "lowpass"')
+    if bending_filter not in ("designed", "fixed", "lowpass"):
+        sim.fail("bending_filter", 'must be "designed", "fixed" or "lowpass"')
 
     autopilot = data.get("autopilot", {})
     if not isinstance(autopilot, dict):

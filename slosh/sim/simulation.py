@@ -255,7 +255,9 @@ def summary(sim):
     analysis : dict
         ``"margins"`` (:class:`slosh.gnc.stability.Margins`), ``"damping"`` (ideal
         filters) and ``"damping_flown"`` (filters as flown), each a dict of
-        :class:`slosh.gnc.stability.SloshDamping` per case.
+        :class:`slosh.gnc.stability.SloshDamping` per case; ``"bending"``, with
+        bending flown, :class:`slosh.gnc.stability.BendingMargins` per case as
+        flown (None for a rigid flight).
     """
     f, modes = sim.flights, sim.schedule.modes
     # the same span for every case: up to the earliest end (a diverged case ends early)
@@ -353,7 +355,7 @@ def summary(sim):
             "t_end": m["t_end_s"],
             "diverged": str(fl.divergence) if fl.divergence else None,
         }
-    bending = _bending_report(sim, per_case, times, before, as_flown)
+    bending, bending_margins_flown = _bending_report(sim, per_case, times, before, as_flown)
     limits = sim.scenario.vehicle.actuator
     return bending | {
         "scenario": sim.scenario.name,
@@ -393,15 +395,16 @@ def summary(sim):
                           "phase_margin_deg_min": float(np.nanmin(margins.pm_deg)),
                           "aero_gain_margin_db_min": float(np.nanmin(margins.gm_low_db))},
         "cases": per_case,
-    }, {"margins": margins, "damping": damping, "damping_flown": flown}
+    }, {"margins": margins, "damping": damping, "damping_flown": flown, "bending": bending_margins_flown}
 
 
 def _bending_report(sim, per_case, times, before, as_flown):
-    """With bending modes flown: each case's deflection and load (added to ``per_case``), and the top-level
-    ``bending`` entry with the closed-loop bending damping as flown; nothing for a rigid flight."""
+    """With bending modes flown: each case's deflection and load (added to ``per_case``), the top-level
+    ``bending`` entry with the closed-loop bending damping as flown, and each case's ``BendingMargins`` as flown
+    (for the figures); ``{}, None`` for a rigid flight."""
     k = sim.flights["rigid"].loop.bending
     if not k:
-        return {}
+        return {}, None
     for case, fl in sim.flights.items():
         per_case[case]["bending"] = deflection_measures(sim.scenario.vehicle, fl) | {
             "moment_at_max_q": moment_at_max_q(sim.schedule, fl)}
@@ -424,7 +427,7 @@ def _bending_report(sim, per_case, times, before, as_flown):
                         "gain_margin_db": {case: [[float(-v) for v in row] for row in m.gain_db]
                                            for case, m in margins.items()},
                         "gain_margin_db_min_to_5s_before_burnout": {c: lowest(-m.gain_db) for c, m in margins.items()},
-                        "stable": {case: [bool(v) for v in m.stable] for case, m in margins.items()}}}
+                        "stable": {case: [bool(v) for v in m.stable] for case, m in margins.items()}}}, margins
 
 
 def timeseries(sim):
