@@ -17,18 +17,27 @@ from slosh.gnc.placement import design_placement
 from slosh.gnc.prior import slosh_prior
 from slosh.gnc.stability import BENDING_BAND, bending_margins, flexible_margins, open_loop, rigid_margins, slosh_dampings
 from slosh.plant import Plant
+from slosh.sim.loop import scenario_bending_filter
+from slosh.sim.scenario import loads_scenario
 
 CONFIG = LoopConfig()
 TIMES = np.linspace(0.0, 140.0, 6)  # a coarse schedule keeps the design cheap; every point is checked
 
 
 @cache
+def placed():
+    """Gains and slosh placement of the default vehicle on :data:`TIMES`."""
+    schedule = shared_schedule("default")
+    gains = design(schedule, CONFIG, TIMES)
+    return gains, design_placement(schedule, gains, CONFIG, slosh_prior(schedule), points=len(TIMES))
+
+
+@cache
 def designed():
     """Gains, slosh placement and bending filter of the default vehicle on :data:`TIMES`."""
     schedule = shared_schedule("default")
-    gains = design(schedule, CONFIG, TIMES)
+    gains, placement = placed()
     prior = slosh_prior(schedule)
-    placement = design_placement(schedule, gains, CONFIG, prior, points=len(TIMES))
     offset, rho = placement.at(gains.t)
     notch = [(o * f,) if o > 0 else () for o, f in zip(offset, prior.at(gains.t))]
     return schedule, gains, notch, rho, design_bending_filter(schedule, gains, CONFIG, placement, prior)
@@ -178,3 +187,36 @@ def test_bad_input_is_one_line():
         with pytest.raises(InputError) as err:
             call()
         assert "\n" not in str(err.value) and err.value.field == field
+
+
+def test_fixed_filter_is_the_design_held_at_max_q():
+    """``bending_filter = "fixed"``: the notch of the design point nearest maximum dynamic pressure (found here on
+    a fine grid of the schedule's dynamic pressure) at every time, the designed one's there."""
+    schedule, gains, _, _, flt = designed()
+    scenario = loads_scenario('vehicle = "default"\n[simulation]\nbending = 2\nbending_filter = "fixed"\n', "s.toml", "s")
+    fixed = scenario_bending_filter(schedule, scenario, CONFIG, gains, placed()[1])
+    grid = np.linspace(schedule.t_start, schedule.t_end, 3001)
+    t_q = grid[np.argmax(schedule.qbar(grid))]
+    k = np.argmin(np.abs(flt.t - t_q))
+    f, rho = fixed.at(np.linspace(-5.0, 160.0, 34))
+    assert np.all(f == flt.frequency[k]) and np.all(rho == flt.rho[k])
+    assert flt.frequency.max() - flt.frequency.min() > 2.0  # the designed notch moves: there is something to hold
+    assert fixed.lowpass == flt.lowpass and fixed.rigid is None
+
+
+def test_fixed_notch_loses_the_mode_where_it_has_moved():
+    """The held max-q notch keeps the designed margins at its own point, and loses them where the mode has moved
+    by 14 %: at 84 s (mode 1 at about 3.9 Hz, the notch at 3.4 Hz) the closed loop is unstable, where the
+    designed notch keeps at least 6 dB (docs/bending.md)."""
+    schedule, gains, notch, rho, flt = designed()
+    k = int(np.argmin(np.abs(gains.t - 56.0)))
+    fixed = flt.held(gains.t[k])
+    t = gains.t[[k, k + 1]]
+    margins = {name: bending_margins(schedule, gains, 2, CONFIG, t, [notch[k], notch[k + 1]], rho[[k, k + 1]],
+                                     imu=f.sections(t))
+               for name, f in (("designed", flt), ("fixed", fixed))}
+    d, x = margins["designed"], margins["fixed"]
+    assert x.margin_db[0, 0] == pytest.approx(d.margin_db[0, 0], abs=1e-9) and x.stable[0]
+    assert abs(fixed.at(t[1])[0][0] / x.frequency[1, 0] - 1) > 0.1
+    assert d.stable[1] and d.margin_db[1, 0] >= TARGET_GM_DB
+    assert not x.stable[1]

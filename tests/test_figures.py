@@ -1,15 +1,21 @@
 """The data behind the figures of ``make sim`` against python-control, and the decimation of long histories."""
 
+import dataclasses
+
 import control
 import numpy as np
 import pytest
 from conftest import shared_schedule
 
 from slosh.gnc.autopilot import LoopConfig
+from slosh.gnc.bending_filter import BendingFilter
 from slosh.gnc.design import design
 from slosh.gnc.linear import linearize
-from slosh.gnc.stability import open_loop, plant_zoh
-from slosh.sim.figures import ENVELOPE_BINS, _attitude_steps, _envelope, _loop_response
+from slosh.gnc.stability import bending_margins, open_loop, plant_zoh
+from slosh.sim.closed_loop import run_cases
+from slosh.sim.figures import (ENVELOPE_BINS, _attitude_steps, _bending_gain_margins, _envelope, _gyro_spectrogram,
+                               _loop_response, _max_q_loop)
+from slosh.sim.scenario import load_scenario
 
 CONFIG = LoopConfig()
 TIMES = np.array([22.0, 75.0, 120.0])
@@ -71,3 +77,47 @@ def test_envelope_keeps_every_bin_extreme_and_the_ends():
     gap = y.copy()
     gap[10] = np.nan
     assert _envelope(t, gap)[1] is gap  # a gap is drawn as it is
+
+
+def test_gyro_spectrogram_peaks_at_the_bending_mode():
+    """bending_spectrogram.png: a 20 s flight under the rate low-pass alone, where the first mode grows from lift-off
+    (docs/bending.md); the gyro's power, averaged over the segments, peaks within a bin (0.25 Hz) of the flexible
+    pitch model's bending pole, 100 times above the power at 1/1.3 and 1.3 times that frequency."""
+    schedule = shared_schedule("default")
+    scenario = dataclasses.replace(load_scenario("default"), bending=1, bending_filter="lowpass")
+    config = LoopConfig.from_mapping(scenario.autopilot | {"dt": scenario.dt}, scenario.source)
+    gains = design(schedule, config, [0.0, 10.0, 20.0])
+    flight = run_cases(schedule, scenario, ("pid",), gains, config, t_end=20.0)["pid"]
+    t, f, power = _gyro_spectrogram(schedule.vehicle, flight)
+    assert t.size >= 8 and np.all((t > 0) & (t < 20))
+    mean = power.mean(axis=1)
+    f_b = float(linearize(schedule, [10.0], bending=1).bending_frequency.ravel()[0])
+    band = (f > 1.5) & (f < 8.0)
+    assert abs(f[band][np.argmax(mean[band])] - f_b) <= f[1] - f[0]
+    at = lambda x: mean[np.argmin(np.abs(f - x))]  # noqa: E731
+    assert at(f_b) > 100 * at(f_b / 1.3) and at(f_b) > 100 * at(1.3 * f_b)
+
+
+def test_max_q_bode_is_python_controls_loop_with_the_notch_and_its_gain_margin(linear):
+    """bending_bode.png: the loop with the bending notch, against open_loop in series with the notch's transfer
+    function (1e-7: the flexible plant's higher-order polynomials lose digits in either conversion to a state space), and its marked gain margin against bending_margins' refined peak (0.05 dB)."""
+    schedule, gains, _ = linear
+    tr = schedule.trajectory
+    t_q = float(tr.t[np.argmax(tr.qbar)])
+    f_q = 3.45  # a notch near the first mode at max q: a peak of its own on the band's flank
+    flt = BendingFilter(t=np.array([0.0, 150.0]), frequency=np.array([f_q, f_q]), rho=np.array([0.9, 0.9]),
+                        lowpass=True, dt=CONFIG.dt)
+    t, loop, f_b = _max_q_loop(schedule, schedule, gains, CONFIG, 1, flt)
+    assert t == t_q and f_b.shape == (1,)
+    lin = linearize(schedule, [t_q], bending=1)
+    b0, b1, b2, a1, a2 = flt.sections(t_q)[0, 0]
+    expected = (control.ss(control.tf([b0, b1, b2], [1.0, a1, a2], CONFIG.dt))
+                * open_loop(lin.pitch_tf[0], schedule.vehicle.actuator, gains.at(t_q), CONFIG))
+    omega = 2 * np.pi * np.geomspace(0.05, 40.0, 200)
+    np.testing.assert_allclose(control.frequency_response(loop, omega).complex.ravel(),
+                               control.frequency_response(expected, omega).complex.ravel(), rtol=1e-7)
+    margin, peak = _bending_gain_margins(loop, f_b)
+    m = bending_margins(schedule, gains, 1, CONFIG, [t_q], imu=flt.sections([t_q]))
+    assert f_b[0] == pytest.approx(m.frequency[0, 0], rel=1e-12)
+    assert margin[0] == pytest.approx(m.margin_db[0, 0], abs=0.05)
+    assert abs(peak[0] - m.w_peak[0, 0] / (2 * np.pi)) < 0.01 * f_b[0]
