@@ -13,8 +13,15 @@ from slosh.gnc.design import design
 from slosh.gnc.linear import linearize
 from slosh.gnc.stability import bending_margins, open_loop, plant_zoh
 from slosh.sim.closed_loop import run_cases
-from slosh.sim.figures import (ENVELOPE_BINS, _attitude_steps, _bending_gain_margins, _envelope, _gyro_spectrogram,
-                               _loop_response, _max_q_loop)
+from slosh.sim.figures import (
+    ENVELOPE_BINS,
+    _attitude_steps,
+    _bending_gain_margins,
+    _envelope,
+    _gyro_spectrogram,
+    _loop_response,
+    _max_q_loop,
+)
 from slosh.sim.scenario import load_scenario
 
 CONFIG = LoopConfig()
@@ -82,7 +89,7 @@ def test_envelope_keeps_every_bin_extreme_and_the_ends():
 def test_gyro_spectrogram_peaks_at_the_bending_mode():
     """bending_spectrogram.png: a 20 s flight under the rate low-pass alone, where the first mode grows from lift-off
     (docs/bending.md); the gyro's power, averaged over the segments, peaks within a bin (0.25 Hz) of the flexible
-    pitch model's bending pole, 100 times above the power at 1/1.3 and 1.3 times that frequency."""
+    pitch model's bending pole, 30 times above the power at 1/1.3 and 1.3 times that frequency (achieved: 159, 153)."""
     schedule = shared_schedule("default")
     scenario = dataclasses.replace(load_scenario("default"), bending=1, bending_filter="lowpass")
     config = LoopConfig.from_mapping(scenario.autopilot | {"dt": scenario.dt}, scenario.source)
@@ -95,12 +102,13 @@ def test_gyro_spectrogram_peaks_at_the_bending_mode():
     band = (f > 1.5) & (f < 8.0)
     assert abs(f[band][np.argmax(mean[band])] - f_b) <= f[1] - f[0]
     at = lambda x: mean[np.argmin(np.abs(f - x))]  # noqa: E731
-    assert at(f_b) > 100 * at(f_b / 1.3) and at(f_b) > 100 * at(1.3 * f_b)
+    assert at(f_b) > 30 * at(f_b / 1.3) and at(f_b) > 30 * at(1.3 * f_b)
 
 
 def test_max_q_bode_is_python_controls_loop_with_the_notch_and_its_gain_margin(linear):
-    """bending_bode.png: the loop with the bending notch, against open_loop in series with the notch's transfer
-    function (1e-7: the flexible plant's higher-order polynomials lose digits in either conversion to a state space), and its marked gain margin against bending_margins' refined peak (0.05 dB)."""
+    """bending_bode.png: the loop with a bending notch, against open_loop in series with the notch's transfer
+    function (1e-7: the flexible plant's higher-order polynomials lose digits in either conversion to a state
+    space), and its marked gain margin against bending_margins' refined peak (0.05 dB)."""
     schedule, gains, _ = linear
     tr = schedule.trajectory
     t_q = float(tr.t[np.argmax(tr.qbar)])

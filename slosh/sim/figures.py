@@ -14,8 +14,8 @@
 - bending.png (a flight with bending modes): each mode's coordinate, its
   largest deflection along the vehicle, in every case;
 - bending_spectrogram.png (with bending): the spectrogram of the pitch rate
-  gyro's reading in the ``adaptive`` case, with the true slosh and bending
-  frequencies drawn over it;
+  gyro's reading with PID alone (the slosh unfiltered), with the true slosh and
+  bending frequencies drawn over it;
 - bending_bode.png (with bending): the pitch loop at maximum dynamic pressure
   with the flexible plant and the flight's bending filter (python-control),
   each bending frequency and its gain margin marked.
@@ -43,6 +43,9 @@ SPECTROGRAM_SEGMENT_S = 4.0
 
 #: s: spacing of the mode slopes at the gyro behind its reading (the slope changes by under 1 % in 5 s).
 _SLOPE_GRID_S = 5.0
+
+_BENDING_FILTERS = {"designed": "designed bending notch", "fixed": "bending notch held at its max-q design",
+                    "lowpass": "rate low-pass alone"}
 
 _COLOURS = {"rigid": "0.5", "pid": "tab:red", "fixed": "tab:orange", "paper": "tab:green", "adaptive": "tab:blue"}
 _LABELS = {"rigid": "rigid (no slosh)", "pid": "slosh, PID", "fixed": "slosh, PID + fixed notch",
@@ -273,11 +276,12 @@ def write_all(sim, analysis, out):
     _bode(sim, lin, times, out / "bode.png")
     if sim.flights["rigid"].loop.bending:
         _bending(sim, out / "bending.png")
-        _bending_spectrogram(_gyro_spectrogram(sim.scenario.vehicle, sim.flights["adaptive"]),
-                             analysis["bending"]["adaptive"], sim.flights["adaptive"], out / "bending_spectrogram.png")
+        label = _BENDING_FILTERS[sim.scenario.bending_filter]
+        _bending_spectrogram(_gyro_spectrogram(sim.scenario.vehicle, sim.flights["pid"]), analysis["bending"]["pid"],
+                             sim.flights["pid"], label, out / "bending_spectrogram.png")
         loop = sim.flights["rigid"].loop
         _bending_bode(_max_q_loop(sim.schedule, sim.schedule.perturbed(sim.scenario.truth), sim.gains, sim.config,
-                                  loop.bending, loop.bending_filter), out / "bending_bode.png")
+                                  loop.bending, loop.bending_filter), label, out / "bending_bode.png")
 
 
 def _bending(sim, path):
@@ -310,7 +314,7 @@ def _gyro_spectrogram(vehicle, flight):
     return t[0] + ts, f, power
 
 
-def _bending_spectrogram(data, margins, flight, path):
+def _bending_spectrogram(data, margins, flight, label, path):
     """The gyro's spectrogram (dB) with the true slosh frequencies of the flight and the bending poles of the
     flown plant (``margins.frequency`` at ``margins.t``) over it."""
     ts, f, power = data
@@ -323,11 +327,12 @@ def _bending_spectrogram(data, margins, flight, path):
     fig.colorbar(mesh, ax=ax, label="gyro PSD (dB re 1 (rad/s)^2/Hz)")
     every = max(1, flight.t.size // ENVELOPE_BINS)
     for i, fs in enumerate(flight.slosh_frequency):
-        ax.plot(flight.t[::every], fs[::every], color="w", ls="--", lw=1.0, label=f"true slosh mode {i + 1}")
+        ax.plot(flight.t[::every], fs[::every], color="tab:orange", ls="--", lw=1.2, label=f"true slosh mode {i + 1}")
     for j in range(margins.frequency.shape[1]):
-        ax.plot(margins.t, margins.frequency[:, j], color="tab:red", ls="--", lw=1.0, label=f"bending mode {j + 1}")
+        ax.plot(margins.t, margins.frequency[:, j], color="tab:red", ls="--", lw=1.2,
+                label=f"true bending mode {j + 1}")
     ax.set(xlabel="flight time (s)", ylabel="frequency (Hz)", ylim=(0, top),
-           title="pitch rate gyro (q + slope x bending rate), adaptive case")
+           title=f"pitch rate gyro's reading (q + slope x bending rate), PID alone; {label}")
     ax.legend(loc="upper left", fontsize="small")
     _save(fig, path)
 
@@ -360,7 +365,7 @@ def _bending_gain_margins(loop, f_bending, points=601):
     return np.array(margin), np.array(peak)
 
 
-def _bending_bode(max_q, path):
+def _bending_bode(max_q, label, path):
     t_q, loop, f_bending = max_q
     w = np.logspace(-1.5, np.log10(np.pi / loop.dt) - 0.01, 1500)
     response = control.frequency_response(loop, w).complex.ravel()
@@ -369,14 +374,15 @@ def _bending_bode(max_q, path):
     a1.semilogx(w / (2 * np.pi), 20 * np.log10(np.abs(response)), color="tab:blue")
     a2.semilogx(w / (2 * np.pi), np.degrees(np.unwrap(np.angle(response))), color="tab:blue")
     a1.axhline(0, color="k", lw=0.6)
-    a2.axhline(-180, color="k", lw=0.6)
+    for phase in (-180, 180):  # L crosses -1 where the phase is an odd multiple of 180 deg
+        a2.axhline(phase, color="k", lw=0.6)
     for j, (f, m, fp) in enumerate(zip(f_bending, margin, peak)):
         for ax in (a1, a2):
             ax.axvline(f, color="tab:red", ls="--", lw=0.8, label=f"bending mode {j + 1}: {f:.3f} Hz" if ax is a1 else None)
         a1.annotate("", xy=(fp, 0), xytext=(fp, -m), arrowprops={"arrowstyle": "<->", "color": "tab:red"})
-        a1.text(fp * 1.05, -m / 2, f"gain margin {m:.1f} dB", color="tab:red", va="center")
-    a1.set(ylabel="|L| (dB)", title=f"pitch loop broken at the actuator at max q (t = {t_q:g} s): PID, bending "
-           "filter as flown, slosh and bending")
+        a1.text(fp * 1.05, -m / 2, f"bending gain margin {m:.1f} dB", color="tab:red", va="center")
+    a1.set(ylabel="|L| (dB)", title=f"pitch loop broken at the actuator at max q (t = {t_q:g} s), slosh and bending "
+           f"modes: PID, {label}")
     a2.set(xlabel="frequency (Hz)", ylabel="phase (deg)")
     a1.legend(loc="lower left")
     for ax in (a1, a2):
