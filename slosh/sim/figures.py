@@ -327,7 +327,8 @@ def _bending_spectrogram(data, margins, flight, label, path):
     fig.colorbar(mesh, ax=ax, label="gyro PSD (dB re 1 (rad/s)^2/Hz)")
     every = max(1, flight.t.size // ENVELOPE_BINS)
     for i, fs in enumerate(flight.slosh_frequency):
-        ax.plot(flight.t[::every], fs[::every], color="tab:orange", ls="--", lw=1.2, label=f"true slosh mode {i + 1}")
+        ax.plot(flight.t[::every], fs[::every], color="tab:orange", ls="--" if i == 0 else ":", lw=1.2,
+                label=f"true slosh mode {i + 1}")
     for j in range(margins.frequency.shape[1]):
         ax.plot(margins.t, margins.frequency[:, j], color="tab:red", ls="--", lw=1.2,
                 label=f"true bending mode {j + 1}")
