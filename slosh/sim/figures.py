@@ -381,9 +381,9 @@ def _bending_bode(max_q, label, path):
         for ax in (a1, a2):
             ax.axvline(f, color="tab:red", ls="--", lw=0.8, label=f"bending mode {j + 1}: {f:.3f} Hz" if ax is a1 else None)
         a1.annotate("", xy=(fp, 0), xytext=(fp, -m), arrowprops={"arrowstyle": "<->", "color": "tab:red"})
-        a1.text(fp * 1.05, -m / 2, f"bending gain margin {m:.1f} dB", color="tab:red", va="center")
+        a1.text(fp * 1.1, -m / 2, f"bending gain margin {m:.1f} dB", color="tab:red", va="center")
     a1.set(ylabel="|L| (dB)", title=f"pitch loop broken at the actuator at max q (t = {t_q:g} s), slosh and bending "
-           f"modes: PID, {label}")
+           f"modes\nPID, {label}")
     a2.set(xlabel="frequency (Hz)", ylabel="phase (deg)")
     a1.legend(loc="lower left")
     for ax in (a1, a2):
