@@ -41,7 +41,8 @@ ENVELOPE_BINS = 2000
 #: (3-6 Hz) and from zero; the modes move by a few per cent in a segment.
 SPECTROGRAM_SEGMENT_S = 4.0
 
-#: s: spacing of the mode slopes at the gyro behind its reading (the slope changes by under 1 % in 5 s).
+#: s: spacing of the mode slopes at the gyro behind its reading, linear between (on the default vehicle the
+#: first mode's slope moves by 3-9 % in 30 s, docs/bending.md).
 _SLOPE_GRID_S = 5.0
 
 _BENDING_FILTERS = {"designed": "designed bending notch", "fixed": "bending notch held at its max-q design",
