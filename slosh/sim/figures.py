@@ -42,7 +42,7 @@ ENVELOPE_BINS = 2000
 SPECTROGRAM_SEGMENT_S = 4.0
 
 #: s: spacing of the mode slopes at the gyro behind its reading, linear between (on the default vehicle the
-#: first mode's slope moves by 3-9 % in 30 s, docs/bending.md).
+#: first mode's slope at the gyro moves by 1-8 % in 30 s, docs/bending.md).
 _SLOPE_GRID_S = 5.0
 
 _BENDING_FILTERS = {"designed": "designed bending notch", "fixed": "bending notch held at its max-q design",
