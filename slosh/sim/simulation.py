@@ -430,7 +430,10 @@ def _bending_report(sim, per_case, times, before, as_flown):
                         "gain_margin_db": {case: [[float(-v) for v in row] for row in m.gain_db]
                                            for case, m in margins.items()},
                         "gain_margin_db_min_to_5s_before_burnout": {c: lowest(-m.gain_db) for c, m in margins.items()},
-                        "stable": {case: [bool(v) for v in m.stable] for case, m in margins.items()}}}, margins
+                        "stable": {case: [bool(v) for v in m.stable] for case, m in margins.items()},
+                        # the slosh poles of the same loops: what the bending notch's lag costs the slosh
+                        "slosh_damping_min_to_5s_before_burnout": {c: lowest(np.nanmin(m.slosh_damping, axis=1))
+                                                                   for c, m in margins.items()}}}, margins
 
 
 def timeseries(sim):
