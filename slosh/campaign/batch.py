@@ -40,11 +40,12 @@ from slosh.plant import Plant
 from slosh.sim import closed_loop as cl
 from slosh.sim import inputs as inputs_mod
 from slosh.sim import loop as loop_mod
+from slosh.sim.bending_response import moment_at_max_q
 from slosh.sim.metrics import db, slosh_band_rms
 from slosh.sim.simulation import first_excitation, flight_metrics, flight_visibility, within_once_visible
 from slosh.vehicle.schedule import Schedule
 
-__all__ = ["Nominal", "METRICS", "nominal", "run_inputs", "run_params", "true_frequency", "fly", "metrics", "run_chunk",
+__all__ = ["Nominal", "METRICS", "BENDING_METRICS", "campaign_metrics", "nominal", "run_inputs", "run_params", "true_frequency", "fly", "metrics", "run_chunk",
            "chunk_runs"]
 
 #: Per-run metrics, in row order.
@@ -52,6 +53,36 @@ METRICS = ("max_slosh_m", "max_delta_deg", "max_delta_rate_deg_s", "delta_band_r
            "slosh_energy_db", "frequency_error_pct", "convergence_time_s", "within_10pct_after_20s",
            "within_5pct_after_20s", "within_3pct_after_20s", "first_visible_s", "visible_share", "within_5pct_once_visible",
            "gate_open_share", "t_end_s")
+
+#: Per-run metrics of a campaign that flies bending modes, after :data:`METRICS`: the largest modal
+#: deflection ``max_j |eta_j|`` (with the modes normalized to a largest deflection of 1, the largest
+#: deflection anywhere along the vehicle, m) and the largest mode-displacement bending moment along the
+#: beam near maximum dynamic pressure (:func:`slosh.sim.bending_response.moment_at_max_q`; NaN for a
+#: lumped vehicle, which has no beam). A rigid campaign has neither column.
+BENDING_METRICS = ("bending_deflection_max_m", "bending_moment_max_q_Nm")
+
+
+def campaign_metrics(campaign):
+    """The metric columns of a campaign's rows.
+
+    Parameters
+    ----------
+    campaign : slosh.campaign.dispersion.Campaign
+
+    Returns
+    -------
+    tuple of str
+        :data:`METRICS`, then :data:`BENDING_METRICS` if the campaign flies bending modes.
+    """
+    return METRICS + (BENDING_METRICS if campaign.scenario.bending else ())
+
+
+@dataclass(frozen=True)
+class _Structure:
+    """What :func:`slosh.sim.bending_response.moment_at_max_q` reads of a schedule (which does not pickle)."""
+
+    vehicle: object
+    trajectory: object
 
 
 @dataclass(frozen=True)
@@ -64,6 +95,8 @@ class Nominal:
     loop : slosh.sim.loop.Loop
         The loop of the campaign's case.
     param_names : tuple of str
+        The flown plant's, ``Plant(modes, loop.bending).param_names``: the rigid
+        rows first, then the bending modes'.
     modes : int
     t : ndarray, shape ``(N,)``
     inputs : ndarray, shape ``(N, n_in)``
@@ -90,6 +123,9 @@ class Nominal:
         The adaptive loop's estimation, built once: each batch restarts it
         (:meth:`slosh.sim.closed_loop.Estimation.batch`). None for a case that
         does not adapt.
+    structure : object or None
+        The vehicle and its nominal trajectory, for the bending moment at
+        maximum dynamic pressure; None for a rigid campaign.
     """
 
     campaign: object
@@ -110,6 +146,7 @@ class Nominal:
     reference_db: float
     first_excitation_s: float
     estimation: object
+    structure: object
 
 
 def nominal(campaign):
@@ -141,13 +178,15 @@ def nominal(campaign):
     band = db(slosh_band_rms(pid.t, pid.output("delta_cmd_p"), pid.slosh_frequency))
     first = first_excitation(pid, schedule.modes)
     grid = inputs_mod.time_grid(fi.t, inputs_mod.FREQUENCY_GRID_S)
-    return Nominal(campaign=campaign, loop=loop, param_names=tuple(schedule.param_names), modes=schedule.modes,
+    structure = _Structure(schedule.vehicle, schedule.trajectory) if loop.bending else None
+    return Nominal(campaign=campaign, loop=loop, param_names=tuple(_plant(schedule.modes, loop.bending).param_names),
+                   modes=schedule.modes,
                    t=fi.t, inputs=np.ascontiguousarray(fi.inputs.T), params=fi.inputs[_rows(loop, "p")].copy(),
                    x0=inputs_mod.initial_state(loop, schedule, scenario),
                    altitude=schedule.altitude(fi.t), accel=schedule.accel(fi.t), grid=grid,
                    grid_params=inputs_mod.true_params(schedule, grid, scenario.truth), grid_altitude=schedule.altitude(grid),
                    grid_speed=schedule.axial_air_speed(grid), grid_accel=schedule.accel(grid), reference_db=band,
-                   first_excitation_s=first, estimation=cl.estimation([loop], fi.t))
+                   first_excitation_s=first, estimation=cl.estimation([loop], fi.t), structure=structure)
 
 
 @cache
@@ -216,7 +255,8 @@ def run_inputs(nom, seed, i, out=None):
     values = draw(nom.campaign, seed, i)
     wind = scenario.vehicle.wind
     params = disperse_params(nom.params, nom.param_names, values, wind, nom.altitude, nom.accel)
-    grid_params = disperse_params(nom.grid_params, nom.param_names, values, wind, nom.grid_altitude, nom.grid_accel)
+    rigid = nom.param_names[:nom.grid_params.shape[0]]  # the frequency grid holds the rigid rows only
+    grid_params = disperse_params(nom.grid_params, rigid, values, wind, nom.grid_altitude, nom.grid_accel)
     inputs = np.array(nom.inputs) if out is None else out
     inputs[:, _rows(nom.loop, "p")] = params.T
     rng = noise_rng(values, seed, i)
@@ -302,17 +342,22 @@ def metrics(nom, flight, params=None):
     Returns
     -------
     dict
-        :data:`METRICS` keys, from :func:`slosh.sim.simulation.flight_metrics`
-        plus the reduction against the nominal PID alone. The band RMS needs one
-        8 s window (:data:`slosh.sim.metrics.WINDOW_S`), the frequency metrics the
-        adaptive case; otherwise they are NaN.
+        :func:`campaign_metrics` keys, from :func:`slosh.sim.simulation.flight_metrics`
+        plus the reduction against the nominal PID alone and, with bending
+        flown, :data:`BENDING_METRICS`. The band RMS needs one 8 s window
+        (:data:`slosh.sim.metrics.WINDOW_S`), the frequency metrics the adaptive
+        case; otherwise they are NaN.
     """
     m = flight_metrics(flight, nom.modes, nom.first_excitation_s, nom.params if params is None else params)
     m["delta_band_reduction_db"] = nom.reference_db - m["delta_band_rms_db"]
     visible = flight_visibility(flight)
     m["first_visible_s"], m["visible_share"] = visible["first_s"], visible["share"]
     m["within_5pct_once_visible"] = within_once_visible(flight, visible, 0.05) if flight.case != "pid" else np.nan
-    return {key: m[key] for key in METRICS}
+    if nom.structure is not None:
+        m["bending_deflection_max_m"] = float(np.abs(flight.part("x")[flight.loop.plant.index("eta")]).max())
+        moment = moment_at_max_q(nom.structure, flight)
+        m["bending_moment_max_q_Nm"] = np.nan if moment is None else moment["moment_Nm"]
+    return {key: m[key] for key in campaign_metrics(nom.campaign)}
 
 
 def _passed(values, limits):
@@ -346,7 +391,7 @@ def _row(i, seed, chunk, nom, values, result, error):
         value = values.get(d.name)
         integer = base_name(d.name) == "noise_seed"
         row[d.name] = (-1 if value is None else int(value)) if integer else (np.nan if value is None else float(value))
-    row.update(result or dict.fromkeys(METRICS, np.nan))
+    row.update(result or dict.fromkeys(campaign_metrics(nom.campaign), np.nan))
     row["failed"] = error is not None
     row["passed"] = error is None and _passed(row, nom.campaign.limits)
     row["error"] = error
@@ -397,7 +442,7 @@ def run_chunk(nom, seed, chunk, runs):
     -------
     list of dict
         One row per run, in run order: ``run``, ``seed``, ``chunk``, the
-        dispersed values (named as in ``[dispersions]``), :data:`METRICS`,
+        dispersed values (named as in ``[dispersions]``), :func:`campaign_metrics`,
         ``failed``, ``passed``, ``error``.
     """
     indices = chunk_runs(chunk, nom.campaign.chunk, runs)

@@ -54,9 +54,9 @@ from slosh.vehicle.definition import (
     read_number,
     resolve,
 )
-from slosh.vehicle.perturbation import PARAMETERS, PER_MODE, base_name, disperse_params
+from slosh.vehicle.perturbation import PARAMETERS, PER_BENDING_MODE, PER_MODE, base_name, disperse_params
 
-__all__ = ["PARAMETERS", "PER_MODE", "LIMITS", "RULES", "MAX_SCALE", "MAX_STATION_OFFSET_M", "MAX_SIGMA_OVER_WIDTH",
+__all__ = ["PARAMETERS", "PER_MODE", "PER_BENDING_MODE", "LIMITS", "RULES", "MAX_SCALE", "MAX_STATION_OFFSET_M", "MAX_SIGMA_OVER_WIDTH",
            "MAX_CHUNK", "Distribution", "Campaign", "base_name",
            "load_campaign", "loads_campaign", "draw", "noise_rng", "disperse_params", "check_draws"]
 
@@ -66,7 +66,8 @@ __all__ = ["PARAMETERS", "PER_MODE", "LIMITS", "RULES", "MAX_SCALE", "MAX_STATIO
 #: run could pass one <= 0); the reduction, a difference of dB, may have any sign.
 #: Each has a ceiling past what any run can reach (a gimbal angle of 90 deg, the
 #: gimbal rate bound of the vehicle files, 100 m of slosh, 400 dB, ten times the
-#: frequency, the longest flight): a limit above it holds for every run.
+#: frequency, the longest flight, 100 m of bending deflection, 1e12 N m): a limit above it holds for every
+#: run. The bending limits need bending modes flown, the moment a beam (a physical vehicle).
 LIMITS = {
     "max_delta_deg": ("max_delta_deg", "max", {"gt": 0, "le": 90}),
     "max_delta_rate_deg_s": ("max_delta_rate_deg_s", "max", {"gt": 0, "le": 1000}),
@@ -74,11 +75,14 @@ LIMITS = {
     "min_reduction_db": ("delta_band_reduction_db", "min", {"ge": -400, "le": 400}),
     "max_frequency_error_pct": ("frequency_error_pct", "max", {"gt": 0, "le": 1000}),
     "max_convergence_s": ("convergence_time_s", "max", {"gt": 0, "le": 2000}),
+    "max_bending_deflection_m": ("bending_deflection_max_m", "max", {"gt": 0, "le": 100}),
+    "max_bending_moment_Nm": ("bending_moment_max_q_Nm", "max", {"gt": 0, "le": 1e12}),
 }
 
 #: The rule every value a dispersion can draw must keep, by parameter: the
-#: physical floor of a scale (a mass, an inertia, a thrust or a frequency must
-#: stay > 0; a normal-force slope and a damping >= 0), and no scale beyond
+#: physical floor of a scale (a mass, an inertia, a thrust or a frequency, a
+#: bending mode's included, must stay > 0; a normal-force slope, a damping and
+#: the mode slope at the gyro >= 0: a scale never reverses it), and no scale beyond
 #: :data:`MAX_SCALE`; a station offset within :data:`MAX_STATION_OFFSET_M`.
 #: Rules that need the vehicle are checked against it too: ``slosh_damping``
 #: times every mode's damping must stay in [0, 1) (the vehicle file's rule), a
@@ -91,7 +95,7 @@ LIMITS = {
 RULES = {
     "thrust": "gt", "mass": "gt", "inertia": "gt", "slosh_mass": "gt", "slosh_frequency": "gt",
     "slosh_damping": "ge", "C_N_alpha": "ge", "wind": "wind", "cg": "station", "x_g": "station", "x_cp": "station",
-    "x_s": "station", "gust_start": "gust",
+    "x_s": "station", "gust_start": "gust", "bending_frequency": "gt", "bending_mass": "gt", "gyro_slope": "ge",
 }
 
 #: Largest scale a dispersion may draw: more than a hundred times the nominal is another vehicle.
@@ -249,14 +253,14 @@ def loads_campaign(text, label, name):
     v = scenario.vehicle
     modes = sum(tank.modes for tank in v.tanks) if v.form == "physical" else len(v.lumped.modes)
     has_gust = v.wind is not None and v.wind.gust is not None
-    dispersions = _dispersions(label, data.get("dispersions", {}), modes, has_gust)
+    dispersions = _dispersions(label, data.get("dispersions", {}), modes, scenario.bending, has_gust)
     # the flown-state lookup replaces these rows in every step, so their dispersions would be lost
     lost = [d.name for d in dispersions if base_name(d.name) in ("C_N_alpha", "x_cp", "wind", "gust_start")]
     if scenario.flight_conditions == "flown" and lost:
         raise InputError(label, "simulation.flight_conditions", "flown",
                          f"the flown-state flight condition would discard the dispersions of {', '.join(lost)}; "
                          'use "nominal"')
-    case, chunk, seed, limits = _montecarlo(label, data.get("montecarlo", {}), scenario.seed)
+    case, chunk, seed, limits = _montecarlo(label, data.get("montecarlo", {}), scenario)
     _check_rules(label, dispersions, v)
     path, vehicle_label = resolve(vehicle_beside(data["vehicle"], Path(label).parent))
     vehicle_text = read_file(path, vehicle_label)
@@ -411,7 +415,7 @@ def check_draws(campaign, schedule):
                                             f"specific force of {a[k]:.4g} m/s^2 at t = {t[k]:g} s: it must stay > 0")
 
 
-def _dispersions(label, table, modes, has_gust):
+def _dispersions(label, table, modes, bending, has_gust):
     if not isinstance(table, dict):
         raise InputError(label, "dispersions", table, "must be a table")
     out = []
@@ -420,9 +424,16 @@ def _dispersions(label, table, modes, has_gust):
         base = base_name(name)
         if base not in PARAMETERS:
             raise InputError(label, field, spec, "unknown parameter; known: " + ", ".join(PARAMETERS)
-                               + f" and per mode {', '.join(p + '<i>' for p in PER_MODE)}")
-        if base != name and not 1 <= int(name[len(base):]) <= modes:
-            raise InputError(label, field, spec, f"unknown parameter: the vehicle has {modes} slosh mode(s)")
+                               + f" and per mode {', '.join(p + '<i>' for p in PER_MODE + PER_BENDING_MODE)}")
+        if base in PER_BENDING_MODE and not bending:
+            raise InputError(label, field, spec, "the flight is rigid ([simulation] bending = 0): a bending "
+                                                 "dispersion needs bending modes flown")
+        if base in PER_BENDING_MODE:  # numbered by the bending modes flown, the others by the slosh modes
+            count, what = bending, f"the flight has {bending} bending mode(s) ([simulation] bending)"
+        else:
+            count, what = modes, f"the vehicle has {modes} slosh mode(s)"
+        if base != name and not 1 <= int(name[len(base):]) <= count:
+            raise InputError(label, field, spec, f"unknown parameter: {what}")
         if base == "gust_start" and not has_gust:
             raise InputError(label, field, spec, "the scenario's wind has no [wind.gust]")
         out.append(_distribution(label, name, spec))
@@ -485,7 +496,7 @@ def _value(label, field, value, integer):
     return read_number(label, field, value, {})
 
 
-def _montecarlo(label, table, default_seed):
+def _montecarlo(label, table, scenario):
     if not isinstance(table, dict):
         raise InputError(label, "montecarlo", table, "must be a table")
     known = ("case", "chunk", "seed") + tuple(LIMITS)
@@ -496,12 +507,19 @@ def _montecarlo(label, table, default_seed):
     if case not in CASES[1:]:
         raise InputError(label, "montecarlo.case", case, "must be one of " + ", ".join(CASES[1:]))
     ints = {}
-    for key, default, low, high in (("chunk", 16, 1, MAX_CHUNK), ("seed", default_seed, 0, MAX_SEED)):
+    for key, default, low, high in (("chunk", 16, 1, MAX_CHUNK), ("seed", scenario.seed, 0, MAX_SEED)):
         value = table.get(key, default)
         if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
             raise InputError(label, f"montecarlo.{key}", value, f"must be an integer in {low} .. {high}")
         ints[key] = value
     limits = {key: read_number(label, f"montecarlo.{key}", table[key], LIMITS[key][2]) for key in LIMITS if key in table}
+    # a limit on a metric the campaign cannot have: no run could pass it
+    if not scenario.bending and (key := next((k for k in limits if k.startswith("max_bending")), None)):
+        raise InputError(label, f"montecarlo.{key}", table[key], "the flight is rigid ([simulation] bending = 0): "
+                                                                 "no bending to limit")
+    if "max_bending_moment_Nm" in limits and scenario.vehicle.form != "physical":
+        raise InputError(label, "montecarlo.max_bending_moment_Nm", table["max_bending_moment_Nm"],
+                         "a lumped vehicle has no beam to carry a bending moment")
     return case, ints["chunk"], ints["seed"], limits
 
 

@@ -291,9 +291,10 @@ def _check_chunks(ours, campaign, seed, key):
     campaign writes, the seed, its own chunk number and runs inside its chunk's
     range, each once; so no run can be counted twice.
     """
-    from slosh.campaign.batch import METRICS
+    from slosh.campaign.batch import campaign_metrics
 
-    columns = {"run", "seed", "chunk", "failed", "passed", "error", *METRICS, *(d.name for d in campaign.dispersions)}
+    columns = {"run", "seed", "chunk", "failed", "passed", "error", *campaign_metrics(campaign),
+               *(d.name for d in campaign.dispersions)}
     size, done = campaign.chunk, set()
     for chunk, path in ours.items():
         table = _read_chunk(path)
@@ -691,7 +692,7 @@ def report(out, campaign, seed, runs):
     """
     import numpy as np
 
-    from slosh.campaign.batch import METRICS
+    from slosh.campaign.batch import campaign_metrics
     from slosh.campaign.dispersion import LIMITS
 
     out = Path(out)
@@ -709,7 +710,8 @@ def report(out, campaign, seed, runs):
              "Statistics over the runs that did not fail. Pass rate: share of all runs within the limit.", "",
              "| metric | n | mean | sigma | 1 % | 99 % | 3 sigma | limit | pass rate |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    for metric in METRICS:
+    metrics = campaign_metrics(campaign)
+    for metric in metrics:
         s = _stats(rows[metric][ok])
         limit = limit_of.get(metric)
         if limit:
@@ -747,7 +749,7 @@ def report(out, campaign, seed, runs):
         lines.append(f"- ... and {failed.size - 20} more (see the chunk files)")
     lines += ["", "Figures: `histograms.png` (metrics), `scatter.png` (metrics against the dispersed inputs; "
               "failed runs in red).", ""]
-    _histograms(out, rows, ok, limit_of)
+    _histograms(out, rows, ok, limit_of, metrics)
     _scatter(out, rows, ok, names, limit_of)
     _write_file(out, "summary.md", lambda tmp: tmp.write_text("\n".join(lines), encoding="utf-8"))
     return every
@@ -761,15 +763,14 @@ def _save(fig, out, name, left, bottom, top, wspace, hspace):
     _write_file(out, name, lambda tmp: fig.savefig(tmp, dpi=90, format="png"))
 
 
-def _histograms(out, rows, ok, limit_of):
+def _histograms(out, rows, ok, limit_of, metrics):
     import numpy as np
 
-    from slosh.campaign.batch import METRICS
-
-    fig, axes = _figure((3, 4), (15, 9.5))
-    for ax in axes.flat[len(METRICS):]:
+    lines = -(-len(metrics) // 4)  # four a line, every metric drawn
+    fig, axes = _figure((lines, 4), (15, 3.15 * lines))
+    for ax in axes.flat[len(metrics):]:
         ax.set_visible(False)
-    for ax, metric in zip(axes.flat, METRICS):
+    for ax, metric in zip(axes.flat, metrics):
         v = rows[metric][ok]
         v = v[np.isfinite(v)]
         if v.size:
@@ -784,7 +785,10 @@ def _histograms(out, rows, ok, limit_of):
 def _scatter(out, rows, ok, names, limit_of):
     from matplotlib.ticker import NullLocator
 
-    metrics = ["max_delta_deg", "max_slosh_m", "delta_band_reduction_db", "frequency_error_pct"]
+    from slosh.campaign.batch import BENDING_METRICS
+
+    metrics = ["max_delta_deg", "max_slosh_m", "delta_band_reduction_db", "frequency_error_pct",
+               *(m for m in BENDING_METRICS if m in rows)]
     if not names:
         return
     fig, axes = _figure((len(metrics), len(names)), (2.4 * len(names) + 1, 2.2 * len(metrics) + 0.5))

@@ -20,7 +20,9 @@ from slosh.gnc.autopilot import (
     initial_rate_filter_state,
 )
 from slosh.gnc.linear import slosh_poles
+from slosh.plant import Plant
 from slosh.sim.loop import PLACED
+from slosh.vehicle.perturbation import PER_BENDING_MODE, base_name, disperse_params
 
 __all__ = ["FlightInputs", "reference_matrices", "FREQUENCY_GRID_S", "time_grid", "interpolate_rows",
            "BENDING_GRID_S", "true_params", "slosh_pole_frequency", "REFERENCE_GRID_S", "reference_inputs",
@@ -153,24 +155,32 @@ def true_params(schedule, t, truth, bending=0):
         Bending modes of the flown plant (0: rigid). Its rigid rows are those of
         the rigid plant at every ``t``; the bending rows
         (:meth:`slosh.vehicle.schedule.Schedule.flexible_params`) are solved
-        :data:`BENDING_GRID_S` apart and interpolated linearly. ``[truth]`` does
-        not change the structure.
+        :data:`BENDING_GRID_S` apart and interpolated linearly, then the
+        bending scales of ``truth`` (``bending_frequency``, ``bending_mass``,
+        ``gyro_slope``) are applied to them. ``[truth]`` does not change the
+        structure.
 
     Returns
     -------
     ndarray, shape ``(n_p, N)``
         In ``Plant(modes, bending).param_names`` order.
     """
-    flown = schedule.perturbed(*((truth,) if isinstance(truth, dict) else truth or ()))
+    changes = (truth,) if isinstance(truth, dict) else truth or ()
+    flown = schedule.perturbed(*changes)
     p = flown.params(t)
     if not bending:
         return p
     grid = time_grid(t, BENDING_GRID_S) if t.size > 1 else np.array([t[0], t[0]])
     grid = np.clip(grid, schedule.t_start, schedule.t_end)  # a flight's last step may pass burnout by a rounding
     flexible = flown.flexible_params(grid, bending)[len(schedule.param_names):]
-    if t.size == 1:
-        return np.vstack([p, flexible[:, :1]])
-    return np.vstack([p, interpolate_rows(t, grid, flexible)])
+    p = np.vstack([p, flexible[:, :1] if t.size == 1 else interpolate_rows(t, grid, flexible)])
+    # the schedule's perturbations reach its rigid rows only: the bending scales are applied here
+    names = Plant(schedule.modes, bending).param_names
+    for change in changes:
+        scales = {k: v for k, v in change.items() if base_name(k) in PER_BENDING_MODE}
+        if scales:
+            p = disperse_params(p, names, scales)
+    return p
 
 
 def slosh_pole_frequency(schedule, t, truth=None):

@@ -99,6 +99,17 @@ TRUTH = {
     "x_s": (-5.0, 5.0, "an offset of the slosh mass's station, m: within the tank's length"),
 }
 
+#: ``[truth]`` keys of the bending modes, as :data:`TRUTH`; each also exists per bending mode
+#: (``bending_frequency2``), and only with bending modes flown (``[simulation] bending``).
+TRUTH_BENDING = {
+    "bending_frequency": (0.5, 2.0, "a scale on the bending mode's frequency: beyond a factor of 2 the beam is "
+                                    "another beam"),
+    "bending_mass": (0.5, 2.0, "a scale on the modal mass: beyond a factor of 2 the beam is another beam"),
+    "gyro_slope": (0.0, 3.0, "a scale on the mode slope at the rate gyro: 0 is a gyro at an antinode, never a "
+                             "reversed slope"),
+}
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A validated scenario.
@@ -136,7 +147,8 @@ class Scenario:
         ``[truth]``: how the flown plant differs from the vehicle file the
         autopilot, the notch's prior and its placement are designed from,
         ``{name: value}`` in the vocabulary of :mod:`slosh.vehicle.perturbation`
-        (:data:`TRUTH`); empty when the model is right.
+        (:data:`TRUTH`, and :data:`TRUTH_BENDING` with bending modes flown);
+        empty when the model is right.
     """
 
     name: str
@@ -398,7 +410,7 @@ def loads_scenario(text, label, name, folder=None):
             if (lo is not None and notch.f_init < lo) or (hi is not None and notch.f_init > hi):
                 n.fail("f_init", f"must be inside the band [{lo if lo is not None else 'prior'}, "
                                  f"{hi if hi is not None else 'prior'}] Hz")
-    truth = _truth(top, vehicle) if top.has("truth") else {}
+    truth = _truth(top, vehicle, bending) if top.has("truth") else {}
     return Scenario(name=name, source=label, vehicle=vehicle, dt=dt, t_end=t_end, seed=seed,
                     nav_noise=nav_noise, autopilot=autopilot, notch=notch, flight_conditions=conditions, truth=truth,
                     bending=bending, bending_filter=bending_filter)
@@ -423,14 +435,22 @@ def _bending(sim, vehicle):
     return value
 
 
-def _truth(top, vehicle):
-    """The ``[truth]`` table, validated against :data:`TRUTH` and the vehicle's mode count."""
+def _truth(top, vehicle, bending):
+    """The ``[truth]`` table, validated against :data:`TRUTH` and the vehicle's slosh mode count, and
+    :data:`TRUTH_BENDING` and the bending modes flown."""
     modes = sum(t.modes for t in vehicle.tanks) if vehicle.form == "physical" else len(vehicle.lumped.modes)
     names = tuple(TRUTH) + tuple(f"{k}{i}" for k in TRUTH for i in range(1, modes + 1))
+    if bending:
+        names += tuple(TRUTH_BENDING) + tuple(f"{k}{j}" for k in TRUTH_BENDING for j in range(1, bending + 1))
+    table = top.table["truth"]
+    rigid = [k for k in table if re.sub(r"\d+$", "", k) in TRUTH_BENDING] if isinstance(table, dict) else []
+    if rigid and not bending:
+        top.child("truth", (), tuple(table)).fail(rigid[0], "the flight is rigid ([simulation] bending = 0): a bending "
+                                                     "mode's truth needs bending modes flown")
     reader = top.child("truth", (), names)
     values = {}
     for name in names:
         if reader.has(name):
-            low, high, _ = TRUTH[re.sub(r"\d+$", "", name)]
+            low, high, _ = (TRUTH | TRUTH_BENDING)[re.sub(r"\d+$", "", name)]
             values[name] = reader.number(name, ge=low, le=high)
     return values

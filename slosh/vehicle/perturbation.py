@@ -14,7 +14,7 @@ import numpy as np
 
 from slosh.vehicle.environment import wind_velocity
 
-__all__ = ["PARAMETERS", "PER_MODE", "base_name", "disperse_params"]
+__all__ = ["PARAMETERS", "PER_MODE", "PER_BENDING_MODE", "base_name", "disperse_params"]
 
 #: Dispersible parameters: name -> (kind, unit, what it does to the plant parameters).
 #: A ``scale`` multiplies (nominal 1), an ``offset`` adds (nominal 0).
@@ -31,17 +31,27 @@ PARAMETERS = {
     "slosh_frequency": ("scale", "-", "every omega_y<i>, omega_z<i> (slosh_frequency<i>: mode i only), on top of "
                         "the physics: SP-106 model uncertainty"),
     "slosh_damping": ("scale", "-", "every zeta_y<i>, zeta_z<i> (slosh_damping<i>: mode i only)"),
+    "bending_frequency": ("scale", "-", "every omega_b<j> (bending_frequency<j>: bending mode j only)"),
+    "bending_mass": ("scale", "-", "every M_b<j>, the modal mass (bending_mass<j>: bending mode j only)"),
+    "gyro_slope": ("scale", "-", "every sigma_gyro<j>, the mode slope at the rate gyro (gyro_slope<j>: bending "
+                   "mode j only)"),
     "wind": ("scale", "-", "wind_x, wind_y, wind_z, gust included"),
     "gust_start": ("offset", "m", "start altitude of the [wind.gust]"),
     "noise_seed": ("integer", "-", "seed of the gyro and navigation noise"),
 }
 
-#: Parameters that also exist per mode, as ``<name><i>`` with ``i`` = 1 .. modes.
+#: Parameters that also exist per slosh mode, as ``<name><i>`` with ``i`` = 1 .. modes.
 PER_MODE = ("x_s", "slosh_mass", "slosh_frequency", "slosh_damping")
 
+#: Parameters of the bending modes, also per mode as ``<name><j>`` with ``j`` = 1 .. the bending modes flown.
+PER_BENDING_MODE = ("bending_frequency", "bending_mass", "gyro_slope")
+
 # Physical floor of each scale after the draw: a run whose draw breaks it fails with that error.
-_POSITIVE = {"thrust", "mass", "inertia", "slosh_frequency"}
-_NON_NEGATIVE = {"slosh_mass", "slosh_damping", "C_N_alpha"}
+_POSITIVE = {"thrust", "mass", "inertia", "slosh_frequency", "bending_frequency", "bending_mass"}
+_NON_NEGATIVE = {"slosh_mass", "slosh_damping", "C_N_alpha", "gyro_slope"}
+
+# The plant rows each bending scale multiplies, by mode number.
+_BENDING_ROWS = {"bending_frequency": "omega_b", "bending_mass": "M_b", "gyro_slope": "sigma_gyro"}
 
 
 def base_name(name):
@@ -57,7 +67,7 @@ def base_name(name):
     str
     """
     match = re.fullmatch(r"([A-Za-z_]+?)(\d+)", name)
-    return match.group(1) if match and match.group(1) in PER_MODE else name
+    return match.group(1) if match and match.group(1) in PER_MODE + PER_BENDING_MODE else name
 
 
 def disperse_params(p, param_names, values, wind=None, altitude=None, accel=None):
@@ -75,6 +85,12 @@ def disperse_params(p, param_names, values, wind=None, altitude=None, accel=None
       second moment about the nominal station is what is known);
     - ``slosh_frequency`` then scales the frequencies on top: an independent
       model-uncertainty term of the SP-106 analog, not a physical input.
+
+    The bending scales (``bending_frequency``, ``bending_mass``, ``gyro_slope``)
+    multiply the rows of the bending modes ``p`` has (``omega_b<j>``, ``M_b<j>``,
+    ``sigma_gyro<j>``, ``Plant(modes, bending).param_names``) and nothing else;
+    on the rows of a rigid plant they change nothing (the files refuse them on
+    a rigid flight).
 
     Parameters
     ----------
@@ -111,6 +127,7 @@ def disperse_params(p, param_names, values, wind=None, altitude=None, accel=None
     p = p.copy()
     row = {n: k for k, n in enumerate(param_names)}
     modes = sum(1 for n in param_names if n.startswith("m_s"))
+    bending = sum(1 for n in param_names if n.startswith("omega_b"))
 
     def rows(*names):
         return [row[n] for n in names]
@@ -125,6 +142,9 @@ def disperse_params(p, param_names, values, wind=None, altitude=None, accel=None
         base = base_name(name)
         if base == "slosh_frequency":
             uncertainty.append((name, value))
+        elif base in _BENDING_ROWS:
+            which = [int(name[len(base):])] if base != name else range(1, bending + 1)
+            p[[row[f"{_BENDING_ROWS[base]}{j}"] for j in which if f"{_BENDING_ROWS[base]}{j}" in row]] *= value
         elif base in per_mode:
             which = [int(name[len(base):])] if base != name else range(1, modes + 1)
             targets = rows(*(f"{stem}{i}" for stem in per_mode[base] for i in which))
