@@ -5,13 +5,23 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from slosh.campaign.dispersion import PARAMETERS, disperse_params, draw, load_campaign, loads_campaign, noise_rng
+from slosh.campaign.dispersion import (
+    PARAMETERS,
+    PER_BENDING_MODE,
+    disperse_params,
+    draw,
+    load_campaign,
+    loads_campaign,
+    noise_rng,
+)
 from slosh.errors import InputError
+from slosh.plant import Plant
 from slosh.sim.scenario import SCENARIO_DIR
 from slosh.vehicle.environment import wind_velocity
 
 SMALL = Path(str(SCENARIO_DIR / "montecarlo_small.toml"))
 HEAD = SMALL.read_text().split("[dispersions]\n")[0]
+BENDING_HEAD = HEAD.replace("[simulation]\n", "[simulation]\nbending = 1\n")  # one bending mode flown
 
 
 def campaign(dispersions, head=HEAD):
@@ -24,9 +34,9 @@ def error(dispersions, head=HEAD):
     return str(info.value)
 
 
-def test_small_scenario_covers_every_parameter():
+def test_small_scenario_covers_every_parameter_of_a_rigid_flight():
     c = load_campaign("montecarlo_small")
-    assert {d.name for d in c.dispersions} == set(PARAMETERS)
+    assert {d.name for d in c.dispersions} == set(PARAMETERS) - set(PER_BENDING_MODE)
     assert c.case == "adaptive" and c.chunk == 4 and c.seed == 1
     assert c.scenario.name == "montecarlo_small" and c.scenario.source == "scenarios/montecarlo_small.toml"
 
@@ -78,6 +88,52 @@ def test_invalid_dispersions(lines, field, rule):
     message = error(lines + "\n")
     assert message.startswith(f"mc.toml: {field}") and rule in message, message
     assert "\n" not in message
+
+
+@pytest.mark.parametrize("lines, head, field, rule", [
+    # bending names are numbered by the bending modes flown, not by the slosh modes (2 here)
+    ('bending_frequency2 = { choices = [1.0] }', BENDING_HEAD, "dispersions.bending_frequency2 = ",
+     "unknown parameter: the flight has 1 bending mode(s)"),
+    ('gyro_slope = { choices = [1.0] }', HEAD, "dispersions.gyro_slope = ", "the flight is rigid"),
+    ('bending_mass1 = { choices = [1.0] }', HEAD, "dispersions.bending_mass1 = ", "the flight is rigid"),
+    ('bending_frequency = { distribution = "uniform", bounds = [0.0, 1.1] }', BENDING_HEAD,
+     "dispersions.bending_frequency.bounds = [0.0, 1.1]", "must stay > 0"),
+    ('bending_mass = { distribution = "normal", sigma = 0.1 }', BENDING_HEAD, "dispersions.bending_mass.bounds",
+     "give bounds"),
+    ('gyro_slope1 = { choices = [-0.5, 1.0] }', BENDING_HEAD, "dispersions.gyro_slope1.choices = [-0.5, 1.0]",
+     "must stay >= 0"),
+    ('', HEAD + "max_bending_deflection_m = 0.1\n", "montecarlo.max_bending_deflection_m = 0.1",
+     "the flight is rigid"),
+    ('', BENDING_HEAD + "max_bending_moment_Nm = -1.0\n", "montecarlo.max_bending_moment_Nm = -1", "must be > 0"),
+])
+def test_invalid_bending_dispersions(lines, head, field, rule):
+    message = error(lines + "\n", head=head)
+    assert message.startswith(f"mc.toml: {field}") and rule in message, message
+    assert "\n" not in message
+
+
+def test_bending_scales_multiply_their_rows_and_nothing_else():
+    """Against the closed form on a plant with two bending modes: a plain name scales that row of every mode,
+    a numbered one of its mode only, both together their product; every other row is untouched, bit for bit."""
+    names = Plant(2, 2).param_names
+    row = {n: k for k, n in enumerate(names)}
+    p = np.arange(1.0, len(names) + 1)[:, None] * np.array([[1.0, 2.0, 3.0]])
+    values = {"bending_frequency": 1.1, "bending_frequency2": 0.5, "bending_mass2": 1.5, "gyro_slope1": 0.8}
+    out = disperse_params(p, names, values)
+    expected = p.copy()
+    expected[row["omega_b1"]] *= 1.1
+    expected[row["omega_b2"]] *= 1.1 * 0.5
+    expected[row["M_b2"]] *= 1.5
+    expected[row["sigma_gyro1"]] *= 0.8
+    np.testing.assert_allclose(out, expected, rtol=1e-15, atol=0)
+    changed = {n for n in names if not np.array_equal(out[row[n]], p[row[n]])}
+    assert changed == {"omega_b1", "omega_b2", "M_b2", "sigma_gyro1"}
+    rigid = Plant(2).param_names  # a rigid plant has no bending rows: nothing to scale
+    np.testing.assert_array_equal(disperse_params(p[:len(rigid)], rigid, values), p[:len(rigid)])
+    for name, value, rule in (("bending_mass", 0.0, "> 0"), ("bending_frequency1", -1.0, "> 0"),
+                              ("gyro_slope", -0.1, ">= 0")):
+        with pytest.raises(ValueError, match=f"dispersed {name} = {value:.6g}: must be {rule}"):
+            disperse_params(p, names, {name: value})
 
 
 def test_other_file_errors_name_the_campaign_file():
