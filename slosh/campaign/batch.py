@@ -45,8 +45,8 @@ from slosh.sim.metrics import db, slosh_band_rms
 from slosh.sim.simulation import first_excitation, flight_metrics, flight_visibility, within_once_visible
 from slosh.vehicle.schedule import Schedule
 
-__all__ = ["Nominal", "METRICS", "BENDING_METRICS", "campaign_metrics", "nominal", "run_inputs", "run_params", "true_frequency", "fly", "metrics", "run_chunk",
-           "chunk_runs"]
+__all__ = ["Nominal", "METRICS", "BENDING_METRICS", "campaign_metrics", "nominal", "run_inputs", "run_params",
+           "true_frequency", "fly", "metrics", "run_chunk", "chunk_runs"]
 
 #: Per-run metrics, in row order.
 METRICS = ("max_slosh_m", "max_delta_deg", "max_delta_rate_deg_s", "delta_band_rms_db", "delta_band_reduction_db",
@@ -172,8 +172,11 @@ def nominal(campaign):
     check_draws(campaign, schedule)  # before anything is flown: the one dispersion rule that needs the flight
     gains = design(schedule, config)
     t_end = scenario.t_end or schedule.t_end
-    loop = loop_mod.make_loop(campaign.case, schedule, scenario, config, gains)
-    pid = cl.run_cases(schedule, scenario, ["pid"], gains, config, t_end=t_end)["pid"]
+    # the slosh notch's placement designed once, for the case, the bending notch and the PID-alone reference
+    placed = campaign.case in loop_mod.PLACED or scenario.bending
+    placement = loop_mod.scenario_placement(schedule, scenario, config, gains) if placed else None
+    loop = loop_mod.make_loop(campaign.case, schedule, scenario, config, gains, placement)
+    pid = cl.run_cases(schedule, scenario, ["pid"], gains, config, t_end=t_end, placement=placement)["pid"]
     fi = inputs_mod.flight_inputs(schedule, scenario, loop, gains, t_end)
     band = db(slosh_band_rms(pid.t, pid.output("delta_cmd_p"), pid.slosh_frequency))
     first = first_excitation(pid, schedule.modes)

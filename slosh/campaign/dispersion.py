@@ -56,8 +56,8 @@ from slosh.vehicle.definition import (
 )
 from slosh.vehicle.perturbation import PARAMETERS, PER_BENDING_MODE, PER_MODE, base_name, disperse_params
 
-__all__ = ["PARAMETERS", "PER_MODE", "PER_BENDING_MODE", "LIMITS", "RULES", "MAX_SCALE", "MAX_STATION_OFFSET_M", "MAX_SIGMA_OVER_WIDTH",
-           "MAX_CHUNK", "Distribution", "Campaign", "base_name",
+__all__ = ["PARAMETERS", "PER_MODE", "PER_BENDING_MODE", "LIMITS", "RULES", "MAX_SCALE", "MAX_STATION_OFFSET_M",
+           "MAX_SIGMA_OVER_WIDTH", "MAX_CHUNK", "Distribution", "Campaign", "base_name",
            "load_campaign", "loads_campaign", "draw", "noise_rng", "disperse_params", "check_draws"]
 
 #: ``[montecarlo]`` limits: key -> (metric, sense, bounds of the limit itself). A run
