@@ -202,3 +202,14 @@ def test_slosh_frequencies_follow_the_dispersed_specific_force():
     assert np.all((ratio > 1.024) & (ratio < 1.03)), ratio
     with pytest.raises(ValueError, match="specific force is not positive"):
         disperse_params(p, names, {"thrust": 0.01}, accel=accel)
+
+
+def test_a_runs_draw_on_top_of_the_truth_gives_the_true_slosh_frequency_of_both(default_schedule):
+    """A replayed run flies its scenario's [truth] and then its draw (a tuple of perturbations): its true slosh
+    poles are those of the two applied one after the other, here 1.2 then 0.9 on the frequency scale, that is the
+    poles of 1.08 at once."""
+    from slosh.sim.inputs import slosh_pole_frequency
+
+    t = np.linspace(20.0, 24.0, 5)
+    both = slosh_pole_frequency(default_schedule, t, ({"slosh_frequency": 1.2}, {"slosh_frequency": 0.9}))
+    np.testing.assert_allclose(both, slosh_pole_frequency(default_schedule, t, {"slosh_frequency": 1.08}), rtol=1e-12)

@@ -165,7 +165,7 @@ def true_params(schedule, t, truth, bending=0):
     ndarray, shape ``(n_p, N)``
         In ``Plant(modes, bending).param_names`` order.
     """
-    changes = (truth,) if isinstance(truth, dict) else truth or ()
+    changes = _changes(truth)
     flown = schedule.perturbed(*changes)
     p = flown.params(t)
     if not bending:
@@ -183,6 +183,11 @@ def true_params(schedule, t, truth, bending=0):
     return p
 
 
+def _changes(truth):
+    """A ``[truth]`` or a sequence of them, as the perturbations to apply in order."""
+    return (truth,) if isinstance(truth, dict) else tuple(truth or ())
+
+
 def slosh_pole_frequency(schedule, t, truth=None):
     """Frequency of each slosh pole of the flown plant's pitch model along ``t``, Hz.
 
@@ -191,8 +196,8 @@ def slosh_pole_frequency(schedule, t, truth=None):
     schedule : slosh.vehicle.schedule.Schedule
     t : ndarray, shape ``(N,)``
         Flight times, s.
-    truth : dict, optional
-        The scenario's ``[truth]`` (:func:`true_params`).
+    truth : dict or tuple of dict, optional
+        The scenario's ``[truth]``, or several applied in order (:func:`true_params`).
 
     Returns
     -------
@@ -201,7 +206,7 @@ def slosh_pole_frequency(schedule, t, truth=None):
         and interpolated in between.
     """
     grid = time_grid(t, FREQUENCY_GRID_S)
-    return interpolate_rows(t, grid, slosh_poles(schedule.perturbed(truth or {}), grid))
+    return interpolate_rows(t, grid, slosh_poles(schedule.perturbed(*_changes(truth)), grid))
 
 
 REFERENCE_GRID_S = 0.5
