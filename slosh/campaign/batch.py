@@ -182,8 +182,8 @@ def nominal(campaign):
     first = first_excitation(pid, schedule.modes)
     grid = inputs_mod.time_grid(fi.t, inputs_mod.FREQUENCY_GRID_S)
     structure = _Structure(schedule.vehicle, schedule.trajectory) if loop.bending else None
-    return Nominal(campaign=campaign, loop=loop, param_names=tuple(_plant(schedule.modes, loop.bending).param_names),
-                   modes=schedule.modes,
+    names = tuple(_plant(schedule.modes, loop.bending).param_names)
+    return Nominal(campaign=campaign, loop=loop, param_names=names, modes=schedule.modes,
                    t=fi.t, inputs=np.ascontiguousarray(fi.inputs.T), params=fi.inputs[_rows(loop, "p")].copy(),
                    x0=inputs_mod.initial_state(loop, schedule, scenario),
                    altitude=schedule.altitude(fi.t), accel=schedule.accel(fi.t), grid=grid,
