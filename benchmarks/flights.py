@@ -15,6 +15,7 @@ rate filters, reference model, adaptive notches, PID, RK4), timed on
   ``step`` on NumPy arrays with a trailing batch axis.
 """
 
+import dataclasses
 import os
 import time
 from types import SimpleNamespace
@@ -39,7 +40,8 @@ NUMPY_STEPS = int(os.environ.get("BENCH_NUMPY_STEPS", "3000"))
 
 
 def setup():
-    """Scenario, schedule, gains, loop, per-step inputs of the 150 s flight and the initial state."""
+    """Scenario (the default one, rigid), schedule, gains, loop, per-step inputs of the 150 s flight and the initial
+    state."""
     from slosh.gnc.autopilot import LoopConfig
     from slosh.gnc.design import design
     from slosh.sim.inputs import flight_inputs, initial_state
@@ -48,7 +50,8 @@ def setup():
     from slosh.vehicle.schedule import Schedule
 
     t0 = time.perf_counter()
-    sc = load_scenario("default")
+    # the rigid plant: the limit these flights are compared with is the rigid plant-only RK4 loop
+    sc = dataclasses.replace(load_scenario("default"), bending=0)
     sched = Schedule(sc.vehicle)
     config = LoopConfig.from_mapping(sc.autopilot | {"dt": sc.dt}, sc.source)
     gains = design(sched, config)

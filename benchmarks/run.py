@@ -130,8 +130,8 @@ TARGETS = [
     ("parallel_speedup_2_workers", ">= 1.6", "closed-loop flights per second, 2 threads / 1 thread"),
     ("make derive, 1 mode", "<= 15 s", "wall time of `python -m slosh.derive --out DIR 1`"),
     ("1 000 pitch TF queries", "<= 50 ms", "`pitch_coefficients` over 1 000 flight times, vectorized"),
-    ("make sim", "<= 8 s", "`python -m slosh sim --scenario default`, compiled cache warm, all cases, analysis "
-     "and figures, median wall time"),
+    ("make sim", "<= 10 s", "`python -m slosh sim --scenario default` (the first bending mode flown), compiled cache "
+     "warm, all cases, analysis and figures, median wall time"),
     ("run_over_kernel", "<= 2", "`run(..., 'compiled')` per 150 s flight / the compiled whole-flight kernel"),
     ("Monte Carlo 1 000 x 150 s", "<= 60 s", "`python -m slosh montecarlo --scenario montecarlo_default "
      "--runs 1000 --workers 2`, set-up included"),
@@ -480,7 +480,7 @@ def end_to_end_targets(results):
     ratio = results["campaign_over_batch"]
     return [
         f"| {TARGETS[5][0]} ({TARGETS[5][2]}) | {TARGETS[5][1]} | {sim['median']:.1f} s (load "
-        f"{np.median(sim['load_1min_before']):.1f}) | {status(sim['median'] <= 8)} |",
+        f"{np.median(sim['load_1min_before']):.1f}) | {status(sim['median'] <= 10)} |",
         f"| `{TARGETS[6][0]}` ({TARGETS[6][2]}) | {TARGETS[6][1]} | {rk:.2f} | {status(rk <= 2)} |",
         f"| {TARGETS[7][0]} ({TARGETS[7][2]}) | {TARGETS[7][1]} | {mc['wall_s']:.1f} s (load "
         f"{mc['load_1min_before']:.1f}) | {status(mc['wall_s'] <= 60)} |",
@@ -493,7 +493,7 @@ def _missed_lines(results):
     e = results["end_to_end"]
     sim, mc, fb = e["make_sim"], e["campaign"], results["flight_batch"]
     missed = []
-    if sim["median"] > 8:
+    if sim["median"] > 10:
         stages = sorted(e["sim_stages"]["stages_s"].items(), key=lambda kv: -kv[1])[:3]
         missed.append("- `make sim`: the largest stages below are " + ", ".join(f"{k} {v:.2f} s" for k, v in stages)
                       + f" (load {np.median(sim['load_1min_before']):.1f}).")

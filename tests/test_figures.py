@@ -95,7 +95,7 @@ def test_gyro_spectrogram_peaks_at_the_bending_mode():
     config = LoopConfig.from_mapping(scenario.autopilot | {"dt": scenario.dt}, scenario.source)
     gains = design(schedule, config, [0.0, 10.0, 20.0])
     flight = run_cases(schedule, scenario, ("pid",), gains, config, t_end=20.0)["pid"]
-    t, f, power = _gyro_spectrogram(schedule.vehicle, flight)
+    t, f, power = _gyro_spectrogram(schedule, flight)
     assert t.size >= 8 and np.all((t > 0) & (t < 20))
     mean = power.mean(axis=1)
     f_b = float(linearize(schedule, [10.0], bending=1).bending_frequency.ravel()[0])

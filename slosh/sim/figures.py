@@ -29,8 +29,7 @@ from scipy.signal import lfilter, spectrogram
 from slosh.gnc import sampled_loop
 from slosh.gnc.linear import linearize
 from slosh.gnc.stability import BENDING_BAND, tf_arrays
-from slosh.sim.inputs import interpolate_rows, time_grid
-from slosh.vehicle.bending import bending_modes
+from slosh.sim.inputs import flown_schedule, interpolate_rows, time_grid
 
 __all__ = ["write_all"]
 
@@ -278,11 +277,12 @@ def write_all(sim, analysis, out):
     if sim.flights["rigid"].loop.bending:
         _bending(sim, out / "bending.png")
         label = _BENDING_FILTERS[sim.scenario.bending_filter]
-        _bending_spectrogram(_gyro_spectrogram(sim.scenario.vehicle, sim.flights["pid"]), analysis["bending"]["pid"],
+        flown = flown_schedule(sim.schedule, sim.scenario.truth)
+        _bending_spectrogram(_gyro_spectrogram(flown, sim.flights["pid"]), analysis["bending"]["pid"],
                              sim.flights["pid"], label, out / "bending_spectrogram.png")
         loop = sim.flights["rigid"].loop
-        _bending_bode(_max_q_loop(sim.schedule, sim.schedule.perturbed(sim.scenario.truth), sim.gains, sim.config,
-                                  loop.bending, loop.bending_filter), label, out / "bending_bode.png")
+        _bending_bode(_max_q_loop(sim.schedule, flown, sim.gains, sim.config, loop.bending, loop.bending_filter),
+                      label, out / "bending_bode.png")
 
 
 def _bending(sim, path):
@@ -301,14 +301,16 @@ def _bending(sim, path):
     _save(fig, path)
 
 
-def _gyro_spectrogram(vehicle, flight):
+def _gyro_spectrogram(flown, flight):
     """The pitch rate gyro's reading of the body, ``q + sum_j sigma_j(x_gyro) deta_j`` (noise and bias left out),
     and its spectrogram: ``(t (S,), f (F,), power (F, S))``, (rad/s)^2/Hz, segments of
-    :data:`SPECTROGRAM_SEGMENT_S` overlapping by half, each with its linear trend removed (the pitch program)."""
+    :data:`SPECTROGRAM_SEGMENT_S` overlapping by half, each with its linear trend removed (the pitch program).
+    ``flown`` is the flown plant's schedule: its slopes, a ``[truth]`` ``gyro_slope`` included."""
     loop, t = flight.loop, flight.t
     x = flight.part("x")
-    grid = time_grid(t, _SLOPE_GRID_S)
-    slope = interpolate_rows(t, grid, bending_modes(vehicle, grid).slope_gyro[:loop.bending])
+    grid = np.clip(time_grid(t, _SLOPE_GRID_S), flown.t_start, flown.t_end)
+    rows = [loop.plant.param_names.index(f"sigma_gyro{j}") for j in range(1, loop.bending + 1)]
+    slope = interpolate_rows(t, grid, flown.flexible_params(grid, loop.bending)[rows])
     gyro = x[loop.plant.index("q")] + np.sum(slope * x[loop.plant.index("deta")], axis=0)
     n = int(round(SPECTROGRAM_SEGMENT_S / loop.dt))
     f, ts, power = spectrogram(gyro, fs=1 / loop.dt, nperseg=n, noverlap=n // 2, detrend="linear")

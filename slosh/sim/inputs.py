@@ -20,12 +20,10 @@ from slosh.gnc.autopilot import (
     initial_rate_filter_state,
 )
 from slosh.gnc.linear import slosh_poles
-from slosh.plant import Plant
 from slosh.sim.loop import PLACED
-from slosh.vehicle.perturbation import PER_BENDING_MODE, base_name, disperse_params
 
 __all__ = ["FlightInputs", "reference_matrices", "FREQUENCY_GRID_S", "time_grid", "interpolate_rows",
-           "BENDING_GRID_S", "true_params", "slosh_pole_frequency", "REFERENCE_GRID_S", "reference_inputs",
+           "BENDING_GRID_S", "true_params", "flown_schedule", "slosh_pole_frequency", "REFERENCE_GRID_S", "reference_inputs",
            "flight_inputs", "case_inputs", "initial_state"]
 
 
@@ -165,27 +163,33 @@ def true_params(schedule, t, truth, bending=0):
     ndarray, shape ``(n_p, N)``
         In ``Plant(modes, bending).param_names`` order.
     """
-    changes = _changes(truth)
-    flown = schedule.perturbed(*changes)
+    flown = flown_schedule(schedule, truth)
     p = flown.params(t)
     if not bending:
         return p
     grid = time_grid(t, BENDING_GRID_S) if t.size > 1 else np.array([t[0], t[0]])
     grid = np.clip(grid, schedule.t_start, schedule.t_end)  # a flight's last step may pass burnout by a rounding
     flexible = flown.flexible_params(grid, bending)[len(schedule.param_names):]
-    p = np.vstack([p, flexible[:, :1] if t.size == 1 else interpolate_rows(t, grid, flexible)])
-    # the schedule's perturbations reach its rigid rows only: the bending scales are applied here
-    names = Plant(schedule.modes, bending).param_names
-    for change in changes:
-        scales = {k: v for k, v in change.items() if base_name(k) in PER_BENDING_MODE}
-        if scales:
-            p = disperse_params(p, names, scales)
-    return p
+    return np.vstack([p, flexible[:, :1] if t.size == 1 else interpolate_rows(t, grid, flexible)])
 
 
-def _changes(truth):
-    """A ``[truth]`` or a sequence of them, as the perturbations to apply in order."""
-    return (truth,) if isinstance(truth, dict) else tuple(truth or ())
+def flown_schedule(schedule, truth):
+    """The flown plant's schedule: the model's with a scenario's ``[truth]`` applied.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+        The design model.
+    truth : dict or tuple of dict
+        A ``[truth]``, or several applied in order (a replayed campaign run: its
+        scenario's ``[truth]``, then its draw).
+
+    Returns
+    -------
+    slosh.vehicle.schedule.Schedule
+        :meth:`~slosh.vehicle.schedule.Schedule.perturbed` by them.
+    """
+    return schedule.perturbed(*((truth,) if isinstance(truth, dict) else tuple(truth or ())))
 
 
 def slosh_pole_frequency(schedule, t, truth=None):
@@ -206,7 +210,7 @@ def slosh_pole_frequency(schedule, t, truth=None):
         and interpolated in between.
     """
     grid = time_grid(t, FREQUENCY_GRID_S)
-    return interpolate_rows(t, grid, slosh_poles(schedule.perturbed(*_changes(truth)), grid))
+    return interpolate_rows(t, grid, slosh_poles(flown_schedule(schedule, truth), grid))
 
 
 REFERENCE_GRID_S = 0.5

@@ -23,7 +23,7 @@ from slosh.output import json_text, write_folder
 from slosh.plant import Plant
 from slosh.sim.bending_response import deflection_measures, moment_at_max_q
 from slosh.sim.closed_loop import run_cases
-from slosh.sim.inputs import true_params
+from slosh.sim.inputs import flown_schedule, true_params
 from slosh.sim.loop import CASES, PLACED, Loop
 from slosh.sim.metrics import (
     QUASI_STATIC_S,
@@ -409,7 +409,7 @@ def _bending_report(sim, per_case, times, before, as_flown):
     for case, fl in sim.flights.items():
         per_case[case]["bending"] = deflection_measures(sim.schedule, fl) | {
             "moment_at_max_q": moment_at_max_q(sim.schedule, fl)}
-    flown = sim.schedule.perturbed(sim.scenario.truth)
+    flown = flown_schedule(sim.schedule, sim.scenario.truth)
     # the loop as flown: the slosh notch of each case and the autopilot's bending notch, on the flown plant
     bending_filter = sim.flights["rigid"].loop.bending_filter
     imu = None if bending_filter is None else bending_filter.sections(times)

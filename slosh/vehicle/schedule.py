@@ -34,7 +34,7 @@ from slosh.vehicle.bending import bending_modes
 from slosh.vehicle.definition import Vehicle, load
 from slosh.vehicle.environment import G0, R_E, air, density, wind_velocity
 from slosh.vehicle.mass_properties import mass_properties, tank_slosh
-from slosh.vehicle.perturbation import disperse_params
+from slosh.vehicle.perturbation import PER_BENDING_MODE, base_name, disperse_params
 from slosh.vehicle.trajectory import fly
 
 __all__ = ["Schedule", "SLOSH_MASS_FLOOR", "FLOWN_CONDITION_PARAMS"]
@@ -389,7 +389,14 @@ class Schedule:
                            f"zeta_b{j}": at(modes.zeta[b]), f"phi_g{j}": at(modes.shape_gimbal[b]),
                            f"sigma_g{j}": at(modes.slope_gimbal[b]), f"sigma_gyro{j}": at(modes.slope_gyro[b])})
             values.update({f"phi_s{i}_b{j}": at(modes.shape_slosh[b, i - 1]) for i in range(1, self.modes + 1)})
-        return Plant(self.modes, bending).params(**values)
+        out = Plant(self.modes, bending).params(**values)
+        # the perturbations' bending scales (params applied the rest to the rigid rows)
+        names = Plant(self.modes, bending).param_names
+        for change in self.perturbations:
+            scales = {k: v for k, v in change.items() if base_name(k) in PER_BENDING_MODE}
+            if scales:
+                out = disperse_params(out.reshape(len(names), -1), names, scales).reshape(out.shape)
+        return out
 
     def bending_modes(self, t):
         """The vehicle's elastic modes at the times ``t``, solved once per set of times.
