@@ -26,9 +26,9 @@ SEED = 3
 
 
 def test_truth_scales_the_bending_rows_of_the_flown_plant_and_nothing_else():
-    """[truth] bending_frequency and gyro_slope1 multiply omega_b1 and sigma_gyro1 exactly (the schedule's
-    perturbations reach its rigid rows only: the flexible rows get them in true_params); every other row, the
-    slosh ones included, is the unperturbed plant's bit for bit."""
+    """[truth] bending_frequency and gyro_slope1 multiply omega_b1 and sigma_gyro1 exactly, in the flight's rows
+    and in the perturbed schedule's own flexible parameters (what the analyses as flown linearize); every other
+    row, the slosh ones included, is the unperturbed plant's bit for bit."""
     schedule = shared_schedule("default")
     t = np.linspace(10.0, 13.0, 7)
     p0 = true_params(schedule, t, {}, 1)
@@ -39,6 +39,10 @@ def test_truth_scales_the_bending_rows_of_the_flown_plant_and_nothing_else():
     np.testing.assert_allclose(p[row["sigma_gyro1"]], 0.9 * p0[row["sigma_gyro1"]], rtol=1e-15)
     rest = [k for n, k in row.items() if n not in ("omega_b1", "sigma_gyro1")]
     np.testing.assert_array_equal(p[rest], p0[rest])
+    flown = schedule.perturbed({"bending_frequency": 1.2}, {"gyro_slope1": 0.9}).flexible_params(t, 1)
+    np.testing.assert_array_equal(flown[[row["omega_b1"], row["sigma_gyro1"]]],
+                                  [1.2 * schedule.flexible_params(t, 1)[row["omega_b1"]],
+                                   0.9 * schedule.flexible_params(t, 1)[row["sigma_gyro1"]]])
     scenario = loads_scenario('vehicle = "default"\n[simulation]\nbending = 1\n[truth]\nbending_mass = 1.5\n'
                               "gyro_slope1 = 0.8\n", "t.toml", "t")
     assert scenario.truth == {"bending_mass": 1.5, "gyro_slope1": 0.8}
