@@ -100,7 +100,9 @@ def test_ctrl_c_then_resume_with_failed_runs(tmp_path):
     """Ctrl-C (SIGINT to the whole process group, workers included) after the first chunk file: one line, exit 130,
     no temporary file; --resume then flies every run exactly once."""
     scenario = _failing_campaign(tmp_path)
-    runs, out = 30, tmp_path / "out"  # fifteen chunks: the interrupt lands with chunks still to fly
+    # thirty chunks, so the interrupt lands with chunks still to fly: with fifteen, a loaded run once flew the
+    # other fourteen (about 1.4 s) before the interrupt stopped it
+    runs, out = 60, tmp_path / "out"
     command = [sys.executable, "-c", "import sys; from slosh.cli import main; sys.exit(main())",
                "montecarlo", "--scenario", str(scenario), "--runs", str(runs), "--workers", "1", "--out", str(out), "--seed", "3"]
     proc = subprocess.Popen(command, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
