@@ -1,3 +1,4 @@
+import signal
 from functools import cache
 
 import numpy as np
@@ -101,3 +102,12 @@ def nominal_once():
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(batch, "nominal", nominal)
         yield
+
+
+def default_sigint():
+    """``preexec_fn`` of a child that a test interrupts as Ctrl-C does: SIGINT back to its default action.
+
+    A shell without job control starts background commands with SIGINT ignored, and a child inherits that: its
+    Python would then install no KeyboardInterrupt handler and the signal would do nothing (a CI job started with
+    ``&`` is such a parent)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

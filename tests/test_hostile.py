@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import default_sigint
 
 from slosh.cli import main
 from slosh.errors import InputError
@@ -460,7 +461,7 @@ def test_ctrl_c_is_one_line_exit_130_and_leaves_nothing(tmp_path):
     # the NumPy path flies the seven cases of 99 s for minutes: a signal after the start-up lands in the work
     proc = subprocess.Popen([sys.executable, "-m", "slosh", "sim", "--scenario", "s.toml", "--out", "out",
                              "--backend", "numpy"], cwd=tmp_path, stderr=subprocess.PIPE, stdout=subprocess.PIPE,
-                            text=True, start_new_session=True)
+                            text=True, start_new_session=True, preexec_fn=default_sigint)
     try:
         time.sleep(8.0)
         assert proc.poll() is None, "the process ended before the signal"

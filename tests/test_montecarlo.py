@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import default_sigint
 
 from slosh.campaign.batch import METRICS
 from slosh.campaign.dispersion import load_campaign
@@ -106,7 +107,7 @@ def test_ctrl_c_then_resume_with_failed_runs(tmp_path):
     command = [sys.executable, "-c", "import sys; from slosh.cli import main; sys.exit(main())",
                "montecarlo", "--scenario", str(scenario), "--runs", str(runs), "--workers", "1", "--out", str(out), "--seed", "3"]
     proc = subprocess.Popen(command, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=default_sigint)
     try:
         deadline = time.monotonic() + 120
         while not list(out.glob("chunk-*.parquet")):
