@@ -40,7 +40,7 @@ import numpy as np
 from slosh.errors import InputError
 from slosh.gnc import sampled_loop
 from slosh.gnc.linear import linearize
-from slosh.gnc.stability import BENDING_BAND, rigid_margins, tf_arrays
+from slosh.gnc.stability import BENDING_BAND, notch_groups, rigid_margins, tf_arrays
 
 __all__ = ["WIDTHS", "TARGET_GM_DB", "TARGET_PM_DEG", "TARGET_DAMPING", "notch_sections", "BendingFilter",
            "design_bending_filter"]
@@ -179,10 +179,7 @@ def _score(lin, actuator, gains, config, notches, widths, lowpass, imu, f_top):
     gm, zeta_b, zeta_s, stable = (np.empty((R, P)) for _ in range(4))
     for ks_tf, num, den in tf_arrays(lin.pitch_tf):
         plant = sampled_loop.plant_matrices(num, den, actuator, dt)
-        for count in sorted({len(notches[k]) for k in ks_tf}):
-            sel = np.array([j for j, k in enumerate(ks_tf) if len(notches[k]) == count])
-            ks = ks_tf[sel]
-            hz = np.array([notches[k] for k in ks], float).reshape(ks.size, count) if count else None
+        for sel, ks, hz in notch_groups(ks_tf, notches):
             loop = sampled_loop.loop_matrices(
                 np.tile(num[sel], (R, 1)), np.tile(den[sel], (R, 1)), actuator, tuple(np.tile(x[ks], R) for x in g),
                 config, None if hz is None else np.tile(hz, (R, 1)), np.tile(widths[ks], R),

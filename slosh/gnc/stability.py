@@ -30,9 +30,9 @@ from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.linear import linearize
 from slosh.gnc.notch import RHO, FixedNotch
 
-__all__ = ["plant_zoh", "open_loop", "tf_arrays", "Margins", "rigid_margins", "SloshDamping", "slosh_damping", "slosh_dampings",
-           "LINE_SCALES", "LineRatio", "line_ratio", "BENDING_BAND", "BendingMargins", "bending_margins",
-           "flexible_margins"]
+__all__ = ["plant_zoh", "open_loop", "tf_arrays", "notch_groups", "Margins", "rigid_margins", "SloshDamping",
+           "slosh_damping", "slosh_dampings", "LINE_SCALES", "LineRatio", "line_ratio", "BENDING_BAND",
+           "BendingMargins", "bending_margins", "flexible_margins"]
 
 
 def plant_zoh(pitch_tf, actuator, dt):
@@ -281,6 +281,33 @@ def _track(loop, start, steps=100):
         eig = np.linalg.eigvals(sampled_loop.closed_loop_matrix(loop, k))
         current = _match(current, eig, upper=True)
     return current, eig
+
+
+def notch_groups(ks, notches):
+    """The points of one transfer-function order (:func:`tf_arrays`) grouped by how many notches they fly.
+
+    The points of a group share one loop-matrix shape, so they are assembled and solved as one batch.
+
+    Parameters
+    ----------
+    ks : ndarray of int, shape ``(G,)``
+        The points' indices (the first array of a :func:`tf_arrays` group).
+    notches : sequence of tuple of float
+        The notch frequencies of every point, Hz, indexed by ``ks``.
+
+    Yields
+    ------
+    sel : ndarray of int
+        Positions of the group's points within ``ks``.
+    points : ndarray of int
+        Their indices, ``ks[sel]``.
+    hz : ndarray, shape ``(len(sel), count)``, or None
+        Their notch frequencies; None when they fly none.
+    """
+    for count in sorted({len(notches[k]) for k in ks}):
+        sel = np.array([j for j, k in enumerate(ks) if len(notches[k]) == count])
+        points = ks[sel]
+        yield sel, points, np.array([notches[k] for k in points], float).reshape(points.size, count) if count else None
 
 
 def _used_notches(notch, band, f_all):
@@ -705,10 +732,7 @@ def flexible_margins(lin, actuator, gains, config=LoopConfig(), notch=None, rho=
     g = gains.at(times)
     for ks_tf, num, den in tf_arrays(lin.pitch_tf):
         plant = sampled_loop.plant_matrices(num, den, actuator, dt)
-        for count in sorted({len(used[k]) for k in ks_tf}):
-            sel = np.array([j for j, k in enumerate(ks_tf) if len(used[k]) == count])
-            ks = ks_tf[sel]
-            hz = np.array([used[k] for k in ks], float).reshape(ks.size, count) if count else None
+        for sel, ks, hz in notch_groups(ks_tf, used):
             loop = sampled_loop.loop_matrices(num[sel], den[sel], actuator, tuple(x[ks] for x in g), config, hz,
                                               widths[ks], plant=tuple(m[sel] for m in plant),
                                               rate=None if rate is None else rate[ks],

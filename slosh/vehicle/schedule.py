@@ -389,13 +389,14 @@ class Schedule:
                            f"zeta_b{j}": at(modes.zeta[b]), f"phi_g{j}": at(modes.shape_gimbal[b]),
                            f"sigma_g{j}": at(modes.slope_gimbal[b]), f"sigma_gyro{j}": at(modes.slope_gyro[b])})
             values.update({f"phi_s{i}_b{j}": at(modes.shape_slosh[b, i - 1]) for i in range(1, self.modes + 1)})
-        out = Plant(self.modes, bending).params(**values)
+        plant = Plant(self.modes, bending)
+        out = plant.params(**values)
         # the perturbations' bending scales (params applied the rest to the rigid rows)
-        names = Plant(self.modes, bending).param_names
         for change in self.perturbations:
             scales = {k: v for k, v in change.items() if base_name(k) in PER_BENDING_MODE}
             if scales:
-                out = disperse_params(out.reshape(len(names), -1), names, scales).reshape(out.shape)
+                out = disperse_params(out.reshape(len(plant.param_names), -1), plant.param_names,
+                                      scales).reshape(out.shape)
         return out
 
     def bending_modes(self, t):
