@@ -107,8 +107,8 @@ def test_gyro_spectrogram_peaks_at_the_bending_mode():
 
 def test_max_q_bode_is_python_controls_loop_with_the_notch_and_its_gain_margin(linear):
     """bending_bode.png: the loop with a bending notch, against open_loop in series with the notch's transfer
-    function (1e-7: the flexible plant's higher-order polynomials lose digits in either conversion to a state
-    space), and its marked gain margin against bending_margins' refined peak (0.05 dB)."""
+    function (1e-6: the flexible plant's higher-order polynomials lose digits in either conversion to a state
+    space, 1.2e-8 to 2.7e-7 on the machines tried, with BLAS builds; a wrong term is off by order one), and its marked gain margin against bending_margins' refined peak (0.05 dB)."""
     schedule, gains, _ = linear
     tr = schedule.trajectory
     t_q = float(tr.t[np.argmax(tr.qbar)])
@@ -123,7 +123,7 @@ def test_max_q_bode_is_python_controls_loop_with_the_notch_and_its_gain_margin(l
                 * open_loop(lin.pitch_tf[0], schedule.vehicle.actuator, gains.at(t_q), CONFIG))
     omega = 2 * np.pi * np.geomspace(0.05, 40.0, 200)
     np.testing.assert_allclose(control.frequency_response(loop, omega).complex.ravel(),
-                               control.frequency_response(expected, omega).complex.ravel(), rtol=1e-7)
+                               control.frequency_response(expected, omega).complex.ravel(), rtol=1e-6)
     margin, peak = _bending_gain_margins(loop, f_b)
     m = bending_margins(schedule, gains, 1, CONFIG, [t_q], imu=flt.sections([t_q]))
     assert f_b[0] == pytest.approx(m.frequency[0, 0], rel=1e-12)
