@@ -7,10 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy import signal
 
 from slosh.errors import InputError
 from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
+from slosh.gnc.stability import bending_margins
 from slosh.sim import closed_loop as cl
 from slosh.sim import inputs as inputs_mod
 from slosh.sim import loop as loop_mod
@@ -98,13 +100,15 @@ def test_an_uncoupled_mode_rings_as_a_damped_oscillator_and_leaves_the_rigid_fli
 
 
 def test_the_gyro_reads_the_body_rate_plus_the_slope_times_the_modal_rate(default):
-    """A mode that only the gyro sees is an extra gyro signal sigma eta_dot: the rigid loop fed that signal on its
-    gyro-noise row flies the same flight."""
+    """A mode that only the inertial unit at the gyro station sees is an extra rate sigma eta_dot and an extra
+    attitude sigma eta (the unit turns with the local slope): the rigid loop fed those on its gyro-noise row and,
+    as an attitude error theta_cmd - theta, minus it on its navigation-error row, flies the same flight."""
     sigma = 0.05
     loop, inputs, x0, rigid, r_inputs, r_x0 = _free_mode(default, sigma)
     states, _ = _numpy(loop, inputs, x0)
-    deta = loop.state_parts(states)["x"][loop.plant.index("deta1")]
-    r_inputs[rigid.input_rows("gyro")[0]] += sigma * deta
+    x = loop.state_parts(states)["x"]
+    r_inputs[rigid.input_rows("gyro")[0]] += sigma * x[loop.plant.index("deta1")]
+    r_inputs[rigid.input_rows("nav")[0]] -= sigma * x[loop.plant.index("eta1")]
     r_states, _ = _numpy(rigid, r_inputs, r_x0)
     x_r = rigid.state_parts(r_states)["x"]
     scale = np.abs(x_r).max(axis=1, keepdims=True) + 1e-300
@@ -186,27 +190,45 @@ def slender_flex():
     return scenario, schedule, config, design(schedule, config, times=[0.0, 5.0, 10.0])
 
 
-# per vehicle: the flight's end, the windows compared (s) and the growth the low-pass alone must show between them
-GROWTH = {"default": (20.0, (5.0, 10.0), 15.0, 5.0), "slender_flex": (40.0, (10.0, 20.0), 30.0, 3.0)}
+# per vehicle: the flight's end, the windows the growth rate is fitted over (s), and the span compared after
+GROWTH = {"default": (20.0, ((6.0, 12.0), (10.0, 16.0)), 15.0),
+          "slender_flex": (30.0, ((8.0, 14.0), (12.0, 18.0), (16.0, 22.0)), 25.0)}
+
+
+def _band(eta, t, f_mode):
+    """Envelope of the mode's band of ``eta`` (0.6-1.6 times its frequency): the oscillation, not the
+    quasi-static deflection under thrust."""
+    sos = signal.butter(4, [0.6 * f_mode, 1.6 * f_mode], "bandpass", fs=1 / (t[1] - t[0]), output="sos")
+    return np.abs(signal.hilbert(signal.sosfiltfilt(sos, eta)))
+
+
+def _growth_rate(eta, t, window, f_mode):
+    """Least-squares slope of the log envelope of the mode's band of ``eta`` over ``window``, 1/s."""
+    envelope = _band(eta, t, f_mode)
+    k = (t >= window[0]) & (t < window[1])
+    return np.polyfit(t[k], np.log(envelope[k]), 1)[0]
 
 
 @pytest.mark.parametrize("vehicle", list(GROWTH))
 def test_the_designed_bending_notch_holds_the_mode_the_low_pass_alone_lets_grow(vehicle, request):
-    """A case without the effect: at lift-off the first mode is unstable under the rate path's low-pass alone
-    (closed-loop damping about -0.027 on the default vehicle, `docs/bending.md`, and -0.015 on slender_flex, whose
-    mode the flight shows growing more slowly, about 2x in 7 s after the kick), so its amplitude grows several
-    times; with the autopilot's notch designed from each vehicle's own modes on the pitch command the same flight
-    holds it. The compiled and NumPy paths fly the notch alike."""
+    """A case without the effect, against a second formulation: under the rate path's low-pass alone the first mode
+    is unstable from lift-off, and the flight's growth rate of its envelope is the frozen-time sampled-loop
+    analysis's, ``-zeta omega`` of :func:`slosh.gnc.stability.bending_margins` (within 15 %: the analysis freezes
+    the schedule and ignores the kick's transient; the nonlinear flight and the linear loop share no code past the
+    generated plant). That needs the inertial unit's attitude to turn with the slope at the gyro station, as the
+    analysis has it: with the rigid attitude the flight grew 20-45 % slower. With the autopilot's notch designed
+    from each vehicle's own modes on the pitch command the same flight holds the mode. The compiled and NumPy paths
+    fly the notch alike."""
     default = request.getfixturevalue(vehicle)
     scenario, schedule, config, gains = default
-    t_end, (start, stop), after, growth = GROWTH[vehicle]
+    t_end, windows, after = GROWTH[vehicle]
     etas = {}
     for kind in ("lowpass", "designed"):
         loop, inputs, x0 = _setup(default, 1, bending_filter=kind)
         flexible = dataclasses.replace(scenario, bending=1, bending_filter=kind)
         fi = inputs_mod.flight_inputs(schedule, flexible, loop, gains, t_end)
         states, _ = cl.fly_chunks(cl.compiled_flight(loop, loop.plant), x0[None], fi.inputs.T[None])
-        etas[kind] = np.abs(loop.state_parts(states[0].T)["x"][loop.plant.index("eta1")])
+        etas[kind] = loop.state_parts(states[0].T)["x"][loop.plant.index("eta1")]
         if kind == "designed":
             short = inputs_mod.flight_inputs(schedule, flexible, loop, gains, T_END).inputs
             np_states, _ = _numpy(loop, short, x0)
@@ -214,7 +236,12 @@ def test_the_designed_bending_notch_holds_the_mode_the_low_pass_alone_lets_grow(
             scale = np.abs(np_states).max(axis=1, keepdims=True) + 1e-300
             assert np.max(np.abs(c_states[0].T - np_states) / scale) <= 1e-9
     t = np.arange(etas["lowpass"].size) * scenario.dt
-    early, late = (t >= start) & (t < stop), t >= after
-    assert etas["lowpass"][late].max() > growth * etas["lowpass"][early].max()
-    assert etas["designed"][late].max() < 2 * etas["designed"][early].max()
-    assert etas["designed"][late].max() < 0.1 * etas["lowpass"][late].max()
+    centres = [0.5 * (a + b) for a, b in windows]
+    m = bending_margins(schedule, gains, 1, config, centres)
+    for window, f, zeta in zip(windows, m.frequency[:, 0], m.damping[:, 0]):
+        assert zeta < 0
+        assert _growth_rate(etas["lowpass"], t, window, f) == pytest.approx(-zeta * 2 * np.pi * f, rel=0.15)
+    early, late = (t >= windows[0][0]) & (t < windows[0][1]), t >= after
+    band = {kind: _band(eta, t, m.frequency[0, 0]) for kind, eta in etas.items()}
+    assert band["designed"][late].max() < 2 * band["designed"][early].max()
+    assert band["designed"][late].max() < 0.1 * band["lowpass"][late].max()

@@ -108,7 +108,8 @@ def test_gyro_spectrogram_peaks_at_the_bending_mode():
 def test_max_q_bode_is_python_controls_loop_with_the_notch_and_its_gain_margin(linear):
     """bending_bode.png: the loop with a bending notch, against open_loop in series with the notch's transfer
     function (1e-6: the flexible plant's higher-order polynomials lose digits in either conversion to a state
-    space, 1.2e-8 to 2.7e-7 on the machines tried, with BLAS builds; a wrong term is off by order one), and its marked gain margin against bending_margins' refined peak (0.05 dB)."""
+    space, 1.2e-8 to 2.7e-7 on the machines tried, with BLAS builds; a wrong term is off by order one), and its
+    marked gain margin against bending_margins' refined peak (0.05 dB)."""
     schedule, gains, _ = linear
     tr = schedule.trajectory
     t_q = float(tr.t[np.argmax(tr.qbar)])

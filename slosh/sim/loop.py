@@ -370,6 +370,8 @@ def step(loop, state, inputs, ops):
     notch_y, r_n, *_ = _notch(loop, s["notch_y"], r_f, 0 * y_m, f_prior, i["shape"], ops)
 
     e_pitch, e_yaw = attitude_error(x[ix("quaternion")], theta_cmd, ops)
+    for j in range(1, loop.bending + 1):  # the inertial unit sits with the gyro: its attitude turns by the slope
+        e_pitch = e_pitch - p[ix(f"sigma_gyro{j}")] * x[ix(f"eta{j}")]
     limit = loop.gimbal_limit
     pid_p, d_p = pid_update(s["pid_p"], e_pitch + i["nav"][0], 0 * theta_cmd, y, gains, limit, ops)
     pid_y, d_y = pid_update(s["pid_y"], e_yaw + i["nav"][1], 0 * theta_cmd, r_n, gains, limit, ops)
