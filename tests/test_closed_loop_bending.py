@@ -160,7 +160,7 @@ def test_a_bad_bending_key_is_one_line(vehicle, value, rule):
     assert str(err.value) == f"s.toml: simulation.bending = {value}: {rule}"
 
 
-@pytest.mark.parametrize("value, shown, rule", [('"notch"', "'notch'", 'must be "designed", "fixed" or "lowpass"'),
+@pytest.mark.parametrize("value, shown, rule", [('"notch"', "'notch'", 'must be "designed", "tracking", "fixed" or "lowpass"'),
                                                 ("1", "1", "must be a string")])
 def test_a_bad_bending_filter_key_is_one_line(value, shown, rule):
     with pytest.raises(InputError) as err:

@@ -119,3 +119,5 @@ def test_a_stiffer_bending_draw_moves_the_flown_mode_and_deflects_less():
     for r, f in zip(rows, flights):
         assert r["bending_deflection_max_m"] == np.abs(f.part("x")[f.loop.plant.index("eta1")]).max()
     assert rows[0]["bending_deflection_max_m"] < rows[1]["bending_deflection_max_m"]
+    # the tracking notch (the default) searches within 25 % of its schedule: the stiffer mode is not followed
+    assert [r["bending_notch_scale_end"] for r in rows] == [1.0, 1.0]

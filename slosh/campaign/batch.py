@@ -58,8 +58,10 @@ METRICS = ("max_slosh_m", "max_delta_deg", "max_delta_rate_deg_s", "delta_band_r
 #: deflection ``max_j |eta_j|`` (with the modes normalized to a largest deflection of 1, the largest
 #: deflection anywhere along the vehicle, m) and the largest mode-displacement bending moment along the
 #: beam near maximum dynamic pressure (:func:`slosh.sim.bending_response.moment_at_max_q`; NaN for a
-#: lumped vehicle, which has no beam). A rigid campaign has neither column.
-BENDING_METRICS = ("bending_deflection_max_m", "bending_moment_max_q_Nm")
+#: lumped vehicle, which has no beam), and the bending notch's frequency over its designed schedule at the
+#: flight's end (a tracking filter's learnt scale; 1 for a scheduled one, NaN with no bending notch).
+#: A rigid campaign has none of these columns.
+BENDING_METRICS = ("bending_deflection_max_m", "bending_moment_max_q_Nm", "bending_notch_scale_end")
 
 
 def campaign_metrics(campaign):
@@ -123,6 +125,10 @@ class Nominal:
         The adaptive loop's estimation, built once: each batch restarts it
         (:meth:`slosh.sim.closed_loop.Estimation.batch`). None for a case that
         does not adapt.
+    tracking : slosh.sim.closed_loop.BendingTracking or None
+        A tracking bending filter's estimation, built once and restarted by
+        each batch (:meth:`slosh.sim.closed_loop.BendingTracking.batch`); None
+        otherwise.
     structure : object or None
         The vehicle and its nominal trajectory, for the bending moment at
         maximum dynamic pressure; None for a rigid campaign.
@@ -146,6 +152,7 @@ class Nominal:
     reference_db: float
     first_excitation_s: float
     estimation: object
+    tracking: object
     structure: object
 
 
@@ -189,7 +196,8 @@ def nominal(campaign):
                    altitude=schedule.altitude(fi.t), accel=schedule.accel(fi.t), grid=grid,
                    grid_params=inputs_mod.true_params(schedule, grid, scenario.truth), grid_altitude=schedule.altitude(grid),
                    grid_speed=schedule.axial_air_speed(grid), grid_accel=schedule.accel(grid), reference_db=band,
-                   first_excitation_s=first, estimation=cl.estimation([loop], fi.t), structure=structure)
+                   first_excitation_s=first, estimation=cl.estimation([loop], fi.t),
+                   tracking=cl.bending_tracking([loop], fi.t), structure=structure)
 
 
 @cache
@@ -325,10 +333,14 @@ def fly(nom, inputs, slosh_frequency, width=None, out=None):
             stacked[b, :, row] = f.min(axis=0)
     plant = _plant(nom.modes, nom.loop.bending)
     fn = cl.compiled_flight(loop_mod.step_code(nom.loop), plant, width)
+    tracking = None if nom.tracking is None else nom.tracking.batch(width)
     states, outputs = cl.fly_chunks(fn, np.repeat(nom.x0[None, :], width, axis=0), stacked, out=out,
-                                    estimator=None if nom.estimation is None else nom.estimation.batch(width))
+                                    estimator=None if nom.estimation is None else nom.estimation.batch(width),
+                                    tracking=tracking)
+    notch = None if tracking is None else tracking.notch(nom.t.size)
     fi = [inputs_mod.FlightInputs(t=nom.t, inputs=None, slosh_frequency=f) for f in slosh_frequency]
-    return [cl.finish(nom.loop, plant, fi[b], states[b].T, outputs[b].T) for b in range(count)]
+    return [cl.finish(nom.loop, plant, fi[b], states[b].T, outputs[b].T, None if notch is None else notch[b])
+            for b in range(count)]
 
 
 def metrics(nom, flight, params=None):
@@ -360,6 +372,9 @@ def metrics(nom, flight, params=None):
         m["bending_deflection_max_m"] = float(np.abs(flight.part("x")[flight.loop.plant.index("eta")]).max())
         moment = moment_at_max_q(nom.structure, flight)
         m["bending_moment_max_q_Nm"] = np.nan if moment is None else moment["moment_Nm"]
+        flt = flight.loop.bending_filter
+        m["bending_notch_scale_end"] = (np.nan if flt is None
+                                        else float(flight.bending_notch[-1] / flt.at(flight.t[-1:])[0][0]))
     return {key: m[key] for key in campaign_metrics(nom.campaign)}
 
 

@@ -30,6 +30,18 @@ the bending targets (gain margin, phase margin where above 0 dB, closed-loop
 damping), the rigid margins of :func:`slosh.gnc.stability.rigid_margins` with
 the design targets of :mod:`slosh.gnc.design`, and the lightest closed-loop
 slosh-band damping (:mod:`slosh.gnc.placement`'s score).
+
+**Tracking** (``[simulation] bending_filter = "tracking"``). The schedule is the
+model's; a structure whose mode sits 10 % off it is back above 0 dB at the mode
+(``docs/bending.md``). A tracking filter keeps the designed widths and moves the
+notch to ``s`` times the designed frequency, ``s`` learnt in flight by the slosh
+estimator's machinery (:class:`slosh.gnc.estimator.ScaleEstimator`) on the
+designed schedule: the mode is a line (structural damping 0.005) in the sensed
+rate, which the loop passes to the estimator before the bending notch, so a
+notched mode stays visible. A mode of 2-8 Hz needs shorter blocks and window
+than the slosh (:data:`TRACK_BLOCK_S`, :data:`TRACK_WINDOW_S`), and the loop
+moves a gain-stabilized mode little, so the deadband is narrower
+(:data:`TRACK_DEADBAND`). With no line in view the scale holds.
 """
 
 import dataclasses
@@ -39,11 +51,12 @@ import numpy as np
 
 from slosh.errors import InputError
 from slosh.gnc import sampled_loop
+from slosh.gnc.estimator import ScaleEstimator
 from slosh.gnc.linear import linearize
 from slosh.gnc.stability import BENDING_BAND, notch_groups, rigid_margins, tf_arrays
 
-__all__ = ["WIDTHS", "TARGET_GM_DB", "TARGET_PM_DEG", "TARGET_DAMPING", "notch_sections", "BendingFilter",
-           "design_bending_filter"]
+__all__ = ["WIDTHS", "TARGET_GM_DB", "TARGET_PM_DEG", "TARGET_DAMPING", "TRACK_BLOCK_S", "TRACK_WINDOW_S",
+           "TRACK_DEADBAND", "TRACK_ACQUIRE_RATIO", "TRACK_SPAN", "notch_sections", "BendingFilter", "design_bending_filter"]
 
 WIDTHS = (0.7, 0.75, 0.8, 0.85, 0.9)
 """Candidate width parameters ``rho`` of the bending notch. The notch's own poles have the radius
@@ -59,6 +72,29 @@ TARGET_PM_DEG = 30.0
 TARGET_DAMPING = 0.005
 """Closed-loop damping ratio the design requires of the first mode."""
 
+
+TRACK_BLOCK_S = 0.02
+"""s: a tracking filter's estimator averages the sensed rate over blocks this long (50 Hz: the cells of a
+6 Hz mode, scale 1.4, lie below its 25 Hz Nyquist)."""
+
+TRACK_WINDOW_S = 10.0
+"""s: a tracking filter's estimator window, 30-60 periods of the first mode; the mode then shows 10 s after
+lift-off rather than 20."""
+
+TRACK_DEADBAND = 0.01
+"""A bending line within this scale of the estimate does not move the notch: 5 % off, the loop gain at the
+mode is back near 0 dB (``docs/bending.md``)."""
+
+TRACK_ACQUIRE_RATIO = 30.0
+"""A bending line must stand this many times above the floor to move the notch. A mode the notch holds
+does not show (below 5); one it misses grows or rings, 30-2000 times the floor within seconds; between
+lie forced lines of the structure and harmonics, 9-21 times the floor in the dispersed flights that
+locked onto them at the slosh estimator's 10 (``docs/bending.md``)."""
+
+TRACK_SPAN = 0.25
+"""A tracking filter searches for the mode within this fraction of the designed frequency: a first bending
+frequency predicted by a beam model is rarely more than 10-20 % off its test value, and below 0.75 of it lie
+the second and third harmonics of a large slosh motion (2 x 1.1 Hz beside a 3.1 Hz mode)."""
 
 _GRID = 61  # points over the band in the design's score: the notched mode's peak is broad (notch damping)
 
@@ -104,6 +140,9 @@ class BendingFilter:
         Sample time the coefficients are for, s.
     rigid : slosh.gnc.stability.Margins
         The rigid loop's margins with this filter at ``t``, as the design checked them.
+    tracking : bool
+        The notch follows the flown mode: :meth:`tracker` learns a scale on
+        :attr:`frequency` in flight. False: the schedule is flown as designed.
     """
 
     t: np.ndarray
@@ -112,6 +151,7 @@ class BendingFilter:
     lowpass: bool
     dt: float
     rigid: object = None
+    tracking: bool = False
 
     def at(self, t):
         """Notch frequency and width at times ``t``, linear between the points, held outside.
@@ -141,6 +181,44 @@ class BendingFilter:
         """
         return notch_sections(*self.at(t), self.dt)[:, None, :]
 
+    def scaled_sections(self, t, scale):
+        """The sections at times ``t`` with the notch at ``scale`` times the designed frequency.
+
+        Parameters
+        ----------
+        t : array_like, shape ``(N,)``
+        scale : array_like, shape ``(B,)``
+            One scale per flight.
+
+        Returns
+        -------
+        ndarray, shape ``(B, N, 5)``
+        """
+        f, rho = self.at(t)
+        return notch_sections(np.asarray(scale, float)[:, None] * f[None], rho[None], self.dt)
+
+    def tracker(self, t, width):
+        """The estimator of the scale on :attr:`frequency` for ``width`` flights stepped at times ``t``.
+
+        Parameters
+        ----------
+        t : ndarray, shape ``(N,)``
+            Step times, s (spaced by :attr:`dt`).
+        width : int
+
+        Returns
+        -------
+        slosh.gnc.estimator.ScaleEstimator
+            On the designed frequency, with :data:`TRACK_BLOCK_S`,
+            :data:`TRACK_WINDOW_S`, :data:`TRACK_DEADBAND`, :data:`TRACK_SPAN` and
+            :data:`TRACK_ACQUIRE_RATIO`; the most powerful
+            line, since a harmonic of a large slosh motion can be more coherent
+            than a mode that grows.
+        """
+        return ScaleEstimator(self.at(t)[0][None], self.dt, int(width), block_s=TRACK_BLOCK_S,
+                              window_s=TRACK_WINDOW_S, deadband=TRACK_DEADBAND, by_power=True, span=TRACK_SPAN,
+                              acquire_ratio=TRACK_ACQUIRE_RATIO)
+
     def held(self, t):
         """This filter with its design point nearest ``t`` held for the whole flight.
 
@@ -156,11 +234,11 @@ class BendingFilter:
         -------
         BendingFilter
             The same points, ``lowpass`` and ``dt``; ``rigid`` None (the held
-            filter's rigid margins were not checked).
+            filter's rigid margins were not checked); not tracking.
         """
         k = int(np.argmin(np.abs(self.t - t)))
         return dataclasses.replace(self, frequency=np.full(self.t.shape, self.frequency[k]),
-                                   rho=np.full(self.t.shape, self.rho[k]), rigid=None)
+                                   rho=np.full(self.t.shape, self.rho[k]), rigid=None, tracking=False)
 
 
 def _placed_notches(placement, prior, t):

@@ -132,7 +132,7 @@ def scale_cells(poles, dt, block):
     return phase[:, :n * block].reshape(len(poles), n, block).mean(axis=2)
 
 
-def line_search(spectra, taper_means, window, allowed=None):
+def line_search(spectra, taper_means, window, allowed=None, by_power=False):
     """The strongest line of each flight's cells, per pole, by the harmonic F-test.
 
     Parameters
@@ -145,6 +145,11 @@ def line_search(spectra, taper_means, window, allowed=None):
         Samples in the window.
     allowed : ndarray of bool, shape ``(J, K)``, optional
         The cells a line may be found in (default all); the floor reads every cell.
+    by_power : bool
+        Among the cells whose ``F`` is a local maximum above the quantile, take
+        the line of largest power rather than of largest ``F``: a mode that grows
+        or decays over the window is less coherent than a steady harmonic of a
+        weaker line, though far stronger.
 
     Returns
     -------
@@ -173,7 +178,12 @@ def line_search(spectra, taper_means, window, allowed=None):
     floor = np.median(residual / (tapers - 1), axis=2)  # (B, J)
     line = np.abs(mu) ** 2 * (2 * window / 3)  # as a Hann periodogram of the window shows it
     k = f_stat.shape[2]
-    peak = np.argmax(f_stat if allowed is None else np.where(allowed[None], f_stat, -1.0), axis=2)
+    ranked = f_stat
+    if by_power:
+        padded = np.pad(f_stat, ((0, 0), (0, 0), (1, 1)), constant_values=np.inf)
+        candidate = (f_stat >= _F_CRITICAL) & (f_stat >= padded[..., :-2]) & (f_stat >= padded[..., 2:])
+        ranked = np.where(candidate, line, np.where(candidate.any(axis=2, keepdims=True), -1.0, f_stat))
+    peak = np.argmax(ranked if allowed is None else np.where(allowed[None], ranked, -1.0), axis=2)
     take = lambda a, i: np.take_along_axis(a, np.clip(i, 0, k - 1)[..., None], axis=2)[..., 0]  # noqa: E731
     top, left, right = take(f_stat, peak), take(f_stat, peak - 1), take(f_stat, peak + 1)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -212,6 +222,22 @@ class ScaleEstimator:
         (:func:`slosh.gnc.stability.line_ratio`); cell ``k`` then demodulates at
         ``SCALES[k] * line_ratio[j, k] * poles[j]``. Default 1: the line at
         the pole.
+    block_s, window_s : float
+        Block and window lengths, s (default :data:`BLOCK_S`, :data:`WINDOW_S`,
+        for slosh lines below 2 Hz; a bending mode of a few hertz needs shorter
+        blocks, :mod:`slosh.gnc.bending_filter`).
+    deadband : float
+        A line within this scale of the estimate does not move it (default
+        :data:`DEADBAND`).
+    by_power : bool
+        Each pole's line is its cells' most powerful, not the most coherent
+        (:func:`line_search`).
+    span : float, optional
+        Cells farther than this from scale 1 are left out of the search (the
+        floor still reads them); default none.
+    acquire_ratio : float
+        A line at a new scale must stand this many times above the floor
+        (default :data:`ACQUIRE_RATIO`).
 
     Attributes
     ----------
@@ -224,10 +250,16 @@ class ScaleEstimator:
     width: int
     crossover: np.ndarray | None = None
     line_ratio: np.ndarray | None = None
+    block_s: float = BLOCK_S
+    window_s: float = WINDOW_S
+    deadband: float = DEADBAND
+    by_power: bool = False
+    span: float | None = None
+    acquire_ratio: float = ACQUIRE_RATIO
 
     def __post_init__(self):
-        self.block = max(1, int(round(BLOCK_S / self.dt)))
-        self.window = int(round(WINDOW_S / (self.block * self.dt)))
+        self.block = max(1, int(round(self.block_s / self.dt)))
+        self.window = int(round(self.window_s / (self.block * self.dt)))
         poles = np.asarray(self.poles, float)
         phase = scale_cells(poles, self.dt, self.block)
         if self.line_ratio is None:
@@ -300,11 +332,13 @@ class ScaleEstimator:
         tapered = (blocks[:, None, :] * self._tapers[None]).reshape(-1, self.window)
         spectra = tapered @ self._cos[first:n_blocks] - 1j * (tapered @ self._sin[first:n_blocks])
         spectra = spectra.reshape((self.width, TAPERS) + self._cells)
-        allowed = None
+        allowed = None if self.span is None else np.broadcast_to(np.abs(SCALES - 1) <= self.span + 1e-9, self._cells)
         if self._crossover_blocks is not None:
             lowest = CROSSOVER_MARGIN * self._crossover_blocks[n_blocks - 1]
-            allowed = SCALES[None, :] * self._poles_blocks[:, n_blocks - 1, None] >= lowest
-        found, scale, f_value, strength = line_search(spectra, self._taper_means, self.window, allowed)
+            above = SCALES[None, :] * self._poles_blocks[:, n_blocks - 1, None] >= lowest
+            allowed = above if allowed is None else allowed & above
+        found, scale, f_value, strength = line_search(spectra, self._taper_means, self.window, allowed,
+                                                      self.by_power)
         self._decide(found, scale, f_value, strength)
         return self.scale
 
@@ -313,7 +347,7 @@ class ScaleEstimator:
         level = np.where(found, 10 * np.log10(np.where(found, f_value, 1.0)), -np.inf)
         # a line that some pole's cells place at the current scale explains what the others see elsewhere:
         # the same line read as another tank's says another scale, so it is followed, not jumped to
-        consistent = found & (np.abs(np.nan_to_num(scale, nan=np.inf) - self.scale[:, None]) <= DEADBAND)
+        consistent = found & (np.abs(np.nan_to_num(scale, nan=np.inf) - self.scale[:, None]) <= self.deadband)
         level = np.where(consistent.any(axis=1, keepdims=True) & ~consistent, -np.inf, level)
         found = found & np.isfinite(level)
         best = level.max(axis=1, keepdims=True)
@@ -322,10 +356,10 @@ class ScaleEstimator:
         pick = np.argmin(distance, axis=1)
         any_line = near.any(axis=1)
         chosen = np.where(any_line, scale[np.arange(self.width), pick], np.nan)
-        close = any_line & (np.abs(chosen - self.scale) <= DEADBAND)
-        strong = np.where(any_line, strength[np.arange(self.width), pick], 0.0) >= ACQUIRE_RATIO
+        close = any_line & (np.abs(chosen - self.scale) <= self.deadband)
+        strong = np.where(any_line, strength[np.arange(self.width), pick], 0.0) >= self.acquire_ratio
         far = any_line & ~close & strong
-        same = far & (np.abs(chosen - self._pending) <= DEADBAND)
+        same = far & (np.abs(chosen - self._pending) <= self.deadband)
         self._count = np.where(same, self._count + 1, np.where(far, 1, 0))
         self._pending = np.where(same, self._pending, np.where(far, chosen, np.nan))
         confirmed = self._count >= CONFIRM

@@ -6,11 +6,13 @@ A flight is the loop's step repeated over the per-step inputs of
 compiled to C (:func:`compiled_flight`); :func:`fly_chunks` calls it chunk after
 chunk, and between chunks the ``adaptive`` case's estimator
 (:mod:`slosh.gnc.estimator`) reads the reference error flown so far and scales
-the prior of the next chunk. The NumPy path runs the same step code step by
+the prior of the next chunk; a tracking bending filter's estimator
+(:class:`BendingTracking`) moves the next chunk's bending notch the same way. The NumPy path runs the same step code step by
 step. :func:`run_cases` flies the cases of a scenario; a flight that leaves
 the envelope is cut there (:class:`Divergence`).
 """
 
+import dataclasses
 from dataclasses import dataclass
 from functools import cache
 
@@ -33,8 +35,8 @@ from slosh.sim.loop import (
     step_function,
 )
 
-__all__ = ["numpy_flight", "Divergence", "Flight", "CHUNK", "compiled_flight", "Estimation", "estimation", "fly_chunks",
-           "envelope", "finish", "run_cases", "run"]
+__all__ = ["numpy_flight", "Divergence", "Flight", "CHUNK", "compiled_flight", "Estimation", "estimation",
+           "BendingTracking", "bending_tracking", "fly_chunks", "envelope", "finish", "run_cases", "run"]
 
 
 @dataclass(frozen=True)
@@ -79,6 +81,9 @@ class Flight:
     loop : Loop
     divergence : Divergence or None
         Set when the flight left the envelope; the arrays stop there.
+    bending_notch : ndarray, shape ``(N,)``, or None
+        The bending notch's frequency as flown, Hz (a tracking filter's
+        estimate times the schedule); None without a bending notch.
     """
 
     case: str
@@ -88,6 +93,7 @@ class Flight:
     slosh_frequency: np.ndarray
     loop: Loop
     divergence: Divergence | None = None
+    bending_notch: np.ndarray | None = None
 
     def part(self, name):
         """Rows of one part of the loop state.
@@ -235,7 +241,104 @@ def estimation(loops, t):
                       int(loop.input_rows("f_prior")[0]), adapts)
 
 
-def fly_chunks(function, x0, inputs, progress=None, out=None, estimator=None):
+@dataclass
+class BendingTracking:
+    """The link between a batch's chunk loop and a tracking bending filter's estimator.
+
+    Before each chunk the estimator (:meth:`slosh.gnc.bending_filter.BendingFilter.tracker`)
+    reads the reference error ``r`` flown so far, whose sensed rate holds the
+    bending line (the bending notch acts on the command, after it), and the
+    chunk's ``bend_f`` inputs become the filter's sections at the scale found.
+
+    Attributes
+    ----------
+    estimator : slosh.gnc.estimator.ScaleEstimator
+    bending_filter : slosh.gnc.bending_filter.BendingFilter
+    rows : ndarray of int, shape ``(5,)``
+        The ``bend_f`` rows of the per-step inputs.
+    t : ndarray, shape ``(N,)``
+        Step times, s.
+    scales : list of ndarray
+        The scale of each chunk flown so far, ``(B,)`` each.
+    """
+
+    estimator: object
+    bending_filter: object
+    rows: np.ndarray
+    t: np.ndarray
+    scales: list = dataclasses.field(default_factory=list)
+
+    def apply(self, k, outputs, arg):
+        """Set the ``bend_f`` rows of the chunk from step ``k`` from the outputs of the steps before.
+
+        Parameters
+        ----------
+        k : int
+            Steps flown.
+        outputs : ndarray, shape ``(B, N, len(Loop.OUTPUTS))``
+            The outputs so far (steps ``0 .. k - 1`` are read).
+        arg : ndarray, shape ``(B, M, n_in)``
+            The chunk's inputs, written in place (steps ``k .. k + M - 1``; past
+            the flight's end the last step's sections).
+        """
+        if k == 0:
+            scale = self.estimator.scale
+        else:
+            span = min(k, self.estimator.window * self.estimator.block + CHUNK)
+            scale = self.estimator.update(k, outputs[:, k - span:k, Loop.OUTPUTS.index("r")])
+        self.scales.append(np.array(scale, float))
+        steps = np.minimum(np.arange(k, k + arg.shape[1]), self.t.size - 1)
+        arg[:, :, self.rows] = self.bending_filter.scaled_sections(self.t[steps], scale)
+
+    def notch(self, n):
+        """The bending notch's frequency as flown at each of the first ``n`` steps, Hz.
+
+        Parameters
+        ----------
+        n : int
+
+        Returns
+        -------
+        ndarray, shape ``(B, n)``
+        """
+        per_step = np.repeat(np.array(self.scales).T, CHUNK, axis=1)[:, :n]
+        return per_step * self.bending_filter.at(self.t[:n])[0][None]
+
+    def batch(self, width):
+        """This tracking for a batch of ``width`` flights, at its start (the estimator's tables shared).
+
+        Parameters
+        ----------
+        width : int
+
+        Returns
+        -------
+        BendingTracking
+        """
+        return BendingTracking(self.estimator.restarted(width), self.bending_filter, self.rows, self.t)
+
+
+def bending_tracking(loops, t):
+    """The bending-notch tracking of a batch of flights, or None if their bending filter does not track.
+
+    Parameters
+    ----------
+    loops : sequence of Loop, length ``B``
+        The loops of the batch; they share one bending filter.
+    t : ndarray, shape ``(N,)``
+        Step times, s.
+
+    Returns
+    -------
+    BendingTracking or None
+    """
+    flt = loops[0].bending_filter
+    if flt is None or not flt.tracking:
+        return None
+    return BendingTracking(flt.tracker(t, len(loops)), flt, loops[0].input_rows("bend_f"), np.asarray(t, float))
+
+
+def fly_chunks(function, x0, inputs, progress=None, out=None, estimator=None, tracking=None):
     """Fly ``B`` flights through a :func:`compiled_flight` function, chunk by chunk.
 
     The one chunk loop of the project (single flights and Monte Carlo batches): the
@@ -258,6 +361,9 @@ def fly_chunks(function, x0, inputs, progress=None, out=None, estimator=None):
     estimator : Estimation, optional
         The ``adaptive`` case's estimator: before each chunk it reads the
         reference error flown so far and scales the chunk's ``f_prior`` rows.
+    tracking : BendingTracking, optional
+        A tracking bending filter: before each chunk it sets the chunk's
+        ``bend_f`` rows.
 
     Returns
     -------
@@ -284,6 +390,8 @@ def fly_chunks(function, x0, inputs, progress=None, out=None, estimator=None):
         arg[:, m:] = inputs[:, n - 1:n]  # the last chunk is padded with the last step's inputs
         if estimator is not None:
             arg[:, :, estimator.row] *= estimator.scale(k, outputs)[:, None]
+        if tracking is not None:
+            tracking.apply(k, outputs, arg)
         states[:, k] = state
         evaluate()
         states[:, k + 1:k + m] = xs[:, :m - 1]
@@ -336,7 +444,7 @@ def envelope(flight_states, loop, plant, t):
     return min(hits, key=lambda h: h[0]) if hits else None
 
 
-def finish(loop, plant, fi, states, outputs):
+def finish(loop, plant, fi, states, outputs, bending_notch=None):
     """A :class:`Flight` from one flight's arrays, cut at its first envelope violation.
 
     Parameters
@@ -347,6 +455,9 @@ def finish(loop, plant, fi, states, outputs):
         Its inputs (times and true slosh frequency).
     states : ndarray, shape ``(n_s, N)``
     outputs : ndarray, shape ``(len(Loop.OUTPUTS), N)``
+    bending_notch : ndarray, shape ``(N,)``, optional
+        The bending notch as flown (:meth:`BendingTracking.notch`); default the
+        loop's bending filter's schedule.
 
     Returns
     -------
@@ -354,11 +465,14 @@ def finish(loop, plant, fi, states, outputs):
     """
     hit = envelope(states, loop, plant, fi.t)
     end = fi.t.size if hit is None else hit[0] + 1
+    if bending_notch is None and loop.bending_filter is not None:
+        bending_notch = loop.bending_filter.at(fi.t)[0]
     return Flight(case=loop.case, t=fi.t[:end], states=states[:, :end], outputs=outputs[:, :end],
-                  slosh_frequency=fi.slosh_frequency[:, :end], loop=loop, divergence=None if hit is None else hit[1])
+                  slosh_frequency=fi.slosh_frequency[:, :end], loop=loop, divergence=None if hit is None else hit[1],
+                  bending_notch=None if bending_notch is None else bending_notch[:end])
 
 
-def numpy_flight(loop, plant, x0, inputs, progress=None, estimator=None):
+def numpy_flight(loop, plant, x0, inputs, progress=None, estimator=None, tracking=None):
     """One flight on the NumPy path: :func:`slosh.sim.loop.step` step after step, the reference of the compiled one.
 
     Parameters
@@ -373,6 +487,8 @@ def numpy_flight(loop, plant, x0, inputs, progress=None, estimator=None):
         Called with the fraction done every :data:`CHUNK` steps.
     estimator : Estimation, optional
         Scales the ``f_prior`` row every :data:`CHUNK` steps, as on the compiled path.
+    tracking : BendingTracking, optional
+        Sets the ``bend_f`` rows every :data:`CHUNK` steps, as on the compiled path.
 
     Returns
     -------
@@ -384,14 +500,19 @@ def numpy_flight(loop, plant, x0, inputs, progress=None, estimator=None):
     states = np.full((x0.size, n), np.nan)
     outputs = np.full((len(Loop.OUTPUTS), n), np.nan)
     ops, state = numpy_ops(plant), x0
-    factor = 1.0
+    factor, chunk = 1.0, None
     for k in range(n):
-        if estimator is not None and k % CHUNK == 0:  # the compiled path's chunks
-            factor = estimator.scale(k, outputs.T[None])[0]
+        if k % CHUNK == 0:  # the compiled path's chunks
+            if estimator is not None:
+                factor = estimator.scale(k, outputs.T[None])[0]
+            if tracking is not None:
+                chunk = inputs[:, k:k + CHUNK].T[None].copy()
+                tracking.apply(k, outputs.T[None], chunk)
         column = inputs[:, k]
-        if estimator is not None:
-            column = column.copy()
-            column[estimator.row] *= factor
+        if estimator is not None or tracking is not None:
+            column = column.copy() if chunk is None else chunk[0, k % CHUNK]
+            if estimator is not None:
+                column[estimator.row] *= factor
         states[:, k] = state
         state, outputs[:, k] = step(loop, state, column, ops)
         if progress and k % CHUNK == 0:
@@ -445,9 +566,11 @@ def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_en
         for loop in loops:
             fi = case_inputs(shared, loop)
             report = (lambda f, c=loop.case: progress(c, f)) if progress else None
+            track = bending_tracking([loop], fi.t)
             states, outputs = numpy_flight(loop, loop.plant, initial_state(loop, schedule, scenario),
-                                            fi.inputs, report, estimation([loop], fi.t))
-            flights[loop.case] = finish(loop, loop.plant, fi, states, outputs)
+                                            fi.inputs, report, estimation([loop], fi.t), track)
+            flights[loop.case] = finish(loop, loop.plant, fi, states, outputs,
+                                        None if track is None else track.notch(fi.t.size)[0])
         return flights
     groups = {}  # cases that run the same step code fly as one batch
     for loop in loops:
@@ -455,12 +578,15 @@ def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_en
     for code, members in groups.items():
         fis = [case_inputs(shared, loop) for loop in members]
         report = (lambda f, m=members: [progress(loop.case, f) for loop in m]) if progress else None
+        track = bending_tracking(members, shared.t)
         states, outputs = fly_chunks(compiled_flight(code, code.plant, len(members)),
                                      np.stack([initial_state(loop, schedule, scenario) for loop in members]),
                                      np.stack([fi.inputs.T for fi in fis]), report,
-                                     estimator=estimation(members, shared.t))
+                                     estimator=estimation(members, shared.t), tracking=track)
+        notch = None if track is None else track.notch(shared.t.size)
         for b, (loop, fi) in enumerate(zip(members, fis)):
-            flights[loop.case] = finish(loop, loop.plant, fi, states[b].T, outputs[b].T)
+            flights[loop.case] = finish(loop, loop.plant, fi, states[b].T, outputs[b].T,
+                                        None if notch is None else notch[b])
     return {case: flights[case] for case in cases}
 
 

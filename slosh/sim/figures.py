@@ -44,7 +44,8 @@ SPECTROGRAM_SEGMENT_S = 4.0
 #: first mode's slope at the gyro moves by 1-8 % in 30 s, docs/bending.md).
 _SLOPE_GRID_S = 5.0
 
-_BENDING_FILTERS = {"designed": "designed bending notch", "fixed": "bending notch held at its max-q design",
+_BENDING_FILTERS = {"designed": "designed bending notch", "tracking": "bending notch tracking the mode",
+                    "fixed": "bending notch held at its max-q design",
                     "lowpass": "rate low-pass alone"}
 
 _COLOURS = {"rigid": "0.5", "pid": "tab:red", "fixed": "tab:orange", "paper": "tab:green", "adaptive": "tab:blue"}

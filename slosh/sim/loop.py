@@ -458,7 +458,9 @@ def scenario_bending_filter(schedule, scenario, config, gains, placement=None):
     slosh.gnc.bending_filter.BendingFilter or None
         None for a rigid flight and for ``[simulation] bending_filter = "lowpass"``;
         for ``"fixed"``, the design held at its point nearest maximum dynamic
-        pressure (:meth:`~slosh.gnc.bending_filter.BendingFilter.held`).
+        pressure (:meth:`~slosh.gnc.bending_filter.BendingFilter.held`); for
+        ``"tracking"``, the design that follows the flown mode
+        (``tracking`` set).
     """
     if not scenario.bending or scenario.bending_filter == "lowpass":
         return None
@@ -468,7 +470,7 @@ def scenario_bending_filter(schedule, scenario, config, gains, placement=None):
     if scenario.bending_filter == "fixed":
         trajectory = schedule.trajectory
         return designed.held(float(trajectory.t[np.argmax(trajectory.qbar)]))
-    return designed
+    return dataclasses.replace(designed, tracking=scenario.bending_filter == "tracking")
 
 
 def make_loop(case, schedule, scenario, config, gains=None, placement=None, bending_filter=None):

@@ -137,10 +137,12 @@ class Scenario:
         ``[simulation] bending``: elastic bending modes of the flown plant
         ``Plant(modes, bending)`` (``docs/bending.md``); 0, the default, flies
         the rigid plant. At most the vehicle's ``elastic_modes``.
-    bending_filter : {"designed", "fixed", "lowpass"}
+    bending_filter : {"designed", "tracking", "fixed", "lowpass"}
         ``[simulation] bending_filter``, with bending flown: the autopilot's
         bending notch designed from the vehicle's modes along the flight
-        (:mod:`slosh.gnc.bending_filter`; the default), that notch held at its
+        (:mod:`slosh.gnc.bending_filter`), the same notch moved in flight onto
+        the mode the gyro sees (a scale on the schedule, learnt as the slosh
+        estimator learns its own; the default), that notch held at its
         design point nearest maximum dynamic pressure for the whole flight (to
         measure what the schedule is for), or the fixed rate-path low-pass alone
         (the autopilot before the flexible plant, to measure what the notch is
@@ -165,7 +167,7 @@ class Scenario:
     flight_conditions: str = "nominal"
     truth: dict = dataclasses.field(default_factory=dict)
     bending: int = 0
-    bending_filter: str = "designed"
+    bending_filter: str = "tracking"
 
 
 def load_scenario(scenario):
@@ -371,9 +373,9 @@ def loads_scenario(text, label, name, folder=None):
     if conditions not in ("nominal", "flown"):
         sim.fail("flight_conditions", 'must be "nominal" or "flown"')
     bending = _bending(sim, vehicle) if sim and sim.has("bending") else 0
-    bending_filter = sim.string("bending_filter") if sim and sim.has("bending_filter") else "designed"
-    if bending_filter not in ("designed", "fixed", "lowpass"):
-        sim.fail("bending_filter", 'must be "designed", "fixed" or "lowpass"')
+    bending_filter = sim.string("bending_filter") if sim and sim.has("bending_filter") else "tracking"
+    if bending_filter not in ("designed", "tracking", "fixed", "lowpass"):
+        sim.fail("bending_filter", 'must be "designed", "tracking", "fixed" or "lowpass"')
 
     autopilot = data.get("autopilot", {})
     if not isinstance(autopilot, dict):

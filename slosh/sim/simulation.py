@@ -13,6 +13,7 @@ import numpy as np
 
 from slosh.errors import InputError, front_door
 from slosh.gnc.autopilot import LoopConfig
+from slosh.gnc.bending_filter import notch_sections
 from slosh.gnc.design import design
 from slosh.gnc.linear import linearize
 from slosh.gnc.notch import gate_open
@@ -410,20 +411,31 @@ def _bending_report(sim, per_case, times, before, as_flown):
         per_case[case]["bending"] = deflection_measures(sim.schedule, fl) | {
             "moment_at_max_q": moment_at_max_q(sim.schedule, fl)}
     flown = flown_schedule(sim.schedule, sim.scenario.truth)
-    # the loop as flown: the slosh notch of each case and the autopilot's bending notch, on the flown plant
+    # the loop as flown: the slosh notch of each case and the bending notch each case flew, on the flown plant
     bending_filter = sim.flights["rigid"].loop.bending_filter
-    imu = None if bending_filter is None else bending_filter.sections(times)
+    notch = {case: None if bending_filter is None else np.interp(times, sim.flights[case].t, sim.flights[case].bending_notch)
+             for case in as_flown}
     lin = linearize(flown, times, bending=k)  # one linearization for every case's loop
+    true_hz = np.atleast_2d(lin.bending_frequency)[:, 0]
     margins = {case: flexible_margins(lin, flown.vehicle.actuator, sim.gains, sim.config, a["notch"], a["rho"],
-                                      imu=imu)
+                                      imu=None if notch[case] is None else notch_sections(
+                                          notch[case], bending_filter.at(times)[1], bending_filter.dt)[:, None, :])
                for case, a in as_flown.items()}
 
     def lowest(values):
         v = values[before]
         return float(np.nanmin(v)) if np.isfinite(v).any() else None
 
+    flown_notch = {}
+    if bending_filter is not None:
+        error = {case: 100 * np.abs(f / true_hz - 1) for case, f in notch.items()}
+        flown_notch = {"notch_hz_flown": {case: [float(v) for v in f] for case, f in notch.items()},
+                       "mode_hz_true": [float(f) for f in true_hz],
+                       "notch_error_pct_max_to_5s_before_burnout": {c: float(e[before].max()) for c, e in error.items()}}
     return {"bending": {"modes": k, "t_s": [float(t) for t in times],
+                        "filter": sim.scenario.bending_filter,
                         "notch_hz": None if bending_filter is None else [float(f) for f in bending_filter.at(times)[0]],
+                        **flown_notch,
                         "closed_loop_damping": {case: [[float(v) for v in row] for row in m.damping]
                                                 for case, m in margins.items()},
                         "closed_loop_damping_min_to_5s_before_burnout": {c: lowest(m.damping) for c, m in margins.items()},
@@ -446,17 +458,20 @@ def timeseries(sim):
     Returns
     -------
     header : list of str
-        Column names: case, t, the states, the actuator, the loop outputs, the true slosh frequencies.
+        Column names: case, t, the states, the actuator, the loop outputs, the true slosh frequencies and,
+        with a bending notch, its frequency as flown (``f_bending_notch``, Hz).
     blocks : list of (str, numpy.ndarray)
         Per case, its name and its rows, shape ``(steps, len(header) - 1)``.
     """
     names = next(iter(sim.flights.values())).loop.plant.state_names
     modes = sim.schedule.modes
+    notched = next(iter(sim.flights.values())).bending_notch is not None
     header = (["case", "t"] + list(names) + ["delta_p", "delta_p_rate", "delta_y", "delta_y_rate"]
-              + list(Loop.OUTPUTS) + [f"f_true{i}" for i in range(1, modes + 1)])
+              + list(Loop.OUTPUTS) + [f"f_true{i}" for i in range(1, modes + 1)] + (["f_bending_notch"] if notched else []))
     blocks = []
     for case, fl in sim.flights.items():
-        data = np.vstack([fl.t, fl.part("x"), fl.part("act"), fl.outputs, fl.slosh_frequency]).T
+        data = np.vstack([fl.t, fl.part("x"), fl.part("act"), fl.outputs, fl.slosh_frequency]
+                         + ([fl.bending_notch] if notched else [])).T
         blocks.append((case, data))
     return header, blocks
 
