@@ -299,10 +299,11 @@ class BendingTracking:
 
         Returns
         -------
-        ndarray, shape ``(B, n)``
+        ndarray, shape ``(B, m)``
+            ``m = n``, or fewer when the batch stopped early (no flight finite).
         """
         per_step = np.repeat(np.array(self.scales).T, CHUNK, axis=1)[:, :n]
-        return per_step * self.bending_filter.at(self.t[:n])[0][None]
+        return per_step * self.bending_filter.at(self.t[:per_step.shape[1]])[0][None]
 
     def batch(self, width):
         """This tracking for a batch of ``width`` flights, at its start (the estimator's tables shared).
