@@ -25,7 +25,14 @@ def typical_point(plant):
     for i in range(1, plant.modes + 1):
         values.update({f"m_s{i}": 4000.0, f"x_s{i}": 3.0, f"omega_y{i}": 5.0, f"omega_z{i}": 5.0,
                        f"zeta_y{i}": 0.005, f"zeta_z{i}": 0.005})
+    for j in range(1, plant.bending + 1):  # the default vehicle's first mode near max q, no engine inertia
+        values.update({f"M_b{j}": 7800.0, f"omega_b{j}": 2 * np.pi * 3.4 * j, f"zeta_b{j}": 0.005,
+                       f"phi_g{j}": 0.69, f"sigma_g{j}": -0.02, f"sigma_gyro{j}": 0.049})
+        values.update({f"phi_s{i}_b{j}": 0.3 for i in range(1, plant.modes + 1)})
+    if plant.bending:
+        values.update(S_e=0.0, J_e=0.0)
     x = np.zeros(len(plant.state_names))
     x[2], x[3], x[5], x[7], x[9], x[11] = -8000.0, np.cos(0.5), np.sin(0.5), 400.0, 5.0, -0.02
     x[13:13 + 2 * plant.modes] = 0.01
-    return x, np.array([0.01, 0.0]), plant.params(**values)
+    u = np.array([0.01, 0.0] + [0.0, 0.0] * bool(plant.bending))  # a flexible plant also takes the gimbal accelerations
+    return x, u, plant.params(**values)

@@ -211,7 +211,7 @@ def load_generated(folder, n):
 
 
 def scaling(plants, repeats):
-    """Cost of one compiled RK4 step against the number of slosh modes."""
+    """Cost of one compiled RK4 step against the number of slosh (and bending) modes."""
     rows = {}
     for n, plant in plants.items():
         x0, u, p = flight_point(plant)
@@ -273,7 +273,8 @@ def run_all(repeats, batch_runs, generated_dir, on_batch=None):
         results["plant_rk4"], results["plant_rk4_setup"] = plant_rk4(Plant(modes=1), repeats, tmp)
     plants = {n: Plant(modes=n) for n in (1, 2, 3)}
     plants[4] = load_generated(generated_dir, 4)
-    print("  RK4 step against modes 1-4 ...", flush=True)
+    plants.update({f"2 + {k} bending": Plant(modes=2, bending=k) for k in (1, 2)})
+    print("  RK4 step against modes 1-4 and 2 with 1-2 bending modes ...", flush=True)
     results["rk4_step_scaling"] = scaling(plants, repeats)
     print(f"  batch of {batch_runs} runs, 1 and 2 threads ...", flush=True)
     if on_batch:

@@ -409,17 +409,22 @@ def report(results):
         f"- Ours: CasADi rhs {setup['casadi_rhs_instructions']} instructions, one RK4 step "
         f"{setup['casadi_step_instructions']}.",
         "",
-        "## Compiled RK4 step against the number of slosh modes",
+        "## Compiled RK4 step against the number of modes",
         "",
-        "The 4-mode plant is generated into a temporary folder (`python -m slosh.derive --out DIR 4`).",
+        "The 4-mode plant is generated into a temporary folder (`python -m slosh.derive --out DIR 4`). The "
+        "flexible rows are the 2-mode plant with 1 and 2 bending modes (`Plant(2, k)`, the default vehicle's "
+        "first mode near max q; their input also carries the gimbal accelerations). The step's cost per state "
+        "is the last column: a bending mode costs more than a slosh mode, since it couples to every slosh mass "
+        "and to the thrust.",
         "",
-        "| modes | states | CasADi rhs instructions | per step us (median) | min-max us |",
-        "| --- | --- | --- | --- | --- |",
+        "| modes | states | CasADi rhs instructions | per step us (median) | min-max us | us per state |",
+        "| --- | --- | --- | --- | --- | --- |",
     ]
     for n, r in results["rk4_step_scaling"].items():
         steps = setup["steps"]
         lines.append(f"| {n} | {r['states']} | {r['rhs_instructions']} | {r['per_step_us']:.2f} | "
-                     f"{r['min'] / steps * 1e6:.2f}-{r['max'] / steps * 1e6:.2f} |")
+                     f"{r['min'] / steps * 1e6:.2f}-{r['max'] / steps * 1e6:.2f} | "
+                     f"{r['per_step_us'] / r['states']:.3f} |")
     w1, w2 = batch["workers"]["1"], batch["workers"]["2"]
     lines += [
         "",
