@@ -18,7 +18,7 @@ from slosh.gnc.autopilot import (
     second_order_lowpass,
 )
 from slosh.gnc.design import GainSchedule, place_gains
-from slosh.gnc.notch import CASADI_OPS
+from slosh.gnc.sections import CASADI_OPS
 
 DT = 0.01
 FILTERS = [pytest.param(2 * math.pi * 25, 0.7, id="gyro"), pytest.param(10.0, 0.6, id="bending")]

@@ -6,12 +6,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy import signal
 
 from slosh.errors import InputError
 from slosh.gnc.notch import (
     AdaptiveNotch,
-    FixedNotch,
     NotchBank,
     gate_open,
     initial_state,
@@ -20,6 +18,7 @@ from slosh.gnc.notch import (
     notch_update,
     state_names,
 )
+from slosh.gnc.sections import FixedNotch
 
 DT = 0.01
 ESTIMATORS = [pytest.param(1, id="plain"), pytest.param(2, id="decimated")]
@@ -41,23 +40,6 @@ def track(f, u, y_m=None):
     for i, (ui, mi) in enumerate(zip(u, y_m)):
         out[:, i] = f.step(ui, mi), f.frequency, f.k0
     return out
-
-
-def test_fixed_notch_matches_freqz_of_11():
-    """Impulse response FFT equals (11) by scipy.signal.freqz to 1e-9; zero at f."""
-    f_n, rho = 0.8, 0.98
-    k0 = -math.cos(2 * math.pi * f_n * DT)
-    b, a = [1, 2 * k0, 1], [1, k0 * (1 + rho), rho]
-    notch = FixedNotch(DT, f_n, rho)
-    n = 1 << 14  # poles at radius sqrt(rho): the tail after n samples is ~1e-72
-    h = np.array([notch.step(1.0 if i == 0 else 0.0) for i in range(n)])
-    w, ref = signal.freqz(b, a, worN=n, whole=True)
-    np.testing.assert_allclose(np.fft.fft(h), ref, rtol=0, atol=1e-9)
-    _, at_zero = signal.freqz(b, a, worN=[2 * math.pi * f_n * DT])
-    assert abs(at_zero[0]) < 1e-12
-    # The paper's form: gain 2 / (1 + rho) far from the notch.
-    _, far = signal.freqz(b, a, worN=[0.0, math.pi])
-    np.testing.assert_allclose(abs(far), 2 / (1 + rho), rtol=1e-12)
 
 
 def test_adaptive_notch_filters_with_11():

@@ -14,7 +14,6 @@ from slosh.gnc import sampled_loop, stability
 from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.design import design
 from slosh.gnc.linear import linearize, slosh_modes
-from slosh.gnc.notch import FixedNotch
 from slosh.gnc.placement import (
     HYSTERESIS,
     design_placement,
@@ -23,6 +22,7 @@ from slosh.gnc.placement import (
     placement_table,
 )
 from slosh.gnc.prior import slosh_prior
+from slosh.gnc.sections import FixedNotch
 from slosh.gnc.stability import open_loop, rigid_margins, slosh_damping, slosh_dampings, tf_arrays
 from slosh.sim.loop import lift_off_frequency
 from slosh.vehicle.perturbation import disperse_params

@@ -7,8 +7,9 @@ The loop (pitch; yaw is the same with ``delta_y``, ``r``, ``psi``) runs at
    body rate (the simulation adds the gyro noise and bias to its input);
 2. structural-bending low-pass ``(bending_omega, bending_zeta)`` on the gyro
    output;
-3. the notch (adaptive, fixed or none; :mod:`slosh.gnc.notch`), inserted by the
-   simulation, on the bending-filtered rate;
+3. the notch (adaptive, fixed or none; :mod:`slosh.gnc.notch`,
+   :mod:`slosh.gnc.sections`), inserted by the simulation, on the
+   bending-filtered rate;
 4. PID: ``delta_cmd = Kp e + Ki dt sum(e) - Kd r_f`` with ``e = theta_cmd -
    theta_nav``; the integral term is kept in gimbal units and clamped to the
    gimbal limit (anti-windup), and so is ``delta_cmd``;
@@ -20,8 +21,8 @@ frequency, so the discrete filter has exactly the continuous gain and phase at
 coefficients, used by :func:`rate_filter_update` and by the linear models of
 :mod:`slosh.gnc.stability`.
 
-The pure one-sample updates follow :mod:`slosh.gnc.notch`: they take an ``ops``
-namespace (:data:`slosh.gnc.notch.NUMPY_OPS` or :data:`slosh.gnc.notch.CASADI_OPS`) so
+The pure one-sample updates follow :mod:`slosh.gnc.sections`: they take an ``ops``
+namespace (:data:`slosh.gnc.sections.NUMPY_OPS` or :data:`slosh.gnc.sections.CASADI_OPS`) so
 the same code runs on numpy floats or arrays and on ``casadi.SX``.
 
 :func:`design` places the poles of the rigid attitude loop (rigid pitch model
@@ -38,7 +39,7 @@ from functools import lru_cache
 import numpy as np
 
 from slosh.errors import InputError
-from slosh.gnc.notch import NUMPY_OPS, biquads
+from slosh.gnc.sections import NUMPY_OPS, biquads
 
 __all__ = [
     "LoopConfig",
@@ -254,7 +255,7 @@ def rate_filter_update(state, rate, config, ops=NUMPY_OPS):
         Gyro input: sampled body rate plus noise and bias, rad/s.
     config : LoopConfig
     ops : SimpleNamespace
-        :data:`slosh.gnc.notch.NUMPY_OPS` or :data:`slosh.gnc.notch.CASADI_OPS`.
+        :data:`slosh.gnc.sections.NUMPY_OPS` or :data:`slosh.gnc.sections.CASADI_OPS`.
 
     Returns
     -------

@@ -1,4 +1,4 @@
-"""Adaptive notch filter for slosh modes: the paper's (11)-(16), and the biquad sections.
+"""Adaptive notch filter for slosh modes: the paper's (11)-(16).
 
 The notch (11) with ``a = 1`` is
 
@@ -41,27 +41,28 @@ Additions to the paper, all documented in ``docs/notch.md``:
   (``benchmarks/notch_estimator.py``, ``docs/notch.md``).
 
 The one-sample update :func:`notch_update` is a pure function of (state, u, y_m,
-settings) written with a small operation namespace, so the same code runs on numpy
-values (:data:`NUMPY_OPS`, also element-wise on arrays) and on ``casadi.SX``
-(:data:`CASADI_OPS`); :func:`notch_function` wraps it into a ``casadi.Function``.
-:func:`biquads` is the one second-order-section cascade of the project: the rate
-filters of :mod:`slosh.gnc.autopilot`, the estimator's prefilter and the fixed
-notch (:func:`notch_section`) all run through it.
+settings) written with the small operation namespace of :mod:`slosh.gnc.sections`, so
+the same code runs on numpy values (:data:`~slosh.gnc.sections.NUMPY_OPS`, also
+element-wise on arrays) and on ``casadi.SX`` (:data:`~slosh.gnc.sections.CASADI_OPS`);
+:func:`notch_function` wraps it into a ``casadi.Function``. The notch (11) itself
+(:func:`~slosh.gnc.sections.tracking_notch`), the estimator's prefilter
+(:func:`~slosh.gnc.sections.biquads`) and the fixed notch
+(:class:`~slosh.gnc.sections.FixedNotch`) are second-order sections of
+:mod:`slosh.gnc.sections`.
 """
 
 import math
 import numbers
 from dataclasses import dataclass
-from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
 from scipy import signal
 
 from slosh.errors import InputError
+from slosh.gnc.sections import CASADI_OPS, NUMPY_OPS, RHO, _k_of, _number, biquads, tracking_notch
 
 __all__ = [
-    "RHO",
     "LAM",
     "PREFILTER_ORDER",
     "INPUT_LIMIT",
@@ -73,43 +74,9 @@ __all__ = [
     "notch_update",
     "notch_frequencies",
     "notch_function",
-    "notch_section",
-    "tracking_notch",
-    "notch_width",
-    "biquads",
-    "NUMPY_OPS",
-    "CASADI_OPS",
     "AdaptiveNotch",
     "NotchBank",
-    "FixedNotch",
 ]
-
-NUMPY_OPS = SimpleNamespace(
-    where=np.where,
-    fmin=np.fmin,
-    fmax=np.fmax,
-    cos=np.cos,
-    acos=np.arccos,
-    # |x| < inf is False for nan and +-inf; the same test works on SX below.
-    isfinite=lambda x: np.abs(x) < np.inf,
-    stack=lambda items: np.array(items, dtype=float),
-)
-"""Operations for numpy floats or arrays (element-wise over a batch of filters)."""
-
-CASADI_OPS = SimpleNamespace(
-    where=ca.if_else,
-    fmin=ca.fmin,
-    fmax=ca.fmax,
-    cos=ca.cos,
-    acos=ca.acos,
-    # SX simplifies x - x to 0 and x == x to 1, so test against inf instead.
-    isfinite=lambda x: ca.fabs(x) < ca.inf,
-    stack=lambda items: ca.vertcat(*items),
-)
-"""Operations for ``casadi.SX``/``MX``: ``if_else`` drops the unselected branch's NaN."""
-
-RHO = 0.98
-"""Default width parameter of every notch (11): a -3 dB width of 0.32 Hz at 100 Hz."""
 
 LAM = 0.995
 """Default forgetting factor of the estimator at 100 Hz: about ``dt / (1 - lam)`` = 2 s of memory."""
@@ -121,95 +88,6 @@ INPUT_LIMIT = 10.0
 """``u`` and ``y_m`` are clipped to this magnitude, rad/s: far above any pitch rate the loop flies."""
 
 _TINY = 1e-300  # guards -N/D when D == 0; the update discards that value anyway
-
-
-def biquads(sections, v, z):
-    """Run ``v`` through second-order sections in transposed direct form II.
-
-    Parameters
-    ----------
-    sections : sequence of (b0, b1, b2, a1, a2)
-        Coefficients of each section, ``a0 = 1``, in series.
-    v : float or array or casadi.SX
-        Input sample (arrays: element-wise over a batch).
-    z : sequence, length ``2 * len(sections)``
-        Section states ``(z1, z2)`` in order.
-
-    Returns
-    -------
-    out : same kind as ``v``
-        Output sample.
-    new : list, length ``2 * len(sections)``
-        New section states.
-    """
-    new = []
-    for i, (b0, b1, b2, a1, a2) in enumerate(sections):
-        za, zb = z[2 * i], z[2 * i + 1]
-        out = b0 * v + za
-        new += [b1 * v - a1 * out + zb, b2 * v - a2 * out]
-        v = out
-    return v, new
-
-
-def notch_width(rho, dt):
-    """-3 dB width of the notch (11), Hz: ``tan(pi B dt) = (1 - rho) / (1 + rho)``.
-
-    Parameters
-    ----------
-    rho : float
-        Width parameter in (0, 1).
-    dt : float
-        Sample time, s.
-
-    Returns
-    -------
-    float
-    """
-    return math.atan((1 - rho) / (1 + rho)) / (math.pi * dt)
-
-
-def tracking_notch(state, u, k0, rho):
-    """One sample of the notch (11) in the paper's form (12)-(13), with this sample's coefficients.
-
-    The state is the internal signal ``x = u / D(z)`` of the last two samples,
-    so coefficients that change from sample to sample (a notch that follows an
-    estimate) act on a settled state.
-
-    Parameters
-    ----------
-    state : sequence, length 2
-        ``(x(n-1), x(n-2))``.
-    u : float or array or casadi.SX
-        Input sample.
-    k0, rho : same kind as ``u``, or float
-        ``-cos(omega_n T_s)`` and the width parameter in (0, 1).
-
-    Returns
-    -------
-    new_state : list, length 2
-    y : same kind as ``u``
-    """
-    x1, x2 = state[0], state[1]
-    x = u - k0 * (1 + rho) * x1 - rho * x2  # (12)
-    return [x, x1], x + 2 * k0 * x1 + x2  # (13)
-
-
-def notch_section(k0, rho):
-    """The notch (11) as one section ``(b0, b1, b2, a1, a2)`` for :func:`biquads`.
-
-    Parameters
-    ----------
-    k0 : float
-        ``-cos(omega_n T_s)``.
-    rho : float
-        Width parameter in (0, 1).
-
-    Returns
-    -------
-    tuple of float, length 5
-    """
-    return (1.0, 2 * k0, 1.0, k0 * (1 + rho), rho)
-
 
 @dataclass(frozen=True)
 class NotchSettings:
@@ -246,11 +124,6 @@ class NotchSettings:
     sos: tuple
 
 
-def _number(source, field, value, rule, ok):
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) or not ok(value):
-        raise InputError(source, field, value, rule)
-    return float(value)
-
 
 def _integer(source, field, value, low):
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
@@ -266,7 +139,7 @@ def notch_settings(dt, rho=RHO, lam=LAM, f_min=0.1, f_max=3.0, decimate=2, sourc
     dt : float
         Sample time, s.
     rho : float
-        Notch width parameter in (0, 1) (:data:`RHO`).
+        Notch width parameter in (0, 1) (:data:`~slosh.gnc.sections.RHO`).
     lam : float
         Forgetting factor in (0, 1] at the full rate (:data:`LAM`).
     f_min, f_max : float
@@ -346,9 +219,6 @@ def state_names(settings):
 _BASE = 8  # entries of the state common to both forms
 
 
-def _k_of(f, t):
-    return -math.cos(2 * math.pi * f * t)
-
 
 def initial_state(settings, f_init):
     """State vector at rest with the estimate at ``f_init`` Hz.
@@ -406,7 +276,7 @@ def notch_update(state, u, y_m, settings, ops=NUMPY_OPS):
     settings : NotchSettings
         Constant settings.
     ops : SimpleNamespace
-        :data:`NUMPY_OPS` or :data:`CASADI_OPS`.
+        :data:`~slosh.gnc.sections.NUMPY_OPS` or :data:`~slosh.gnc.sections.CASADI_OPS`.
 
     Returns
     -------
@@ -582,70 +452,6 @@ class AdaptiveNotch:
     def last_rejected(self):
         """Whether the latest sample was rejected."""
         return bool(self._get("last_rejected"))
-
-
-class FixedNotch:
-    """Notch (11) at a fixed frequency, e.g. the lift-off slosh frequency.
-
-    Parameters
-    ----------
-    dt : float
-        Sample time, s.
-    f : float
-        Notch frequency, Hz, in (0, 1 / (2 dt)).
-    rho : float
-        Width parameter in (0, 1), as for :class:`AdaptiveNotch`.
-
-    Raises
-    ------
-    slosh.errors.InputError
-        On a frequency at or above Nyquist or a bad width.
-    """
-
-    def __init__(self, dt, f, rho=RHO):
-        dt = _number("FixedNotch", "dt", dt, "must be > 0 s", lambda v: v > 0)
-        self.frequency = _number("FixedNotch", "notch.fixed", f, f"must be in (0, {0.5 / dt:g}) Hz (Nyquist)",
-                                 lambda v: 0 < v < 0.5 / dt)
-        self.rho = _number("FixedNotch", "notch.rho", rho, "must be in (0, 1)", lambda v: 0 < v < 1)
-        self.dt = dt
-        self.k0 = _k_of(self.frequency, dt)
-        self._z = [0.0, 0.0]
-        self._y = 0.0
-        self.rejected = 0
-        self.last_rejected = False
-
-    def coefficients(self):
-        """Numerator and denominator of (11) in powers of ``z^-1``.
-
-        Returns
-        -------
-        b, a : list of float, length 3
-        """
-        b0, b1, b2, a1, a2 = notch_section(self.k0, self.rho)
-        return [b0, b1, b2], [1.0, a1, a2]
-
-    def step(self, u, y_m=None):
-        """Filter one sample; ``y_m`` is accepted and ignored, for interchangeability.
-
-        A non-finite sample is rejected: the state is held and the last good
-        output returned.
-
-        Parameters
-        ----------
-        u : float
-        y_m : float, optional
-
-        Returns
-        -------
-        float
-        """
-        y, z = biquads((notch_section(self.k0, self.rho),), u, self._z)
-        self.last_rejected = not math.isfinite(y)
-        if self.last_rejected:
-            self.rejected += 1
-        else:
-            self._z, self._y = z, y
-        return self._y
 
 
 class NotchBank:

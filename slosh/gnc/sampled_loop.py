@@ -21,7 +21,7 @@ from scipy.optimize import brentq
 from threadpoolctl import ThreadpoolController
 
 from slosh.gnc.autopilot import second_order_lowpass
-from slosh.gnc.notch import RHO
+from slosh.gnc.sections import RHO
 
 __all__ = ["plant_matrices", "loop_matrices", "closed_loop_matrix", "frequency_response", "margins", "OMEGA_POINTS"]
 

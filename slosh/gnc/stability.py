@@ -8,7 +8,7 @@ The linear loop is the one :mod:`slosh.gnc.autopilot` implements (``docs/autopil
   together by zero-order hold (``control.sample_system(..., method='zoh')``);
 * on ``q``: the discrete gyro and bending low-passes
   (:func:`slosh.gnc.autopilot.second_order_lowpass`), then zero or more notches (11)
-  (:meth:`slosh.gnc.notch.FixedNotch.coefficients`), then ``Kd``;
+  (:meth:`slosh.gnc.sections.FixedNotch.coefficients`), then ``Kd``;
 * on ``theta``: ``Kp + Ki dt z / (z - 1)`` (the integral includes the current sample);
 * ``delay_steps`` samples of computation delay.
 
@@ -28,7 +28,7 @@ from slosh.errors import InputError, bounded_integer
 from slosh.gnc import sampled_loop
 from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.linear import linearize
-from slosh.gnc.notch import RHO, FixedNotch
+from slosh.gnc.sections import RHO, FixedNotch
 
 __all__ = ["plant_zoh", "open_loop", "tf_arrays", "notch_groups", "Margins", "rigid_margins", "SloshDamping",
            "slosh_damping", "slosh_dampings", "LINE_SCALES", "LineRatio", "line_ratio", "BENDING_BAND",

@@ -46,6 +46,7 @@ from slosh.gnc.autopilot import (
 from slosh.gnc.bending_filter import design_bending_filter
 from slosh.gnc.placement import design_placement
 from slosh.gnc.prior import slosh_prior
+from slosh.gnc.sections import CASADI_OPS, NUMPY_OPS, biquads, notch_section, tracking_notch
 from slosh.gnc.stability import line_ratio, rigid_margins
 from slosh.plant import Plant
 from slosh.rk4 import rk4_step
@@ -79,7 +80,7 @@ def numpy_ops(plant):
     types.SimpleNamespace
         The notch's NumPy operations, ``rhs`` (``plant.rhs``), ``concat``, ``sin`` and ``sqrt``.
     """
-    return SimpleNamespace(**vars(notch_mod.NUMPY_OPS), rhs=plant.rhs, concat=np.concatenate,
+    return SimpleNamespace(**vars(NUMPY_OPS), rhs=plant.rhs, concat=np.concatenate,
                            sin=np.sin, sqrt=np.sqrt)
 
 
@@ -96,7 +97,7 @@ def casadi_ops(plant):
         The notch's CasADi operations, ``rhs`` (``plant.casadi_rhs``), ``concat``,
         ``sin`` and ``sqrt``.
     """
-    return SimpleNamespace(**vars(notch_mod.CASADI_OPS), rhs=plant.casadi_rhs,
+    return SimpleNamespace(**vars(CASADI_OPS), rhs=plant.casadi_rhs,
                            concat=lambda parts: ca.vertcat(*parts), sin=ca.sin, sqrt=ca.sqrt)
 
 
@@ -273,10 +274,10 @@ def _notch(loop, state, u, y_m, f_prior, shape, ops):
         # state when the placement switches it on (near 0 Hz its state would integrate u)
         on = offset > 0
         k0 = -ops.cos(2 * np.pi * loop.dt * f_prior * ops.where(on, offset, 1.0))
-        new, y = notch_mod.tracking_notch(state, u, k0, rho)
+        new, y = tracking_notch(state, u, k0, rho)
         return ops.stack(new), ops.where(on, y, u), k0, f_prior, ops.where(on, offset * f_prior, 0 * f_prior)
     if loop.case == "fixed":
-        y, new = notch_mod.biquads((notch_mod.notch_section(loop.fixed_k0, loop.rho),), u, [state[0], state[1]])
+        y, new = biquads((notch_section(loop.fixed_k0, loop.rho),), u, [state[0], state[1]])
         f = np.arccos(-loop.fixed_k0) / (2 * np.pi * loop.dt) + 0 * u
         return ops.stack(new), y, loop.fixed_k0 + 0 * u, f, f
     return state, u, 0 * u, 0 * u, 0 * u
@@ -378,7 +379,7 @@ def step(loop, state, inputs, ops):
     bend_f = []
     if loop.bending:  # the bending notch on the pitch command: the sensed rate and attitude both pass it
         b = i["bend_f"]
-        d_p, bend_f = notch_mod.biquads([(b[0], b[1], b[2], b[3], b[4])], d_p, [s["bend_f"][0], s["bend_f"][1]])
+        d_p, bend_f = biquads([(b[0], b[1], b[2], b[3], b[4])], d_p, [s["bend_f"][0], s["bend_f"][1]])
     cmd = s["cmd"]  # computed last step: one sample of delay
 
     xa = ops.concat([x, s["act"]])

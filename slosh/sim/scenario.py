@@ -6,8 +6,8 @@ path: a relative one is looked up in the scenario file's folder) and may overrid
 ``[simulation]`` sets the step (the vehicle's gyro sample period, which it
 must equal if given), the end time (inside the vehicle's span), the noise
 seed and the bending modes the plant flies (``bending``, 0: rigid, the default); ``[autopilot]``
-the loop of :mod:`slosh.gnc.autopilot`; ``[notch]`` the adaptive and fixed notches
-of :mod:`slosh.gnc.notch`.  Errors read ``file: field = value: rule``.
+the loop of :mod:`slosh.gnc.autopilot`; ``[notch]`` the adaptive notch
+of :mod:`slosh.gnc.notch` and the fixed one of :mod:`slosh.gnc.sections`.  Errors read ``file: field = value: rule``.
 """
 
 import dataclasses
@@ -61,7 +61,7 @@ class NotchOptions:
     ----------
     rho : float
         Notch width parameter (every notch; the placed cases' where no placement
-        is designed); ``None`` gives the notch's default :data:`slosh.gnc.notch.RHO`.
+        is designed); ``None`` gives the notch's default :data:`slosh.gnc.sections.RHO`.
     lam : float
         Forgetting factor of the ``paper`` estimator; ``None`` gives
         :data:`slosh.gnc.notch.LAM`.
@@ -83,8 +83,9 @@ class NotchOptions:
     fixed: float | None = None
 
     def __post_init__(self):
-        # the defaults live with the notch; imported here, not at the command line's start-up
-        from slosh.gnc.notch import LAM, RHO
+        # the defaults live with the notch and its sections; imported here, not at the command line's start-up
+        from slosh.gnc.notch import LAM
+        from slosh.gnc.sections import RHO
 
         object.__setattr__(self, "rho", RHO if self.rho is None else self.rho)
         object.__setattr__(self, "lam", LAM if self.lam is None else self.lam)
