@@ -6,7 +6,8 @@ message is one line: ``FILE: FIELD = VALUE: RULE``. For an argument of a
 Python call, FILE is the function's name.
 
 The checkers here serve the Python front door: :func:`bounded_integer`,
-:func:`real_number` and :func:`real_times` check one argument each;
+:func:`real_number`, :func:`checked_number` and :func:`real_times` check one
+argument each;
 :func:`front_door` turns a call that does not fit a function's signature (an
 unknown keyword, a missing or an extra argument) into an :class:`InputError`.
 """
@@ -19,7 +20,7 @@ import operator
 
 import numpy as np
 
-__all__ = ["InputError", "MISSING", "bounded_integer", "real_number", "real_times", "front_door"]
+__all__ = ["InputError", "MISSING", "bounded_integer", "real_number", "checked_number", "real_times", "front_door"]
 
 MISSING = object()
 """The value of a required field that is absent (shown as ``<missing>``)."""
@@ -123,6 +124,36 @@ def real_number(source, field, value, **bounds):
         if not test(number, limit):
             raise InputError(source, field, value, f"must be {symbol} {limit:g}")
     return number
+
+
+def checked_number(source, field, value, rule, ok):
+    """``value`` as a float if it is a finite real number that ``ok`` accepts, else :class:`InputError` with ``rule``.
+
+    For a rule that :func:`real_number`'s bounds do not spell, such as an open
+    interval stated as one (``"must be in (0, 1)"``).
+
+    Parameters
+    ----------
+    source, field : str
+        Names for the message, as for :func:`bounded_integer`.
+    value : object
+    rule : str
+        The message's rule.
+    ok : callable
+        ``ok(value) -> bool``.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> checked_number("f", "rho", 0.5, "must be in (0, 1)", lambda v: 0 < v < 1)
+    0.5
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) or not ok(value):
+        raise InputError(source, field, value, rule)
+    return float(value)
 
 
 def real_times(source, field, value, low=None, high=None):

@@ -59,8 +59,8 @@ import casadi as ca
 import numpy as np
 from scipy import signal
 
-from slosh.errors import InputError
-from slosh.gnc.sections import CASADI_OPS, NUMPY_OPS, RHO, _k_of, _number, biquads, tracking_notch
+from slosh.errors import InputError, checked_number
+from slosh.gnc.sections import CASADI_OPS, NUMPY_OPS, RHO, biquads, notch_k0, tracking_notch
 
 __all__ = [
     "LAM",
@@ -160,7 +160,7 @@ def notch_settings(dt, rho=RHO, lam=LAM, f_min=0.1, f_max=3.0, decimate=2, sourc
     slosh.errors.InputError
         One line, ``source: notch.FIELD = VALUE: RULE``.
     """
-    num = lambda field, value, rule, ok: _number(source, f"notch.{field}", value, rule, ok)  # noqa: E731
+    num = lambda field, value, rule, ok: checked_number(source, f"notch.{field}", value, rule, ok)  # noqa: E731
     dt = num("dt", dt, "must be > 0 s", lambda v: v > 0)
     rho = num("rho", rho, "must be in (0, 1)", lambda v: 0 < v < 1)
     lam = num("lam", lam, "must be in (0, 1]", lambda v: 0 < v <= 1)
@@ -243,9 +243,9 @@ def initial_state(settings, f_init):
         raise InputError("initial_state", "notch.f_init", f_init,
                          f"must be inside the band [{s.f_min:g}, {s.f_max:g}] Hz")
     state = dict.fromkeys(state_names(s), 0.0)
-    state["k0"] = _k_of(f_init, s.dt)
+    state["k0"] = notch_k0(f_init, s.dt)
     if s.decimate > 1:
-        state["kd"] = _k_of(f_init, s.dt * s.decimate)
+        state["kd"] = notch_k0(f_init, s.dt * s.decimate)
     return np.array(list(state.values()))
 
 

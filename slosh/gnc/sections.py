@@ -18,19 +18,18 @@ and on ``casadi.SX`` (:data:`CASADI_OPS`).
 """
 
 import math
-import numbers
 from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
 
-from slosh.errors import InputError
+from slosh.errors import checked_number
 
 __all__ = [
     "RHO",
     "notch_section",
+    "notch_k0",
     "tracking_notch",
-    "notch_width",
     "biquads",
     "NUMPY_OPS",
     "CASADI_OPS",
@@ -93,23 +92,6 @@ def biquads(sections, v, z):
     return v, new
 
 
-def notch_width(rho, dt):
-    """-3 dB width of the notch (11), Hz: ``tan(pi B dt) = (1 - rho) / (1 + rho)``.
-
-    Parameters
-    ----------
-    rho : float
-        Width parameter in (0, 1).
-    dt : float
-        Sample time, s.
-
-    Returns
-    -------
-    float
-    """
-    return math.atan((1 - rho) / (1 + rho)) / (math.pi * dt)
-
-
 def tracking_notch(state, u, k0, rho):
     """One sample of the notch (11) in the paper's form (12)-(13), with this sample's coefficients.
 
@@ -153,14 +135,21 @@ def notch_section(k0, rho):
     return (1.0, 2 * k0, 1.0, k0 * (1 + rho), rho)
 
 
-def _number(source, field, value, rule, ok):
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) or not ok(value):
-        raise InputError(source, field, value, rule)
-    return float(value)
+def notch_k0(f, dt):
+    """The coefficient ``K0 = -cos(2 pi f dt)`` of the notch (11) whose zeros sit at ``f``.
 
+    Parameters
+    ----------
+    f : float
+        Notch frequency, Hz.
+    dt : float
+        Sample time, s.
 
-def _k_of(f, t):
-    return -math.cos(2 * math.pi * f * t)
+    Returns
+    -------
+    float
+    """
+    return -math.cos(2 * math.pi * f * dt)
 
 
 class FixedNotch:
@@ -182,12 +171,12 @@ class FixedNotch:
     """
 
     def __init__(self, dt, f, rho=RHO):
-        dt = _number("FixedNotch", "dt", dt, "must be > 0 s", lambda v: v > 0)
-        self.frequency = _number("FixedNotch", "notch.fixed", f, f"must be in (0, {0.5 / dt:g}) Hz (Nyquist)",
+        dt = checked_number("FixedNotch", "dt", dt, "must be > 0 s", lambda v: v > 0)
+        self.frequency = checked_number("FixedNotch", "notch.fixed", f, f"must be in (0, {0.5 / dt:g}) Hz (Nyquist)",
                                  lambda v: 0 < v < 0.5 / dt)
-        self.rho = _number("FixedNotch", "notch.rho", rho, "must be in (0, 1)", lambda v: 0 < v < 1)
+        self.rho = checked_number("FixedNotch", "notch.rho", rho, "must be in (0, 1)", lambda v: 0 < v < 1)
         self.dt = dt
-        self.k0 = _k_of(self.frequency, dt)
+        self.k0 = notch_k0(self.frequency, dt)
         self._z = [0.0, 0.0]
         self._y = 0.0
         self.rejected = 0
