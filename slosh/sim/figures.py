@@ -17,9 +17,11 @@
   gyro's reading with PID alone (the slosh unfiltered), with the true slosh and
   bending frequencies drawn over it;
 - bending_bode.png (with bending): the pitch loop at maximum dynamic pressure
-  with the flexible plant and the flight's bending filter (python-control),
+  with the flexible plant and the bending notch where the pid case flew it (python-control),
   each bending frequency and its gain margin marked.
 """
+
+import dataclasses
 
 import control
 import numpy as np
@@ -281,9 +283,18 @@ def write_all(sim, analysis, out):
         flown = flown_schedule(sim.schedule, sim.scenario.truth)
         _bending_spectrogram(_gyro_spectrogram(flown, sim.flights["pid"]), analysis["bending"]["pid"],
                              sim.flights["pid"], label, out / "bending_spectrogram.png")
-        loop = sim.flights["rigid"].loop
-        _bending_bode(_max_q_loop(sim.schedule, flown, sim.gains, sim.config, loop.bending, loop.bending_filter),
+        pid = sim.flights["pid"]
+        _bending_bode(_max_q_loop(sim.schedule, flown, sim.gains, sim.config, pid.loop.bending, _as_flown(pid)),
                       label, out / "bending_bode.png")
+
+
+def _as_flown(flight):
+    """The flight's bending filter with the notch where it flew (a tracking notch moves off its schedule)."""
+    flt = flight.loop.bending_filter
+    if flt is None:
+        return None
+    return dataclasses.replace(flt, t=flight.t, frequency=flight.bending_notch, rho=flt.at(flight.t)[1],
+                               tracking=False)
 
 
 def _bending(sim, path):
