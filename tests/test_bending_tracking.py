@@ -179,3 +179,40 @@ def test_compiled_and_numpy_paths_fly_the_tracked_notch_alike():
     np.testing.assert_allclose(track.notch(fi.t.size)[0], 1.1 * loop.bending_filter.at(fi.t)[0], rtol=1e-15)
     plain, _ = cl.fly_chunks(cl.compiled_flight(loop, loop.plant), x0[None], fi.inputs.T[None])
     assert np.max(np.abs(plain[0].T - np_states) / scale) > 1e-6
+
+
+def test_a_softer_structure_is_followed_to_its_pole_not_to_the_line_the_offset_notch_made():
+    """The structure 0.9 times its model: with the notch 10 % above the mode the loop pulls the mode's line
+    about 2 % below its pole, and once the notch sits on that line the mode no longer shows. The tracking
+    moves the notch to the pole whose line rings there (``BendingFilter.lines``): within 1 % of the flown
+    plant's pole after the move; without the lines (the case without the correction) the same flight leaves
+    it 1.5-3 % below, where the frozen-time analysis gives less of the design's 6 dB gain margin."""
+    from slosh.sim import closed_loop as cl
+    from slosh.sim import inputs as inputs_mod
+    from slosh.sim import loop as loop_mod
+
+    schedule = shared_schedule("default")
+    scenario = loads_scenario('vehicle = "default"\n[simulation]\nbending = 1\n[truth]\nbending_frequency = 0.9\n',
+                              "s.toml", "s")
+    config = LoopConfig.from_mapping(scenario.autopilot | {"dt": scenario.dt}, scenario.source)
+    gains = design(schedule, config, times=np.arange(0.0, 61.0, 5.0))
+    tracked = loop_mod.scenario_bending_filter(schedule, scenario, config, gains)
+    assert tracked.tracking and tracked.lines is not None
+    flown = flown_schedule(schedule, scenario.truth)
+    t_check = np.array([52.0, 56.0, 60.0])
+    true_hz = np.atleast_2d(linearize(flown, t_check, bending=1).bending_frequency)[:, 0]
+    error, margin = {}, {}
+    for kind, flt in (("lines", tracked), ("none", dataclasses.replace(tracked, lines=None))):
+        loop = loop_mod.make_loop("pid", schedule, scenario, config, gains, bending_filter=flt)
+        fi = inputs_mod.case_inputs(inputs_mod.flight_inputs(schedule, scenario, loop, gains, 60.5), loop)
+        track = cl.bending_tracking([loop], fi.t)
+        cl.fly_chunks(cl.compiled_flight(loop, loop.plant), inputs_mod.initial_state(loop, schedule, scenario)[None],
+                      fi.inputs.T[None], tracking=track)
+        notch = np.interp(t_check, fi.t, track.notch(fi.t.size)[0])
+        error[kind] = notch / true_hz - 1
+        imu = BendingFilter(t=t_check, frequency=notch, rho=flt.at(t_check)[1], lowpass=flt.lowpass, dt=DT)
+        margin[kind] = bending_margins(flown, gains, 1, config, t_check, rate=None if flt.lowpass else
+                                       np.zeros((t_check.size, 0, 5)), imu=imu.sections(t_check)).margin_db[:, 0]
+    assert np.all(np.abs(error["lines"]) <= 0.01), error
+    assert np.all((error["none"] < -0.015) & (error["none"] > -0.03))
+    assert np.all(margin["lines"] >= 6.0) and np.all(margin["none"] < 6.0)

@@ -42,6 +42,14 @@ notched mode stays visible. A mode of 2-8 Hz needs shorter blocks and window
 than the slosh (:data:`TRACK_BLOCK_S`, :data:`TRACK_WINDOW_S`), and the loop
 moves a gain-stabilized mode little, so the deadband is narrower
 (:data:`TRACK_DEADBAND`). With no line in view the scale holds.
+
+A notch off the mode pulls the mode's closed-loop line off its pole (2 % below
+it with the notch 10 % above, on the default vehicle), and once the notch sits
+on the line the mode no longer shows to correct it. So where the tracking moves
+the notch it moves it to the pole that rings at the line it saw:
+:func:`bending_lines` tracks the closed-loop line of the model with its bending
+frequency scaled, with the notch where it was, and :meth:`BendingLines.pole`
+inverts it.
 """
 
 import dataclasses
@@ -53,10 +61,11 @@ from slosh.errors import InputError
 from slosh.gnc import sampled_loop
 from slosh.gnc.estimator import ScaleEstimator
 from slosh.gnc.linear import linearize
-from slosh.gnc.stability import BENDING_BAND, notch_groups, rigid_margins, tf_arrays
+from slosh.gnc.stability import BENDING_BAND, flexible_margins, notch_groups, rigid_margins, tf_arrays
 
 __all__ = ["WIDTHS", "TARGET_GM_DB", "TARGET_PM_DEG", "TARGET_DAMPING", "TRACK_BLOCK_S", "TRACK_WINDOW_S",
-           "TRACK_DEADBAND", "TRACK_ACQUIRE_RATIO", "TRACK_SPAN", "notch_sections", "BendingFilter", "design_bending_filter"]
+           "TRACK_DEADBAND", "TRACK_ACQUIRE_RATIO", "TRACK_SPAN", "LINE_SCALES", "notch_sections", "BendingLines",
+           "bending_lines", "BendingFilter", "design_bending_filter"]
 
 WIDTHS = (0.7, 0.75, 0.8, 0.85, 0.9)
 """Candidate width parameters ``rho`` of the bending notch. The notch's own poles have the radius
@@ -95,6 +104,10 @@ TRACK_SPAN = 0.25
 """A tracking filter searches for the mode within this fraction of the designed frequency: a first bending
 frequency predicted by a beam model is rarely more than 10-20 % off its test value, and below 0.75 of it lie
 the second and third harmonics of a large slosh motion (2 x 1.1 Hz beside a 3.1 Hz mode)."""
+
+LINE_SCALES = tuple(round(0.75 + 0.05 * i, 2) for i in range(11))
+"""Scales of the model's bending frequency at which :func:`bending_lines` tracks the closed-loop line: the
+tracking's span, every 5 %."""
 
 _GRID = 61  # points over the band in the design's score: the notched mode's peak is broad (notch damping)
 
@@ -143,6 +156,9 @@ class BendingFilter:
     tracking : bool
         The notch follows the flown mode: :meth:`tracker` learns a scale on
         :attr:`frequency` in flight. False: the schedule is flown as designed.
+    lines : BendingLines or None
+        With ``tracking``, where the loop puts the mode's line when the
+        structure is off the model (:func:`bending_lines`).
     """
 
     t: np.ndarray
@@ -152,6 +168,7 @@ class BendingFilter:
     dt: float
     rigid: object = None
     tracking: bool = False
+    lines: object = None
 
     def at(self, t):
         """Notch frequency and width at times ``t``, linear between the points, held outside.
@@ -238,7 +255,85 @@ class BendingFilter:
         """
         k = int(np.argmin(np.abs(self.t - t)))
         return dataclasses.replace(self, frequency=np.full(self.t.shape, self.frequency[k]),
-                                   rho=np.full(self.t.shape, self.rho[k]), rigid=None, tracking=False)
+                                   rho=np.full(self.t.shape, self.rho[k]), rigid=None, tracking=False,
+                                   lines=None)
+
+
+@dataclass(frozen=True)
+class BendingLines:
+    """Where the loop puts the first mode's line, for the structure's frequency scaled.
+
+    Attributes
+    ----------
+    t : ndarray, shape ``(G,)``
+        Times, s.
+    pole : ndarray, shape ``(S, G)``
+        The flexible pitch model's first bending pole with the beam's frequency
+        scaled by each of :data:`LINE_SCALES`, over the designed notch frequency.
+    line : ndarray, shape ``(S, G)``
+        Its closed-loop line (``BendingMargins.line``) with the notch on the
+        designed frequency, over the same.
+    """
+
+    t: np.ndarray
+    pole: np.ndarray
+    line: np.ndarray
+
+    def pole_of(self, t, line):
+        """The pole, over the notch's frequency, whose line the loop puts at ``line`` times it at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+            s (linear between the times, held outside).
+        line : ndarray, shape ``(B,)``
+            Where lines were seen, over the notch's frequency.
+
+        Returns
+        -------
+        ndarray, shape ``(B,)``
+            Held at the ends of the scales' range.
+        """
+        at = lambda a: np.array([np.interp(t, self.t, row) for row in a])  # noqa: E731
+        return np.interp(np.asarray(line, float), at(self.line), at(self.pole))
+
+
+def bending_lines(schedule, gains, config, flt, placement, prior, times, scales=LINE_SCALES):
+    """Track the closed-loop line of the first bending mode with the structure's frequency scaled.
+
+    At each scale the plant is the model with ``bending_frequency`` scaled
+    (:meth:`slosh.vehicle.schedule.Schedule.perturbed`), the bending notch is
+    ``flt`` on its designed frequency and the slosh notch as the placement
+    flies it on the prior.
+
+    Parameters
+    ----------
+    schedule : slosh.vehicle.schedule.Schedule
+        The design model, with bending data.
+    gains : slosh.gnc.design.GainSchedule
+    config : slosh.gnc.autopilot.LoopConfig
+    flt : BendingFilter
+    placement : slosh.gnc.placement.Placement
+    prior : slosh.gnc.prior.SloshPrior
+    times : ndarray, shape ``(G,)``
+    scales : sequence of float
+        Increasing.
+
+    Returns
+    -------
+    BendingLines
+    """
+    times = np.asarray(times, float)
+    notches, rho = _placed_notches(placement, prior, times)
+    designed = flt.at(times)[0]
+    pole, line = [], []
+    for s in scales:
+        lin = linearize(schedule.perturbed({"bending_frequency": float(s)}), times, bending=1)
+        m = flexible_margins(lin, schedule.vehicle.actuator, gains, config, notches, rho,
+                             rate=None if flt.lowpass else np.zeros((times.size, 0, 5)), imu=flt.sections(times))
+        pole.append(m.frequency[:, 0] / designed)
+        line.append(m.line[:, 0] / designed)
+    return BendingLines(t=times, pole=np.array(pole), line=np.array(line))
 
 
 def _placed_notches(placement, prior, t):

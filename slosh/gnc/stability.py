@@ -572,6 +572,9 @@ class BendingMargins:
         The same for the slosh poles (``linearize(..., bending=k).slosh_frequency``).
     stable : ndarray of bool, shape ``(N,)``
         Every closed-loop pole inside the unit circle.
+    line : ndarray, shape ``(N, k)``
+        Natural frequency of the closed-loop pole whose damping ``damping``
+        reports: where the mode's line rings in the loop, Hz.
     """
 
     t: np.ndarray
@@ -583,6 +586,7 @@ class BendingMargins:
     damping: np.ndarray
     slosh_damping: np.ndarray
     stable: np.ndarray
+    line: np.ndarray
 
     @property
     def margin_db(self):
@@ -728,7 +732,7 @@ def flexible_margins(lin, actuator, gains, config=LoopConfig(), notch=None, rho=
     widths = np.broadcast_to(np.asarray(rho, float), times.shape)
     n = times.size
     gain, w_peak, pm, phase = (np.empty(f_b.shape) for _ in range(4))
-    damping, stable = np.empty(f_ol.shape), np.empty(n, bool)
+    damping, line, stable = np.empty(f_ol.shape), np.empty(f_ol.shape), np.empty(n, bool)
     g = gains.at(times)
     for ks_tf, num, den in tf_arrays(lin.pitch_tf):
         plant = sampled_loop.plant_matrices(num, den, actuator, dt)
@@ -740,9 +744,10 @@ def flexible_margins(lin, actuator, gains, config=LoopConfig(), notch=None, rho=
             tracked, closed = _track(loop, np.exp(lam[ks] * dt))
             stable[ks] = np.all(np.abs(closed) < 1, axis=1)
             for j, (k, s, z) in enumerate(zip(ks, np.log(tracked) / dt, closed)):
-                damping[k] = _worst_near(s, z, f_ol[k], dt)[0]
+                damping[k], line[k] = _worst_near(s, z, f_ol[k], dt)
                 for m, (gdb, wp, p, ph) in enumerate(_band_margins(loop, dt, f_b[k], j)):
                     gain[k, m], w_peak[k, m], pm[k, m], phase[k, m] = gdb, wp, p, ph
     modes = f_s.shape[1]
     return BendingMargins(t=times, frequency=f_b, gain_db=gain, w_peak=w_peak, phase_deg=phase, pm_deg=pm,
-                          damping=damping[:, modes:], slosh_damping=damping[:, :modes], stable=stable)
+                          damping=damping[:, modes:], slosh_damping=damping[:, :modes], stable=stable,
+                          line=line[:, modes:])

@@ -249,6 +249,10 @@ class BendingTracking:
     reads the reference error ``r`` flown so far, whose sensed rate holds the
     bending line (the bending notch acts on the command, after it), and the
     chunk's ``bend_f`` inputs become the filter's sections at the scale found.
+    Where the scale moves, it moves to the pole whose closed-loop line rings
+    where the line was seen (:attr:`slosh.gnc.bending_filter.BendingFilter.lines`, with the notch
+    offset from the mode as it was: the table's notch on the model, the line
+    seen relative to the old scale).
 
     Attributes
     ----------
@@ -260,6 +264,9 @@ class BendingTracking:
         Step times, s.
     scales : list of ndarray
         The scale of each chunk flown so far, ``(B,)`` each.
+
+    After a move the scale holds for a whole estimator window, since until
+    then the window holds the line that the notch where it was let ring.
     """
 
     estimator: object
@@ -267,6 +274,9 @@ class BendingTracking:
     rows: np.ndarray
     t: np.ndarray
     scales: list = dataclasses.field(default_factory=list)
+
+    def __post_init__(self):
+        self.moved_at = np.full(self.estimator.width, -np.inf)  # the step each flight's notch last moved at
 
     def apply(self, k, outputs, arg):
         """Set the ``bend_f`` rows of the chunk from step ``k`` from the outputs of the steps before.
@@ -281,11 +291,19 @@ class BendingTracking:
             The chunk's inputs, written in place (steps ``k .. k + M - 1``; past
             the flight's end the last step's sections).
         """
-        if k == 0:
-            scale = self.estimator.scale
-        else:
-            span = min(k, self.estimator.window * self.estimator.block + CHUNK)
-            scale = self.estimator.update(k, outputs[:, k - span:k, Loop.OUTPUTS.index("r")])
+        before = np.array(self.estimator.scale, float)
+        window = self.estimator.window * self.estimator.block
+        if k > 0:
+            self.estimator.update(k, outputs[:, k - min(k, window + CHUNK):k, Loop.OUTPUTS.index("r")])
+        scale = self.estimator.scale
+        # until a whole window has been flown with the moved notch, the window still holds the line the old
+        # notch let ring: it says nothing of where the mode is now
+        scale[k - self.moved_at < window] = before[k - self.moved_at < window]
+        moved = scale != before
+        if moved.any() and self.bending_filter.lines is not None:
+            # the line was seen with the notch at the old scale: the notch goes to the pole that rings there
+            scale[moved] = before[moved] * self.bending_filter.lines.pole_of(self.t[k], scale[moved] / before[moved])
+        self.moved_at[moved] = k
         self.scales.append(np.array(scale, float))
         steps = np.minimum(np.arange(k, k + arg.shape[1]), self.t.size - 1)
         arg[:, :, self.rows] = self.bending_filter.scaled_sections(self.t[steps], scale)

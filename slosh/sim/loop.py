@@ -43,7 +43,7 @@ from slosh.gnc.autopilot import (
     pid_update,
     rate_filter_update,
 )
-from slosh.gnc.bending_filter import design_bending_filter
+from slosh.gnc.bending_filter import bending_lines, design_bending_filter
 from slosh.gnc.placement import design_placement
 from slosh.gnc.prior import slosh_prior
 from slosh.gnc.sections import CASADI_OPS, NUMPY_OPS, biquads, notch_section, tracking_notch
@@ -461,7 +461,7 @@ def scenario_bending_filter(schedule, scenario, config, gains, placement=None):
         for ``"fixed"``, the design held at its point nearest maximum dynamic
         pressure (:meth:`~slosh.gnc.bending_filter.BendingFilter.held`); for
         ``"tracking"``, the design that follows the flown mode
-        (``tracking`` set).
+        (``tracking`` and its ``lines`` set).
     """
     if not scenario.bending or scenario.bending_filter == "lowpass":
         return None
@@ -471,7 +471,12 @@ def scenario_bending_filter(schedule, scenario, config, gains, placement=None):
     if scenario.bending_filter == "fixed":
         trajectory = schedule.trajectory
         return designed.held(float(trajectory.t[np.argmax(trajectory.qbar)]))
-    return dataclasses.replace(designed, tracking=scenario.bending_filter == "tracking")
+    if scenario.bending_filter != "tracking":
+        return designed
+    # every fourth design point, about 20 s apart: the line's offset from its pole changes by 1 % over the flight
+    times = np.append(gains.t[:-1:4], gains.t[-1])
+    lines = bending_lines(schedule, gains, config, designed, placement, slosh_prior(schedule), times)
+    return dataclasses.replace(designed, tracking=True, lines=lines)
 
 
 def make_loop(case, schedule, scenario, config, gains=None, placement=None, bending_filter=None):
