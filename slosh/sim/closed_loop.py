@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 from slosh.gnc.estimator import SCALES, ScaleEstimator
 from slosh.plant import Plant
@@ -37,6 +38,8 @@ from slosh.sim.loop import (
 
 __all__ = ["numpy_flight", "Divergence", "Flight", "CHUNK", "compiled_flight", "Estimation", "estimation",
            "BendingTracking", "bending_tracking", "fly_chunks", "envelope", "finish", "run_cases", "run"]
+
+_BLAS = ThreadpoolController()  # inspected once: each threadpool_limits() scans the loaded libraries again
 
 
 @dataclass(frozen=True)
@@ -403,25 +406,28 @@ def fly_chunks(function, x0, inputs, progress=None, out=None, estimator=None, tr
     for i, r in enumerate((xs, outs)):
         buffer.set_res(i, memoryview(r))
     states, outputs = out or (np.empty((width, n, state.shape[1])), np.empty((width, n, outs.shape[2])))
-    for k in range(0, n, CHUNK):
-        m = min(CHUNK, n - k)
-        arg[:, :m] = inputs[:, k:k + m]
-        arg[:, m:] = inputs[:, n - 1:n]  # the last chunk is padded with the last step's inputs
-        if estimator is not None:
-            arg[:, :, estimator.row] *= estimator.scale(k, outputs)[:, None]
-        if tracking is not None:
-            tracking.apply(k, outputs, arg)
-        states[:, k] = state
-        evaluate()
-        states[:, k + 1:k + m] = xs[:, :m - 1]
-        outputs[:, k:k + m] = outs[:, :m]
-        state[:] = xs[:, m - 1]
-        if progress:
-            progress((k + m) / n)
-        if not np.isfinite(state).all(axis=1).any():
-            states[:, k + m:] = np.nan
-            outputs[:, k + m:] = np.nan
-            break
+    # one BLAS thread: the estimators' products between chunks are small (tens of rows), and a multithreaded
+    # BLAS runs them a hundred times slower on a busy machine
+    with _BLAS.limit(limits=1, user_api="blas"):
+        for k in range(0, n, CHUNK):
+            m = min(CHUNK, n - k)
+            arg[:, :m] = inputs[:, k:k + m]
+            arg[:, m:] = inputs[:, n - 1:n]  # the last chunk is padded with the last step's inputs
+            if estimator is not None:
+                arg[:, :, estimator.row] *= estimator.scale(k, outputs)[:, None]
+            if tracking is not None:
+                tracking.apply(k, outputs, arg)
+            states[:, k] = state
+            evaluate()
+            states[:, k + 1:k + m] = xs[:, :m - 1]
+            outputs[:, k:k + m] = outs[:, :m]
+            state[:] = xs[:, m - 1]
+            if progress:
+                progress((k + m) / n)
+            if not np.isfinite(state).all(axis=1).any():
+                states[:, k + m:] = np.nan
+                outputs[:, k + m:] = np.nan
+                break
     return states, outputs
 
 
