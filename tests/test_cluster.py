@@ -27,7 +27,8 @@ from slosh.cli import main as cli
 from slosh.sim.scenario import SCENARIO_DIR
 
 BIN = Path(sysconfig.get_path("scripts"))
-RUNS, CHUNK, SEED = 8, 2, 11
+# eight chunks: with fewer, a campaign whose runs fly fast can be done before the first chunk file is seen
+RUNS, CHUNK, SEED = 16, 2, 11
 # as Dask's nanny does for its workers; the client's nominal set-up runs with one BLAS thread too
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
 
@@ -78,7 +79,7 @@ def test_external_cluster_equals_local_cluster_and_survives_a_lost_worker(cluste
     address, kill_worker = cluster
     text = (SCENARIO_DIR / "montecarlo_small.toml").read_text()
     campaign_file = tmp_path / "small.toml"
-    campaign_file.write_text(text.replace("chunk = 4", f"chunk = {CHUNK}"))  # four chunks: a kill lands mid-way
+    campaign_file.write_text(text.replace("chunk = 4", f"chunk = {CHUNK}"))  # eight chunks: a kill lands mid-way
 
     out, local = tmp_path / "external", tmp_path / "local"
     command = ["montecarlo", "--scenario", str(campaign_file), "--runs", str(RUNS), "--seed", str(SEED)]
