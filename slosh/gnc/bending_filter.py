@@ -53,6 +53,8 @@ inverts it.
 """
 
 import dataclasses
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -107,7 +109,9 @@ the second and third harmonics of a large slosh motion (2 x 1.1 Hz beside a 3.1 
 
 LINE_SCALES = tuple(round(0.75 + 0.05 * i, 2) for i in range(11))
 """Scales of the model's bending frequency at which :func:`bending_lines` tracks the closed-loop line: the
-tracking's span, every 5 %."""
+tracking's span, every 5 % (the line's offset from its pole is -2.0 % at 0.9 and +0.3 % at 1.1 on the
+default vehicle, 0 at 1; every 10 % the interpolation left the 0.9 flight's notch 0.2 % further off and its
+damping at 0.0049)."""
 
 _GRID = 61  # points over the band in the design's score: the notched mode's peak is broad (notch damping)
 
@@ -326,13 +330,16 @@ def bending_lines(schedule, gains, config, flt, placement, prior, times, scales=
     times = np.asarray(times, float)
     notches, rho = _placed_notches(placement, prior, times)
     designed = flt.at(times)[0]
-    pole, line = [], []
-    for s in scales:
+
+    def at_scale(s):
         lin = linearize(schedule.perturbed({"bending_frequency": float(s)}), times, bending=1)
         m = flexible_margins(lin, schedule.vehicle.actuator, gains, config, notches, rho,
                              rate=None if flt.lowpass else np.zeros((times.size, 0, 5)), imu=flt.sections(times))
-        pole.append(m.frequency[:, 0] / designed)
-        line.append(m.line[:, 0] / designed)
+        return m.frequency[:, 0] / designed, m.line[:, 0] / designed
+
+    # the scales are independent, and the eigenvalue calls release the GIL
+    with ThreadPoolExecutor(max_workers=min(len(scales), os.cpu_count() or 1)) as pool:
+        pole, line = zip(*pool.map(at_scale, scales))
     return BendingLines(t=times, pole=np.array(pole), line=np.array(line))
 
 
