@@ -198,6 +198,7 @@ def load_generated(folder, n):
 
     class Generated:
         modes = n
+        bending = 0
         state_names = numpy_module.STATE_NAMES
         input_names = numpy_module.INPUT_NAMES
         param_names = numpy_module.PARAM_NAMES
