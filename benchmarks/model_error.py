@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from slosh.campaign.dispersion import loads_campaign
-from slosh.campaign.montecarlo import execute, read_rows
+from slosh.campaign.folder import read_rows
+from slosh.campaign.montecarlo import execute
 from slosh.sim.scenario import read_scenario
 
 CASES = ("adaptive", "scheduled", "informed")

@@ -127,7 +127,7 @@ def test_a_campaign_file_that_cannot_be_written_names_it_and_leaves_no_temporary
 
     import pytest
 
-    from slosh.campaign.montecarlo import MARKER, _write_file
+    from slosh.campaign.folder import MARKER, write_file
     from slosh.output import foreign, start
 
     start(tmp_path / "mc", MARKER)
@@ -137,7 +137,7 @@ def test_a_campaign_file_that_cannot_be_written_names_it_and_leaves_no_temporary
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
     with pytest.raises(OSError) as error:
-        _write_file(tmp_path / "mc", "histograms.png", full)
+        write_file(tmp_path / "mc", "histograms.png", full)
     assert error.value.filename == str(tmp_path / "mc" / "histograms.png")
     assert [p.name for p in (tmp_path / "mc").iterdir()] == [MARKER.name] and foreign(tmp_path / "mc", MARKER) is None
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from slosh.campaign.montecarlo import read_rows
+from slosh.campaign.folder import read_rows
 from slosh.cli import main as cli
 from slosh.sim.scenario import SCENARIO_DIR
 

@@ -21,7 +21,8 @@ from conftest import default_sigint
 
 from slosh.campaign.batch import METRICS
 from slosh.campaign.dispersion import load_campaign
-from slosh.campaign.montecarlo import execute, read_rows
+from slosh.campaign.folder import read_rows
+from slosh.campaign.montecarlo import execute
 from slosh.cli import main as cli
 from slosh.errors import InputError
 from slosh.sim.scenario import SCENARIO_DIR
@@ -221,10 +222,11 @@ def test_the_axial_force_rule_needs_the_nominal_flight(default_schedule):
 
 
 def test_resume_refuses_another_campaign(tmp_path, capsys):
-    from slosh.campaign.montecarlo import _begin, campaign_digest
+    from slosh.campaign.folder import begin
+    from slosh.campaign.montecarlo import campaign_digest
 
     campaign, out = load_campaign(SMALL), tmp_path / "out"
-    _begin(out, campaign, 5, campaign_digest(campaign, 5))  # seed 5: another campaign
+    begin(out, campaign, 5, campaign_digest(campaign, 5))  # seed 5: another campaign
     assert cli(["montecarlo", "--scenario", str(SMALL), "--runs", "4", "--out", str(out), "--resume"]) == 2
     assert "campaign.json: digest = " in capsys.readouterr().err
     assert cli(["montecarlo", "--scenario", str(SMALL), "--runs", "4", "--out", str(out)]) == 2
@@ -242,7 +244,8 @@ def test_a_foreign_chunk_is_named_ignored_and_never_counted(campaigns, tmp_path,
     import pyarrow.parquet as pq
 
     from slosh.campaign.dispersion import draw, loads_campaign
-    from slosh.campaign.montecarlo import MARKER, _write_chunk, campaign_digest
+    from slosh.campaign.folder import MARKER, write_chunk
+    from slosh.campaign.montecarlo import campaign_digest
     from slosh.output import start
 
     a = tmp_path / "a"
@@ -256,7 +259,7 @@ def test_a_foreign_chunk_is_named_ignored_and_never_counted(campaigns, tmp_path,
     assert all(r["thrust"] != campaigns[1]["thrust"][r["run"]] for r in rows)
     c = tmp_path / "c"
     start(c, MARKER)
-    _write_chunk(c, 1, rows, campaign_digest(other, 11))
+    write_chunk(c, 1, rows, campaign_digest(other, 11))
     (theirs,) = c.glob("chunk-00001-*.parquet")
     assert theirs.name != ours.name
     assert pq.read_schema(theirs).metadata[b"slosh.campaign_digest"] != pq.read_schema(

@@ -186,11 +186,12 @@ def campaign(argv_extra, prepare=nothing, text=SMALL):
 def _meta(d, seed=None):
     """A campaign folder as execute begins it (marker, manifest, campaign.json), for campaign ``mc.toml``."""
     from slosh.campaign.dispersion import load_campaign
-    from slosh.campaign.montecarlo import _begin, campaign_digest
+    from slosh.campaign.folder import begin
+    from slosh.campaign.montecarlo import campaign_digest
 
     c = load_campaign(d / "mc.toml")
     seed = c.seed if seed is None else seed
-    _begin(d / "mc", c, seed, campaign_digest(c, seed))
+    begin(d / "mc", c, seed, campaign_digest(c, seed))
     return c
 
 
@@ -208,11 +209,12 @@ def _rows(c, runs, chunk, change):
 def chunks(*specs, seed=None):
     """A campaign folder with chunk files this campaign wrote: ``(runs, chunk, row changes)``."""
     def prepare(d):
-        from slosh.campaign.montecarlo import _write_chunk, campaign_digest
+        from slosh.campaign.folder import write_chunk
+        from slosh.campaign.montecarlo import campaign_digest
 
         c = _meta(d, seed)
         for runs, chunk, change in specs:
-            _write_chunk(d / "mc", chunk, _rows(c, runs, chunk, change), campaign_digest(c, c.seed))
+            write_chunk(d / "mc", chunk, _rows(c, runs, chunk, change), campaign_digest(c, c.seed))
     return prepare
 
 
@@ -227,11 +229,11 @@ def _chunk_name(d, chunk):
 def own_file(name, data):
     """A campaign folder holding ``name`` written by the campaign's own writer (so in its manifest)."""
     def prepare(d):
-        from slosh.campaign.montecarlo import _write_file
+        from slosh.campaign.folder import write_file
 
         _meta(d)
         target = name(d) if callable(name) else name
-        _write_file(d / "mc", target, lambda tmp: data(tmp) if callable(data) else tmp.write_bytes(data))
+        write_file(d / "mc", target, lambda tmp: data(tmp) if callable(data) else tmp.write_bytes(data))
     return prepare
 
 
@@ -560,17 +562,15 @@ def test_derived_names_are_safe():
 
 
 def test_linearize_reports_empty_tanks_at_burnout(folder):
-    from types import SimpleNamespace
+    def modes(vehicle, t):
+        status, out, _, _ = _run(["linearize", "--vehicle", vehicle, "--t", str(t), "--json"])
+        assert status == 0
+        return json.loads(out)["slosh_modes"]
 
-    from slosh.cli import _empty_modes
-
-    status, out, _, _ = _run(["linearize", "--vehicle", "default", "--t", "150", "--json"])
-    assert status == 0
-    modes = json.loads(out)["slosh_modes"]
-    assert [m["empty"] for m in modes] == [True, True] and all(m["frequency_hz"] is None for m in modes)
-    default, textbook = (SimpleNamespace(vehicle=load(name), modes=m) for name, m in (("default", 2), ("textbook", 1)))
-    assert _empty_modes(default, 149.9) == [False, False] and _empty_modes(default, 150.0) == [True, True]
-    assert _empty_modes(textbook, 100.0) == [False]  # lumped tables give the slosh mass itself
+    burnout = modes("default", 150.0)
+    assert [m["empty"] for m in burnout] == [True, True] and all(m["frequency_hz"] is None for m in burnout)
+    assert all(not m["empty"] and m["frequency_hz"] > 0 for m in modes("default", 149.9))
+    assert [m["empty"] for m in modes("textbook", 100.0)] == [False]  # lumped tables give the slosh mass itself
 
 
 # --- Python API ------------------------------------------------------------------------------------------------------

@@ -217,7 +217,7 @@ def test_a_killed_write_is_cleaned_by_the_next(tmp_path):
 # --- a folder file by file (a campaign) -------------------------------------------------------------------------------
 
 def test_file_by_file_every_state_a_kill_can_leave_is_proven(tmp_path):
-    from slosh.campaign.montecarlo import MARKER, _write_file
+    from slosh.campaign.folder import MARKER, write_file
 
     out = tmp_path / "mc"
     start(out, MARKER)
@@ -226,7 +226,7 @@ def test_file_by_file_every_state_a_kill_can_leave_is_proven(tmp_path):
     def write(tmp):
         tmp.write_text("rows")
         states.append(foreign(out, MARKER))  # killed here: the temporary file is listed as pending
-    _write_file(out, "chunk.parquet", write)
+    write_file(out, "chunk.parquet", write)
     assert states == [None] and foreign(out, MARKER) is None
     listed = manifest(out, MARKER)
     assert listed["chunk.parquet"] == {_sha(out / "chunk.parquet")} and PENDING in listed[f".chunk.{os.getpid()}.tmp.parquet"]
@@ -238,19 +238,20 @@ def test_file_by_file_every_state_a_kill_can_leave_is_proven(tmp_path):
 
 def test_a_campaign_killed_before_its_record_is_begun_again(tmp_path):
     from slosh.campaign.dispersion import load_campaign
-    from slosh.campaign.montecarlo import MARKER, _begin, _survey, campaign_digest
+    from slosh.campaign.folder import MARKER, begin, survey
+    from slosh.campaign.montecarlo import campaign_digest
 
     campaign = load_campaign("montecarlo_small")
     key = campaign_digest(campaign, campaign.seed)
     start(tmp_path / "mc", MARKER)  # killed here, before campaign.json
-    path, new, done, blocked, ignored = _survey(tmp_path / "mc", campaign, campaign.seed, key, resume=False)
+    path, new, done, blocked, ignored = survey(tmp_path / "mc", campaign, campaign.seed, key, resume=False)
     assert (new, done, blocked, ignored) == (True, set(), {}, [])
-    _begin(path, campaign, campaign.seed, key)
+    begin(path, campaign, campaign.seed, key)
     assert foreign(path, MARKER) is None and (path / "campaign.json").is_file()
 
 
 def test_only_listed_temporaries_of_dead_processes_are_removed(tmp_path):
-    from slosh.campaign.montecarlo import MARKER, _clean_temporaries
+    from slosh.campaign.folder import MARKER, clean_temporaries
 
     dead = _dead_pid()
     start(tmp_path / "mc", MARKER)
@@ -260,7 +261,7 @@ def test_only_listed_temporaries_of_dead_processes_are_removed(tmp_path):
         record(tmp_path / "mc", MARKER, name, PENDING)
     for name in names:
         (tmp_path / "mc" / name).write_text("x")
-    _clean_temporaries(tmp_path / "mc", manifest(tmp_path / "mc", MARKER))
+    clean_temporaries(tmp_path / "mc", manifest(tmp_path / "mc", MARKER))
     assert sorted(p.name for p in (tmp_path / "mc").iterdir()) == sorted([MARKER.name, *names[2:]])
 
 

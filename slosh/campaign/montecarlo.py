@@ -14,7 +14,7 @@ the figures (:func:`report`). See ``docs/montecarlo.md``.
 Provenance: every chunk carries the campaign's digest (:func:`campaign_digest`:
 the campaign file, its vehicle file, the seed and the code that makes the rows)
 in its Parquet metadata and, as ``<tag>``, its first 16 hex digits in its name;
-the folder's manifest (:data:`MARKER`, :mod:`slosh.output`) lists every file the
+the folder's manifest (:mod:`slosh.campaign.folder`) lists every file the
 campaign wrote there with its SHA-256. ``--resume`` uses only the chunks both
 prove; any other chunk file is named on stderr, never counted and never touched.
 """
@@ -27,30 +27,13 @@ import sys
 from functools import cache
 from pathlib import Path
 
+from slosh.campaign.folder import begin, read_rows, survey, write_chunk, write_file
 from slosh.errors import InputError, bounded_integer
-from slosh.output import (
-    PENDING,
-    Marker,
-    alive,
-    check_folder,
-    digest,
-    is_marked,
-    json_text,
-    manifest,
-    record,
-    safe_name,
-    start,
-)
+from slosh.output import safe_name
 from slosh.sim.scenario import MAX_SEED
 
-__all__ = ["execute", "read_rows", "report", "replay", "add_parser", "main_montecarlo", "campaign_digest",
-           "code_digest", "replay_command", "dask_setup", "MARKER", "MAX_RUNS", "MAX_WORKERS", "SCHEDULER_TIMEOUT_S"]
-
-_META = "campaign.json"
-
-#: A campaign folder is slosh's own when this marker lists every file in it with its digest (:mod:`slosh.output`).
-MARKER = Marker(".slosh-campaign", "slosh campaign folder: written by python -m slosh montecarlo, continued by "
-                                   "--resume\n")
+__all__ = ["execute", "report", "replay", "add_parser", "main_montecarlo", "campaign_digest", "code_digest",
+           "replay_command", "dask_setup", "MAX_RUNS", "MAX_WORKERS", "SCHEDULER_TIMEOUT_S"]
 
 #: Seconds ``--scheduler`` is given to answer.
 SCHEDULER_TIMEOUT_S = 5
@@ -61,9 +44,6 @@ MAX_RUNS = 1_000_000
 #: Largest ``--workers``.
 MAX_WORKERS = 256
 
-_CHUNK = re.compile(r"chunk-(\d{5,})-([0-9a-f]{16})\.parquet")
-_TEMPORARY = re.compile(r"\..+\.(\d+)\.tmp(?:\.\w+)?")
-_DIGEST_KEY = b"slosh.campaign_digest"
 _SCHEDULER = re.compile(r"(?P<scheme>tcp|tls|ws|wss)://(?P<host>[A-Za-z0-9._-]+|\[[0-9A-Fa-f:.]+\]):(?P<port>\d{1,5})")
 
 
@@ -175,258 +155,6 @@ def replay_command(label, seed, default_seed, i):
     return f"python -m slosh sim --scenario {label} --mc-run {i}{extra}"
 
 
-def _tag(key):
-    """The part of a campaign digest a chunk's file name carries."""
-    return key[:16]
-
-
-def _chunk_name(chunk, key):
-    return f"chunk-{chunk:05d}-{_tag(key)}.parquet"
-
-
-def _chunk_like(rel):
-    """Whether a folder entry looks like a chunk file of some campaign: ignored on resume unless it is this one's."""
-    return "/" not in rel and rel.startswith("chunk-")
-
-
-def _proven(path, listed):
-    try:
-        return path.is_file() and not path.is_symlink() and digest(path) in listed.get(path.name, ())
-    except OSError:
-        return False
-
-
-def _chunks(path, listed, key):
-    """The chunk files of a campaign folder, sorted into three kinds.
-
-    Returns
-    -------
-    ours : dict of int to pathlib.Path
-        This campaign's chunk files that the manifest proves were written here.
-    blocked : dict of int to str
-        Files at this campaign's chunk names that it did not write (it cannot fly those chunks).
-    ignored : list of str
-        Every other ``chunk-*`` entry: another campaign's chunk, a copy, an old name.
-    """
-    ours, blocked, ignored = {}, {}, []
-    for entry in sorted(path.iterdir()):
-        if not _chunk_like(entry.name):
-            continue
-        match = _CHUNK.fullmatch(entry.name)
-        if not match or match[2] != _tag(key):
-            ignored.append(entry.name)
-        elif _proven(entry, listed):
-            ours[int(match[1])] = entry
-        else:
-            blocked[int(match[1])] = entry.name
-    return ours, blocked, ignored
-
-
-def _record_of(path, listed):
-    """The campaign record of a proven folder, or None if it has none yet (killed before writing it)."""
-    meta_path = path / _META
-    if not meta_path.exists():
-        return None
-    try:
-        old = json.loads(meta_path.read_text(encoding="utf-8"))
-        if not isinstance(old, dict) or not isinstance(old.get("digest"), str):
-            raise ValueError("not an object with a digest")
-    except (ValueError, OSError) as error:
-        raise InputError(str(meta_path), "file", _META, f"is not a campaign record ({type(error).__name__}): "
-                                                        "choose another --out") from None
-    return old
-
-
-def read_rows(out):
-    """The rows of a campaign folder, as ``{column: numpy array}`` sorted by run (empty dict if none).
-
-    Only the chunk files of the campaign that ``campaign.json`` names, and that
-    the folder's manifest proves it wrote, are read.
-
-    Parameters
-    ----------
-    out : str or os.PathLike
-        Campaign folder.
-
-    Returns
-    -------
-    dict of str to numpy.ndarray
-        One array per column, each of shape ``(runs,)``.
-
-    Raises
-    ------
-    slosh.errors.InputError
-        If a chunk file cannot be read, naming the file to delete.
-    """
-    import numpy as np
-    import pyarrow as pa
-
-    path = Path(out)
-    listed = manifest(path, MARKER)
-    meta = None if listed is None else _record_of(path, listed)
-    if meta is None:
-        return {}
-    ours = _chunks(path, listed, meta["digest"])[0]
-    if not ours:
-        return {}
-    table = pa.concat_tables([_read_chunk(p) for p in ours.values()], promote_options="default")
-    order = np.argsort(table.column("run").to_numpy(), kind="stable")
-    return {name: np.asarray(table.column(name).to_numpy(zero_copy_only=False))[order] for name in table.column_names}
-
-
-def _read_chunk(path):
-    import pyarrow.parquet as pq
-
-    try:
-        return pq.read_table(path)
-    except Exception as error:  # pyarrow raises several types for a damaged file
-        raise InputError(str(path), "file", path.name, f"is not a readable chunk ({type(error).__name__}): "
-                                                       "delete it and --resume flies its runs again") from None
-
-
-def _check_chunks(ours, campaign, seed, key):
-    """Validate this campaign's chunk files; returns the finished runs.
-
-    Each file must carry the campaign digest and hold exactly the columns this
-    campaign writes, the seed, its own chunk number and runs inside its chunk's
-    range, each once; so no run can be counted twice.
-    """
-    from slosh.campaign.batch import campaign_metrics
-
-    columns = {"run", "seed", "chunk", "failed", "passed", "error", *campaign_metrics(campaign),
-               *(d.name for d in campaign.dispersions)}
-    size, done = campaign.chunk, set()
-    for chunk, path in ours.items():
-        table = _read_chunk(path)
-        delete = f"delete {path} and --resume flies its runs again"
-        carried = (table.schema.metadata or {}).get(_DIGEST_KEY, b"").decode(errors="replace")
-        if carried != key:
-            raise InputError(str(path), "campaign digest", carried[:16] or None, f"must be {key[:16]}...: {delete}")
-        if set(table.column_names) != columns:
-            odd = sorted(set(table.column_names) ^ columns)
-            raise InputError(str(path), "columns", odd[:3], f"not this campaign's schema: {delete}")
-        runs = [int(i) for i in table.column("run").to_pylist()]
-        for name, want in (("chunk", chunk), ("seed", seed)):
-            values = set(table.column(name).to_pylist())
-            if values != {want}:
-                raise InputError(str(path), name, sorted(values - {want})[:3] or None,
-                                 f"must be {want} in every row: {delete}")
-        bad = [i for i in runs if not chunk * size <= i < (chunk + 1) * size]
-        if bad:
-            raise InputError(str(path), "run", bad[0], f"must lie in chunk {chunk}'s runs {chunk * size} .. "
-                                                       f"{(chunk + 1) * size - 1}: {delete}")
-        if len(set(runs)) != len(runs):
-            twice = next(i for i in runs if runs.count(i) > 1)
-            raise InputError(str(path), "run", twice, f"appears twice: {delete}")
-        done.update(runs)
-    return done
-
-
-def _write_file(out, name, write):
-    """Write ``out/name`` by the write rule: a temporary file the manifest lists first, its digest, one rename.
-
-    ``write(tmp)`` writes the bytes to the temporary path. An OSError names the
-    file (a full disk reports none); no temporary file is left.
-    """
-    path = Path(out) / name
-    tmp = _temporary(path)
-    try:
-        record(out, MARKER, tmp.name, PENDING)
-        write(tmp)
-        record(out, MARKER, name, digest(tmp))
-        os.replace(tmp, path)
-    except OSError as error:
-        if error.filename is None or str(error.filename) == str(tmp):
-            error.filename = str(path)
-        raise
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
-def _write_chunk(out, chunk, rows, key):
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    columns = {name: [row[name] for row in rows] for name in rows[0]}
-    table = pa.table({name: pa.array(values, type=pa.string() if name == "error" else None)
-                      for name, values in columns.items()})
-    table = table.replace_schema_metadata({_DIGEST_KEY: key.encode()})
-    _write_file(out, _chunk_name(chunk, key), lambda tmp: pq.write_table(table, tmp))
-
-
-def _temporary(path):
-    """The temporary name of ``path`` while it is written: ``.<name>.<pid>.tmp<suffix>``."""
-    return path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
-
-
-def _clean_temporaries(out, listed):
-    """Remove the temporary files that killed processes left: listed as pending in the manifest, process gone."""
-    for path in Path(out).glob(".*.tmp*"):
-        match = _TEMPORARY.fullmatch(path.name)
-        if match and PENDING in listed.get(path.name, ()) and path.is_file() and not alive(int(match[1])):
-            path.unlink()
-
-
-def _survey(out, campaign, seed, key, resume):
-    """Check the folder by the write rule and read what this campaign already did there; writes nothing.
-
-    Returns
-    -------
-    path : pathlib.Path
-    new : bool
-        Whether the campaign record is still to be written.
-    done : set of int
-        Finished runs.
-    blocked : dict of int to str
-        Chunks this campaign cannot write (a file it did not write holds the name).
-    ignored : list of str
-        Chunk files of other campaigns (or copies): never counted.
-
-    Raises
-    ------
-    slosh.errors.InputError
-        If ``out`` may not be written (:func:`slosh.output.check_folder`, chunk
-        files of any campaign aside), holds a campaign and ``resume`` is false,
-        holds another campaign, or a chunk file of this one fails its checks.
-    """
-    given = str(out)
-    path = check_folder(out, MARKER, ignore=_chunk_like)
-    listed = manifest(path, MARKER)
-    old = None if listed is None else _record_of(path, listed)
-    if old is None:
-        ignored = [] if listed is None else _chunks(path, listed, key)[2]
-        return path, True, set(), {}, ignored
-    if not resume:
-        raise InputError("command line", "--out", given,
-                         "holds a campaign: pass --resume to continue it, or choose another --out")
-    meta = _meta(campaign, seed, key)
-    for name in ("digest", "seed", "chunk"):
-        if old.get(name) != meta[name]:
-            raise InputError(str(path / _META), name, old.get(name),
-                             f"is {meta[name]!r} now: not the same campaign (its file, its vehicle file, the seed or "
-                             "the slosh code differ); choose another --out")
-    _clean_temporaries(path, listed)
-    ours, blocked, ignored = _chunks(path, listed, key)
-    return path, False, _check_chunks(ours, campaign, seed, key), blocked, ignored
-
-
-def _meta(campaign, seed, key):
-    return {"scenario": campaign.label, "digest": key, "seed": seed, "chunk": campaign.chunk, "case": campaign.case}
-
-
-def _begin(path, campaign, seed, key):
-    """Make the campaign folder: its marker (unless a run killed before its record made it), then its record."""
-    try:
-        if not is_marked(path, MARKER):
-            start(path, MARKER)
-    except OSError as error:
-        if error.filename is None:
-            error.filename = str(path)
-        raise
-    _write_file(path, _META, lambda tmp: tmp.write_text(json_text(_meta(campaign, seed, key)), encoding="utf-8"))
-
-
 def _named(names, most=3):
     return ", ".join(names[:most]) + (f" and {len(names) - most} more" if len(names) > most else "")
 
@@ -495,7 +223,7 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
     else:
         _check_memory(campaign, workers)
     key = campaign_digest(campaign, seed)
-    path, new, done, blocked, ignored = _survey(out, campaign, seed, key, resume)
+    path, new, done, blocked, ignored = survey(out, campaign, seed, key, resume)
     size = campaign.chunk
     todo = [c for c in range(-(-runs // size)) if not set(chunk_runs(c, size, runs)) <= done]
     for c in todo:
@@ -517,7 +245,7 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
                 with threadpool_limits(1):  # one BLAS thread, as in Dask's workers
                     nom = nominal(campaign)
                 if new:
-                    _begin(path, campaign, seed, key)
+                    begin(path, campaign, seed, key)
             except BaseException:
                 _close(*(starting.result() if starting else (client, cluster)))
                 raise
@@ -538,7 +266,7 @@ def execute(campaign, runs, out, seed=None, workers=1, scheduler=None, resume=Fa
                                          f"{code_digest()[:12]}): give the workers the same slosh")
                     chunk = rows[0]["chunk"]
                     new_rows = [r for r in rows if r["run"] not in done]
-                    _write_chunk(path, chunk, rows, key)
+                    write_chunk(path, chunk, rows, key)
                     failed += sum(r["failed"] for r in new_rows)
                     flown += len(new_rows)
                     bar.set_postfix(failed=failed, refresh=False)
@@ -751,7 +479,7 @@ def report(out, campaign, seed, runs):
               "failed runs in red).", ""]
     _histograms(out, rows, ok, limit_of, metrics)
     _scatter(out, rows, ok, names, limit_of)
-    _write_file(out, "summary.md", lambda tmp: tmp.write_text("\n".join(lines), encoding="utf-8"))
+    write_file(out, "summary.md", lambda tmp: tmp.write_text("\n".join(lines), encoding="utf-8"))
     return every
 
 
@@ -760,7 +488,7 @@ def _save(fig, out, name, left, bottom, top, wspace, hspace):
     width, height = fig.get_size_inches()
     fig.subplots_adjust(left=left / width, bottom=bottom / height, right=1 - 0.15 / width, top=1 - top / height,
                         wspace=wspace, hspace=hspace)
-    _write_file(out, name, lambda tmp: fig.savefig(tmp, dpi=90, format="png"))
+    write_file(out, name, lambda tmp: fig.savefig(tmp, dpi=90, format="png"))
 
 
 def _histograms(out, rows, ok, limit_of, metrics):
