@@ -383,14 +383,16 @@ def run_all(repeats, plant_limit_2_modes, tmp):
 
 def pitch_queries(repeats, n=1000):
     """1 000 flight-time ``q/delta_p`` queries: coefficients vectorized, then ``control.TransferFunction`` each."""
-    from slosh.gnc.linear import _tf, pitch_coefficients
+    import control
+
+    from slosh.gnc.linear import pitch_coefficients
     from slosh.vehicle.schedule import Schedule
 
     sched = Schedule("default")
     t = np.linspace(sched.t_start, sched.t_end, n)
     params_stats, (p, u0) = timed(lambda: (sched.params(t), sched.speed(t)), repeats)
     coeff_stats, (num, den) = timed(lambda: pitch_coefficients(p, u0, sched.modes), repeats)
-    tf_stats, tfs = timed(lambda: [_tf(num[:, i], den[:, i]) for i in range(n)], repeats)
+    tf_stats, tfs = timed(lambda: [control.tf(num[:, i], den[:, i]) for i in range(n)], repeats)
     return {"queries": n, "modes": sched.modes, "closed_form": sched.plant.pitch_tf_closed_form is not None,
             "schedule_params_and_speed": params_stats, "pitch_coefficients": coeff_stats,
             "transfer_function_objects": tf_stats, "objects": len(tfs)}

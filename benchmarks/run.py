@@ -308,7 +308,7 @@ def closed_loop_lines(results):
                       f"({'closed form' if pq['closed_form'] else 'numeric: eigenvalues of E^-1 A'})",
                       pq["pitch_coefficients"]),
                      (f"{pq['queries']} `control.TransferFunction` objects from those coefficients "
-                      "(`slosh.gnc.linear._tf`, as `pitch_tf`)", pq["transfer_function_objects"]),
+                      "(`control.tf` each)", pq["transfer_function_objects"]),
                      (f"`linearize(Schedule('default'), {lin['t']})`, functions built", lin)):
         lines.append(f"| {label} | {r['median'] * 1e3:.1f} | {r['min'] * 1e3:.1f}-{r['max'] * 1e3:.1f} |")
     lines += ["", f"The first `linearize` call on a fresh `Schedule` takes {lin['first_call_fresh_schedule_s']:.2f} s.",

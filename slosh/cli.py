@@ -36,7 +36,7 @@ from slosh.errors import InputError, bounded_integer, real_times
 from slosh.output import check_folder, check_plot, json_text, safe_name, write_plot
 from slosh.sim.scenario import MAX_SEED
 
-__all__ = ["main"]
+__all__ = ["main", "parser"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -56,10 +56,17 @@ def _version():
 
 
 @cache  # built once per process: main() may be called many times in one (the tests do)
-def _parser():
-    parser = _Parser(prog="slosh", description="Launch-vehicle attitude dynamics with fuel slosh.")
-    parser.add_argument("--version", action="version", version=f"slosh {_version()}")
-    commands = parser.add_subparsers(dest="command", required=True)
+def parser():
+    """The ``slosh`` command's argument parser, with every subcommand.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        Its errors are one line and exit 2, like every input error of the command.
+    """
+    top = _Parser(prog="slosh", description="Launch-vehicle attitude dynamics with fuel slosh.")
+    top.add_argument("--version", action="version", version=f"slosh {_version()}")
+    commands = top.add_subparsers(dest="command", required=True)
     vehicle = commands.add_parser("vehicle", help="vehicle descriptions")
     actions = vehicle.add_subparsers(dest="action", required=True)
     show = actions.add_parser("show", help="print the schedule of a vehicle at a few times")
@@ -77,7 +84,7 @@ def _parser():
     sim.add_argument("--mc-run", type=int, metavar="I", help="replay run I of the scenario's Monte Carlo campaign")
     sim.add_argument("--mc-seed", type=int, metavar="S", help="campaign seed of the replay (default: the file's)")
     add_montecarlo_parser(commands)
-    return parser
+    return top
 
 
 def _report(schedule, times):
@@ -400,7 +407,7 @@ def main(argv=None):
         the system refused, or an internal error: one line naming its log).
     """
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = _parser().parse_args(argv)
+    args = parser().parse_args(argv)
     commands = {"vehicle": _vehicle_show, "linearize": _linearize, "sim": _sim, "montecarlo": main_montecarlo}
     try:
         return commands[args.command](args)

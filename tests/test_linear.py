@@ -95,8 +95,8 @@ def test_transfer_function_zeros_equal_invariant_zeros_of_the_casadi_jacobian(mo
 
 
 def test_closed_form_coefficients_equal_the_numeric_route():
-    """One mode: the generated a_n, a_d against det(sE - A) formed numerically."""
-    from slosh.gnc.linear import _numeric_coefficients
+    """One mode: the generated a_n, a_d against SciPy's ss2tf of E^-1 A, E^-1 B, scaled by det(E)."""
+    from scipy.signal import ss2tf
 
     rng = np.random.default_rng(2)
     plant = Plant(1)
@@ -104,7 +104,10 @@ def test_closed_form_coefficients_equal_the_numeric_route():
         values, u0 = random_pitch_params(rng, 1)
         p = plant.params(**(dict.fromkeys(plant.param_names, 0.0) | values))
         num, den = pitch_coefficients(p, u0, 1)
-        num2, den2 = _numeric_coefficients(*plant.pitch_state_space(p, u0))
+        E, A, B = plant.pitch_state_space(p, u0)
+        C = np.eye(1, E.shape[0], 1)  # q is the second pitch state
+        num2, den2 = ss2tf(np.linalg.solve(E, A), np.linalg.solve(E, B)[:, None], C, 0.0)
+        num2, den2 = num2[0, 1:] * np.linalg.det(E), den2 * np.linalg.det(E)
         # measured: 6e-15 and 3e-14 of the largest coefficient
         np.testing.assert_allclose(den2, den, rtol=0, atol=1e-12 * np.abs(den).max())
         np.testing.assert_allclose(num2, num, rtol=0, atol=1e-12 * np.abs(num).max())

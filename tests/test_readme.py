@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from slosh.cli import _parser
+from slosh.cli import parser
 from slosh.sim.loop import CASES
 
 README = (Path(__file__).resolve().parent.parent / "README.md").read_text()
@@ -36,7 +36,7 @@ def test_command_lines_parse():
         argv = [{"FILE": "mine.toml", "N": "10"}.get(word, word) for word in shlex.split(line)[1:]]  # placeholders
         if argv == ["--version"]:
             with pytest.raises(SystemExit) as done:
-                _parser().parse_args(argv)
+                parser().parse_args(argv)
             assert done.value.code == 0
         else:
-            assert _parser().parse_args(argv).command == argv[0]
+            assert parser().parse_args(argv).command == argv[0]

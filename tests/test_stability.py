@@ -10,7 +10,7 @@ import pytest
 from conftest import shared_schedule
 from scipy.optimize import linear_sum_assignment
 
-from slosh.gnc import sampled_loop, stability
+from slosh.gnc import root_locus, sampled_loop
 from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.design import design
 from slosh.gnc.linear import linearize, slosh_modes
@@ -357,7 +357,7 @@ def test_tracking_takes_the_poles_the_assignment_solver_takes():
                                       np.asarray(lin.slosh_frequency)[ks, :1], 0.9)
     f, z = np.asarray(lin.slosh_frequency)[ks], np.asarray(lin.slosh_damping)[ks]
     start = np.exp(2 * np.pi * f * (-z + 1j * np.sqrt(1 - z**2)) * CONFIG.dt)
-    tracked, closed = stability._track(loop, start)
+    tracked, closed = root_locus.track(loop, start)
     np.testing.assert_array_equal(tracked, _track_by_assignment(loop, start))
     np.testing.assert_array_equal(closed, np.linalg.eigvals(sampled_loop.closed_loop_matrix(loop)))
     rng = np.random.default_rng(5)
@@ -372,7 +372,7 @@ def test_tracking_takes_the_poles_the_assignment_solver_takes():
             e = e[e.imag >= 0] if upper else e
             rows, cols = linear_sum_assignment(np.abs(p[:, None] - e[None, :]))
             expected.append(e[cols[np.argsort(rows)]])
-        np.testing.assert_array_equal(stability._match(previous, eig, upper), np.array(expected))
+        np.testing.assert_array_equal(root_locus.match(previous, eig, upper), np.array(expected))
 
 
 def test_several_analyses_on_one_linearization_equal_each_alone():

@@ -22,10 +22,10 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
-from scipy.optimize import brentq, linear_sum_assignment, minimize_scalar
+from scipy.optimize import brentq, minimize_scalar
 
 from slosh.errors import InputError, bounded_integer
-from slosh.gnc import sampled_loop
+from slosh.gnc import root_locus, sampled_loop
 from slosh.gnc.autopilot import LoopConfig, second_order_lowpass
 from slosh.gnc.linear import linearize
 from slosh.gnc.sections import RHO, FixedNotch
@@ -236,53 +236,6 @@ class SloshDamping:
     notch_hz: tuple
 
 
-#: Smallest gap between a pole's nearest and second-nearest candidate for which the nearest one is taken as
-#: the assignment: far above the rounding of the costs, so it is the unique optimum the assignment solver finds.
-_CLEAR = 1e-9
-
-
-def _match(previous, eig, upper):
-    """Per row of ``previous`` ``(T, m)``, the eigenvalue of ``eig`` ``(T, s)`` that continues it.
-
-    The assignment of least total distance (``linear_sum_assignment``), among the
-    eigenvalues with ``imag >= 0`` if ``upper``. Where every pole's nearest
-    eigenvalue is its own and nearer by :data:`_CLEAR` than any other, that is the
-    unique optimum and is taken without the solver.
-    """
-    cost = np.abs(previous[:, :, None] - eig[:, None, :])
-    if upper:
-        cost[np.broadcast_to(eig.imag[:, None, :] < 0, cost.shape)] = np.inf
-    nearest = np.argmin(cost, axis=2)
-    best = np.take_along_axis(cost, nearest[:, :, None], axis=2)[:, :, 0]
-    np.put_along_axis(cost, nearest[:, :, None], np.inf, axis=2)
-    clear = np.all(cost.min(axis=2) - best > _CLEAR, axis=1)
-    clear &= np.all(np.diff(np.sort(nearest, axis=1), axis=1) > 0, axis=1)
-    out = np.take_along_axis(eig, nearest, axis=1).astype(complex)
-    for j in np.flatnonzero(~clear):
-        e = eig[j][eig[j].imag >= 0] if upper else eig[j]
-        rows, cols = linear_sum_assignment(np.abs(previous[j][:, None] - e[None, :]))
-        out[j] = e[cols[np.argsort(rows)]]
-    return out
-
-
-def _track(loop, start, steps=100):
-    """Follow the closed-loop poles that start at ``start`` as the loop gain goes 0 -> 1.
-
-    At gain 0 the closed-loop poles are the open-loop ones, so each slosh pole
-    is known exactly; stepping the gain and matching eigenvalues by minimum
-    total distance follows its root-locus branch, which "nearest pole to the
-    open-loop slosh pole" cannot do once a notch or filter pole is close by.
-    ``loop`` is ``(A, B, C, D)`` batched over ``T`` times and ``start`` is
-    ``(T, modes)``; the eigenvalues of every time are one batched call per step.
-    Returns the tracked poles ``(T, modes)`` and every closed-loop pole at gain 1, ``(T, s)``.
-    """
-    current = _match(start, np.linalg.eigvals(loop[0]), upper=False)
-    for k in np.linspace(0, 1, steps + 1)[1:]:
-        eig = np.linalg.eigvals(sampled_loop.closed_loop_matrix(loop, k))
-        current = _match(current, eig, upper=True)
-    return current, eig
-
-
 def notch_groups(ks, notches):
     """The points of one transfer-function order (:func:`tf_arrays`) grouped by how many notches they fly.
 
@@ -409,7 +362,7 @@ def slosh_dampings(schedule, gains, analyses, config=LoopConfig(), times=None):
     for parts in shapes.values():
         keys = [key for part in parts for key in part[0]]
         stacked = tuple(np.concatenate([part[2][i] for part in parts]) for i in range(4))
-        tracked, closed = _track(stacked, np.exp(lam[np.concatenate([part[1] for part in parts])] * dt))
+        tracked, closed = root_locus.track(stacked, np.exp(lam[np.concatenate([part[1] for part in parts])] * dt))
         for key, s, z in zip(keys, np.log(tracked) / dt, closed):
             poles[key] = _worst_near(s, z, f_all[key[0]], dt)
     out = {}
@@ -741,7 +694,7 @@ def flexible_margins(lin, actuator, gains, config=LoopConfig(), notch=None, rho=
                                               widths[ks], plant=tuple(m[sel] for m in plant),
                                               rate=None if rate is None else rate[ks],
                                               imu=None if imu is None else imu[ks])
-            tracked, closed = _track(loop, np.exp(lam[ks] * dt))
+            tracked, closed = root_locus.track(loop, np.exp(lam[ks] * dt))
             stable[ks] = np.all(np.abs(closed) < 1, axis=1)
             for j, (k, s, z) in enumerate(zip(ks, np.log(tracked) / dt, closed)):
                 damping[k], line[k] = _worst_near(s, z, f_ol[k], dt)
