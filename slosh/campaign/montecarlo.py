@@ -416,7 +416,7 @@ def report(out, campaign, seed, runs):
     Returns
     -------
     dict of str to numpy.ndarray
-        The rows of the folder (:func:`read_rows`), all runs.
+        The rows of the folder (:func:`slosh.campaign.folder.read_rows`), all runs.
     """
     import numpy as np
 
