@@ -98,6 +98,53 @@ def _failing_campaign(tmp_path):
 
 
 @pytest.mark.long
+def test_dask_cancel_race_is_recognized_and_nothing_else():
+    """Ctrl-C in Dask's sync() before its coroutine has made its future: the real callback's NameError record
+    (the loop is held busy, so the interrupt lands before the coroutine's first step) is the one cancel_race drops.
+    A distributed that no longer logs it fails here: cancel_race is then to be removed."""
+    import logging
+    import threading
+
+    from distributed.utils import LoopRunner, sync
+
+    from slosh.campaign.montecarlo import cancel_race
+
+    records = []
+    handler = logging.Handler()
+    handler.emit = records.append
+    tornado = logging.getLogger("tornado.application")
+    tornado.addHandler(handler)
+    runner = LoopRunner(asynchronous=False)
+    runner.start()
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        runner.loop.add_callback(time.sleep, 0.5)  # the loop is busy when sync() queues its coroutine
+
+        async def nothing():
+            return None
+
+        # a real SIGINT to the main thread: it wakes the wait in sync(), which interrupt_main() does not
+        main = threading.main_thread().ident
+        threading.Timer(0.1, signal.pthread_kill, (main, signal.SIGINT)).start()
+        with pytest.raises(KeyboardInterrupt):
+            sync(runner.loop, nothing)
+        deadline = time.monotonic() + 10
+        while not records and time.monotonic() < deadline:
+            time.sleep(0.05)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        runner.stop()
+        tornado.removeHandler(handler)
+    assert len(records) == 1 and isinstance(records[0].exc_info[1], NameError)  # the race, as distributed has it
+    assert cancel_race(records[0])
+    try:
+        raise NameError("a NameError of other code")
+    except NameError:
+        other = logging.LogRecord("tornado.application", logging.ERROR, __file__, 1, "x", None, sys.exc_info())
+    assert not cancel_race(other)
+    assert not cancel_race(logging.LogRecord("tornado.application", logging.ERROR, __file__, 1, "x", None, None))
+
+
 def test_ctrl_c_then_resume_with_failed_runs(tmp_path):
     """Ctrl-C (SIGINT to the whole process group, workers included) after the first chunk file: one line, exit 130,
     no temporary file; --resume then flies every run exactly once."""

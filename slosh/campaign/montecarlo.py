@@ -33,7 +33,7 @@ from slosh.output import safe_name
 from slosh.sim.scenario import MAX_SEED
 
 __all__ = ["execute", "report", "replay", "add_parser", "main_montecarlo", "campaign_digest", "code_digest",
-           "replay_command", "dask_setup", "MAX_RUNS", "MAX_WORKERS", "SCHEDULER_TIMEOUT_S"]
+           "replay_command", "dask_setup", "cancel_race", "MAX_RUNS", "MAX_WORKERS", "SCHEDULER_TIMEOUT_S"]
 
 #: Seconds ``--scheduler`` is given to answer.
 SCHEDULER_TIMEOUT_S = 5
@@ -291,12 +291,44 @@ def _check_scheduler(scheduler, source="execute", field="scheduler"):
                                                    "wss), port 1 .. 65535")
 
 
+def cancel_race(record):
+    """Whether a log record is the traceback of Dask's ``sync`` cancelling a future it has not made yet.
+
+    Ctrl-C while the client waits in ``distributed.utils.sync`` schedules its
+    ``cancel`` callback; when the interrupt comes before the coroutine has
+    created its future, that callback raises ``NameError`` (distributed
+    2026.11) and tornado logs its traceback. There was nothing to cancel, so the
+    campaign drops that one record and keeps Ctrl-C to its one line.
+
+    Parameters
+    ----------
+    record : logging.LogRecord
+
+    Returns
+    -------
+    bool
+    """
+    import traceback
+
+    if not record.exc_info or not isinstance(record.exc_info[1], NameError):
+        return False
+    last = traceback.extract_tb(record.exc_info[2])[-1]
+    return last.name == "cancel" and Path(last.filename).parts[-2:] == ("distributed", "utils.py")
+
+
+def _not_cancel_race(record):
+    return not cancel_race(record)
+
+
 def _connect(scheduler, workers):
     """The Dask client of ``scheduler``, or of a new ``LocalCluster`` of ``workers`` processes; and that cluster."""
     import logging
 
     from distributed import Client, LocalCluster
 
+    tornado = logging.getLogger("tornado.application")
+    if _not_cancel_race not in tornado.filters:
+        tornado.addFilter(_not_cancel_race)
     if scheduler is not None:
         try:
             return Client(scheduler, timeout=SCHEDULER_TIMEOUT_S), None
