@@ -308,10 +308,10 @@ def _replay(args):
         print(f"run {args.mc_run}: {flight.divergence}", file=sys.stderr)
     seed = campaign.seed if args.mc_seed is None else args.mc_seed
     nom = nominal(campaign)
-    print(json_text(metrics(nom, flight, run_params(nom, seed, args.mc_run))), end="")
+    values = draw(campaign, seed, args.mc_run)
+    print(json_text(metrics(nom, flight, run_params(nom, seed, args.mc_run), values)), end="")
     # the run's whole results folder: every case on its flown plant (the scenario's [truth], then the run's
     # dispersions) and its noise
-    values = draw(campaign, seed, args.mc_run)
     scenario = dataclasses.replace(campaign.scenario, truth=(campaign.scenario.truth,
                                                              {k: v for k, v in values.items() if k != "noise_seed"}))
     with _Progress() as progress:

@@ -9,6 +9,7 @@ from slosh.campaign import batch
 from slosh.campaign.dispersion import loads_campaign
 from slosh.cli import main as cli
 from slosh.errors import InputError
+from slosh.gnc.stability import bending_margins
 from slosh.plant import Plant
 from slosh.sim.inputs import true_params
 from slosh.sim.scenario import SCENARIO_DIR, loads_scenario
@@ -121,3 +122,16 @@ def test_a_stiffer_bending_draw_moves_the_flown_mode_and_deflects_less():
     assert rows[0]["bending_deflection_max_m"] < rows[1]["bending_deflection_max_m"]
     # the tracking notch (the default) searches within 25 % of its schedule: the stiffer mode is not followed
     assert [r["bending_notch_scale_end"] for r in rows] == [1.0, 1.0]
+    # the rows' margins: the full frozen-time analysis (root locus and all) of each run's plant, perturbed here,
+    # with the notches the run flew; the stiffer mode, outside the notch, has its loop gain at the mode above 0 dB
+    times = batch.margin_times(nom)
+    times = times[times <= flights[0].t[-1]]
+    assert times.size >= 2
+    for r, f, scale in zip(rows, flights, (STIFFER, 1.0)):
+        n = f.notches(times)
+        m = bending_margins(shared_schedule("default").perturbed({"bending_frequency": scale}), nom.gains, 1,
+                            nom.config, times, n["notch"], n["rho"], imu=n["imu"])
+        assert r["bending_margin_db_min"] == pytest.approx(m.margin_db[:, 0].min(), abs=1e-9)
+        # the gain crossings are root-found (brentq): 2e-9 deg apart, measured
+        assert r["bending_phase_margin_deg_min"] == pytest.approx(m.pm_deg[:, 0].min(), abs=1e-6)
+    assert rows[1]["bending_margin_db_min"] > 6 > 0 > rows[0]["bending_margin_db_min"]

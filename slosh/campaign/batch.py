@@ -35,7 +35,9 @@ import numpy as np
 from slosh.campaign.dispersion import LIMITS, base_name, check_draws, disperse_params, draw, noise_rng
 from slosh.gnc.autopilot import LoopConfig
 from slosh.gnc.design import design
-from slosh.gnc.linear import slosh_modes
+from slosh.gnc.linear import linearize, slosh_modes
+from slosh.gnc.prior import BURNOUT_MARGIN_S
+from slosh.gnc.stability import bending_band_margins
 from slosh.plant import Plant
 from slosh.sim import closed_loop as cl
 from slosh.sim import inputs as inputs_mod
@@ -46,7 +48,7 @@ from slosh.sim.simulation import first_excitation, flight_metrics, flight_visibi
 from slosh.vehicle.schedule import Schedule
 
 __all__ = ["Nominal", "METRICS", "BENDING_METRICS", "campaign_metrics", "nominal", "run_inputs", "run_params",
-           "true_frequency", "fly", "metrics", "run_chunk", "chunk_runs"]
+           "true_frequency", "fly", "metrics", "margin_times", "bending_margins", "run_chunk", "chunk_runs"]
 
 #: Per-run metrics, in row order.
 METRICS = ("max_slosh_m", "max_delta_deg", "max_delta_rate_deg_s", "delta_band_rms_db", "delta_band_reduction_db",
@@ -59,9 +61,14 @@ METRICS = ("max_slosh_m", "max_delta_deg", "max_delta_rate_deg_s", "delta_band_r
 #: deflection anywhere along the vehicle, m) and the largest mode-displacement bending moment along the
 #: beam near maximum dynamic pressure (:func:`slosh.sim.bending_response.moment_at_max_q`; NaN for a
 #: lumped vehicle, which has no beam), and the bending notch's frequency over its designed schedule at the
-#: flight's end (a tracking filter's learnt scale; 1 for a scheduled one, NaN with no bending notch).
-#: A rigid campaign has none of these columns.
-BENDING_METRICS = ("bending_deflection_max_m", "bending_moment_max_q_Nm", "bending_notch_scale_end")
+#: flight's end (a tracking filter's learnt scale; 1 for a scheduled one, NaN with no bending notch), and
+#: the first bending mode's smallest gain-stabilization margin (dB; negative: the loop gain at the mode is
+#: above 0 dB) and smallest phase margin where its loop gain is above 0 dB (deg; inf if it never is) of the
+#: frozen-time loop as flown at :func:`margin_times`: the run's plant (the scenario's ``[truth]``, then the
+#: run's dispersions) with the slosh notch and the bending notch the run flew there
+#: (:func:`slosh.gnc.stability.bending_band_margins`). A rigid campaign has none of these columns.
+BENDING_METRICS = ("bending_deflection_max_m", "bending_moment_max_q_Nm", "bending_notch_scale_end",
+                   "bending_margin_db_min", "bending_phase_margin_deg_min")
 
 
 def campaign_metrics(campaign):
@@ -132,6 +139,8 @@ class Nominal:
     structure : object or None
         The vehicle and its nominal trajectory, for the bending moment at
         maximum dynamic pressure; None for a rigid campaign.
+    gains : slosh.gnc.design.GainSchedule
+    config : slosh.gnc.autopilot.LoopConfig
     """
 
     campaign: object
@@ -154,6 +163,8 @@ class Nominal:
     estimation: object
     tracking: object
     structure: object
+    gains: object
+    config: object
 
 
 def nominal(campaign):
@@ -197,7 +208,7 @@ def nominal(campaign):
                    grid_params=inputs_mod.true_params(schedule, grid, scenario.truth), grid_altitude=schedule.altitude(grid),
                    grid_speed=schedule.axial_air_speed(grid), grid_accel=schedule.accel(grid), reference_db=band,
                    first_excitation_s=first, estimation=cl.estimation([loop], fi.t),
-                   tracking=cl.bending_tracking([loop], fi.t), structure=structure)
+                   tracking=cl.bending_tracking([loop], fi.t), structure=structure, gains=gains, config=config)
 
 
 @cache
@@ -343,7 +354,70 @@ def fly(nom, inputs, slosh_frequency, width=None, out=None):
             for b in range(count)]
 
 
-def metrics(nom, flight, params=None):
+def margin_times(nom):
+    """The frozen-time points of a run's bending margin: every other design point of the gains, up to 5 s
+    before burnout (:data:`slosh.gnc.prior.BURNOUT_MARGIN_S`), as the summary's bending margins stop.
+
+    Every other point halves the cost per run (the mode and the notch move by a few per cent between design
+    points); the summary's margins as flown use them all.
+
+    Parameters
+    ----------
+    nom : Nominal
+
+    Returns
+    -------
+    ndarray, shape ``(P,)``
+        s.
+    """
+    t = nom.gains.t
+    return t[t <= nom.structure.trajectory.t[-1] - BURNOUT_MARGIN_S][::2]
+
+
+_base = {}  # the worker's schedule of the campaign's vehicle: a Schedule does not pickle, so each process flies one
+
+
+def _flown(nom, values):
+    """The schedule of a run's flown plant: the scenario's ``[truth]``, then the run's dispersions."""
+    vehicle = nom.structure.vehicle
+    if _base.get("vehicle") is not vehicle:
+        _base.clear()
+        _base.update(vehicle=vehicle, schedule=Schedule(vehicle))
+    run = {k: v for k, v in (values or {}).items() if base_name(k) != "noise_seed"}
+    return inputs_mod.flown_schedule(_base["schedule"], (nom.campaign.scenario.truth, run))
+
+
+def bending_margins(nom, flight, values=None):
+    """A run's first bending mode's smallest gain-stabilization and phase margins, as flown (:data:`BENDING_METRICS`).
+
+    Parameters
+    ----------
+    nom : Nominal
+        Of a campaign that flies bending modes.
+    flight : slosh.sim.closed_loop.Flight
+    values : dict, optional
+        The run's dispersed values (:func:`slosh.campaign.dispersion.draw`); default none (the nominal plant).
+
+    Returns
+    -------
+    margin_db : float
+        NaN if the flight ended before the first point.
+    pm_deg : float
+        Over the points where the mode's loop gain is above 0 dB; inf if there is none, NaN as ``margin_db``.
+    """
+    times = margin_times(nom)
+    times = times[times <= flight.t[-1]]
+    if not times.size:
+        return float("nan"), float("nan")
+    schedule = _flown(nom, values)
+    lin = linearize(schedule, times, bending=nom.loop.bending)
+    n = flight.notches(times)
+    margin, pm = bending_band_margins(lin, schedule.vehicle.actuator, nom.gains, nom.config, n["notch"], n["rho"],
+                                      imu=n["imu"])
+    return float(np.min(margin[:, 0])), float(np.min(pm[:, 0]))
+
+
+def metrics(nom, flight, params=None, values=None):
     """Summary metrics of one run.
 
     Parameters
@@ -353,6 +427,9 @@ def metrics(nom, flight, params=None):
     params : ndarray, shape ``(n_p, N)``, optional
         The run's flown plant parameters (its dispersed slosh masses and
         frequencies weigh its slosh energy); default the campaign's nominal.
+    values : dict, optional
+        The run's dispersed values, for the flown plant of its bending margin
+        (:func:`bending_margins`); default none.
 
     Returns
     -------
@@ -375,6 +452,7 @@ def metrics(nom, flight, params=None):
         flt = flight.loop.bending_filter
         m["bending_notch_scale_end"] = (np.nan if flt is None
                                         else float(flight.bending_notch[-1] / flt.at(flight.t[-1:])[0][0]))
+        m["bending_margin_db_min"], m["bending_phase_margin_deg_min"] = bending_margins(nom, flight, values)
     return {key: m[key] for key in campaign_metrics(nom.campaign)}
 
 
@@ -481,5 +559,6 @@ def run_chunk(nom, seed, chunk, runs):
         for b, ((i, values, _), flight) in enumerate(zip(ready, flights)):
             error = str(flight.divergence) if flight.divergence else None
             # the run's own slosh masses and frequencies weigh its slosh energy
-            rows[i] = _row(i, seed, chunk, nom, values, metrics(nom, flight, inputs[b, :, _rows(nom.loop, "p")].T), error)
+            rows[i] = _row(i, seed, chunk, nom, values, metrics(nom, flight, inputs[b, :, _rows(nom.loop, "p")].T,
+                                                                values), error)
     return [rows[i] for i in indices]

@@ -32,7 +32,7 @@ from slosh.gnc.sections import RHO, FixedNotch
 
 __all__ = ["plant_zoh", "open_loop", "tf_arrays", "notch_groups", "Margins", "rigid_margins", "SloshDamping",
            "slosh_damping", "slosh_dampings", "LINE_SCALES", "LineRatio", "line_ratio", "BENDING_BAND",
-           "BendingMargins", "bending_margins", "flexible_margins"]
+           "BendingMargins", "bending_margins", "flexible_margins", "bending_band_margins"]
 
 
 def plant_zoh(pitch_tf, actuator, dt):
@@ -658,6 +658,56 @@ def bending_margins(schedule, gains, bending=1, config=LoopConfig(), times=None,
     return flexible_margins(lin, schedule.vehicle.actuator, gains, config, notch, rho, rate, imu)
 
 
+def _flexible_loops(lin, actuator, gains, config, notch, rho, rate, imu):
+    """The sampled loops of :func:`flexible_margins`, one batch per transfer-function order and notch count.
+
+    Yields ``(ks, loop)``: the points' indices into ``lin.t`` and their ``(A, B, C, D)``.
+    """
+    times = np.atleast_1d(np.asarray(lin.t, float))
+    used = _used_notches(notch, None, np.atleast_2d(lin.slosh_frequency))
+    widths = np.broadcast_to(np.asarray(rho, float), times.shape)
+    g = gains.at(times)
+    for ks_tf, num, den in tf_arrays(lin.pitch_tf):
+        plant = sampled_loop.plant_matrices(num, den, actuator, config.dt)
+        for sel, ks, hz in notch_groups(ks_tf, used):
+            yield ks, sampled_loop.loop_matrices(num[sel], den[sel], actuator, tuple(x[ks] for x in g), config, hz,
+                                                 widths[ks], plant=tuple(m[sel] for m in plant),
+                                                 rate=None if rate is None else rate[ks],
+                                                 imu=None if imu is None else imu[ks])
+
+
+def bending_band_margins(lin, actuator, gains, config=LoopConfig(), notch=None, rho=RHO, rate=None, imu=None):
+    """Each bending mode's gain-stabilization and phase margins: :func:`flexible_margins` without the root locus.
+
+    Without the closed-loop poles (the root locus is most of the cost of
+    :func:`flexible_margins`), for an analysis per dispersed run.
+
+    Parameters
+    ----------
+    lin : slosh.gnc.linear.Linearization
+        With bending, at times ``(N,)``.
+    actuator : slosh.vehicle.definition.Actuator
+    gains : slosh.gnc.design.GainSchedule
+    config : slosh.gnc.autopilot.LoopConfig
+    notch, rho, rate, imu
+        As for :func:`flexible_margins`.
+
+    Returns
+    -------
+    margin_db : ndarray, shape ``(N, k)``
+        ``BendingMargins.margin_db``: negative where the mode's loop gain is above 0 dB.
+    pm_deg : ndarray, shape ``(N, k)``
+        ``BendingMargins.pm_deg``: ``inf`` where the loop gain stays below 0 dB in the band.
+    """
+    f_b = np.atleast_2d(lin.bending_frequency)
+    margin, pm = np.empty(f_b.shape), np.empty(f_b.shape)
+    for ks, loop in _flexible_loops(lin, actuator, gains, config, notch, rho, rate, imu):
+        for j, k in enumerate(ks):
+            for m, (gdb, _, p, _) in enumerate(_band_margins(loop, config.dt, f_b[k], j)):
+                margin[k, m], pm[k, m] = -gdb, p
+    return margin, pm
+
+
 def flexible_margins(lin, actuator, gains, config=LoopConfig(), notch=None, rho=RHO, rate=None, imu=None):
     """:func:`bending_margins` on a linearization already made (``linearize(..., bending=k)`` at ``lin.t``).
 
@@ -681,25 +731,16 @@ def flexible_margins(lin, actuator, gains, config=LoopConfig(), notch=None, rho=
     f_b, z_b = np.atleast_2d(lin.bending_frequency), np.atleast_2d(lin.bending_damping)
     f_ol, z_ol = np.concatenate([f_s, f_b], axis=1), np.concatenate([z_s, z_b], axis=1)
     lam = 2 * np.pi * f_ol * (-z_ol + 1j * np.sqrt(1 - z_ol**2))
-    used = _used_notches(notch, None, f_s)
-    widths = np.broadcast_to(np.asarray(rho, float), times.shape)
     n = times.size
     gain, w_peak, pm, phase = (np.empty(f_b.shape) for _ in range(4))
     damping, line, stable = np.empty(f_ol.shape), np.empty(f_ol.shape), np.empty(n, bool)
-    g = gains.at(times)
-    for ks_tf, num, den in tf_arrays(lin.pitch_tf):
-        plant = sampled_loop.plant_matrices(num, den, actuator, dt)
-        for sel, ks, hz in notch_groups(ks_tf, used):
-            loop = sampled_loop.loop_matrices(num[sel], den[sel], actuator, tuple(x[ks] for x in g), config, hz,
-                                              widths[ks], plant=tuple(m[sel] for m in plant),
-                                              rate=None if rate is None else rate[ks],
-                                              imu=None if imu is None else imu[ks])
-            tracked, closed = root_locus.track(loop, np.exp(lam[ks] * dt))
-            stable[ks] = np.all(np.abs(closed) < 1, axis=1)
-            for j, (k, s, z) in enumerate(zip(ks, np.log(tracked) / dt, closed)):
-                damping[k], line[k] = _worst_near(s, z, f_ol[k], dt)
-                for m, (gdb, wp, p, ph) in enumerate(_band_margins(loop, dt, f_b[k], j)):
-                    gain[k, m], w_peak[k, m], pm[k, m], phase[k, m] = gdb, wp, p, ph
+    for ks, loop in _flexible_loops(lin, actuator, gains, config, notch, rho, rate, imu):
+        tracked, closed = root_locus.track(loop, np.exp(lam[ks] * dt))
+        stable[ks] = np.all(np.abs(closed) < 1, axis=1)
+        for j, (k, s, z) in enumerate(zip(ks, np.log(tracked) / dt, closed)):
+            damping[k], line[k] = _worst_near(s, z, f_ol[k], dt)
+            for m, (gdb, wp, p, ph) in enumerate(_band_margins(loop, dt, f_b[k], j)):
+                gain[k, m], w_peak[k, m], pm[k, m], phase[k, m] = gdb, wp, p, ph
     modes = f_s.shape[1]
     return BendingMargins(t=times, frequency=f_b, gain_db=gain, w_peak=w_peak, phase_deg=phase, pm_deg=pm,
                           damping=damping[:, modes:], slosh_damping=damping[:, :modes], stable=stable,

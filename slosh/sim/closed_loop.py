@@ -19,6 +19,7 @@ from functools import cache
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
+from slosh.gnc.bending_filter import notch_sections
 from slosh.gnc.estimator import SCALES, ScaleEstimator
 from slosh.plant import Plant
 from slosh.sim.inputs import case_inputs, flight_inputs, initial_state
@@ -125,6 +126,33 @@ class Flight:
         ndarray, shape ``(N,)``
         """
         return self.outputs[Loop.OUTPUTS.index(name)]
+
+    def notches(self, times):
+        """The notches this flight flew at ``times``, as the frozen-time analyses take them.
+
+        Parameters
+        ----------
+        times : ndarray, shape ``(T,)``
+            Flight times, s.
+
+        Returns
+        -------
+        dict
+            ``notch``: per time, a tuple of the slosh notch's applied frequency
+            (Hz; NaN past the flight's end), empty for the PID alone; ``rho``:
+            its width, shape ``(T,)``; ``imu``: the bending notch's sections,
+            shape ``(T, 1, 5)``, or None without a bending notch
+            (:func:`slosh.gnc.stability.flexible_margins`).
+        """
+        times = np.asarray(times, float)
+        hz = np.interp(times, self.t, self.output("f_notch"), right=np.nan)
+        imu = None
+        if self.bending_notch is not None:
+            rho = self.loop.bending_filter.at(times)[1]
+            imu = notch_sections(np.interp(times, self.t, self.bending_notch), rho, self.loop.bending_filter.dt)
+            imu = imu[:, None, :]
+        return {"notch": [() for _ in times] if self.case == "pid" else [(float(v),) for v in hz],
+                "rho": self.loop.notch_shape(times)[1], "imu": imu}
 
 
 CHUNK = 100  # steps per compiled call: the C does not depend on the flight's length

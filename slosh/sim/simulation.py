@@ -13,7 +13,6 @@ import numpy as np
 
 from slosh.errors import InputError, front_door
 from slosh.gnc.autopilot import LoopConfig
-from slosh.gnc.bending_filter import notch_sections
 from slosh.gnc.design import design
 from slosh.gnc.linear import linearize
 from slosh.gnc.notch import gate_open
@@ -317,11 +316,10 @@ def summary(sim):
                   "band": (loops["paper"].notch_settings.f_min, loops["paper"].notch_settings.f_max)},
         "adaptive": {"notch": [(o * fk,) for o, fk in zip(offset, prior.at(times))], "rho": width},
     }
-    # the applied notch frequency of each flight at the design times, read once (NaN: not flown, diverged before)
-    notch_hz = {case: np.interp(times, f[case].t, f[case].output("f_notch"), right=np.nan)
-                for case in ("pid", "fixed", "paper", "adaptive")}
-    as_flown = {case: {"notch": [() for _ in times] if case == "pid" else [(float(v),) for v in hz],
-                       "rho": width if case == "adaptive" else rho} for case, hz in notch_hz.items()}
+    # the notches each flight flew at the design times, read once (NaN: not flown, diverged before)
+    notches = {case: f[case].notches(times) for case in ("pid", "fixed", "paper", "adaptive")}
+    notch_hz = {case: np.interp(times, f[case].t, f[case].output("f_notch"), right=np.nan) for case in notches}
+    as_flown = {case: {"notch": n["notch"], "rho": n["rho"]} for case, n in notches.items()}
     # every analysis on one linearization, the loops they share tracked once
     both = slosh_dampings(sim.schedule, sim.gains, {("ideal", c): a for c, a in ideal.items()}
                           | {("flown", c): a for c, a in as_flown.items()}, sim.config, times)
@@ -357,7 +355,8 @@ def summary(sim):
             "t_end": m["t_end_s"],
             "diverged": str(fl.divergence) if fl.divergence else None,
         }
-    bending, bending_margins_flown = _bending_report(sim, per_case, times, before, as_flown)
+    bending, bending_margins_flown = _bending_report(sim, per_case, times, before, as_flown,
+                                                     {case: n["imu"] for case, n in notches.items()})
     limits = sim.scenario.vehicle.actuator
     return bending | {
         "scenario": sim.scenario.name,
@@ -400,7 +399,7 @@ def summary(sim):
     }, {"margins": margins, "damping": damping, "damping_flown": flown, "bending": bending_margins_flown}
 
 
-def _bending_report(sim, per_case, times, before, as_flown):
+def _bending_report(sim, per_case, times, before, as_flown, imu):
     """With bending modes flown: each case's deflection and load (added to ``per_case``), the top-level
     ``bending`` entry with the closed-loop bending damping as flown, and each case's ``BendingMargins`` as flown
     (for the figures); ``{}, None`` for a rigid flight."""
@@ -418,9 +417,7 @@ def _bending_report(sim, per_case, times, before, as_flown):
     lin = linearize(flown, times, bending=k)  # one linearization for every case's loop
     true_hz = np.atleast_2d(lin.bending_frequency)[:, 0]
     margins = {case: flexible_margins(lin, flown.vehicle.actuator, sim.gains, sim.config, a["notch"], a["rho"],
-                                      imu=None if notch[case] is None else notch_sections(
-                                          notch[case], bending_filter.at(times)[1], bending_filter.dt)[:, None, :])
-               for case, a in as_flown.items()}
+                                      imu=imu[case]) for case, a in as_flown.items()}
 
     def lowest(values):
         v = values[before]
