@@ -375,6 +375,16 @@ def test_tracking_takes_the_poles_the_assignment_solver_takes():
         np.testing.assert_array_equal(root_locus.match(previous, eig, upper), np.array(expected))
 
 
+def test_a_strided_step_needs_every_pole_clearly_nearest_its_own_continuation():
+    """unambiguous: each pole's nearest upper-half eigenvalue nearer than AMBIGUITY times the next one."""
+    previous = np.array([[0.5 + 0.5j]])
+    near, far = previous[0, 0] + 0.01, previous[0, 0] + 0.2
+    assert root_locus.unambiguous(previous, np.array([[near, far, np.conj(near)]]))
+    assert not root_locus.unambiguous(previous, np.array([[near, previous[0, 0] - 0.03]]))  # 0.01 / 0.03 > 0.25
+    # the conjugate below the real axis is no candidate, however near
+    assert root_locus.unambiguous(np.array([[0.9 + 1e-3j]]), np.array([[0.9 + 2e-3j, 0.9 - 1e-3j, 0.5 + 0.3j]]))
+
+
 def test_several_analyses_on_one_linearization_equal_each_alone():
     """slosh_dampings (one linearization, shared and stacked loops) gives each analysis's slosh_damping exactly."""
     schedule = schedule_of("default")

@@ -12,11 +12,17 @@ from scipy.optimize import linear_sum_assignment
 
 from slosh.gnc import sampled_loop
 
-__all__ = ["track", "match", "CLEAR"]
+__all__ = ["track", "match", "unambiguous", "CLEAR", "MAX_STRIDE", "AMBIGUITY"]
 
 #: Smallest gap between a pole's nearest and second-nearest candidate for which the nearest one is taken as
 #: the assignment: far above the rounding of the costs, so it is the unique optimum the assignment solver finds.
 CLEAR = 1e-9
+
+#: Most grid points one gain step of :func:`track` strides.
+MAX_STRIDE = 16
+
+#: A strided step is taken when each pole's nearest eigenvalue is nearer than this fraction of its second-nearest.
+AMBIGUITY = 0.25
 
 
 def match(previous, eig, upper):
@@ -59,8 +65,11 @@ def match(previous, eig, upper):
 def track(loop, start, steps=100):
     """Follow the closed-loop poles that start at ``start`` as the loop gain goes 0 -> 1.
 
-    The eigenvalues of every time are one batched call per gain step, matched
-    to the last step's poles by :func:`match`.
+    The gains are points of the grid ``i / steps``; a step may stride several of
+    them while it is :func:`unambiguous`, and halves back towards one grid step
+    where it is not, so the branches are those the whole grid would follow at a
+    fraction of its eigenvalue calls. The eigenvalues of every time are one
+    batched call per gain, matched to the last gain's poles by :func:`match`.
 
     Parameters
     ----------
@@ -70,7 +79,7 @@ def track(loop, start, steps=100):
     start : ndarray of complex, shape ``(T, m)``
         The open-loop poles to follow, in the z-plane (e.g. the slosh poles ``exp(s dt)``).
     steps : int
-        Gain steps from 0 to 1.
+        Points of the gain grid from 0 to 1.
 
     Returns
     -------
@@ -80,7 +89,32 @@ def track(loop, start, steps=100):
         Every closed-loop pole at gain 1.
     """
     current = match(start, np.linalg.eigvals(loop[0]), upper=False)
-    for k in np.linspace(0, 1, steps + 1)[1:]:
-        eig = np.linalg.eigvals(sampled_loop.closed_loop_matrix(loop, k))
-        current = match(current, eig, upper=True)
+    i, stride = 0, MAX_STRIDE
+    while i < steps:
+        j = min(i + stride, steps)
+        eig = np.linalg.eigvals(sampled_loop.closed_loop_matrix(loop, j / steps))
+        if stride > 1 and not unambiguous(current, eig):
+            stride //= 2
+            continue
+        current, i, stride = match(current, eig, upper=True), j, min(2 * stride, MAX_STRIDE)
     return current, eig
+
+
+def unambiguous(previous, eig):
+    """Whether every pole's nearest eigenvalue (``imag >= 0``) is nearer than :data:`AMBIGUITY` times the next.
+
+    Parameters
+    ----------
+    previous : ndarray of complex, shape ``(T, m)``
+    eig : ndarray of complex, shape ``(T, s)``
+
+    Returns
+    -------
+    bool
+        True when each pole moved less than a fraction of the distance to any
+        other candidate, so no nearby branch can have taken its place.
+    """
+    cost = np.abs(previous[:, :, None] - eig[:, None, :])
+    cost[np.broadcast_to(eig.imag[:, None, :] < 0, cost.shape)] = np.inf
+    two = np.sort(cost, axis=2)[:, :, :2]
+    return bool(np.all(two[:, :, 0] < AMBIGUITY * two[:, :, 1]))
