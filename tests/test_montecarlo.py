@@ -114,11 +114,14 @@ def test_dask_cancel_race_is_recognized_and_nothing_else():
     handler.emit = records.append
     tornado = logging.getLogger("tornado.application")
     tornado.addHandler(handler)
+    # a campaign earlier in this process has put its filter on the logger, which would drop the record
+    filters, tornado.filters[:] = tornado.filters[:], []
     runner = LoopRunner(asynchronous=False)
     runner.start()
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    released = threading.Event()
     try:
-        runner.loop.add_callback(time.sleep, 0.5)  # the loop is busy when sync() queues its coroutine
+        runner.loop.add_callback(released.wait, 30)  # the loop is busy until sync() has been interrupted
 
         async def nothing():
             return None
@@ -128,13 +131,16 @@ def test_dask_cancel_race_is_recognized_and_nothing_else():
         threading.Timer(0.1, signal.pthread_kill, (main, signal.SIGINT)).start()
         with pytest.raises(KeyboardInterrupt):
             sync(runner.loop, nothing)
+        released.set()
         deadline = time.monotonic() + 10
         while not records and time.monotonic() < deadline:
             time.sleep(0.05)
     finally:
+        released.set()
         signal.signal(signal.SIGINT, previous)
         runner.stop()
         tornado.removeHandler(handler)
+        tornado.filters[:] = filters
     assert len(records) == 1 and isinstance(records[0].exc_info[1], NameError)  # the race, as distributed has it
     assert cancel_race(records[0])
     try:
