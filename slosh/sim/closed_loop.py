@@ -614,12 +614,14 @@ def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_en
     loops = [make_loop(case, schedule, scenario, config, gains, placement, bending_filter) for case in cases]
     t_end = t_end or scenario.t_end or schedule.t_end
     shared = flight_inputs(schedule, scenario, loops[0], gains, t_end, rng) if loops else None
+    # the cases share one bending filter: its tracker's tables are built once, and restarted for each batch
+    tracking = bending_tracking(loops[:1], shared.t) if loops else None
     flights = {}
     if backend == "numpy":
         for loop in loops:
             fi = case_inputs(shared, loop)
             report = (lambda f, c=loop.case: progress(c, f)) if progress else None
-            track = bending_tracking([loop], fi.t)
+            track = None if tracking is None else tracking.batch(1)
             states, outputs = numpy_flight(loop, loop.plant, initial_state(loop, schedule, scenario),
                                             fi.inputs, report, estimation([loop], fi.t), track)
             flights[loop.case] = finish(loop, loop.plant, fi, states, outputs,
@@ -631,7 +633,7 @@ def run_cases(schedule, scenario, cases, gains, config, backend="compiled", t_en
     for code, members in groups.items():
         fis = [case_inputs(shared, loop) for loop in members]
         report = (lambda f, m=members: [progress(loop.case, f) for loop in m]) if progress else None
-        track = bending_tracking(members, shared.t)
+        track = None if tracking is None else tracking.batch(len(members))
         states, outputs = fly_chunks(compiled_flight(code, code.plant, len(members)),
                                      np.stack([initial_state(loop, schedule, scenario) for loop in members]),
                                      np.stack([fi.inputs.T for fi in fis]), report,
