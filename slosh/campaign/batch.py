@@ -48,7 +48,7 @@ from slosh.sim.simulation import first_excitation, flight_metrics, flight_visibi
 from slosh.vehicle.schedule import Schedule
 
 __all__ = ["Nominal", "METRICS", "BENDING_METRICS", "campaign_metrics", "nominal", "run_inputs", "run_params",
-           "true_frequency", "fly", "metrics", "margin_times", "bending_margins", "run_chunk", "chunk_runs"]
+           "true_frequency", "fly", "metrics", "margin_times", "flown_margins", "run_chunk", "chunk_runs"]
 
 #: Per-run metrics, in row order.
 METRICS = ("max_slosh_m", "max_delta_deg", "max_delta_rate_deg_s", "delta_band_rms_db", "delta_band_reduction_db",
@@ -358,8 +358,9 @@ def margin_times(nom):
     """The frozen-time points of a run's bending margin: every other design point of the gains, up to 5 s
     before burnout (:data:`slosh.gnc.prior.BURNOUT_MARGIN_S`), as the summary's bending margins stop.
 
-    Every other point halves the cost per run (the mode and the notch move by a few per cent between design
-    points); the summary's margins as flown use them all.
+    Every other point halves the cost per run; the mode's frequency rises about 5 % between two of them on
+    the default vehicle (3.0 to 5.9 Hz over the flight), so a row can miss a smallest margin that lies
+    between them. The summary's margins as flown use every design point.
 
     Parameters
     ----------
@@ -387,7 +388,7 @@ def _flown(nom, values):
     return inputs_mod.flown_schedule(_base["schedule"], (nom.campaign.scenario.truth, run))
 
 
-def bending_margins(nom, flight, values=None):
+def flown_margins(nom, flight, values=None):
     """A run's first bending mode's smallest gain-stabilization and phase margins, as flown (:data:`BENDING_METRICS`).
 
     Parameters
@@ -429,7 +430,7 @@ def metrics(nom, flight, params=None, values=None):
         frequencies weigh its slosh energy); default the campaign's nominal.
     values : dict, optional
         The run's dispersed values, for the flown plant of its bending margin
-        (:func:`bending_margins`); default none.
+        (:func:`flown_margins`); default none.
 
     Returns
     -------
@@ -452,7 +453,7 @@ def metrics(nom, flight, params=None, values=None):
         flt = flight.loop.bending_filter
         m["bending_notch_scale_end"] = (np.nan if flt is None
                                         else float(flight.bending_notch[-1] / flt.at(flight.t[-1:])[0][0]))
-        m["bending_margin_db_min"], m["bending_phase_margin_deg_min"] = bending_margins(nom, flight, values)
+        m["bending_margin_db_min"], m["bending_phase_margin_deg_min"] = flown_margins(nom, flight, values)
     return {key: m[key] for key in campaign_metrics(nom.campaign)}
 
 
