@@ -324,6 +324,7 @@ def _connect(scheduler, workers):
     """The Dask client of ``scheduler``, or of a new ``LocalCluster`` of ``workers`` processes; and that cluster."""
     import logging
 
+    import dask
     from distributed import Client, LocalCluster
 
     tornado = logging.getLogger("tornado.application")
@@ -336,9 +337,13 @@ def _connect(scheduler, workers):
             raise InputError("execute", "scheduler", scheduler,
                              f"no Dask scheduler answered there within {SCHEDULER_TIMEOUT_S} s "
                              f"({type(error).__name__})") from None
-    # each worker imports the campaign code as it starts, not on its first task, and leaves Ctrl-C to the client
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR, preload=["slosh.campaign.batch", "slosh.campaign.montecarlo"])
+    # Dask's nanny gives its workers MALLOC_TRIM_THRESHOLD_ = 65536, which fixes glibc's mmap threshold: each
+    # large temporary of a chunk is then mapped and unmapped anew, and a chunk takes about a third longer
+    # (docs/montecarlo.md); a worker's memory is bounded by its chunk, so it keeps glibc's own thresholds
+    with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
+        # each worker imports the campaign code as it starts, not on its first task, and leaves Ctrl-C to the client
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR, preload=["slosh.campaign.batch", "slosh.campaign.montecarlo"])
     return Client(cluster), cluster
 
 
