@@ -138,21 +138,22 @@ class Flight:
         Returns
         -------
         dict
-            ``notch``: per time, a tuple of the slosh notch's applied frequency
-            (Hz; NaN past the flight's end), empty for the PID alone; ``rho``:
-            its width, shape ``(T,)``; ``imu``: the bending notch's sections,
-            shape ``(T, 1, 5)``, or None without a bending notch
-            (:func:`slosh.gnc.stability.flexible_margins`).
+            ``hz``: the slosh notch's applied frequency, shape ``(T,)`` (Hz; NaN
+            past the flight's end); ``notch``: per time, a tuple of it, empty for
+            the PID alone; ``rho``: its width, shape ``(T,)``; ``bending_hz``: the
+            bending notch's frequency, shape ``(T,)``, and ``imu``: its sections,
+            shape ``(T, 1, 5)`` (:func:`slosh.gnc.stability.flexible_margins`),
+            both None without a bending notch.
         """
         times = np.asarray(times, float)
         hz = np.interp(times, self.t, self.output("f_notch"), right=np.nan)
-        imu = None
+        bending_hz = imu = None
         if self.bending_notch is not None:
+            bending_hz = np.interp(times, self.t, self.bending_notch)
             rho = self.loop.bending_filter.at(times)[1]
-            imu = notch_sections(np.interp(times, self.t, self.bending_notch), rho, self.loop.bending_filter.dt)
-            imu = imu[:, None, :]
-        return {"notch": [() for _ in times] if self.case == "pid" else [(float(v),) for v in hz],
-                "rho": self.loop.notch_shape(times)[1], "imu": imu}
+            imu = notch_sections(bending_hz, rho, self.loop.bending_filter.dt)[:, None, :]
+        return {"hz": hz, "notch": [() for _ in times] if self.case == "pid" else [(float(v),) for v in hz],
+                "rho": self.loop.notch_shape(times)[1], "bending_hz": bending_hz, "imu": imu}
 
 
 CHUNK = 100  # steps per compiled call: the C does not depend on the flight's length

@@ -318,7 +318,6 @@ def summary(sim):
     }
     # the notches each flight flew at the design times, read once (NaN: not flown, diverged before)
     notches = {case: f[case].notches(times) for case in ("pid", "fixed", "paper", "adaptive")}
-    notch_hz = {case: np.interp(times, f[case].t, f[case].output("f_notch"), right=np.nan) for case in notches}
     as_flown = {case: {"notch": n["notch"], "rho": n["rho"]} for case, n in notches.items()}
     # every analysis on one linearization, the loops they share tracked once
     both = slosh_dampings(sim.schedule, sim.gains, {("ideal", c): a for c, a in ideal.items()}
@@ -329,14 +328,14 @@ def summary(sim):
     # the lightest pole of any kind as flown, all cases in one batch: a notch's own unstable pole away from
     # the slosh modes does not show in the modes' damping
     cases = tuple(flown)
-    f_flown = np.concatenate([notch_hz[c] for c in cases])
-    w_flown = np.concatenate([np.broadcast_to(width if c == "adaptive" else rho, times.shape) for c in cases])
+    f_flown = np.concatenate([notches[c]["hz"] for c in cases])
+    w_flown = np.concatenate([notches[c]["rho"] for c in cases])
     lightest = lightest_as_flown(sim.schedule, sim.gains, sim.config, np.tile(times, len(cases)), f_flown, w_flown,
                                  2 * prior.f_max).reshape(len(cases), times.size)
     flown_report = {}
     for case, d, light in zip(cases, flown.values(), lightest):
         worst = np.nanmin(d.damping, axis=1)
-        worst[~np.isfinite(notch_hz[case])] = np.nan  # not flown (diverged before)
+        worst[~np.isfinite(notches[case]["hz"])] = np.nan  # not flown (diverged before)
         ok = before & np.isfinite(worst)
         flown_report[case] = {"min_to_5s_before_burnout": float(np.min(worst[ok])) if ok.any() else None,
                               "t_s": [float(t) for t in times],
@@ -355,8 +354,7 @@ def summary(sim):
             "t_end": m["t_end_s"],
             "diverged": str(fl.divergence) if fl.divergence else None,
         }
-    bending, bending_margins_flown = _bending_report(sim, per_case, times, before, as_flown,
-                                                     {case: n["imu"] for case, n in notches.items()})
+    bending, bending_margins_flown = _bending_report(sim, per_case, times, before, notches)
     limits = sim.scenario.vehicle.actuator
     return bending | {
         "scenario": sim.scenario.name,
@@ -399,7 +397,7 @@ def summary(sim):
     }, {"margins": margins, "damping": damping, "damping_flown": flown, "bending": bending_margins_flown}
 
 
-def _bending_report(sim, per_case, times, before, as_flown, imu):
+def _bending_report(sim, per_case, times, before, notches):
     """With bending modes flown: each case's deflection and load (added to ``per_case``), the top-level
     ``bending`` entry with the closed-loop bending damping as flown, and each case's ``BendingMargins`` as flown
     (for the figures); ``{}, None`` for a rigid flight."""
@@ -412,12 +410,10 @@ def _bending_report(sim, per_case, times, before, as_flown, imu):
     flown = flown_schedule(sim.schedule, sim.scenario.truth)
     # the loop as flown: the slosh notch of each case and the bending notch each case flew, on the flown plant
     bending_filter = sim.flights["rigid"].loop.bending_filter
-    notch = {case: None if bending_filter is None else np.interp(times, sim.flights[case].t, sim.flights[case].bending_notch)
-             for case in as_flown}
     lin = linearize(flown, times, bending=k)  # one linearization for every case's loop
     true_hz = np.atleast_2d(lin.bending_frequency)[:, 0]
-    margins = {case: flexible_margins(lin, flown.vehicle.actuator, sim.gains, sim.config, a["notch"], a["rho"],
-                                      imu=imu[case]) for case, a in as_flown.items()}
+    margins = {case: flexible_margins(lin, flown.vehicle.actuator, sim.gains, sim.config, n["notch"], n["rho"],
+                                      imu=n["imu"]) for case, n in notches.items()}
 
     def lowest(values):
         v = values[before]
@@ -425,6 +421,7 @@ def _bending_report(sim, per_case, times, before, as_flown, imu):
 
     flown_notch = {}
     if bending_filter is not None:
+        notch = {case: n["bending_hz"] for case, n in notches.items()}
         error = {case: 100 * np.abs(f / true_hz - 1) for case, f in notch.items()}
         flown_notch = {"notch_hz_flown": {case: [float(v) for v in f] for case, f in notch.items()},
                        "mode_hz_true": [float(f) for f in true_hz],
