@@ -124,14 +124,19 @@ def pitch_coefficients(p, u0, modes, bending=0):
     return _numeric_coefficients(*plant.pitch_state_space(p, u0))
 
 
-def _tf(num, den):
-    """TransferFunction without leading zero numerator coefficients or common roots at s = 0."""
+def _polynomials(num, den):
+    """``num, den`` without leading zero numerator coefficients or common roots at s = 0."""
     num = np.trim_zeros(np.where(np.abs(num) <= 1e-14 * np.abs(num).max(initial=0.0), 0.0, num), "f")
     den = np.asarray(den, dtype=float)
     # without aerodynamics both polynomials carry exact factors of s: cancel them
     while num.size > 1 and num[-1] == 0.0 and den[-1] == 0.0:
         num, den = num[:-1], den[:-1]
-    return control.tf(num if num.size else [0.0], den)
+    return (num if num.size else np.zeros(1)), den
+
+
+def _tf(num, den):
+    """TransferFunction of :func:`_polynomials`."""
+    return control.tf(*_polynomials(num, den))
 
 
 @front_door
@@ -389,10 +394,12 @@ def linearize(vehicle, t, *, bending=0):
     num, den = pitch_coefficients(p, u0, modes, bending)
     num_r, den_r = _numeric_coefficients(*(a[:2, :2] if a.ndim == 3 else a[:2]
                                            for a in Plant(modes).pitch_state_space(_rigid(p_rigid, Plant(modes)), u0)))
-    tfs = [_tf(num[:, k], den[:, k]) for k in range(tt.size)]
+    kept = [_polynomials(num[:, k], den[:, k]) for k in range(tt.size)]
+    tfs = [control.tf(n, d) for n, d in kept]
     rigid = [_tf(num_r[:, k], den_r[:, k]) for k in range(tt.size)]
-    poles = np.array([np.sort_complex(tf.poles()) for tf in tfs])
-    zeros = np.array([np.sort_complex(tf.zeros()) for tf in tfs])
+    # the roots of the kept polynomials, as TransferFunction.poles() and zeros() give them, without their common-denominator pass
+    poles = np.array([np.sort_complex(np.roots(d)) for _, d in kept])
+    zeros = np.array([np.sort_complex(np.roots(n)) for n, _ in kept])
     omegas = p[plant.index("omega_z")].T
     if bending:
         omegas = np.concatenate([omegas, p[plant.index("omega_b")].T], axis=1)
@@ -401,12 +408,12 @@ def linearize(vehicle, t, *, bending=0):
     jac = _jacobian(modes, bending)
     xref = reference_state(schedule, tt, modes, bending)
     n_x = len(plant.state_names)
-    ss = []
-    for k in range(tt.size):
-        A, B = (np.asarray(m) for m in jac(xref[:, k], np.zeros(len(plant.input_names)), p[:, k]))
-        ss.append(control.ss(A, B, np.eye(n_x), np.zeros((n_x, len(plant.input_names))),
-                             states=list(plant.state_names), inputs=list(plant.input_names),
-                             outputs=list(plant.state_names)))
+    n_u = len(plant.input_names)
+    # one call for every time: the blocks of each Jacobian side by side
+    A, B = (np.asarray(m).reshape(n_x, tt.size, -1).transpose(1, 0, 2)
+            for m in jac.map(tt.size)(xref, np.zeros((n_u, tt.size)), p))
+    ss = [control.ss(A[k], B[k], np.eye(n_x), np.zeros((n_x, n_u)), states=list(plant.state_names),
+                     inputs=list(plant.input_names), outputs=list(plant.state_names)) for k in range(tt.size)]
 
     names = [f"a_n{k + 1}" for k in range(num.shape[0])] + [f"a_d{k + 1}" for k in range(den.shape[0])]
     coeffs = dict(zip(names, np.concatenate([num, den])))
