@@ -376,11 +376,9 @@ def _score(lin, actuator, gains, config, notches, widths, lowpass, imu, f_top):
             zeta_b[:, ks] = np.where(near, zeta, np.inf).min(axis=1).reshape(R, ks.size)
             zeta_s[:, ks] = np.where(low, zeta, np.inf).min(axis=1).reshape(R, ks.size)
             stable[:, ks] = (np.abs(np.exp(s * dt)) < 1).all(axis=1).reshape(R, ks.size)
-            band = np.geomspace(1 / BENDING_BAND, BENDING_BAND, _GRID)
-            for i in range(R * ks.size):
-                w = np.minimum(w_b[i, 0] * band, 0.999 * np.pi / dt)
-                peak = np.abs(sampled_loop.frequency_response(loop, w, dt, index=i)).max()
-                gm[i // ks.size, ks[i % ks.size]] = -20 * np.log10(peak)
+            w = np.minimum(w_b * np.geomspace(1 / BENDING_BAND, BENDING_BAND, _GRID), 0.999 * np.pi / dt)
+            peak = np.abs(sampled_loop.Response.of(loop, dt)(w)).max(axis=1)
+            gm[:, ks] = -20 * np.log10(peak).reshape(R, ks.size)
     return gm, zeta_b, zeta_s, stable.astype(bool)
 
 

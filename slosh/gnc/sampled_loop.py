@@ -5,25 +5,29 @@ The same loop as :func:`slosh.gnc.stability.open_loop` (actuator, pitch plant an
 notches and ``Kd`` on ``q``; ``Kp + Ki dt z/(z - 1)`` on ``theta``; the computation
 delay), built as state-space matrices with a leading axis over the design times
 instead of one python-control object per time: the margins and the slosh damping
-of a whole flight are then a few batched LAPACK calls (``expm``, ``solve``,
+of a whole flight are then a few batched LAPACK calls (``expm``, ``schur``,
 ``eigvals``).
 
 :func:`loop_matrices` builds ``L(z)`` broken at the actuator input,
 :func:`frequency_response` evaluates it on the unit circle, and :func:`margins`
-finds every gain and phase crossing on a dense grid, refined to machine
-precision by root finding on the exact response (python-control's
-``stability_margins`` on an ``frd`` finds the same crossings by splines).
+finds every gain and phase crossing on a dense grid, refined on the exact
+response to 1e-12 of the frequency (python-control's ``stability_margins`` on an
+``frd`` finds the same crossings by splines). The refinements zoom grids over all
+brackets of all times at once, because one frequency of a factored loop is cheap
+and one Python call per frequency is not.
 """
 
+from dataclasses import dataclass
+
 import numpy as np
-from scipy.linalg import expm
-from scipy.optimize import brentq
+from scipy.linalg import expm, matrix_balance, schur
 from threadpoolctl import ThreadpoolController
 
 from slosh.gnc.autopilot import second_order_lowpass
 from slosh.gnc.sections import RHO
 
-__all__ = ["plant_matrices", "loop_matrices", "closed_loop_matrix", "frequency_response", "margins", "OMEGA_POINTS"]
+__all__ = ["plant_matrices", "loop_matrices", "closed_loop_matrix", "Response", "frequency_response", "peak", "crossing",
+           "margins", "OMEGA_POINTS"]
 
 _BLAS = ThreadpoolController()  # inspected once: each threadpool_limits() scans the loaded libraries again
 
@@ -208,8 +212,115 @@ def closed_loop_matrix(loop, gain=1.0):
     return A - B @ (gain / (1 + gain * D)) @ C
 
 
+@dataclass(frozen=True)
+class Response:
+    """``L(exp(j omega dt))`` of each time, from the loop's balanced complex Schur form.
+
+    Laub's method with the triangular Schur form in place of the Hessenberg one:
+    each time is factored once, ``S^-1 A S = Z T Z^H``, and each frequency then
+    costs back substitutions, ``O(s^2)`` instead of an ``O(s^3)`` solve, batched
+    over times and frequencies.
+
+    - Balanced first (``S``, SciPy's ``matrix_balance``): the canonical plant's
+      entries span some 30 orders of magnitude, and the Schur form of the
+      unbalanced matrix loses the small ones.
+    - One step of iterative refinement, its residual from the balanced matrix
+      itself: the integrators of ``theta`` and of the PID form a chain at
+      ``z = 1``, whose Schur eigenvalues are only good to the square root of the
+      rounding error, so near ``z = 1`` the plain triangular solve is good to
+      about 1e-9. Refined, the response is as accurate as a pivoted LU solve of
+      ``zI - A`` (within 8e-13 of 60-digit arithmetic on the default vehicle).
+
+    Attributes
+    ----------
+    A : ndarray, shape ``(K, s, s)``
+        ``S^-1 A S``.
+    Z, T : ndarray, complex, shape ``(K, s, s)``
+        Its Schur vectors and upper triangular form.
+    b, c : ndarray, shape ``(K, s)``
+        ``S^-1 B`` and ``C S``.
+    d : ndarray, shape ``(K,)``
+    dt : float
+    """
+
+    A: np.ndarray
+    Z: np.ndarray
+    T: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: np.ndarray
+    dt: float
+
+    @classmethod
+    def of(cls, loop, dt):
+        """Factor each time of a loop.
+
+        Parameters
+        ----------
+        loop : tuple of ndarray
+            ``(A, B, C, D)`` from :func:`loop_matrices`, ``K`` times.
+        dt : float
+            s.
+
+        Returns
+        -------
+        Response
+        """
+        A, B, C, D = loop
+        K, s = A.shape[0], A.shape[-1]
+        balanced, b, c = np.empty((K, s, s)), np.empty((K, s)), np.empty((K, s))
+        Z, T = np.empty((K, s, s), complex), np.empty((K, s, s), complex)
+        for k in range(K):
+            balanced[k], S = matrix_balance(A[k])
+            T[k], Z[k] = schur(balanced[k], output="complex")
+            b[k], c[k] = np.linalg.solve(S, B[k, :, 0]), C[k, 0] @ S
+        return cls(balanced, Z, T, b, c, D[:, 0, 0].copy(), dt)
+
+    def take(self, rows):
+        """The response of some of the times.
+
+        Parameters
+        ----------
+        rows : ndarray of int, shape ``(R,)``
+            Indices of times, repeats allowed.
+
+        Returns
+        -------
+        Response
+            ``R`` times.
+        """
+        return Response(*(m[rows] for m in (self.A, self.Z, self.T, self.b, self.c, self.d)), self.dt)
+
+    def _solve(self, z, rhs):
+        """``(z I - A)^-1 rhs`` through the Schur form, rows ``(K, F, s)``."""
+        y = rhs @ self.Z.conj()  # Z^H rhs, as rows
+        x = np.empty(y.shape, complex)
+        for i in range(y.shape[-1] - 1, -1, -1):  # (z I - T) x = y, from the last row up
+            x[..., i] = (y[..., i] + (x[..., i + 1:] @ self.T[:, i, i + 1:, None])[..., 0]) / (z - self.T[:, i, i, None])
+        return x @ np.swapaxes(self.Z, 1, 2)
+
+    def __call__(self, omega):
+        """The response at some frequencies.
+
+        Parameters
+        ----------
+        omega : ndarray, shape ``(F,)`` or ``(K, F)``
+            rad/s: the same for every time, or a row per time.
+
+        Returns
+        -------
+        ndarray, complex, shape ``(K, F)``
+        """
+        K, s = self.b.shape
+        z = np.broadcast_to(np.exp(1j * np.asarray(omega, float) * self.dt), (K, np.shape(omega)[-1]))
+        b = np.broadcast_to(self.b[:, None, :], z.shape + (s,))
+        x = self._solve(z, b)
+        x += self._solve(z, b - z[..., None] * x + x @ np.swapaxes(self.A, 1, 2))
+        return (x @ self.c[:, :, None])[..., 0] + self.d[:, None]
+
+
 def frequency_response(loop, omega, dt, index=None):
-    """``L(exp(j omega dt))`` of each time.
+    """``L(exp(j omega dt))`` of each time (:class:`Response`).
 
     Parameters
     ----------
@@ -225,14 +336,83 @@ def frequency_response(loop, omega, dt, index=None):
     -------
     ndarray, complex, shape ``(T, F)`` (``(F,)`` with ``index``)
     """
-    A, B, C, D = (m if index is None else m[index:index + 1] for m in loop)
-    z = np.exp(1j * np.asarray(omega, float) * dt)
-    n = A.shape[-1]
-    out = np.empty((A.shape[0], z.size), complex)
-    for k in range(A.shape[0]):
-        x = np.linalg.solve(z[:, None, None] * np.eye(n) - A[k], np.broadcast_to(B[k], (z.size, n, 1)))
-        out[k] = (C[k] @ x)[:, 0, 0] + D[k, 0, 0]
-    return out[0] if index is not None else out
+    if index is not None:
+        return Response.of(tuple(m[index:index + 1] for m in loop), dt)(omega)[0]
+    return Response.of(loop, dt)(omega)
+
+
+# each round of the refinements below evaluates this many points across its bracket
+_ZOOM = 33
+
+
+def peak(response, lo, hi, rtol=1e-10):
+    """The largest ``|L|`` of each row in its bracket, by zooming grids.
+
+    Each round evaluates :data:`_ZOOM` points across the bracket and keeps the
+    two intervals around the largest, until the bracket is ``rtol`` of its upper
+    end: a bracket around a single resonance peak.
+
+    Parameters
+    ----------
+    response : Response
+        ``R`` rows, one per bracket.
+    lo, hi : ndarray, shape ``(R,)``
+        Brackets, rad/s.
+    rtol : float
+        The bracket's final width over its upper end.
+
+    Returns
+    -------
+    w : ndarray, shape ``(R,)``
+        Where the largest value evaluated is, rad/s.
+    value : ndarray, complex, shape ``(R,)``
+        ``L`` there.
+    """
+    rows = np.arange(lo.size)
+    w, value = lo.copy(), np.zeros(lo.size, complex)
+    while np.any(hi - lo > rtol * hi):
+        grid = np.linspace(lo, hi, _ZOOM, axis=1)
+        L = response(grid)
+        i = np.abs(L).argmax(axis=1)
+        better = np.abs(L[rows, i]) > np.abs(value)
+        w, value = np.where(better, grid[rows, i], w), np.where(better, L[rows, i], value)
+        lo, hi = grid[rows, np.maximum(i - 1, 0)], grid[rows, np.minimum(i + 1, _ZOOM - 1)]
+    return w, value
+
+
+def crossing(response, lo, hi, g, jump=np.inf, rtol=1e-12):
+    """A root of ``g(L)`` in each row's bracket, where ``g`` changes sign, by zooming grids.
+
+    Each round evaluates :data:`_ZOOM` points across the bracket and keeps the
+    first interval where ``g`` changes sign by less than ``jump`` (a phase that
+    wraps by 2 pi is not a root), until the bracket is ``rtol`` of its upper end.
+
+    Parameters
+    ----------
+    response : Response
+        ``R`` rows, one per bracket.
+    lo, hi : ndarray, shape ``(R,)``
+        Brackets, rad/s.
+    g : callable
+        ``(R, F)`` complex to real.
+    jump : float
+        The largest change of ``g`` between two points that counts as a root.
+    rtol : float
+        The bracket's final width over its upper end.
+
+    Returns
+    -------
+    ndarray, shape ``(R,)``
+        rad/s.
+    """
+    rows = np.arange(lo.size)
+    while np.any(hi - lo > rtol * hi):
+        grid = np.linspace(lo, hi, _ZOOM, axis=1)
+        v = g(response(grid))
+        change = (np.sign(v[:, 1:]) != np.sign(v[:, :-1])) & (np.abs(np.diff(v, axis=1)) < jump)
+        i = np.where(change.any(axis=1), change.argmax(axis=1), 0)
+        lo, hi = grid[rows, i], grid[rows, i + 1]
+    return (lo + hi) / 2
 
 
 def margins(loop, dt):
@@ -256,28 +436,26 @@ def margins(loop, dt):
     # the state-space response: the polynomial one in z loses accuracy with poles
     # clustered at z = 1 (0.01 s sampling)
     omega = np.geomspace(1e-3, 0.999 * np.pi / dt, OMEGA_POINTS)
-    response = frequency_response(loop, omega, dt)
-    T = response.shape[0]
+    response = Response.of(loop, dt)
+    L = response(omega)
+    T = L.shape[0]
+    arg = np.angle(-L)
+    kp, ip = np.nonzero((np.diff(np.sign(arg), axis=1) != 0) & (np.abs(np.diff(arg, axis=1)) < np.pi)
+                        & (L.real[:, :-1] <= 0))
+    at = response.take(kp)
+    w_gm = crossing(at, omega[ip], omega[ip + 1], lambda x: np.angle(-x), jump=np.pi)
+    gm = 1 / np.abs(at(w_gm[:, None])[:, 0])
+    kg, ig = np.nonzero(np.diff(np.sign(np.abs(L) - 1), axis=1))
+    at = response.take(kg)
+    wc = crossing(at, omega[ig], omega[ig + 1], lambda x: np.abs(x) - 1)
+    pm = np.remainder(np.angle(at(wc[:, None])[:, 0], deg=True), 360.0) - 180.0
     gm_db, pm_deg, gm_low_db, w_pm = np.full(T, np.inf), np.full(T, np.inf), np.full(T, np.inf), np.full(T, np.nan)
-    for k in range(T):
-        def at(w, k=k):
-            return frequency_response(loop, np.atleast_1d(w), dt, index=k)[0]
-
-        L = response[k]
-        arg = np.angle(-L)
-        cross = np.flatnonzero((np.diff(np.sign(arg)) != 0) & (np.abs(np.diff(arg)) < np.pi) & (L.real[:-1] <= 0))
-        gm = np.array([1 / abs(at(brentq(lambda w: np.angle(-at(w)), omega[i], omega[i + 1]))) for i in cross])
-        mag = np.abs(L) - 1
-        wc = np.array([brentq(lambda w: abs(at(w)) - 1, omega[i], omega[i + 1])
-                       for i in np.flatnonzero(np.diff(np.sign(mag)))])
-        upper, lower = gm[gm > 1], gm[gm < 1]
-        if upper.size:
-            gm_db[k] = 20 * np.log10(upper.min())
-        if lower.size:
-            gm_low_db[k] = -20 * np.log10(lower.max())
-        if wc.size:
-            pm = np.array([np.remainder(np.angle(at(w), deg=True), 360.0) - 180.0 for w in wc])
-            j = int(np.argmin(pm))
-            pm_deg[k], w_pm[k] = pm[j], wc[j]
+    up, low = gm > 1, gm < 1
+    np.minimum.at(gm_db, kp[up], 20 * np.log10(gm[up]))
+    np.minimum.at(gm_low_db, kp[low], -20 * np.log10(gm[low]))
+    if kg.size:
+        order = np.lexsort((pm, kg))
+        first = order[np.r_[True, np.diff(kg[order]) != 0]]  # each time's smallest phase margin
+        pm_deg[kg[first]], w_pm[kg[first]] = pm[first], wc[first]
     stable = np.all(np.abs(np.linalg.eigvals(closed_loop_matrix(loop))) < 1, axis=1)
     return gm_db, pm_deg, gm_low_db, w_pm, stable

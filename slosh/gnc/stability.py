@@ -22,7 +22,6 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
 
 from slosh.errors import InputError, bounded_integer
 from slosh.gnc import root_locus, sampled_loop
@@ -585,28 +584,28 @@ def _sections_input(source, name, value, n):
     return a
 
 
-def _band_margins(loop, dt, f_modes, index):
-    """Peak gain (dB), its frequency and the phase margin of each mode's band at point ``index``."""
-    nyquist = 0.999 * np.pi / dt
-    out = []
-    for f in f_modes:
-        w = np.geomspace(2 * np.pi * f / BENDING_BAND, min(2 * np.pi * f * BENDING_BAND, nyquist), _BAND_POINTS)
+def _band_margins(response, f_modes):
+    """Peak gain (dB), its frequency, the phase margin and the phase at the peak of each mode's band.
 
-        def at(x):
-            return sampled_loop.frequency_response(loop, np.atleast_1d(x), dt, index=index)[0]
-
-        L = sampled_loop.frequency_response(loop, w, dt, index=index)
-        i = int(np.argmax(np.abs(L)))
-        lo, hi = w[max(i - 1, 0)], w[min(i + 1, w.size - 1)]
-        peak = minimize_scalar(lambda x: -abs(at(x)), bounds=(lo, hi), method="bounded",
-                               options={"xatol": 1e-10 * hi})
-        w_peak = peak.x if -peak.fun > abs(L[i]) else w[i]
-        gain = max(-peak.fun, abs(L[i]))
-        mag = np.abs(L) - 1
-        crossings = [brentq(lambda x: abs(at(x)) - 1, w[c], w[c + 1]) for c in np.flatnonzero(np.diff(np.sign(mag)))]
-        pm = min((180 - abs(np.angle(at(x), deg=True)) for x in crossings), default=np.inf)
-        out.append((20 * np.log10(gain), w_peak, pm, np.angle(at(w_peak), deg=True)))
-    return out
+    ``response`` has a row per time ``K`` and ``f_modes`` is ``(K, M)``; each
+    result is ``(K, M)``.
+    """
+    K, M = f_modes.shape
+    w = np.geomspace(2 * np.pi * f_modes / BENDING_BAND,
+                     np.minimum(2 * np.pi * f_modes * BENDING_BAND, 0.999 * np.pi / response.dt), _BAND_POINTS, axis=-1)
+    L = response(w.reshape(K, -1)).reshape(w.shape)
+    mag = np.abs(L)
+    i = mag.argmax(axis=-1)[..., None]
+    near = np.take_along_axis(w, np.concatenate([np.maximum(i - 1, 0), np.minimum(i + 1, _BAND_POINTS - 1)], -1), -1)
+    rows = np.repeat(np.arange(K), M)
+    w_peak, at_peak = sampled_loop.peak(response.take(rows), near[..., 0].ravel(), near[..., 1].ravel())
+    k, m, c = np.nonzero(np.diff(np.sign(mag - 1), axis=-1))
+    at = response.take(k)
+    wc = sampled_loop.crossing(at, w[k, m, c], w[k, m, c + 1], lambda x: np.abs(x) - 1)
+    pm = np.full((K, M), np.inf)
+    np.minimum.at(pm, (k, m), 180 - np.abs(np.angle(at(wc[:, None])[:, 0], deg=True)))
+    gain = np.maximum(np.abs(at_peak).reshape(K, M), mag.max(axis=-1))
+    return 20 * np.log10(gain), w_peak.reshape(K, M), pm, np.angle(at_peak, deg=True).reshape(K, M)
 
 
 def bending_margins(schedule, gains, bending=1, config=LoopConfig(), times=None, notch=None, rho=RHO, rate=None,
@@ -702,9 +701,8 @@ def bending_band_margins(lin, actuator, gains, config=LoopConfig(), notch=None, 
     f_b = np.atleast_2d(lin.bending_frequency)
     margin, pm = np.empty(f_b.shape), np.empty(f_b.shape)
     for ks, loop in _flexible_loops(lin, actuator, gains, config, notch, rho, rate, imu):
-        for j, k in enumerate(ks):
-            for m, (gdb, _, p, _) in enumerate(_band_margins(loop, config.dt, f_b[k], j)):
-                margin[k, m], pm[k, m] = -gdb, p
+        gdb, _, pm[ks], _ = _band_margins(sampled_loop.Response.of(loop, config.dt), f_b[ks])
+        margin[ks] = -gdb
     return margin, pm
 
 
@@ -737,10 +735,9 @@ def flexible_margins(lin, actuator, gains, config=LoopConfig(), notch=None, rho=
     for ks, loop in _flexible_loops(lin, actuator, gains, config, notch, rho, rate, imu):
         tracked, closed = root_locus.track(loop, np.exp(lam[ks] * dt))
         stable[ks] = np.all(np.abs(closed) < 1, axis=1)
-        for j, (k, s, z) in enumerate(zip(ks, np.log(tracked) / dt, closed)):
+        for k, s, z in zip(ks, np.log(tracked) / dt, closed):
             damping[k], line[k] = _worst_near(s, z, f_ol[k], dt)
-            for m, (gdb, wp, p, ph) in enumerate(_band_margins(loop, dt, f_b[k], j)):
-                gain[k, m], w_peak[k, m], pm[k, m], phase[k, m] = gdb, wp, p, ph
+        gain[ks], w_peak[ks], pm[ks], phase[ks] = _band_margins(sampled_loop.Response.of(loop, dt), f_b[ks])
     modes = f_s.shape[1]
     return BendingMargins(t=times, frequency=f_b, gain_db=gain, w_peak=w_peak, phase_deg=phase, pm_deg=pm,
                           damping=damping[:, modes:], slosh_damping=damping[:, :modes], stable=stable,
