@@ -180,6 +180,21 @@ def test_accelerations_match_newton_euler_with_bending(k):
     assert worst <= 1e-10, worst
 
 
+@pytest.mark.parametrize("k", [1, 2])
+def test_casadi_backend_matches_newton_euler_with_bending(k):
+    """The CasADi rhs, through the sparse LDL^T of the mass matrix, against the same second formulation."""
+    plant = Plant(N, k)
+    rng = np.random.default_rng(20261224 + k)
+    worst = 0.0
+    for _ in range(20):
+        x, u, p = flexible_case(rng, k)
+        xdot = np.asarray(plant.casadi_rhs(x, u, p)).ravel()
+        rates = 13 + 2 * N + k
+        ref = fne.accelerations(x, u, p, N, k)
+        worst = max(worst, np.max(np.abs(np.concatenate([xdot[7:13], xdot[rates:]]) - ref)) / np.max(np.abs(ref)))
+    assert worst <= 1e-10, worst
+
+
 # (d) no coupling: the rigid plant plus independent oscillators ---------------------------------------------------
 
 def test_uncoupled_modes_leave_the_rigid_plant_and_ring_alone():

@@ -25,6 +25,27 @@ def test_accelerations_match_newton_euler(modes):
     assert worst <= 1e-10, worst
 
 
+@pytest.mark.parametrize("modes", [1, 2, 3])
+def test_casadi_backend_matches_newton_euler(modes):
+    """The CasADi rhs solves M nu_dot = f by the sparse LDL^T of M, without pivoting: the same accelerations as
+    Newton-Euler, also with every slosh mass at the burnout floor (1e-6 of its value), where M is worst
+    conditioned."""
+    plant = Plant(modes)
+    rng = np.random.default_rng(20261224 + modes)
+    masses = [plant.param_names.index(f"m_s{i + 1}") for i in range(modes)]
+    worst = 0.0
+    for trial in range(40):
+        x, u, p = random_case(rng, plant)
+        if trial % 2:
+            p = p.copy()
+            p[masses] *= 1e-6
+        xdot = np.asarray(plant.casadi_rhs(x, u, p)).ravel()
+        nu_dot = np.concatenate([xdot[7:13], xdot[13 + 2 * modes:]])
+        ref = newton_euler.accelerations(x, u, p, modes)
+        worst = max(worst, np.max(np.abs(nu_dot - ref)) / np.max(np.abs(ref)))
+    assert worst <= 1e-10, worst
+
+
 def test_newton_euler_loads_follow_the_conventions():
     """The gimbal rotations against the thrust direction of the conventions; alpha against w/u."""
     rng = np.random.default_rng(5)
