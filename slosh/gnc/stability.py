@@ -604,6 +604,7 @@ def _band_margins(response, f_modes):
     wc = sampled_loop.crossing(at, w[k, m, c], w[k, m, c + 1], lambda x: np.abs(x) - 1)
     pm = np.full((K, M), np.inf)
     np.minimum.at(pm, (k, m), 180 - np.abs(np.angle(at(wc[:, None])[:, 0], deg=True)))
+    # the zoom starts between the grid's neighbours of its largest point: never report less than that point
     gain = np.maximum(np.abs(at_peak).reshape(K, M), mag.max(axis=-1))
     return 20 * np.log10(gain), w_peak.reshape(K, M), pm, np.angle(at_peak, deg=True).reshape(K, M)
 
