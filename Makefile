@@ -50,7 +50,7 @@ $(BENCH_STAMP): pyproject.toml $(STAMP)
 bench: venv $(BENCH_STAMP)
 	$(PY) benchmarks/run.py
 
-# the 1 000-run campaign and the chunk sizes alone (also a section of make bench)
+# the 1 000-run campaigns and the chunk sizes alone (also a section of make bench)
 .PHONY: montecarlo-bench test-durations
 montecarlo-bench: venv $(BENCH_STAMP)
 	cd benchmarks && ../$(PY) endtoend.py

@@ -1,4 +1,4 @@
-"""What users run, timed whole: ``make sim`` and the 1 000-run Monte Carlo campaign.
+"""What users run, timed whole: ``make sim`` and the 1 000-run Monte Carlo campaigns, rigid and with bending.
 
 Both run as child processes (``python -m slosh ...``), so the wall time holds
 everything a user waits for: imports, schedule, gain design, the flights, the
@@ -27,6 +27,8 @@ import numpy as np
 
 SIM_SCENARIO = "default"
 MC_SCENARIO = "montecarlo_default"
+#: The campaign with the first bending mode flown (its own target, issue 19's).
+MC_BENDING_SCENARIO = "montecarlo_bending"
 #: Runs of the campaign (1 000, the size the targets are set for) and its workers.
 MC_RUNS = int(os.environ.get("BENCH_MC_RUNS", "1000"))
 MC_WORKERS = 2
@@ -103,7 +105,7 @@ print(json.dumps(t))
     return {"stages_s": json.loads(done.stdout.strip().splitlines()[-1]), "load_1min_before": load0}
 
 
-def campaign(runs=MC_RUNS, workers=MC_WORKERS):
+def campaign(runs=MC_RUNS, workers=MC_WORKERS, scenario=MC_SCENARIO):
     """Wall time, throughput and peak memory of one whole campaign.
 
     The resident sets are sampled every 0.2 s over the campaign's processes (the
@@ -113,7 +115,7 @@ def campaign(runs=MC_RUNS, workers=MC_WORKERS):
     import psutil
 
     with tempfile.TemporaryDirectory() as out:
-        cmd = [sys.executable, "-m", "slosh", "montecarlo", "--scenario", MC_SCENARIO, "--runs", str(runs),
+        cmd = [sys.executable, "-m", "slosh", "montecarlo", "--scenario", scenario, "--runs", str(runs),
                "--workers", str(workers), "--out", os.path.join(out, "mc")]
         load0 = load()
         t0 = time.perf_counter()
@@ -136,7 +138,7 @@ def campaign(runs=MC_RUNS, workers=MC_WORKERS):
             raise RuntimeError(f"{' '.join(cmd)} failed: {message[-1] if message else proc.returncode}")
     return {"runs": runs, "workers": workers, "wall_s": wall, "runs_per_s": runs / wall, "peak_rss_mb": peak / 2**20,
             "peak_rss_total_mb": peak_total / 2**20, "load_1min_before": load0, "load_1min_after": load(),
-            "command": f"python -m slosh montecarlo --scenario {MC_SCENARIO} --runs {runs} --workers {workers}"}
+            "command": f"python -m slosh montecarlo --scenario {scenario} --runs {runs} --workers {workers}"}
 
 
 def campaign_stages(runs=STAGE_RUNS, workers=MC_WORKERS):
@@ -217,4 +219,5 @@ def chunk_sizes(sizes=CHUNKS):
 if __name__ == "__main__":
     import json
 
-    print(json.dumps({"chunks": chunk_sizes(), "campaign": campaign(), "campaign_stages": campaign_stages()}, indent=2))
+    print(json.dumps({"chunks": chunk_sizes(), "campaign": campaign(), "campaign_stages": campaign_stages(),
+                      "campaign_bending": campaign(scenario=MC_BENDING_SCENARIO)}, indent=2))

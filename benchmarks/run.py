@@ -137,6 +137,8 @@ TARGETS = [
      "--runs 1000 --workers 2`, set-up included"),
     ("campaign_over_batch", ">= 0.7", "campaign flight-seconds per second / compiled batch (2 threads) "
      "flight-seconds per second, same run"),
+    ("Monte Carlo 1 000 x 150 s with one bending mode", "<= 75 s", "`python -m slosh montecarlo --scenario "
+     "montecarlo_bending --runs 1000 --workers 2`, set-up and the per-run bending margins included"),
 ]
 
 
@@ -480,7 +482,7 @@ def report(results):
 def end_to_end_targets(results):
     """The target rows of the end-to-end speed: what users run against the compiled kernel."""
     e = results["end_to_end"]
-    sim, mc = e["make_sim"], e["campaign"]
+    sim, mc, bending = e["make_sim"], e["campaign"], e["campaign_bending"]
     rk = results["run_over_kernel"]
     ratio = results["campaign_over_batch"]
     return [
@@ -490,6 +492,8 @@ def end_to_end_targets(results):
         f"| {TARGETS[7][0]} ({TARGETS[7][2]}) | {TARGETS[7][1]} | {mc['wall_s']:.1f} s (load "
         f"{mc['load_1min_before']:.1f}) | {status(mc['wall_s'] <= 60)} |",
         f"| `{TARGETS[8][0]}` ({TARGETS[8][2]}) | {TARGETS[8][1]} | {ratio:.2f} | {status(ratio >= 0.7)} |",
+        f"| {TARGETS[9][0]} ({TARGETS[9][2]}) | {TARGETS[9][1]} | {bending['wall_s']:.1f} s (load "
+        f"{bending['load_1min_before']:.1f}) | {status(bending['wall_s'] <= 75)} |",
     ]
 
 
@@ -509,6 +513,10 @@ def _missed_lines(results):
         missed.append(f"- the campaign: it ran at a load of {mc['load_1min_before']:.1f}-{mc['load_1min_after']:.1f} "
                       f"on 2 cores, the compiled batch it is compared with at {fb['load_1min_before']:.1f}. The chunk "
                       "table below gives the per-run cost on one thread, set-up excluded.")
+    bending = e["campaign_bending"]
+    if bending["wall_s"] > 75:
+        missed.append(f"- the campaign with bending: {bending['wall_s']:.1f} s at a load of "
+                      f"{bending['load_1min_before']:.1f}-{bending['load_1min_after']:.1f}.")
     if not missed:
         return ["Every end-to-end target is met in this run.", ""]
     return ["Where the targets are missed in this run:", "", *missed, ""]
@@ -517,7 +525,7 @@ def _missed_lines(results):
 def end_to_end_lines(results):
     """The sections of what users run: ``make sim``, the campaign and its chunk size, the test suite."""
     e = results["end_to_end"]
-    sim, mc, ch = e["make_sim"], e["campaign"], e["chunks"]
+    sim, mc, ch, bending = e["make_sim"], e["campaign"], e["chunks"], e["campaign_bending"]
     fb = results["flight_batch"]
     batch_fs = fb["workers"]["2"]["runs_per_s"] * fb["flight_s"]
     lines = [
@@ -535,6 +543,10 @@ def end_to_end_lines(results):
         f"- `{mc['command']}`: **{mc['wall_s']:.1f} s**, {mc['runs_per_s']:.1f} runs/s, Dask cluster, nominal "
         f"set-up, chunks, Parquet and report included; load {mc['load_1min_before']:.1f} before, "
         f"{mc['load_1min_after']:.1f} after; peak resident set of a process {mc['peak_rss_mb']:.0f} MB.",
+        f"- `{bending['command']}` (the first bending mode flown, the per-run bending margins computed): "
+        f"**{bending['wall_s']:.1f} s**, {bending['runs_per_s']:.1f} runs/s; load {bending['load_1min_before']:.1f} "
+        f"before, {bending['load_1min_after']:.1f} after; peak resident set of a process "
+        f"{bending['peak_rss_mb']:.0f} MB.",
         f"- `campaign_over_batch` = campaign {mc['runs_per_s'] * ch['flight_s']:.0f} flight-seconds per second / the "
         f"compiled batch's {batch_fs:.0f} (2 threads, {fb['flights']} flights of {fb['flight_s']:.0f} s, same run) "
         f"= **{results['campaign_over_batch']:.2f}**.",
@@ -627,6 +639,8 @@ def main():
     results["end_to_end"]["chunks"] = endtoend.chunk_sizes()
     print(f"timing the {endtoend.MC_RUNS}-run Monte Carlo campaign on {endtoend.MC_WORKERS} workers ...", flush=True)
     results["end_to_end"]["campaign"] = endtoend.campaign()
+    print(f"timing the {endtoend.MC_RUNS}-run campaign with one bending mode ...", flush=True)
+    results["end_to_end"]["campaign_bending"] = endtoend.campaign(scenario=endtoend.MC_BENDING_SCENARIO)
     results["load"]["end"] = load()
     results["total_s"] = time.perf_counter() - t_start
     summarize(results)
