@@ -164,34 +164,22 @@ def test_energy_conserved_with_bending_and_slosh():
 
 # (c) a second formulation: Newton-Euler with the modes driven by the forces on the structure ----------------------
 
+@pytest.mark.parametrize("backend", ["numpy", "casadi"])
 @pytest.mark.parametrize("k", [1, 2])
-def test_accelerations_match_newton_euler_with_bending(k):
+def test_accelerations_match_newton_euler_with_bending(k, backend):
+    """Both backends: the NumPy one solves ``M nu_dot = f`` with LAPACK, the CasADi one by the sparse LDL^T of M."""
     plant = Plant(N, k)
+    rhs = plant.rhs if backend == "numpy" else (lambda x, u, p: np.asarray(plant.casadi_rhs(x, u, p)).ravel())
     rng = np.random.default_rng(20261216 + k)
     worst = 0.0
     for _ in range(30):
         x, u, p = flexible_case(rng, k)
-        xdot = plant.rhs(x, u, p)
+        xdot = rhs(x, u, p)
         rates = 13 + 2 * N + k
         nu_dot = np.concatenate([xdot[7:13], xdot[rates:]])
         ref = fne.accelerations(x, u, p, N, k)
         worst = max(worst, np.max(np.abs(nu_dot - ref)) / np.max(np.abs(ref)))
         np.testing.assert_array_equal(xdot[13:rates], x[rates:])
-    assert worst <= 1e-10, worst
-
-
-@pytest.mark.parametrize("k", [1, 2])
-def test_casadi_backend_matches_newton_euler_with_bending(k):
-    """The CasADi rhs, through the sparse LDL^T of the mass matrix, against the same second formulation."""
-    plant = Plant(N, k)
-    rng = np.random.default_rng(20261224 + k)
-    worst = 0.0
-    for _ in range(20):
-        x, u, p = flexible_case(rng, k)
-        xdot = np.asarray(plant.casadi_rhs(x, u, p)).ravel()
-        rates = 13 + 2 * N + k
-        ref = fne.accelerations(x, u, p, N, k)
-        worst = max(worst, np.max(np.abs(np.concatenate([xdot[7:13], xdot[rates:]]) - ref)) / np.max(np.abs(ref)))
     assert worst <= 1e-10, worst
 
 

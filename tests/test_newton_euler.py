@@ -8,41 +8,37 @@ from conftest import random_case
 from slosh.plant import Plant
 
 
+def _rhs(plant, backend):
+    """``(x, u, p) -> xdot`` of the NumPy backend (LAPACK's solve of ``M nu_dot = f``) or of the CasADi one (the
+    sparse LDL^T of ``M``, without pivoting)."""
+    if backend == "numpy":
+        return plant.rhs
+    return lambda x, u, p: np.asarray(plant.casadi_rhs(x, u, p)).ravel()
+
+
+@pytest.mark.parametrize("backend", ["numpy", "casadi"])
 @pytest.mark.parametrize("modes", [1, 2, 3])
-def test_accelerations_match_newton_euler(modes):
+def test_accelerations_match_newton_euler(modes, backend):
+    """Each random case as drawn, and again with every slosh mass at the burnout floor (1e-6 of its value), where
+    the mass matrix is worst conditioned."""
     plant = Plant(modes)
+    rhs = _rhs(plant, backend)
     rng = np.random.default_rng(20261213 + modes)
     n = modes
+    masses = [plant.param_names.index(f"m_s{i + 1}") for i in range(n)]
     worst = 0.0
     for _ in range(60):
         x, u, p = random_case(rng, plant)
-        xdot = plant.rhs(x, u, p)
-        nu_dot = np.concatenate([xdot[7:13], xdot[13 + 2 * n:]])
-        ref = newton_euler.accelerations(x, u, p, n)
-        worst = max(worst, np.max(np.abs(nu_dot - ref)) / np.max(np.abs(ref)))
-        np.testing.assert_allclose(xdot[:7], newton_euler.kinematics(x), rtol=1e-12, atol=1e-12 * np.abs(x[7:10]).max())
-        np.testing.assert_array_equal(xdot[13:13 + 2 * n], x[13 + 2 * n:])
-    assert worst <= 1e-10, worst
-
-
-@pytest.mark.parametrize("modes", [1, 2, 3])
-def test_casadi_backend_matches_newton_euler(modes):
-    """The CasADi rhs solves M nu_dot = f by the sparse LDL^T of M, without pivoting: the same accelerations as
-    Newton-Euler, also with every slosh mass at the burnout floor (1e-6 of its value), where M is worst
-    conditioned."""
-    plant = Plant(modes)
-    rng = np.random.default_rng(20261224 + modes)
-    masses = [plant.param_names.index(f"m_s{i + 1}") for i in range(modes)]
-    worst = 0.0
-    for trial in range(40):
-        x, u, p = random_case(rng, plant)
-        if trial % 2:
-            p = p.copy()
-            p[masses] *= 1e-6
-        xdot = np.asarray(plant.casadi_rhs(x, u, p)).ravel()
-        nu_dot = np.concatenate([xdot[7:13], xdot[13 + 2 * modes:]])
-        ref = newton_euler.accelerations(x, u, p, modes)
-        worst = max(worst, np.max(np.abs(nu_dot - ref)) / np.max(np.abs(ref)))
+        floor = p.copy()
+        floor[masses] *= 1e-6
+        for params in (p, floor):
+            xdot = rhs(x, u, params)
+            nu_dot = np.concatenate([xdot[7:13], xdot[13 + 2 * n:]])
+            ref = newton_euler.accelerations(x, u, params, n)
+            worst = max(worst, np.max(np.abs(nu_dot - ref)) / np.max(np.abs(ref)))
+            np.testing.assert_allclose(xdot[:7], newton_euler.kinematics(x), rtol=1e-12,
+                                       atol=1e-12 * np.abs(x[7:10]).max())
+            np.testing.assert_array_equal(xdot[13:13 + 2 * n], x[13 + 2 * n:])
     assert worst <= 1e-10, worst
 
 
